@@ -1,0 +1,1 @@
+"""navlab's navigation engine: pure Python + numpy; never imports viser or app."""

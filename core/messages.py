@@ -1,0 +1,280 @@
+"""ROS 2 message types as dataclasses.
+
+Names and fields mirror the ROS 2 interfaces exactly (builtin_interfaces, std_msgs,
+geometry_msgs, nav_msgs, sensor_msgs, tf2_msgs), so a ROS user reads
+``msg.header.stamp.sec`` or ``odom.pose.pose.position.x`` as at home, and a recording maps one
+to one onto ROS 2 types. Defaults are the ROS 2 defaults (``Quaternion()`` is the identity,
+w = 1). Covariances are flat rows of 36 floats, row-major, as in ROS.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+NANOS_PER_SEC = 1_000_000_000
+
+
+def _zeros36() -> list[float]:
+    return [0.0] * 36
+
+
+# --- builtin_interfaces -------------------------------------------------------------------
+
+
+@dataclass(order=True)
+class Time:
+    """builtin_interfaces/Time."""
+
+    sec: int = 0
+    nanosec: int = 0
+
+    @classmethod
+    def from_nanoseconds(cls, ns: int) -> "Time":
+        return cls(sec=int(ns // NANOS_PER_SEC), nanosec=int(ns % NANOS_PER_SEC))
+
+    @classmethod
+    def from_seconds(cls, seconds: float) -> "Time":
+        return cls.from_nanoseconds(int(round(seconds * NANOS_PER_SEC)))
+
+    def nanoseconds(self) -> int:
+        return self.sec * NANOS_PER_SEC + self.nanosec
+
+    def seconds(self) -> float:
+        return self.sec + self.nanosec * 1e-9
+
+    def is_zero(self) -> bool:
+        return self.sec == 0 and self.nanosec == 0
+
+
+@dataclass(order=True)
+class Duration:
+    """builtin_interfaces/Duration."""
+
+    sec: int = 0
+    nanosec: int = 0
+
+    @classmethod
+    def from_seconds(cls, seconds: float) -> "Duration":
+        ns = int(round(seconds * NANOS_PER_SEC))
+        return cls(sec=ns // NANOS_PER_SEC, nanosec=ns % NANOS_PER_SEC)
+
+    def nanoseconds(self) -> int:
+        return self.sec * NANOS_PER_SEC + self.nanosec
+
+    def seconds(self) -> float:
+        return self.sec + self.nanosec * 1e-9
+
+
+# --- std_msgs -----------------------------------------------------------------------------
+
+
+@dataclass
+class Header:
+    """std_msgs/Header."""
+
+    stamp: Time = field(default_factory=Time)
+    frame_id: str = ""
+
+
+# --- geometry_msgs ------------------------------------------------------------------------
+
+
+@dataclass
+class Vector3:
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass
+class Point:
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass
+class Quaternion:
+    """geometry_msgs/Quaternion; the default is the identity rotation (w = 1) as in ROS 2."""
+
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+    w: float = 1.0
+
+    @classmethod
+    def from_yaw(cls, yaw: float) -> "Quaternion":
+        return cls(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+
+    @classmethod
+    def from_rpy(cls, roll: float, pitch: float, yaw: float) -> "Quaternion":
+        cr, sr = math.cos(roll / 2), math.sin(roll / 2)
+        cp, sp = math.cos(pitch / 2), math.sin(pitch / 2)
+        cy, sy = math.cos(yaw / 2), math.sin(yaw / 2)
+        return cls(
+            x=sr * cp * cy - cr * sp * sy,
+            y=cr * sp * cy + sr * cp * sy,
+            z=cr * cp * sy - sr * sp * cy,
+            w=cr * cp * cy + sr * sp * sy,
+        )
+
+    def yaw(self) -> float:
+        return math.atan2(2.0 * (self.w * self.z + self.x * self.y),
+                          1.0 - 2.0 * (self.y * self.y + self.z * self.z))
+
+    def rpy(self) -> tuple[float, float, float]:
+        x, y, z, w = self.x, self.y, self.z, self.w
+        roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+        sinp = max(-1.0, min(1.0, 2 * (w * y - z * x)))
+        pitch = math.asin(sinp)
+        return roll, pitch, self.yaw()
+
+
+@dataclass
+class Pose:
+    position: Point = field(default_factory=Point)
+    orientation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class PoseStamped:
+    header: Header = field(default_factory=Header)
+    pose: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class PoseWithCovariance:
+    pose: Pose = field(default_factory=Pose)
+    covariance: list[float] = field(default_factory=_zeros36)
+
+
+@dataclass
+class PoseWithCovarianceStamped:
+    header: Header = field(default_factory=Header)
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+
+
+@dataclass
+class PoseArray:
+    header: Header = field(default_factory=Header)
+    poses: list[Pose] = field(default_factory=list)
+
+
+@dataclass
+class Twist:
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class TwistStamped:
+    header: Header = field(default_factory=Header)
+    twist: Twist = field(default_factory=Twist)
+
+
+@dataclass
+class TwistWithCovariance:
+    twist: Twist = field(default_factory=Twist)
+    covariance: list[float] = field(default_factory=_zeros36)
+
+
+@dataclass
+class Transform:
+    translation: Vector3 = field(default_factory=Vector3)
+    rotation: Quaternion = field(default_factory=Quaternion)
+
+
+@dataclass
+class TransformStamped:
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    transform: Transform = field(default_factory=Transform)
+
+
+# --- nav_msgs -----------------------------------------------------------------------------
+
+
+@dataclass
+class Odometry:
+    header: Header = field(default_factory=Header)
+    child_frame_id: str = ""
+    pose: PoseWithCovariance = field(default_factory=PoseWithCovariance)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
+class MapMetaData:
+    map_load_time: Time = field(default_factory=Time)
+    resolution: float = 0.0
+    width: int = 0
+    height: int = 0
+    origin: Pose = field(default_factory=Pose)
+
+
+@dataclass
+class OccupancyGrid:
+    """nav_msgs/OccupancyGrid. ``data`` is row-major, row 0 at the origin (y up), values
+    -1 (unknown) or 0..100. It may be a list or a numpy int8 array."""
+
+    header: Header = field(default_factory=Header)
+    info: MapMetaData = field(default_factory=MapMetaData)
+    data: list[int] = field(default_factory=list)
+
+
+@dataclass
+class Path:
+    header: Header = field(default_factory=Header)
+    poses: list[PoseStamped] = field(default_factory=list)
+
+
+# --- sensor_msgs --------------------------------------------------------------------------
+
+
+@dataclass
+class LaserScan:
+    header: Header = field(default_factory=Header)
+    angle_min: float = 0.0
+    angle_max: float = 0.0
+    angle_increment: float = 0.0
+    time_increment: float = 0.0
+    scan_time: float = 0.0
+    range_min: float = 0.0
+    range_max: float = 0.0
+    ranges: list[float] = field(default_factory=list)
+    intensities: list[float] = field(default_factory=list)
+
+
+@dataclass
+class JointState:
+    header: Header = field(default_factory=Header)
+    name: list[str] = field(default_factory=list)
+    position: list[float] = field(default_factory=list)
+    velocity: list[float] = field(default_factory=list)
+    effort: list[float] = field(default_factory=list)
+
+
+# --- tf2_msgs -----------------------------------------------------------------------------
+
+
+@dataclass
+class TFMessage:
+    transforms: list[TransformStamped] = field(default_factory=list)
+
+
+# --- std_msgs scalars used by topics --------------------------------------------------------
+
+
+@dataclass
+class Bool:
+    data: bool = False
+
+
+@dataclass
+class Float32:
+    data: float = 0.0
+
+
+@dataclass
+class UInt32:
+    data: int = 0
