@@ -1,0 +1,59 @@
+"""A component: one piece of the running system, called by the session loop at its own rate."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from core.clock import hz_to_period_ns
+
+
+class Component:
+    """Base class. Subclasses set ``name`` and ``rate_hz`` and implement ``update(now_ns)``.
+
+    A component reads and writes the session's topics and TF buffer; it never reaches into
+    another component's attributes. It owns no thread and never sleeps.
+    """
+
+    name: str = "component"
+    rate_hz: float = 10.0
+
+    def update(self, now_ns: int) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+@dataclass
+class ScheduledComponent:
+    component: Component
+    period_ns: int
+    next_due_ns: int = 0
+
+
+class Scheduler:
+    """Calls each component when its period has elapsed on the simulated clock."""
+
+    def __init__(self) -> None:
+        self._entries: list[ScheduledComponent] = []
+
+    def add(self, component: Component, start_ns: int = 0) -> None:
+        self._entries.append(
+            ScheduledComponent(component, hz_to_period_ns(component.rate_hz), start_ns))
+
+    def remove(self, name: str) -> None:
+        self._entries = [e for e in self._entries if e.component.name != name]
+
+    def get(self, name: str) -> Component | None:
+        for entry in self._entries:
+            if entry.component.name == name:
+                return entry.component
+        return None
+
+    def components(self) -> list[Component]:
+        return [e.component for e in self._entries]
+
+    def run_due(self, now_ns: int) -> None:
+        for entry in self._entries:
+            if now_ns >= entry.next_due_ns:
+                entry.component.update(now_ns)
+                entry.next_due_ns += entry.period_ns
+                if entry.next_due_ns <= now_ns:  # fell behind (rate above the physics rate)
+                    entry.next_due_ns = now_ns + entry.period_ns

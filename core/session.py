@@ -1,0 +1,232 @@
+"""The Session: the one object that owns a running navlab system.
+
+It owns the simulated clock, the topics, the TF buffer, the simulator and the components, and
+runs the one loop: each ``step`` advances physics by one 10 ms tick and calls every component
+whose period has elapsed. Headless scripts, the CLI, graders, tests and the GUI all drive it
+through the same methods. Commands from other threads (the GUI) are queued with ``post`` and
+applied between steps, so nothing races with the loop.
+
+    >>> from core.session import Session
+    >>> s = Session()                # the lab, the P3DX, seed 0
+    >>> s.send_cmd_vel(0.5, 0.0)
+    >>> s.run(2.0)
+    >>> s.ground_truth_pose()
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from core.clock import SimClock
+from core.component import Component, Scheduler
+from core.estimation.ground_truth_localization import GroundTruthLocalization
+from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
+from core.geometry import Pose2D
+from core.io.map_server import load_map
+from core.messages import NANOS_PER_SEC, JointState, TFMessage, Time, Twist, Vector3
+from core.robot_description import load_robot_description
+from core.scenario import Scenario, load_scenario
+from core.sim.encoders import ENCODER_NOISE_PRESETS
+from core.sim.lidar import LIDAR_PRESETS
+from core.sim.p3dx import P3DXParams
+from core.sim.ros_interface import (BumperPublisher, CmdVelSubscriber, GroundTruthPublisher,
+                                    JointStatePublisher, LaserScanPublisher)
+from core.sim.simulator import PersonSpec, SimConfig, Simulator
+from core.sim.world import load_world
+from core.tf import Buffer
+from core.tf.robot_state_publisher import RobotStatePublisher
+from core.topics import MessageInfo, TopicBus
+
+PHYSICS_RATE_HZ = 100
+PHYSICS_DT_NS = NANOS_PER_SEC // PHYSICS_RATE_HZ
+
+
+class RobotStatePublisherNode(Component):
+    """robot_state_publisher: fixed joints once on ``/tf_static``, wheel joints on ``/tf``."""
+
+    name = "robot_state_publisher"
+
+    def __init__(self, topics: TopicBus, publisher: RobotStatePublisher) -> None:
+        self._topics, self._rsp = topics, publisher
+        topics.subscribe("/joint_states", self._on_joint_states)
+
+    def publish_static(self, stamp: Time) -> None:
+        self._topics.publish("/tf_static", TFMessage(self._rsp.static_transforms(stamp)), self.name)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        positions = dict(zip(msg.name, msg.position))
+        transforms = self._rsp.moving_transforms(positions, msg.header.stamp)
+        if transforms:
+            self._topics.publish("/tf", TFMessage(transforms), self.name)
+
+
+@dataclass
+class SessionSnapshot:
+    """What a viewer needs each frame, copied out of the loop (safe to read from another thread)."""
+
+    time_sec: float
+    robot_pose: Pose2D  # ground truth in map
+    cmd_vel: tuple[float, float]
+    wheel_angles: tuple[float, float]
+    people: list[tuple[float, float, float]]
+    scan_points: np.ndarray | None  # (N, 2) in the laser frame
+    collisions: int
+    paused: bool
+
+
+class Session:
+    """A running system built from a scenario (default: the lab, the P3DX, seed 0)."""
+
+    def __init__(self, scenario: Scenario | str | Path | None = None, *,
+                 seed: int | None = None) -> None:
+        if scenario is None:
+            scenario = Scenario()
+        elif not isinstance(scenario, Scenario):
+            scenario = load_scenario(scenario)
+        if seed is not None:
+            scenario.seed = seed
+        self.scenario = scenario
+        self.world = load_world(scenario.world)
+        self.map = load_map(scenario.map) if scenario.map is not None else None
+        self.robot_description = load_robot_description(scenario.robot)
+        self._commands: collections.deque[tuple[Callable[..., Any], tuple]] = collections.deque()
+        self.paused = False
+        self._build()
+
+    # --- construction ---------------------------------------------------------------------
+
+    def _build(self) -> None:
+        scenario, desc = self.scenario, self.robot_description
+        self.rng = np.random.default_rng(scenario.seed)
+        self.clock = SimClock()
+        self.topics = TopicBus()
+        self.tf = Buffer()
+        self.topics.subscribe_with_info("/tf", self._on_tf)
+        self.topics.subscribe_with_info("/tf_static", self._on_tf_static)
+        start = scenario.start if scenario.start is not None else tuple(self.world.start_pose)
+        drive = P3DXParams(wheel_radius=desc.wheel_radius, wheel_separation=desc.wheel_separation)
+        people = [PersonSpec(p.name, [tuple(w) for w in p.waypoints], p.speed)
+                  for p in self.world.people] if scenario.people else []
+        self.sim = Simulator(SimConfig(
+            polygons=self.world.collision_polygons(), segments=self.world.segments(),
+            footprint=[tuple(v) for v in desc.footprint], drive=drive,
+            lidar=LIDAR_PRESETS[scenario.lidar],
+            encoder_noise=ENCODER_NOISE_PRESETS[scenario.encoder_noise],
+            start=start, people=people), self.rng)
+        self.scheduler = Scheduler()
+        rsp = RobotStatePublisherNode(self.topics, RobotStatePublisher(desc))
+        rsp.publish_static(self.clock.now())
+        laser = self.tf.lookup_transform("base_footprint", "laser", Time())
+        laser_offset = Pose2D.from_transform(laser.transform)
+        self.laser_frame_offset = laser_offset
+        CmdVelSubscriber(self.topics, self.sim, self.clock)
+        self.wheel_odometry = WheelOdometry(self.topics, WheelOdometryParams(
+            wheel_radius=desc.wheel_radius, wheel_separation=desc.wheel_separation))
+        if scenario.localization == "ground_truth":
+            GroundTruthLocalization(self.topics)
+        for component in (
+            GroundTruthPublisher(self.topics, self.sim),
+            JointStatePublisher(self.topics, self.sim),
+            LaserScanPublisher(self.topics, self.sim,
+                               (laser_offset.x, laser_offset.y, laser_offset.yaw)),
+            BumperPublisher(self.topics, self.sim),
+        ):
+            self.scheduler.add(component)
+        if self.map is not None:
+            self.topics.publish("/map", self.map, "map_server")
+        self.scheduler.run_due(self.clock.now_ns)
+
+    def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
+        for transform in msg.transforms:
+            self.tf.set_transform(transform, info.publisher or "unknown", False)
+
+    def _on_tf_static(self, msg: TFMessage, info: MessageInfo) -> None:
+        for transform in msg.transforms:
+            self.tf.set_transform(transform, info.publisher or "unknown", True)
+
+    # --- the loop -------------------------------------------------------------------------
+
+    def step(self, dt: float | None = None) -> None:
+        """Advance simulated time by ``dt`` seconds (default: one 10 ms physics tick)."""
+        ticks = 1 if dt is None else max(1, int(round(dt * PHYSICS_RATE_HZ)))
+        for _ in range(ticks):
+            self._apply_commands()
+            self.sim.step(self.clock.now_ns, PHYSICS_DT_NS / NANOS_PER_SEC)
+            self.clock.advance(PHYSICS_DT_NS)
+            self.scheduler.run_due(self.clock.now_ns)
+
+    def run(self, seconds: float) -> None:
+        """Run for ``seconds`` of simulated time, as fast as the CPU allows."""
+        self.step(seconds)
+
+    def post(self, command: Callable[..., Any], *args: Any) -> None:
+        """Queue ``command(*args)`` to run between two steps (thread-safe; for the GUI)."""
+        self._commands.append((command, args))
+
+    def _apply_commands(self) -> None:
+        while self._commands:
+            command, args = self._commands.popleft()
+            command(*args)
+
+    def apply_pending(self) -> None:
+        """Apply queued commands now (the GUI calls this while paused)."""
+        self._apply_commands()
+
+    # --- commands -------------------------------------------------------------------------
+
+    def send_cmd_vel(self, linear_x: float, angular_z: float) -> None:
+        """Publish a geometry_msgs/Twist on /cmd_vel."""
+        self.topics.publish("/cmd_vel", Twist(linear=Vector3(linear_x, 0.0, 0.0),
+                                              angular=Vector3(0.0, 0.0, angular_z)), "teleop")
+
+    def emergency_stop(self) -> None:
+        """Stop the motors at once (the drive panel's red button)."""
+        self.sim.robot.stop()
+
+    def set_robot_pose(self, x: float, y: float, yaw: float) -> None:
+        """Pick the robot up and put it down at (x, y, yaw) in map (odometry does not notice)."""
+        self.sim.robot.teleport(x, y, yaw)
+
+    def reset(self) -> None:
+        """Start again from the scenario: time zero, same seed, same start."""
+        self._commands.clear()
+        self._build()
+
+    # --- reading --------------------------------------------------------------------------
+
+    @property
+    def time(self) -> float:
+        return self.clock.seconds()
+
+    def latest(self, topic: str) -> Any:
+        """The last message published on ``topic`` (None if none yet)."""
+        return self.topics.latest(topic)
+
+    def now_ns(self) -> int:
+        return self.clock.now_ns
+
+    def ground_truth_pose(self) -> Pose2D:
+        """The robot's true pose (base_footprint in map), from the simulator."""
+        return Pose2D(*self.sim.robot.pose())
+
+    def snapshot(self) -> SessionSnapshot:
+        scan = self.topics.latest("/scan")
+        points = None
+        if scan is not None:
+            ranges = np.asarray(scan.ranges, dtype=float)
+            angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
+            ok = np.isfinite(ranges)
+            points = np.stack([ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])], 1)
+        robot = self.sim.robot
+        return SessionSnapshot(
+            time_sec=self.clock.seconds(), robot_pose=self.ground_truth_pose(),
+            cmd_vel=(robot.linear, robot.angular),
+            wheel_angles=(robot.left_wheel_angle, robot.right_wheel_angle),
+            people=[(s.x, s.y, s.yaw) for s in (p.state() for p in self.sim.people)],
+            scan_points=points, collisions=self.sim.collisions.total, paused=self.paused)

@@ -1,0 +1,82 @@
+"""Wheel encoders: quantised ticks with systematic and random errors, as real wheels drift.
+
+The systematic part is a per-wheel scale error (the real wheel radius differs from the nominal
+one the odometry assumes: tyre wear, load) and a track error (the contact points are not where
+the nominal wheel separation says); both make dead reckoning drift consistently, the way
+Borenstein's UMBmark shows real robots do. The random part is slip: Gaussian noise on each
+wheel's travel whose variance grows with the distance that wheel rolled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class EncoderNoise:
+    """Error model of the wheels and encoders."""
+
+    name: str
+    left_scale_error: float  # fraction: the left wheel really rolls (1 + e) × nominal
+    right_scale_error: float
+    track_error: float  # fraction: the effective track is (1 + e) × nominal
+    slip_sigma: float  # m of noise per sqrt(m) rolled, per wheel
+
+
+ENCODER_NOISE_PRESETS: dict[str, EncoderNoise] = {
+    "ideal": EncoderNoise("ideal", 0.0, 0.0, 0.0, 0.0),
+    # MobileSim's default odom_error is 0.75 % of distance and rotation (p3dx.md §2).
+    "low": EncoderNoise("low", 0.002, -0.001, 0.005, 0.001),
+    "medium": EncoderNoise("medium", 0.005, -0.003, 0.015, 0.003),
+    "high": EncoderNoise("high", 0.012, -0.008, 0.04, 0.008),
+}
+
+# 500-tick encoder, ×4 quadrature, 38.3:1 gearbox ≈ 76 600 counts per wheel revolution
+# (p3dx.md §2, marked unverified there; the real value is ARCOS's TicksMM per robot).
+TICKS_PER_REVOLUTION = 76_600
+
+
+class WheelEncoders:
+    """Integer tick counters for the left and right wheels.
+
+    ``advance`` takes how far each wheel's surface moved (m) according to the motor (the
+    commanded, rate-limited wheel speed × dt), so a robot pushing a wall spins its wheels and
+    the encoders count travel that never happened, as on a real robot.
+    """
+
+    def __init__(self, wheel_radius: float, noise: EncoderNoise, rng: np.random.Generator,
+                 ticks_per_revolution: int = TICKS_PER_REVOLUTION) -> None:
+        self.wheel_radius = wheel_radius
+        self.noise = noise
+        self.rng = rng
+        self.ticks_per_revolution = ticks_per_revolution
+        self._left_travel = 0.0  # m, continuous, before quantisation
+        self._right_travel = 0.0
+
+    @property
+    def metres_per_tick(self) -> float:
+        return 2 * math.pi * self.wheel_radius / self.ticks_per_revolution
+
+    def advance(self, left_m: float, right_m: float) -> None:
+        n = self.noise
+        # A wider real track means more wheel travel for the same body rotation.
+        mean, half_diff = (left_m + right_m) / 2.0, (right_m - left_m) / 2.0 * (1.0 + n.track_error)
+        left_m, right_m = mean - half_diff, mean + half_diff
+        left = left_m * (1.0 + n.left_scale_error)
+        right = right_m * (1.0 + n.right_scale_error)
+        if n.slip_sigma > 0.0:
+            left += self.rng.normal(0.0, n.slip_sigma * math.sqrt(abs(left_m)))
+            right += self.rng.normal(0.0, n.slip_sigma * math.sqrt(abs(right_m)))
+        self._left_travel += left
+        self._right_travel += right
+
+    def ticks(self) -> tuple[int, int]:
+        """(left, right) encoder counts, quantised toward zero like a counter."""
+        return (int(self._left_travel / self.metres_per_tick),
+                int(self._right_travel / self.metres_per_tick))
+
+    def reset(self) -> None:
+        self._left_travel = self._right_travel = 0.0

@@ -1,0 +1,143 @@
+"""The simulator's ROS face: the topics a real P3DX with RosAria and a lidar driver would offer.
+
+- subscribes ``/cmd_vel`` (geometry_msgs/Twist), with RosAria's 0.6 s watchdog in the robot;
+- publishes ``/joint_states`` (wheel angles from the encoder ticks, as ros2_control's
+  joint_state_broadcaster does), ``/scan`` (sensor_msgs/LaserScan, frame ``laser``),
+  ``/ground_truth`` (nav_msgs/Odometry in ``map``, like Gazebo's p3d plugin) and
+  ``/RosAria/bumper_state``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from core.clock import SimClock
+from core.component import Component
+from core.messages import (Header, JointState, LaserScan, Odometry, Pose, Point, Quaternion,
+                           Time, Twist, Vector3)
+from core.sim.simulator import Simulator
+from core.topics import TopicBus
+
+LEFT_WHEEL_JOINT = "left_wheel_joint"
+RIGHT_WHEEL_JOINT = "right_wheel_joint"
+
+
+@dataclass
+class BumperState:
+    """rosaria/BumperState, plus the running collision count navlab shows."""
+
+    header: Header = field(default_factory=Header)
+    front_bumpers: list[bool] = field(default_factory=list)
+    rear_bumpers: list[bool] = field(default_factory=list)
+    collisions: int = 0
+
+
+def pose_msg(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
+    return Pose(position=Point(x, y, z), orientation=Quaternion.from_yaw(yaw))
+
+
+class CmdVelSubscriber:
+    """Feeds ``/cmd_vel`` into the robot's motor controller."""
+
+    def __init__(self, topics: TopicBus, sim: Simulator, clock: SimClock) -> None:
+        self._sim, self._clock = sim, clock
+        topics.subscribe("/cmd_vel", self._on_cmd_vel)
+
+    def _on_cmd_vel(self, msg: Twist) -> None:
+        self._sim.robot.command(msg.linear.x, msg.angular.z, self._clock.now_ns)
+
+
+class JointStatePublisher(Component):
+    """Wheel joint positions from the encoders (what wheel odometry and robot_state_publisher read)."""
+
+    name = "joint_state_broadcaster"
+
+    def __init__(self, topics: TopicBus, sim: Simulator, rate_hz: float = 10.0) -> None:
+        self.rate_hz = rate_hz
+        self._topics, self._sim = topics, sim
+
+    def update(self, now_ns: int) -> None:
+        left, right = self._sim.encoders.ticks()
+        rad_per_tick = 2 * math.pi / self._sim.encoders.ticks_per_revolution
+        left_speed, right_speed = self._sim.robot.wheel_speeds()
+        radius = self._sim.robot.params.wheel_radius
+        self._topics.publish("/joint_states", JointState(
+            header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id=""),
+            name=[LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT],
+            position=[left * rad_per_tick, right * rad_per_tick],
+            velocity=[left_speed / radius, right_speed / radius]))
+
+
+class LaserScanPublisher(Component):
+    """Casts the scan from the laser's true pose and publishes ``/scan``."""
+
+    name = "lidar"
+
+    def __init__(self, topics: TopicBus, sim: Simulator, laser_offset: tuple[float, float, float],
+                 frame_id: str = "laser") -> None:
+        self.rate_hz = sim.lidar.preset.rate_hz
+        self._topics, self._sim = topics, sim
+        self._offset = laser_offset  # (x, y, yaw) of the laser in base_footprint
+        self._frame_id = frame_id
+
+    def laser_pose(self) -> tuple[float, float, float]:
+        x, y, yaw = self._sim.robot.pose()
+        ox, oy, oyaw = self._offset
+        c, s = math.cos(yaw), math.sin(yaw)
+        return x + c * ox - s * oy, y + s * ox + c * oy, yaw + oyaw
+
+    def update(self, now_ns: int) -> None:
+        preset = self._sim.lidar.preset
+        ranges = self._sim.scan_from(*self.laser_pose())
+        inc = preset.angle_increment
+        self._topics.publish("/scan", LaserScan(
+            header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id=self._frame_id),
+            angle_min=preset.angle_min,
+            angle_max=preset.angle_min + inc * (preset.beams - 1),
+            angle_increment=inc,
+            time_increment=(1.0 / preset.rate_hz) / preset.beams,
+            scan_time=1.0 / preset.rate_hz,
+            range_min=preset.range_min,
+            range_max=preset.range_max,
+            ranges=ranges))
+
+
+class GroundTruthPublisher(Component):
+    """The robot's true pose and velocity in ``map`` on ``/ground_truth``."""
+
+    name = "ground_truth"
+
+    def __init__(self, topics: TopicBus, sim: Simulator, rate_hz: float = 50.0,
+                 child_frame_id: str = "base_footprint") -> None:
+        self.rate_hz = rate_hz
+        self._topics, self._sim = topics, sim
+        self._child = child_frame_id
+
+    def update(self, now_ns: int) -> None:
+        x, y, yaw = self._sim.robot.pose()
+        body = self._sim.robot.body
+        c, s = math.cos(yaw), math.sin(yaw)
+        vx, vy = body.velocity
+        odom = Odometry(header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id="map"),
+                        child_frame_id=self._child)
+        odom.pose.pose = pose_msg(x, y, yaw)
+        odom.twist.twist = Twist(linear=Vector3(c * vx + s * vy, -s * vx + c * vy, 0.0),
+                                 angular=Vector3(0.0, 0.0, float(body.angular_velocity)))
+        self._topics.publish("/ground_truth", odom)
+
+
+class BumperPublisher(Component):
+    """``/RosAria/bumper_state``: which side touches something, and the collision count."""
+
+    name = "bumpers"
+
+    def __init__(self, topics: TopicBus, sim: Simulator, rate_hz: float = 10.0) -> None:
+        self.rate_hz = rate_hz
+        self._topics, self._sim = topics, sim
+
+    def update(self, now_ns: int) -> None:
+        c = self._sim.collisions
+        self._topics.publish("/RosAria/bumper_state", BumperState(
+            header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id="base_link"),
+            front_bumpers=[c.front] * 5, rear_bumpers=[c.rear] * 5, collisions=c.total))

@@ -1,0 +1,119 @@
+"""The simulated world: pymunk physics for the P3DX, static obstacles and walking people."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pymunk
+
+from core.sim.encoders import EncoderNoise, WheelEncoders
+from core.sim.lidar import Lidar, LidarPreset, circle_segments
+from core.sim.p3dx import (CAT_ROBOT, CAT_WORLD, COLLISION_PERSON, COLLISION_ROBOT,
+                           COLLISION_WORLD, P3DX, P3DXParams)
+from core.sim.people import Walker
+
+
+@dataclass
+class PersonSpec:
+    """A person walking a closed path (from the world description)."""
+
+    name: str
+    waypoints: list[tuple[float, float]]
+    speed: float
+
+
+@dataclass
+class CollisionCounter:
+    """Contacts that began between the robot and the world or a person (the bumper's view)."""
+
+    with_world: int = 0
+    with_people: int = 0
+    touching: int = 0
+    front: bool = False
+    rear: bool = False
+
+    @property
+    def total(self) -> int:
+        return self.with_world + self.with_people
+
+
+@dataclass
+class SimConfig:
+    polygons: list[np.ndarray]
+    segments: np.ndarray
+    footprint: list[tuple[float, float]]
+    drive: P3DXParams
+    lidar: LidarPreset
+    encoder_noise: EncoderNoise
+    start: tuple[float, float, float]
+    people: list[PersonSpec] = field(default_factory=list)
+
+
+class Simulator:
+    """Owns the pymunk space; steps physics and answers sensor queries. No clock of its own."""
+
+    def __init__(self, config: SimConfig, rng: np.random.Generator) -> None:
+        self.config = config
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, 0.0)
+        self.space.collision_slop = 0.002  # metres, not pixels (p3dx.md §4)
+        self.space.iterations = 20
+        for polygon in config.polygons:
+            shape = pymunk.Poly(self.space.static_body, [tuple(p) for p in polygon])
+            shape.friction = 0.6
+            shape.collision_type = COLLISION_WORLD
+            shape.filter = pymunk.ShapeFilter(categories=CAT_WORLD, mask=CAT_ROBOT)
+            self.space.add(shape)
+        self.robot = P3DX(self.space, config.footprint, config.drive, *config.start)
+        self.people = [Walker(self.space, p.name, np.array(p.waypoints), p.speed)
+                       for p in config.people]
+        self.encoders = WheelEncoders(config.drive.wheel_radius, config.encoder_noise, rng)
+        self.lidar = Lidar(config.lidar, rng)
+        self.collisions = CollisionCounter()
+        self._applied_wheel_speeds = (0.0, 0.0)
+        self.static_segments = np.asarray(config.segments, dtype=float).reshape(-1, 4)
+        self.space.on_collision(COLLISION_ROBOT, COLLISION_WORLD,
+                                begin=self._on_begin, separate=self._on_separate, data={"kind": "world"})
+        self.space.on_collision(COLLISION_ROBOT, COLLISION_PERSON,
+                                begin=self._on_begin, separate=self._on_separate, data={"kind": "person"})
+
+    def _on_begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: dict) -> None:
+        if data["kind"] == "world":
+            self.collisions.with_world += 1
+        else:
+            self.collisions.with_people += 1
+        self.collisions.touching += 1
+        for point in arbiter.contact_point_set.points:
+            local = self.robot.body.world_to_local(point.point_a)
+            if local.x >= 0:
+                self.collisions.front = True
+            else:
+                self.collisions.rear = True
+
+    def _on_separate(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: dict) -> None:
+        self.collisions.touching = max(0, self.collisions.touching - 1)
+        if self.collisions.touching == 0:
+            self.collisions.front = self.collisions.rear = False
+
+    def step(self, now_ns: int, dt: float) -> None:
+        """Advance physics by ``dt`` seconds (motors, people, contacts) and count wheel travel."""
+        # Chipmunk integrates positions with the velocity the previous step's velocity_func set,
+        # so the motion of this step is the previous tick's wheel speeds: count those.
+        left, right = self._applied_wheel_speeds
+        self.encoders.advance(left * dt, right * dt)
+        self.robot.before_step(now_ns, dt)
+        for person in self.people:
+            person.before_step(dt)
+        self.space.step(dt)
+        self._applied_wheel_speeds = self.robot.wheel_speeds()
+
+    def lidar_segments(self) -> np.ndarray:
+        """Everything the lidar sees now: static segments plus the people."""
+        if not self.people:
+            return self.static_segments
+        people = [circle_segments(*p.body.position, p.radius) for p in self.people]
+        return np.vstack([self.static_segments, *people])
+
+    def scan_from(self, x: float, y: float, yaw: float) -> np.ndarray:
+        return self.lidar.scan(self.lidar_segments(), x, y, yaw)
