@@ -33,10 +33,12 @@ class Scheduler:
 
     def __init__(self) -> None:
         self._entries: list[ScheduledComponent] = []
+        self._next_due_ns = 0  # the earliest next_due_ns of all entries
 
     def add(self, component: Component, start_ns: int = 0) -> None:
         self._entries.append(
             ScheduledComponent(component, hz_to_period_ns(component.rate_hz), start_ns))
+        self._next_due_ns = min(self._next_due_ns, start_ns)
 
     def remove(self, name: str) -> None:
         self._entries = [e for e in self._entries if e.component.name != name]
@@ -51,9 +53,12 @@ class Scheduler:
         return [e.component for e in self._entries]
 
     def run_due(self, now_ns: int) -> None:
+        if now_ns < self._next_due_ns:
+            return
         for entry in self._entries:
             if now_ns >= entry.next_due_ns:
                 entry.component.update(now_ns)
                 entry.next_due_ns += entry.period_ns
                 if entry.next_due_ns <= now_ns:  # fell behind (rate above the physics rate)
                     entry.next_due_ns = now_ns + entry.period_ns
+        self._next_due_ns = min((e.next_due_ns for e in self._entries), default=now_ns + 1)

@@ -109,12 +109,13 @@ class Session:
         self.tf = Buffer()
         self.topics.subscribe_with_info("/tf", self._on_tf)
         self.topics.subscribe_with_info("/tf_static", self._on_tf_static)
-        start = scenario.start if scenario.start is not None else tuple(self.world.start_pose)
+        sp = self.world.start_pose
+        start = scenario.start if scenario.start is not None else (sp.x, sp.y, sp.yaw)
         drive = P3DXParams(wheel_radius=desc.wheel_radius, wheel_separation=desc.wheel_separation)
-        people = [PersonSpec(p.name, [tuple(w) for w in p.waypoints], p.speed)
+        people = [PersonSpec(p.name, [tuple(w) for w in p.waypoints], p.speed, p.radius)
                   for p in self.world.people] if scenario.people else []
         self.sim = Simulator(SimConfig(
-            polygons=self.world.collision_polygons(), segments=self.world.segments(),
+            polygons=self.world.collision_polygons(),
             footprint=[tuple(v) for v in desc.footprint], drive=drive,
             lidar=LIDAR_PRESETS[scenario.lidar],
             encoder_noise=ENCODER_NOISE_PRESETS[scenario.encoder_noise],

@@ -42,7 +42,7 @@ def _segments(polygons: list[np.ndarray]) -> np.ndarray:
 def make_sim(noise: str = "ideal", lidar: str = "rplidar_a2", seed: int = 0,
              start=(0.0, 0.0, 0.0), people=()) -> Simulator:
     polygons = _walls() + [BOX]
-    config = SimConfig(polygons=polygons, segments=_segments(polygons), footprint=FOOTPRINT,
+    config = SimConfig(polygons=polygons, footprint=FOOTPRINT,
                        drive=P3DXParams(), lidar=LIDAR_PRESETS[lidar],
                        encoder_noise=ENCODER_NOISE_PRESETS[noise], start=start,
                        people=list(people))

@@ -55,6 +55,8 @@ class WheelEncoders:
         self.ticks_per_revolution = ticks_per_revolution
         self._left_travel = 0.0  # m, continuous, before quantisation
         self._right_travel = 0.0
+        self._left_unsampled = 0.0  # |travel| since the slip noise was last drawn
+        self._right_unsampled = 0.0
 
     @property
     def metres_per_tick(self) -> float:
@@ -65,18 +67,27 @@ class WheelEncoders:
         # A wider real track means more wheel travel for the same body rotation.
         mean, half_diff = (left_m + right_m) / 2.0, (right_m - left_m) / 2.0 * (1.0 + n.track_error)
         left_m, right_m = mean - half_diff, mean + half_diff
-        left = left_m * (1.0 + n.left_scale_error)
-        right = right_m * (1.0 + n.right_scale_error)
-        if n.slip_sigma > 0.0:
-            left += self.rng.normal(0.0, n.slip_sigma * math.sqrt(abs(left_m)))
-            right += self.rng.normal(0.0, n.slip_sigma * math.sqrt(abs(right_m)))
-        self._left_travel += left
-        self._right_travel += right
+        self._left_travel += left_m * (1.0 + n.left_scale_error)
+        self._right_travel += right_m * (1.0 + n.right_scale_error)
+        self._left_unsampled += abs(left_m)
+        self._right_unsampled += abs(right_m)
+
+    def _draw_slip(self) -> None:
+        # Slip noise over a stretch is Gaussian with variance ∝ distance rolled, so one draw per
+        # reading equals the sum of one draw per physics step, at a fraction of the cost.
+        sigma = self.noise.slip_sigma
+        if sigma > 0.0 and (self._left_unsampled > 0.0 or self._right_unsampled > 0.0):
+            noise = self.rng.normal(0.0, 1.0, 2)
+            self._left_travel += sigma * math.sqrt(self._left_unsampled) * noise[0]
+            self._right_travel += sigma * math.sqrt(self._right_unsampled) * noise[1]
+        self._left_unsampled = self._right_unsampled = 0.0
 
     def ticks(self) -> tuple[int, int]:
         """(left, right) encoder counts, quantised toward zero like a counter."""
+        self._draw_slip()
         return (int(self._left_travel / self.metres_per_tick),
                 int(self._right_travel / self.metres_per_tick))
 
     def reset(self) -> None:
         self._left_travel = self._right_travel = 0.0
+        self._left_unsampled = self._right_unsampled = 0.0

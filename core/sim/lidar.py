@@ -55,28 +55,34 @@ def beam_angles(preset: LidarPreset) -> np.ndarray:
 
 
 def cast_rays(segments: np.ndarray, x: float, y: float, yaw: float,
-              angles: np.ndarray, max_range: float) -> np.ndarray:
+              angles: np.ndarray, max_range: float, oriented: bool = False) -> np.ndarray:
     """True ranges (inf on no hit within ``max_range``) from (x, y) for beams at ``yaw + angles``.
 
     ``segments`` is (N, 4) [x1, y1, x2, y2]; ``angles`` must be evenly spaced and increasing.
+    With ``oriented``, segments are edges of counter-clockwise polygons and the edges facing
+    away from the laser are skipped (back-face culling: they can never be the first hit).
     """
     n_beams = len(angles)
     ranges = np.full(n_beams, np.inf)
     if len(segments) == 0 or n_beams == 0:
         return ranges
-    ax = segments[:, 0] - x
-    ay = segments[:, 1] - y
-    bx = segments[:, 2] - x
-    by = segments[:, 3] - y
-    near = _segment_distance_to_origin(ax, ay, bx, by) < max_range
-    ax, ay, bx, by = ax[near], ay[near], bx[near], by[near]
-    if len(ax) == 0:
-        return ranges
-    start = angles[0]
-    inc = angles[1] - angles[0] if n_beams > 1 else 1.0
+    # Endpoints in the laser frame (x forward), so beam directions come from a fixed table.
+    c, s = math.cos(yaw), math.sin(yaw)
+    px, py = segments[:, 0] - x, segments[:, 1] - y
+    qx, qy = segments[:, 2] - x, segments[:, 3] - y
+    ax, ay = c * px + s * py, c * py - s * px
+    bx, by = c * qx + s * qy, c * qy - s * qx
+    if oriented:
+        facing = (bx - ax) * ay - (by - ay) * ax > 0.0
+        ax, ay, bx, by = ax[facing], ay[facing], bx[facing], by[facing]
+        if len(ax) == 0:
+            return ranges
+    start = float(angles[0])
+    inc = float(angles[1] - angles[0]) if n_beams > 1 else 1.0
+    cos_table, sin_table = _direction_table(start, inc, n_beams)
     two_pi = 2.0 * math.pi
-    a1 = np.mod(np.arctan2(ay, ax) - yaw - start, two_pi)
-    a2 = np.mod(np.arctan2(by, bx) - yaw - start, two_pi)
+    a1 = np.mod(np.arctan2(ay, ax) - start, two_pi)
+    a2 = np.mod(np.arctan2(by, bx) - start, two_pi)
     # The segment subtends the shorter arc between its endpoints (it never passes through
     # the laser). Order the endpoints so the arc runs counter-clockwise from lo to lo + span.
     diff = np.mod(a2 - a1, two_pi)
@@ -93,38 +99,58 @@ def cast_rays(segments: np.ndarray, x: float, y: float, yaw: float,
     total = int(counts.sum())
     if total == 0:
         return ranges
-    seg_idx = np.repeat(np.arange(len(counts)), counts)
-    offsets = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-    beam = first[seg_idx] + offsets
-    seg_idx = seg_idx % len(lo)
-    theta = start + yaw + beam * inc
-    dx, dy = np.cos(theta), np.sin(theta)
+    n_seg = len(lo)
+    seg_idx = np.repeat(np.arange(2 * n_seg), counts)
+    beam = np.arange(total) + np.repeat(first - (np.cumsum(counts) - counts), counts)
+    seg_idx[seg_idx >= n_seg] -= n_seg
+    dx, dy = cos_table[beam], sin_table[beam]
     sx, sy = ax[seg_idx], ay[seg_idx]
     ex, ey = bx[seg_idx] - sx, by[seg_idx] - sy
     denom = dx * ey - dy * ex
     with np.errstate(divide="ignore", invalid="ignore"):
         t = (sx * ey - sy * ex) / denom  # distance along the beam
         u = (sx * dy - sy * dx) / denom  # position along the segment
-    hit = (np.abs(denom) > 1e-12) & (t > 0.0) & (u >= -1e-9) & (u <= 1.0 + 1e-9) & (t <= max_range)
+    hit = (t > 0.0) & (u >= -1e-9) & (u <= 1.0 + 1e-9) & (t <= max_range)
     np.minimum.at(ranges, beam[hit], t[hit])
     return ranges
 
 
-def _segment_distance_to_origin(ax, ay, bx, by) -> np.ndarray:
-    ex, ey = bx - ax, by - ay
-    length2 = ex * ex + ey * ey
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(-(ax * ex + ay * ey) / length2, 0.0, 1.0)
-    t = np.where(length2 > 0, t, 0.0)
-    px, py = ax + t * ex, ay + t * ey
-    return np.hypot(px, py)
+_TABLES: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}
+
+
+def _direction_table(start: float, inc: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    key = (start, inc, n)
+    table = _TABLES.get(key)
+    if table is None:
+        a = start + inc * np.arange(n)
+        table = _TABLES[key] = (np.cos(a), np.sin(a))
+    return table
+
+
+def polygon_edges(polygons: list[np.ndarray]) -> np.ndarray:
+    """Edges of the polygons as (N, 4) segments, each polygon counter-clockwise."""
+    rows = []
+    for poly in polygons:
+        poly = np.asarray(poly, dtype=float)
+        x, y = poly[:, 0], poly[:, 1]
+        if np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)) < 0:  # clockwise: flip
+            poly = poly[::-1]
+        nxt = np.roll(poly, -1, axis=0)
+        rows.append(np.hstack([poly, nxt]))
+    return np.vstack(rows) if rows else np.zeros((0, 4))
+
+
+_UNIT_CIRCLES: dict[int, np.ndarray] = {}
 
 
 def circle_segments(cx: float, cy: float, radius: float, sides: int = 12) -> np.ndarray:
-    """A circle (a person's legs and body at lidar height) as a closed polygon of segments."""
-    a = np.linspace(0.0, 2 * math.pi, sides + 1)
-    px, py = cx + radius * np.cos(a), cy + radius * np.sin(a)
-    return np.stack([px[:-1], py[:-1], px[1:], py[1:]], axis=1)
+    """A circle (a person's legs and body at lidar height) as a counter-clockwise polygon."""
+    unit = _UNIT_CIRCLES.get(sides)
+    if unit is None:
+        a = np.linspace(0.0, 2 * math.pi, sides + 1)
+        c, s = np.cos(a), np.sin(a)
+        unit = _UNIT_CIRCLES[sides] = np.stack([c[:-1], s[:-1], c[1:], s[1:]], axis=1)
+    return unit * radius + np.array([cx, cy, cx, cy])
 
 
 class Lidar:
@@ -135,9 +161,10 @@ class Lidar:
         self.angles = beam_angles(preset)
         self.rng = rng
 
-    def scan(self, segments: np.ndarray, x: float, y: float, yaw: float) -> np.ndarray:
+    def scan(self, segments: np.ndarray, x: float, y: float, yaw: float,
+             oriented: bool = False) -> np.ndarray:
         p = self.preset
-        ranges = cast_rays(segments, x, y, yaw, self.angles, p.range_max)
+        ranges = cast_rays(segments, x, y, yaw, self.angles, p.range_max, oriented)
         if p.range_sigma > 0:
             ranges = ranges + self.rng.normal(0.0, p.range_sigma, len(ranges))
         if p.dropout_probability > 0:

@@ -93,11 +93,14 @@ class P3DX:
         p = self.params
         if self.last_cmd_ns is not None and now_ns - self.last_cmd_ns > p.cmd_vel_timeout * 1e9:
             self.cmd_linear = self.cmd_angular = 0.0
-        self.linear = _ramp(self.linear, self.cmd_linear, p.trans_accel, p.trans_decel, dt)
-        self.angular = _ramp(self.angular, self.cmd_angular, p.rot_accel, p.rot_decel, dt)
-        half = p.wheel_separation / 2.0
-        self.left_wheel_angle += (self.linear - self.angular * half) / p.wheel_radius * dt
-        self.right_wheel_angle += (self.linear + self.angular * half) / p.wheel_radius * dt
+        if self.linear != self.cmd_linear:
+            self.linear = _ramp(self.linear, self.cmd_linear, p.trans_accel, p.trans_decel, dt)
+        if self.angular != self.cmd_angular:
+            self.angular = _ramp(self.angular, self.cmd_angular, p.rot_accel, p.rot_decel, dt)
+        if self.linear or self.angular:
+            half = p.wheel_separation / 2.0
+            self.left_wheel_angle += (self.linear - self.angular * half) / p.wheel_radius * dt
+            self.right_wheel_angle += (self.linear + self.angular * half) / p.wheel_radius * dt
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Left and right wheel surface speeds (m/s) the motor controller is driving."""

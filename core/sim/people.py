@@ -21,7 +21,11 @@ class WalkerState:
 
 
 class Walker:
-    """A person walking a closed polyline at constant speed (a kinematic pymunk body)."""
+    """A person walking a closed polyline at constant speed (a kinematic pymunk body).
+
+    Along each leg the velocity is constant, so it is set only when a leg begins; pymunk
+    integrates the rest exactly.
+    """
 
     def __init__(self, space: pymunk.Space, name: str, waypoints: np.ndarray, speed: float,
                  radius: float = PERSON_RADIUS) -> None:
@@ -30,38 +34,36 @@ class Walker:
         if speed <= 0:
             raise ValueError(f"person {name!r}: speed must be > 0 m/s, got {speed}")
         self.name = name
-        self.waypoints = np.asarray(waypoints, dtype=float)
-        closed = np.vstack([self.waypoints, self.waypoints[:1]])
-        self._lengths = np.hypot(*np.diff(closed, axis=0).T)
-        self._cumulative = np.concatenate([[0.0], np.cumsum(self._lengths)])
-        self.loop_length = float(self._cumulative[-1])
+        self.waypoints = [(float(x), float(y)) for x, y in waypoints]
         self.speed = speed
         self.radius = radius
-        self.distance = 0.0
         self.body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.shape = pymunk.Circle(self.body, radius)
         self.shape.collision_type = COLLISION_PERSON
         self.shape.filter = pymunk.ShapeFilter(categories=CAT_PERSON, mask=CAT_ROBOT)
         space.add(self.body, self.shape)
-        self.body.position = tuple(self._point_at(0.0)[:2])
+        self._leg = -1
+        self._leg_left = 0.0  # seconds until the current leg ends
+        self._yaw = 0.0
+        self.body.position = self.waypoints[0]
 
-    def _point_at(self, distance: float) -> tuple[float, float, float]:
-        d = distance % self.loop_length
-        i = int(np.searchsorted(self._cumulative, d, side="right") - 1)
-        i = min(i, len(self._lengths) - 1)
-        a = self.waypoints[i]
-        b = self.waypoints[(i + 1) % len(self.waypoints)]
-        f = (d - self._cumulative[i]) / self._lengths[i] if self._lengths[i] > 0 else 0.0
-        return a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), math.atan2(b[1] - a[1], b[0] - a[0])
+    def _start_leg(self, leg: int) -> None:
+        n = len(self.waypoints)
+        self._leg = leg % n
+        (ax, ay), (bx, by) = self.waypoints[self._leg], self.waypoints[(self._leg + 1) % n]
+        length = math.hypot(bx - ax, by - ay)
+        self.body.position = (ax, ay)  # snap: no drift accumulates over laps
+        self._yaw = math.atan2(by - ay, bx - ax)
+        self._leg_left += length / self.speed
+        scale = self.speed / length if length > 0 else 0.0
+        self.body.velocity = ((bx - ax) * scale, (by - ay) * scale)
 
     def before_step(self, dt: float) -> None:
-        """Set the kinematic velocity that carries the person to its next point on the path."""
-        self.distance += self.speed * dt
-        x, y, _ = self._point_at(self.distance)
-        px, py = self.body.position
-        self.body.velocity = ((x - px) / dt, (y - py) / dt)
+        """Start the next leg when the current one ends within this step."""
+        while self._leg_left < dt * 0.5:
+            self._start_leg(self._leg + 1)
+        self._leg_left -= dt
 
     def state(self) -> WalkerState:
         x, y = self.body.position
-        _, _, yaw = self._point_at(self.distance)
-        return WalkerState(float(x), float(y), yaw)
+        return WalkerState(float(x), float(y), self._yaw)

@@ -108,7 +108,7 @@ class GroundTruthPublisher(Component):
 
     name = "ground_truth"
 
-    def __init__(self, topics: TopicBus, sim: Simulator, rate_hz: float = 50.0,
+    def __init__(self, topics: TopicBus, sim: Simulator, rate_hz: float = 20.0,
                  child_frame_id: str = "base_footprint") -> None:
         self.rate_hz = rate_hz
         self._topics, self._sim = topics, sim

@@ -8,10 +8,10 @@ import numpy as np
 import pymunk
 
 from core.sim.encoders import EncoderNoise, WheelEncoders
-from core.sim.lidar import Lidar, LidarPreset, circle_segments
+from core.sim.lidar import Lidar, LidarPreset, circle_segments, polygon_edges
 from core.sim.p3dx import (CAT_ROBOT, CAT_WORLD, COLLISION_PERSON, COLLISION_ROBOT,
                            COLLISION_WORLD, P3DX, P3DXParams)
-from core.sim.people import Walker
+from core.sim.people import PERSON_RADIUS, Walker
 
 
 @dataclass
@@ -21,6 +21,7 @@ class PersonSpec:
     name: str
     waypoints: list[tuple[float, float]]
     speed: float
+    radius: float = PERSON_RADIUS
 
 
 @dataclass
@@ -40,8 +41,7 @@ class CollisionCounter:
 
 @dataclass
 class SimConfig:
-    polygons: list[np.ndarray]
-    segments: np.ndarray
+    polygons: list[np.ndarray]  # convex obstacles: what the robot hits and the lidar sees
     footprint: list[tuple[float, float]]
     drive: P3DXParams
     lidar: LidarPreset
@@ -66,13 +66,13 @@ class Simulator:
             shape.filter = pymunk.ShapeFilter(categories=CAT_WORLD, mask=CAT_ROBOT)
             self.space.add(shape)
         self.robot = P3DX(self.space, config.footprint, config.drive, *config.start)
-        self.people = [Walker(self.space, p.name, np.array(p.waypoints), p.speed)
+        self.people = [Walker(self.space, p.name, np.array(p.waypoints), p.speed, p.radius)
                        for p in config.people]
         self.encoders = WheelEncoders(config.drive.wheel_radius, config.encoder_noise, rng)
         self.lidar = Lidar(config.lidar, rng)
         self.collisions = CollisionCounter()
         self._applied_wheel_speeds = (0.0, 0.0)
-        self.static_segments = np.asarray(config.segments, dtype=float).reshape(-1, 4)
+        self.static_segments = polygon_edges(config.polygons)
         self.space.on_collision(COLLISION_ROBOT, COLLISION_WORLD,
                                 begin=self._on_begin, separate=self._on_separate, data={"kind": "world"})
         self.space.on_collision(COLLISION_ROBOT, COLLISION_PERSON,
@@ -109,11 +109,11 @@ class Simulator:
         self._applied_wheel_speeds = self.robot.wheel_speeds()
 
     def lidar_segments(self) -> np.ndarray:
-        """Everything the lidar sees now: static segments plus the people."""
+        """Everything the lidar sees now: static edges plus the people, all counter-clockwise."""
         if not self.people:
             return self.static_segments
         people = [circle_segments(*p.body.position, p.radius) for p in self.people]
         return np.vstack([self.static_segments, *people])
 
     def scan_from(self, x: float, y: float, yaw: float) -> np.ndarray:
-        return self.lidar.scan(self.lidar_segments(), x, y, yaw)
+        return self.lidar.scan(self.lidar_segments(), x, y, yaw, oriented=True)

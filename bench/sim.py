@@ -1,0 +1,135 @@
+"""Simulation benchmark: headless real-time factor, and lidar ray casting numpy vs pymunk.
+
+    python bench/sim.py [--minutes 10]
+
+1. Real-time factor of the simulation alone (physics 100 Hz + lidar + encoders + odometry + TF)
+   over N minutes of simulated driving in the lab with its walking people (target ≥ 200×).
+2. Lidar beams per second on the lab from 50 seeded free poses: our numpy caster against
+   pymunk's ``segment_query_first`` on the same shapes, in the same run (target ≥ 1 M beams/s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pymunk
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from core.session import Session  # noqa: E402
+from core.sim.lidar import beam_angles, cast_rays  # noqa: E402
+
+
+def wander(session: Session, rng: np.random.Generator) -> None:
+    """A simple scan-reactive driver: go ahead, turn away when something is near in front."""
+    scan = session.latest("/scan")
+    v, w = 0.6, 0.0
+    if scan is not None:
+        r = np.asarray(scan.ranges)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        front = np.abs(a) < 0.6
+        near = np.where(np.isfinite(r[front]), r[front], 99.0).min()
+        if near < 0.9:
+            left = np.where(np.isfinite(r[a > 0.3]), r[a > 0.3], 99).mean()
+            right = np.where(np.isfinite(r[a < -0.3]), r[a < -0.3], 99).mean()
+            v, w = 0.05, (1.2 if left > right else -1.2)
+    pose = session.ground_truth_pose()
+    x0, y0, x1, y1 = session.world.bounds
+    if not (x0 < pose.x < x1 and y0 < pose.y < y1):  # left through a door: head back in
+        heading = math.atan2((y0 + y1) / 2 - pose.y, (x0 + x1) / 2 - pose.x)
+        v, w = 0.3, 2.0 * math.atan2(math.sin(heading - pose.yaw), math.cos(heading - pose.yaw))
+    session.send_cmd_vel(v, w + rng.normal(0, 0.1))
+
+
+def bench_real_time_factor(minutes: float) -> None:
+    session = Session(seed=1)
+    rng = np.random.default_rng(1)
+    sim_seconds = minutes * 60.0
+    start = time.perf_counter()
+    steps = int(sim_seconds * 10)
+    for _ in range(steps):  # commands at 10 Hz, like a teleop / controller
+        wander(session, rng)
+        session.step(0.1)
+    wall = time.perf_counter() - start
+    gt = session.ground_truth_pose()
+    print(f"[rtf] {sim_seconds:.0f} s simulated in {wall:.2f} s wall: real-time factor "
+          f"{sim_seconds / wall:.0f}x (target >= 200x); collisions {session.sim.collisions.total}; "
+          f"scans {session.topics.message_count('/scan')}; final pose ({gt.x:.2f}, {gt.y:.2f})")
+
+
+def free_poses(session: Session, n: int, rng: np.random.Generator) -> list[tuple[float, float, float]]:
+    grid = session.map
+    info = grid.info
+    data = np.asarray(grid.data).reshape(info.height, info.width)
+    poses = []
+    while len(poses) < n:
+        i, j = rng.integers(0, info.height), rng.integers(0, info.width)
+        window = data[max(0, i - 6):i + 7, max(0, j - 6):j + 7]
+        if window.size and (window == 0).all():
+            x = info.origin.position.x + (j + 0.5) * info.resolution
+            y = info.origin.position.y + (i + 0.5) * info.resolution
+            poses.append((x, y, rng.uniform(-math.pi, math.pi)))
+    return poses
+
+
+def pymunk_scan(space: pymunk.Space, x: float, y: float, yaw: float, angles: np.ndarray,
+                max_range: float, shape_filter: pymunk.ShapeFilter) -> np.ndarray:
+    out = np.full(len(angles), np.inf)
+    for k, a in enumerate(angles):
+        end = (x + max_range * math.cos(yaw + a), y + max_range * math.sin(yaw + a))
+        hit = space.segment_query_first((x, y), end, 0.0, shape_filter)
+        if hit is not None:
+            out[k] = hit.alpha * max_range
+    return out
+
+
+def bench_lidar() -> None:
+    session = Session(seed=0)
+    preset = session.sim.lidar.preset
+    angles = beam_angles(preset)
+    segments = session.sim.static_segments
+    space = pymunk.Space()
+    for poly in session.world.collision_polygons():
+        space.add(pymunk.Poly(space.static_body, [tuple(p) for p in poly]))
+    poses = free_poses(session, 50, np.random.default_rng(0))
+    everything = pymunk.ShapeFilter()
+    worst = 0.0
+    for pose in poses:  # same answers first
+        ours = cast_rays(segments, *pose, angles, preset.range_max, oriented=True)
+        theirs = pymunk_scan(space, *pose, angles, preset.range_max, everything)
+        both = np.isfinite(ours) & np.isfinite(theirs)
+        assert (np.isfinite(ours) == np.isfinite(theirs)).mean() > 0.995
+        worst = max(worst, float(np.abs(ours[both] - theirs[both]).max(initial=0.0)))
+    timings = {}
+    for name, fn in (("numpy (navlab)", lambda p: cast_rays(segments, *p, angles, preset.range_max, True)),
+                     ("pymunk segment_query_first", lambda p: pymunk_scan(
+                         space, *p, angles, preset.range_max, everything))):
+        best = math.inf
+        for _ in range(3):
+            t0 = time.perf_counter()
+            for pose in poses:
+                fn(pose)
+            best = min(best, time.perf_counter() - t0)
+        timings[name] = len(poses) * len(angles) / best
+    ours, theirs = timings["numpy (navlab)"], timings["pymunk segment_query_first"]
+    print(f"[lidar] lab: {len(segments)} segments, {preset.name} {len(angles)} beams, "
+          f"{preset.range_max:.0f} m, 50 poses; max range difference {worst:.2e} m")
+    print(f"[lidar] numpy (navlab): {ours / 1e6:.2f} M beams/s (target >= 1 M); "
+          f"pymunk segment_query_first: {theirs / 1e6:.2f} M beams/s; ratio {ours / theirs:.1f}x")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=10.0)
+    args = parser.parse_args()
+    bench_lidar()
+    bench_real_time_factor(args.minutes)
+
+
+if __name__ == "__main__":
+    main()

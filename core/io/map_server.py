@@ -1,0 +1,267 @@
+"""nav2_map_server map files: a YAML description plus an image (PGM, PNG, BMP).
+
+Semantics follow nav2_map_server ``map_io`` as in Jazzy and later (reference:
+shared/reference/localization.md §4):
+
+* ``image`` is resolved against the YAML's folder (``~/`` is expanded); ``resolution``,
+  ``origin: [x, y, yaw]`` (pose of the lower-left pixel's corner), ``occupied_thresh``,
+  ``free_thresh`` and ``negate`` are required; ``mode`` is trinary (default), scale or raw,
+  case-insensitive.
+* the pixel is converted to grey by luminance (0.299 R + 0.587 G + 0.114 B), p = grey / 255;
+  occ = 1 − p unless negate, then occ = p.
+* trinary: occ ≥ occupied_thresh → 100, occ ≤ free_thresh → 0, otherwise −1; scale: the same
+  ends, in between round((occ − free) / (occupied − free) · 100); a pixel with alpha < 255 is −1
+  in both. raw: the grey value itself, −1 outside [0, 100].
+* image row 0 is the top of the map (largest y); OccupancyGrid row 0 is at the origin, so rows
+  are flipped.
+
+Saving writes what ``map_saver`` writes: trinary 254 free / 0 occupied / 205 unknown, scale grey
+(100 − v)/100 with transparent unknown, raw v with 255 unknown, and the YAML with 3-decimal
+numbers (trinary always writes ``occupied_thresh: 0.65`` and ``free_thresh: 0.196``).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from PIL import Image, UnidentifiedImageError
+
+from core.io.params import YamlFileError, YamlMap, load_yaml_with_lines
+from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose, Quaternion
+
+MODES = ("trinary", "scale", "raw")
+FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
+# map_saver writes these fixed thresholds for trinary maps (Jazzy map_io.cpp, localization.md §4)
+TRINARY_SAVED_OCCUPIED, TRINARY_SAVED_FREE = 0.65, 0.196
+DEFAULT_OCCUPIED_THRESH, DEFAULT_FREE_THRESH = 0.65, 0.25
+
+
+class MapError(ValueError):
+    """A map YAML or image that cannot be loaded or saved; names file, field, expectation."""
+
+
+# --- loading --------------------------------------------------------------------------------
+
+
+def _number(doc: YamlMap, key: str, path: Path) -> float:
+    value = doc.get(key)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise MapError(f"{path}:{doc.line_of(key)}: field '{key}': expected a finite number, "
+                       f"got {value!r}")
+    return float(value)
+
+
+def _require(doc: YamlMap, key: str, path: Path) -> Any:
+    if key not in doc:
+        raise MapError(f"{path}:{doc.line}: missing required field '{key}'")
+    return doc[key]
+
+
+def read_map_yaml(yaml_path: str | Path) -> dict[str, Any]:
+    """Parse and validate a map YAML; returns image (absolute Path), resolution, origin,
+    negate (bool), occupied_thresh, free_thresh, mode."""
+    path = Path(yaml_path)
+    try:
+        doc = load_yaml_with_lines(path)
+    except YamlFileError as exc:
+        raise MapError(str(exc)) from None
+    if not isinstance(doc, YamlMap):
+        raise MapError(f"{path}: expected a mapping with image, resolution, origin, negate, "
+                       f"occupied_thresh, free_thresh")
+    image = _require(doc, "image", path)
+    if not isinstance(image, str) or not image.strip():
+        raise MapError(f"{path}:{doc.line_of('image')}: field 'image': expected a non-empty "
+                       f"file name, got {image!r}")
+    image_path = Path(image).expanduser()
+    if not image_path.is_absolute():
+        image_path = path.parent / image_path
+    for key in ("resolution", "occupied_thresh", "free_thresh"):
+        _require(doc, key, path)
+    resolution = _number(doc, "resolution", path)
+    if resolution <= 0:
+        raise MapError(f"{path}:{doc.line_of('resolution')}: field 'resolution': expected > 0 "
+                       f"(metres per cell), got {resolution}")
+    origin = _require(doc, "origin", path)
+    if (not isinstance(origin, list) or len(origin) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in origin)):
+        raise MapError(f"{path}:{doc.line_of('origin')}: field 'origin': expected 3 numbers "
+                       f"[x, y, yaw], got {origin!r}")
+    occ, free = _number(doc, "occupied_thresh", path), _number(doc, "free_thresh", path)
+    if not (0.0 <= free <= occ <= 1.0):
+        raise MapError(f"{path}:{doc.line_of('free_thresh')}: fields 'free_thresh' {free} and "
+                       f"'occupied_thresh' {occ}: expected 0 <= free_thresh <= occupied_thresh <= 1")
+    negate = _require(doc, "negate", path)
+    if not isinstance(negate, (int, bool)):
+        raise MapError(f"{path}:{doc.line_of('negate')}: field 'negate': expected 0, 1 or a bool, "
+                       f"got {negate!r}")
+    mode = doc.get("mode", "trinary")
+    if not isinstance(mode, str) or mode.lower() not in MODES:
+        raise MapError(f"{path}:{doc.line_of('mode')}: field 'mode': expected one of "
+                       f"{', '.join(MODES)}, got {mode!r}")
+    return {"image": image_path, "resolution": resolution, "origin": [float(v) for v in origin],
+            "negate": bool(negate), "occupied_thresh": occ, "free_thresh": free,
+            "mode": mode.lower()}
+
+
+def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+    """Grey level 0..255 (float) and alpha 0..255 (or None) of every pixel, top row first."""
+    if not image_path.is_file():
+        raise MapError(f"{yaml_path}: field 'image': file {image_path} not found")
+    try:
+        with Image.open(image_path) as img:
+            img.load()
+            if img.mode in ("I;16", "I;16B", "I"):
+                return np.asarray(img, dtype=np.float64) * (255.0 / 65535.0), None
+            if img.mode == "P":
+                img = img.convert("RGBA")
+            if img.mode == "1":
+                img = img.convert("L")
+            arr = np.asarray(img, dtype=np.float64)
+    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
+        raise MapError(f"{yaml_path}: field 'image': {image_path} is not a readable image "
+                       f"({exc})") from None
+    if arr.ndim == 2:
+        return arr, None
+    if arr.shape[2] == 2:  # LA
+        return arr[:, :, 0], arr[:, :, 1]
+    grey = 0.299 * arr[:, :, 0] + 0.587 * arr[:, :, 1] + 0.114 * arr[:, :, 2]
+    alpha = arr[:, :, 3] if arr.shape[2] == 4 else None
+    return grey, alpha
+
+
+def occupancy_from_pixels(grey: np.ndarray, alpha: np.ndarray | None, mode: str, negate: bool,
+                          occupied_thresh: float, free_thresh: float) -> np.ndarray:
+    """Cell values (int8, image layout: row 0 at the top) from grey levels, per map_server."""
+    if mode == "raw":
+        raw = np.rint(grey)
+        return np.where((raw >= 0) & (raw <= 100), raw, -1).astype(np.int8)
+    p = grey / 255.0
+    occ = p if negate else 1.0 - p
+    cells = np.full(grey.shape, -1, dtype=np.int16)
+    if mode == "scale" and occupied_thresh > free_thresh:
+        middle = np.rint((occ - free_thresh) / (occupied_thresh - free_thresh) * 100.0)
+        cells = middle.astype(np.int16)
+    cells[occ >= occupied_thresh] = 100
+    cells[occ <= free_thresh] = 0
+    if alpha is not None:
+        cells[alpha < 255] = -1
+    return cells.astype(np.int8)
+
+
+def load_map(yaml_path: str | Path, frame_id: str = "map") -> OccupancyGrid:
+    """Load a nav2_map_server map (YAML + image) as a nav_msgs/OccupancyGrid.
+
+    ``data`` is an int8 numpy array of width × height, row 0 at the origin. ``map_load_time``
+    and the header stamp stay zero (there is no wall clock in core); set them from the sim clock.
+    Raises :class:`MapError` naming the file, field and what was expected."""
+    yaml_path = Path(yaml_path)
+    meta = read_map_yaml(yaml_path)
+    grey, alpha = _read_image(meta["image"], yaml_path)
+    if grey.size == 0:
+        raise MapError(f"{yaml_path}: field 'image': {meta['image']} has no pixels")
+    cells = occupancy_from_pixels(grey, alpha, meta["mode"], meta["negate"],
+                                  meta["occupied_thresh"], meta["free_thresh"])
+    height, width = cells.shape
+    x, y, yaw = meta["origin"]
+    info = MapMetaData(resolution=meta["resolution"], width=width, height=height,
+                       origin=Pose(position=Point(x, y, 0.0), orientation=Quaternion.from_yaw(yaw)))
+    data = np.ascontiguousarray(cells[::-1]).reshape(-1)
+    return OccupancyGrid(header=Header(frame_id=frame_id), info=info, data=data)
+
+
+def grid_array(grid: OccupancyGrid) -> np.ndarray:
+    """The grid's cells as a (height, width) int8 array, row 0 at the origin (a view when
+    ``data`` already is an int8 array)."""
+    data = np.asarray(grid.data, dtype=np.int8)
+    expected = grid.info.width * grid.info.height
+    if data.size != expected:
+        raise MapError(f"OccupancyGrid: field 'data': expected width*height = {expected} cells, "
+                       f"got {data.size}")
+    return data.reshape(grid.info.height, grid.info.width)
+
+
+# --- saving ---------------------------------------------------------------------------------
+
+
+def _check_thresholds(occupied: float, free: float) -> tuple[float, float]:
+    occupied = DEFAULT_OCCUPIED_THRESH if occupied == 0.0 else occupied  # map_saver's defaulting
+    free = DEFAULT_FREE_THRESH if free == 0.0 else free
+    if occupied > 1.0:
+        raise MapError(f"save_map: occupied_thresh must be 1.0 or less, got {occupied}")
+    if free < 0.0:
+        raise MapError(f"save_map: free_thresh must be 0.0 or greater, got {free}")
+    if occupied <= free:
+        raise MapError(f"save_map: free_thresh ({free}) must be smaller than occupied_thresh "
+                       f"({occupied})")
+    return occupied, free
+
+
+def pixels_from_occupancy(cells: np.ndarray, mode: str, occupied_thresh: float,
+                          free_thresh: float) -> np.ndarray:
+    """Image pixels for cells (same layout) as map_saver writes them: (h, w) uint8, or
+    (h, w, 2) grey + alpha for scale mode."""
+    v = cells.astype(np.int16)
+    known = (v >= 0) & (v <= 100)
+    if mode == "trinary":
+        free_pct, occ_pct = round(free_thresh * 100), round(occupied_thresh * 100)
+        out = np.full(v.shape, UNKNOWN_PIXEL, dtype=np.uint8)
+        out[known & (v >= occ_pct)] = OCCUPIED_PIXEL
+        out[known & (v <= free_pct)] = FREE_PIXEL
+        return out
+    if mode == "scale":
+        grey = np.where(known, np.rint(255.0 * (100 - v) / 100.0), 0).astype(np.uint8)
+        alpha = np.where(known, 255, 0).astype(np.uint8)
+        return np.stack([grey, alpha], axis=-1)
+    if mode == "raw":
+        return np.where(known, v, 255).astype(np.uint8)
+    raise MapError(f"save_map: mode: expected one of {', '.join(MODES)}, got {mode!r}")
+
+
+def save_map(grid: OccupancyGrid, yaml_path: str | Path, image_format: str | None = None,
+             mode: str = "trinary", occupied_thresh: float = DEFAULT_OCCUPIED_THRESH,
+             free_thresh: float = DEFAULT_FREE_THRESH) -> Path:
+    """Write ``grid`` as map_saver does: the image next to ``yaml_path`` (same stem, suffix
+    ``image_format``) and the YAML. Returns the image path.
+
+    ``image_format`` defaults to pgm (png in scale mode, as map_saver). Scale mode needs
+    transparency, so it refuses pgm/bmp (map_saver only warns and loses the unknown cells)."""
+    mode = mode.lower()
+    if mode not in MODES:
+        raise MapError(f"save_map: mode: expected one of {', '.join(MODES)}, got {mode!r}")
+    occupied_thresh, free_thresh = _check_thresholds(occupied_thresh, free_thresh)
+    fmt = (image_format or ("png" if mode == "scale" else "pgm")).lower()
+    if fmt not in ("pgm", "png", "bmp"):
+        raise MapError(f"save_map: image_format: expected pgm, png or bmp, got {fmt!r}")
+    if mode == "scale" and fmt != "png":
+        raise MapError(f"save_map: image_format {fmt!r} cannot store the transparency that "
+                       f"scale mode uses for unknown cells: expected png")
+    cells = grid_array(grid)[::-1]  # image row 0 is the top
+    pixels = pixels_from_occupancy(cells, mode, occupied_thresh, free_thresh)
+    yaml_path = Path(yaml_path)
+    image_path = yaml_path.with_suffix("." + fmt)
+    img = Image.fromarray(pixels, mode="LA" if pixels.ndim == 3 else "L")
+    try:
+        img.save(image_path, format={"pgm": "PPM"}.get(fmt, fmt.upper()))
+        yaml_path.write_text(_map_yaml_text(grid, image_path.name, mode, occupied_thresh,
+                                            free_thresh), encoding="utf-8")
+    except OSError as exc:
+        raise MapError(f"save_map: cannot write {yaml_path}: {exc}") from exc
+    return image_path
+
+
+def _map_yaml_text(grid: OccupancyGrid, image_name: str, mode: str, occupied: float,
+                   free: float) -> str:
+    if mode == "trinary":
+        occupied, free = TRINARY_SAVED_OCCUPIED, TRINARY_SAVED_FREE
+    o = grid.info.origin
+    yaw = o.orientation.yaw()
+    return (f"image: {image_name}\n"
+            f"mode: {mode}\n"
+            f"resolution: {grid.info.resolution:.3f}\n"
+            f"origin: [{o.position.x:.3f}, {o.position.y:.3f}, {float(yaw)!r}]\n"
+            f"negate: 0\n"
+            f"occupied_thresh: {occupied:.3f}\n"
+            f"free_thresh: {free:.3f}\n")

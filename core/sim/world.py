@@ -1,0 +1,703 @@
+"""The lab as data: walls, doors, furniture and walking people, read from a world YAML file.
+
+A world file (see maps/lab_world.yaml) has ``name``, ``start_pose: {x, y, yaw_deg}``, a list of
+``objects`` and a list of ``people``. Coordinates are metres in the ``map`` frame. Each object
+has a ``kind``:
+
+* ``wall``: ``points`` (a polyline of the wall's centre line), ``closed``, ``thickness``;
+  square-capped so corners close.
+* ``door``: ``center``, ``width``: an opening cut out of the wall it sits on.
+* ``bench``, ``cabinet``, ``column``, ``shelf``, ``box``: ``center``, ``size: [sx, sy]``,
+  ``yaw_deg``: solid boxes.
+* ``table``: ``center``, ``size``, ``yaw_deg``, ``leg_size``, ``leg_inset``: only the four legs
+  collide (a lidar at 0.3 m sees legs); the top is drawn but not felt.
+
+Every object also has ``height`` (m, for the 3D view) and ``color`` (``"#rrggbb"``); both
+default per kind. Errors raise :class:`WorldError` naming file, line, field and expectation.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from core.io.params import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
+from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose
+
+Color = tuple[int, int, int]
+
+
+class WorldError(ValueError):
+    """An invalid world description; the message names file, line, field and expectation."""
+
+
+# --- geometry helpers -----------------------------------------------------------------------
+
+
+def rectangle(center: tuple[float, float], size: tuple[float, float], yaw: float) -> np.ndarray:
+    """The (4, 2) corners, counter-clockwise, of a ``size`` box at ``center`` rotated ``yaw``."""
+    hx, hy = size[0] / 2.0, size[1] / 2.0
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    c, s = math.cos(yaw), math.sin(yaw)
+    return local @ np.array([[c, s], [-s, c]]) + np.asarray(center, dtype=float)
+
+
+def _axes(poly: np.ndarray) -> np.ndarray:
+    edges = np.roll(poly, -1, axis=0) - poly
+    normals = np.stack([-edges[:, 1], edges[:, 0]], axis=1)
+    lengths = np.hypot(normals[:, 0], normals[:, 1])
+    return normals[lengths > 1e-12] / lengths[lengths > 1e-12, None]
+
+
+def convex_overlap(a: np.ndarray, b: np.ndarray, eps: float = 1e-9) -> bool:
+    """Whether two convex polygons (or segments, as 2-point polygons) share interior area or
+    cross; touching along an edge or corner does not count (separating-axis test)."""
+    for axis in np.vstack([_axes(a), _axes(b)]):
+        pa, pb = a @ axis, b @ axis
+        if pa.max() <= pb.min() + eps or pb.max() <= pa.min() + eps:
+            return False
+    return True
+
+
+def _point_segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Distance of each point in ``p`` (k, 2) to segment a–b."""
+    ab = b - a
+    denom = float(ab @ ab)
+    t = np.clip(((p - a) @ ab) / denom, 0.0, 1.0) if denom > 0 else np.zeros(len(p))
+    closest = a + t[:, None] * ab
+    return np.hypot(*(p - closest).T)
+
+
+def polygon_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """Smallest distance between two convex polygons (or segments); 0 when they overlap."""
+    if len(a) >= 2 and len(b) >= 2 and convex_overlap(a, b, eps=-1e-12):
+        return 0.0
+    best = math.inf
+    for p, q in ((a, b), (b, a)):
+        for i in range(len(q)):
+            j = (i + 1) % len(q)
+            if len(q) == 2 and i == 1:
+                break
+            best = min(best, float(_point_segment_distance(p, q[i], q[j]).min()))
+    return best
+
+
+def _point_in_convex(p: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> bool:
+    """Whether point ``p`` is inside or on the counter-clockwise convex polygon ``poly``."""
+    edges = np.roll(poly, -1, axis=0) - poly
+    rel = p - poly
+    return bool(np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= -eps))
+
+
+# --- the world's parts ----------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    x: float
+    y: float
+    yaw: float  # radians
+
+
+@dataclass
+class Wall:
+    """A wall's centre-line polyline with a thickness; doors cut openings into it."""
+
+    name: str
+    points: np.ndarray  # (k, 2)
+    closed: bool
+    thickness: float
+    height: float
+    color: Color
+    line: int = 0
+
+    def centre_segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        pts = list(self.points) + ([self.points[0]] if self.closed else [])
+        return [(pts[i], pts[i + 1]) for i in range(len(pts) - 1)]
+
+
+@dataclass
+class Door:
+    """An opening of ``width`` in the wall under ``center``; ``height`` is the lintel's."""
+
+    name: str
+    center: np.ndarray
+    width: float
+    height: float
+    color: Color
+    line: int = 0
+
+
+@dataclass
+class Box:
+    """A solid box on the floor: bench, cabinet, column, shelf or box."""
+
+    name: str
+    kind: str
+    center: np.ndarray
+    size: np.ndarray
+    yaw: float
+    height: float
+    color: Color
+    line: int = 0
+
+    def polygon(self) -> np.ndarray:
+        return rectangle(self.center, self.size, self.yaw)
+
+
+@dataclass
+class Table:
+    """A table: four square legs collide; the top (``top_thickness`` thick) is only visual."""
+
+    name: str
+    center: np.ndarray
+    size: np.ndarray
+    yaw: float
+    height: float
+    leg_size: float
+    leg_inset: float
+    top_thickness: float
+    color: Color
+    leg_color: Color
+    line: int = 0
+
+    def footprint(self) -> np.ndarray:
+        return rectangle(self.center, self.size, self.yaw)
+
+    def leg_centers(self) -> np.ndarray:
+        ox = self.size[0] / 2.0 - self.leg_inset - self.leg_size / 2.0
+        oy = self.size[1] / 2.0 - self.leg_inset - self.leg_size / 2.0
+        local = np.array([[-ox, -oy], [ox, -oy], [ox, oy], [-ox, oy]])
+        c, s = math.cos(self.yaw), math.sin(self.yaw)
+        return local @ np.array([[c, s], [-s, c]]) + self.center
+
+    def legs(self) -> list[np.ndarray]:
+        return [rectangle(c, (self.leg_size, self.leg_size), self.yaw) for c in self.leg_centers()]
+
+
+@dataclass
+class PersonPath:
+    """A person walking a closed polyline (last waypoint joins the first) at ``speed`` m/s."""
+
+    name: str
+    waypoints: np.ndarray  # (k, 2)
+    speed: float
+    radius: float
+    height: float
+    color: Color
+    line: int = 0
+
+    def segments(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        pts = np.vstack([self.waypoints, self.waypoints[:1]])
+        return [(pts[i], pts[i + 1]) for i in range(len(pts) - 1)]
+
+    @property
+    def length(self) -> float:
+        closed = np.vstack([self.waypoints, self.waypoints[:1]])
+        return float(np.hypot(*np.diff(closed, axis=0).T).sum())
+
+    def pose_at(self, t: float) -> Pose2D:
+        """Where the person is ``t`` seconds after starting at the first waypoint."""
+        d = (self.speed * t) % self.length
+        for a, b in self.segments():
+            seg = float(np.hypot(*(b - a)))
+            if d <= seg and seg > 0:
+                p = a + (b - a) * (d / seg)
+                return Pose2D(float(p[0]), float(p[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
+            d -= seg
+        a, b = self.segments()[-1]
+        return Pose2D(float(b[0]), float(b[1]), math.atan2(b[1] - a[1], b[0] - a[0]))
+
+
+@dataclass(frozen=True)
+class VisualBox:
+    """Something to draw: a box with its centre at (x, y, z), size (sx, sy, sz), yaw, colour."""
+
+    name: str
+    kind: str
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    yaw: float
+    color: Color
+
+
+@dataclass
+class WallPiece:
+    """One straight, solid stretch of wall after door openings are cut out."""
+
+    wall: Wall
+    start: np.ndarray
+    end: np.ndarray
+
+    def polygon(self) -> np.ndarray:
+        d = self.end - self.start
+        length = float(np.hypot(*d))
+        return rectangle((self.start + self.end) / 2.0, (length, self.wall.thickness),
+                         math.atan2(d[1], d[0]))
+
+
+@dataclass
+class World:
+    """The static lab plus the people's paths and the robot's start pose."""
+
+    name: str
+    source: str
+    start_pose: Pose2D
+    walls: list[Wall] = field(default_factory=list)
+    doors: list[Door] = field(default_factory=list)
+    boxes: list[Box] = field(default_factory=list)
+    tables: list[Table] = field(default_factory=list)
+    people: list[PersonPath] = field(default_factory=list)
+    frame_id: str = "map"
+    description: str = ""
+
+    @cached_property
+    def wall_pieces(self) -> list[WallPiece]:
+        """The walls' solid stretches, with door openings removed and ends square-capped."""
+        return _cut_walls(self.walls, self.doors, self.source)
+
+    def collision_polygons(self) -> list[np.ndarray]:
+        """Convex (k, 2) polygons the robot collides with and the lidar sees: wall pieces, boxes
+        and table legs (not table tops, not people)."""
+        polys = [p.polygon() for p in self.wall_pieces] + [b.polygon() for b in self.boxes]
+        for table in self.tables:
+            polys.extend(table.legs())
+        return polys
+
+    def footprints(self) -> list[np.ndarray]:
+        """Like :meth:`collision_polygons` but with whole table footprints: what a person
+        cannot walk through and what corridor widths are measured against."""
+        return ([p.polygon() for p in self.wall_pieces] + [b.polygon() for b in self.boxes]
+                + [t.footprint() for t in self.tables])
+
+    @cached_property
+    def _segments(self) -> np.ndarray:
+        polys = self.collision_polygons()
+        rows = []
+        for i, poly in enumerate(polys):
+            for a, b in zip(poly, np.roll(poly, -1, axis=0)):
+                # An edge inside (or on) another convex polygon can never be the first hit of
+                # a ray cast from free space, so ray casting does not need it.
+                hidden = any(j != i and _point_in_convex(a, q) and _point_in_convex(b, q)
+                             for j, q in enumerate(polys))
+                if not hidden:
+                    rows.append([a[0], a[1], b[0], b[1]])
+        return np.array(rows, dtype=float).reshape(-1, 4)
+
+    def segments(self) -> np.ndarray:
+        """(N, 4) [x1, y1, x2, y2] edges of the collision polygons, for ray casting. Edges
+        hidden inside another polygon (e.g. a bench's back against the wall) are left out."""
+        return self._segments.copy()
+
+    def visual_boxes(self) -> list[VisualBox]:
+        """Everything static to draw in 3D: walls, door lintels, boxes, table tops and legs."""
+        out = []
+        for i, piece in enumerate(self.wall_pieces):
+            d = piece.end - piece.start
+            mid = (piece.start + piece.end) / 2.0
+            h = piece.wall.height
+            out.append(VisualBox(f"{piece.wall.name}/{i}", "wall", (mid[0], mid[1], h / 2),
+                                 (float(np.hypot(*d)), piece.wall.thickness, h),
+                                 math.atan2(d[1], d[0]), piece.wall.color))
+        for door in self.doors:
+            wall, start, end = _door_opening(door, self.walls)
+            d = end - start
+            top = wall.height - door.height
+            if top > 1e-6:
+                out.append(VisualBox(door.name, "door", (door.center[0], door.center[1],
+                                     door.height + top / 2), (door.width, wall.thickness, top),
+                                     math.atan2(d[1], d[0]), door.color))
+        for b in self.boxes:
+            out.append(VisualBox(b.name, b.kind, (b.center[0], b.center[1], b.height / 2),
+                                 (b.size[0], b.size[1], b.height), b.yaw, b.color))
+        for t in self.tables:
+            leg_h = t.height - t.top_thickness
+            out.append(VisualBox(f"{t.name}/top", "table", (t.center[0], t.center[1],
+                                 t.height - t.top_thickness / 2), (t.size[0], t.size[1],
+                                 t.top_thickness), t.yaw, t.color))
+            for k, c in enumerate(t.leg_centers()):
+                out.append(VisualBox(f"{t.name}/leg{k}", "table_leg", (c[0], c[1], leg_h / 2),
+                                     (t.leg_size, t.leg_size, leg_h), t.yaw, t.leg_color))
+        return out
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float]:
+        """(x_min, y_min, x_max, y_max) of all collision geometry, metres."""
+        pts = np.vstack(self.collision_polygons())
+        return (float(pts[:, 0].min()), float(pts[:, 1].min()),
+                float(pts[:, 0].max()), float(pts[:, 1].max()))
+
+    def to_occupancy_grid(self, resolution: float = 0.05, margin: float = 0.25,
+                          unknown_outside: bool = True) -> OccupancyGrid:
+        """Rasterise the collision polygons (no people) into a nav_msgs/OccupancyGrid.
+
+        A cell is occupied (100) when a polygon covers part of it. With ``unknown_outside``,
+        free cells the robot cannot reach from its start pose without leaving the building
+        (outside the walls, beyond the outer doors, pockets closed in by furniture) are
+        unknown (−1). The origin is on the resolution grid, ``margin`` beyond the
+        bounds."""
+        x0, y0, x1, y1 = self.bounds
+        # the 1e-6 keeps float noise in the bounds (-0.1000000000000001) from adding a cell
+        ox = math.floor((x0 - margin) / resolution + 1e-6) * resolution
+        oy = math.floor((y0 - margin) / resolution + 1e-6) * resolution
+        width = int(math.ceil((x1 + margin - ox) / resolution - 1e-9))
+        height = int(math.ceil((y1 + margin - oy) / resolution - 1e-9))
+        occupied = rasterize(self.collision_polygons(), (ox, oy), resolution, width, height)
+        cells = np.where(occupied, 100, 0).astype(np.int8)
+        if unknown_outside:
+            openings = [_opening_polygon(d, self.walls) for d in self.doors]
+            closed = occupied | rasterize(openings, (ox, oy), resolution, width, height)
+            outside = _outside(closed)
+            start = (int((self.start_pose.y - oy) // resolution),
+                     int((self.start_pose.x - ox) // resolution))
+            cells[~occupied & ~_reachable(occupied | outside, start)] = -1
+        info = MapMetaData(resolution=resolution, width=width, height=height,
+                           origin=Pose(position=Point(ox, oy, 0.0)))
+        return OccupancyGrid(header=Header(frame_id=self.frame_id), info=info,
+                             data=cells.reshape(-1))
+
+
+def rasterize(polygons: list[np.ndarray], origin: tuple[float, float], resolution: float,
+              width: int, height: int) -> np.ndarray:
+    """(height, width) bool grid, row 0 at ``origin``: True where a convex polygon overlaps a
+    cell with positive area (so a 0.05 m table leg always marks at least one 0.05 m cell)."""
+    grid = np.zeros((height, width), dtype=bool)
+    corners = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float) * resolution
+    for poly in polygons:
+        rel = (poly - np.asarray(origin)) / resolution
+        i0 = max(int(math.floor(rel[:, 0].min())), 0)
+        i1 = min(int(math.ceil(rel[:, 0].max())), width)
+        j0 = max(int(math.floor(rel[:, 1].min())), 0)
+        j1 = min(int(math.ceil(rel[:, 1].max())), height)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        ii, jj = np.meshgrid(np.arange(i0, i1), np.arange(j0, j1))
+        ll = np.stack([ii.ravel() * resolution + origin[0], jj.ravel() * resolution + origin[1]], 1)
+        inside = np.ones(len(ll), dtype=bool)
+        eps = 1e-9 * resolution
+        for axis in np.vstack([_axes(poly), np.eye(2)]):
+            p_lo, p_hi = (poly @ axis).min(), (poly @ axis).max()
+            c = ll @ axis
+            c_off = corners @ axis
+            inside &= (c + c_off.max() > p_lo + eps) & (c + c_off.min() < p_hi - eps)
+        grid[jj.ravel()[inside], ii.ravel()[inside]] = True
+    return grid
+
+
+def _reachable(blocked: np.ndarray, start: tuple[int, int]) -> np.ndarray:
+    """Free cells 4-connected to cell ``start`` (row, column)."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~blocked)
+    label = labels[start]
+    return labels == label if label > 0 else np.zeros_like(blocked)
+
+
+def _outside(blocked: np.ndarray) -> np.ndarray:
+    """Free cells 4-connected to the grid's border."""
+    from scipy import ndimage
+
+    labels, _ = ndimage.label(~blocked)
+    border = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    border = border[border > 0]
+    return np.isin(labels, border)
+
+
+# --- doors and walls ------------------------------------------------------------------------
+
+
+def _door_on(door: Door, a: np.ndarray, b: np.ndarray, thickness: float) -> float | None:
+    """Arc position of the door's centre along centre segment a–b, if the door sits on it."""
+    d = b - a
+    length = float(np.hypot(*d))
+    u = d / length
+    rel = door.center - a
+    s = float(rel @ u)
+    off = abs(float(rel[0] * u[1] - rel[1] * u[0]))
+    return s if off <= thickness / 2 + 1e-9 and 0.0 <= s <= length else None
+
+
+def _door_opening(door: Door, walls: list[Wall]) -> tuple[Wall, np.ndarray, np.ndarray]:
+    for wall in walls:
+        for a, b in wall.centre_segments():
+            s = _door_on(door, a, b, wall.thickness)
+            if s is not None:
+                u = (b - a) / np.hypot(*(b - a))
+                return wall, a + u * (s - door.width / 2), a + u * (s + door.width / 2)
+    raise AssertionError("validated at load")  # pragma: no cover
+
+
+def _opening_polygon(door: Door, walls: list[Wall]) -> np.ndarray:
+    wall, start, end = _door_opening(door, walls)
+    d = end - start
+    return rectangle((start + end) / 2, (door.width, wall.thickness), math.atan2(d[1], d[0]))
+
+
+def _cut_walls(walls: list[Wall], doors: list[Door], source: str) -> list[WallPiece]:
+    pieces = []
+    for wall in walls:
+        for a, b in wall.centre_segments():
+            d = b - a
+            length = float(np.hypot(*d))
+            u = d / length
+            half = wall.thickness / 2
+            cuts = sorted((s - dr.width / 2, s + dr.width / 2) for dr in doors
+                          if (s := _door_on(dr, a, b, wall.thickness)) is not None)
+            start = -half  # square caps: each end reaches half a thickness past its point
+            for lo, hi in cuts:
+                if lo > start + 1e-9:
+                    pieces.append(WallPiece(wall, a + u * start, a + u * lo))
+                start = max(start, hi)
+            if length + half > start + 1e-9:
+                pieces.append(WallPiece(wall, a + u * start, a + u * (length + half)))
+    return pieces
+
+
+# --- loading and validation -----------------------------------------------------------------
+
+_REQUIRED = object()
+BOX_KINDS = ("bench", "cabinet", "column", "shelf", "box")
+KINDS = ("wall", "door", "table") + BOX_KINDS
+_HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
+
+_DEFAULT_HEIGHT = {"wall": 2.5, "door": 2.1, "bench": 0.9, "cabinet": 2.0, "column": 3.0,
+                   "shelf": 2.0, "box": 1.0, "table": 0.75}
+_DEFAULT_COLOR = {"wall": "#d9d4c7", "door": "#8a6d4b", "bench": "#7a8c99", "cabinet": "#9aa5ad",
+                  "column": "#b8b2a7", "shelf": "#8c7b62", "box": "#a08f70", "table": "#c8b591"}
+
+
+class _Ctx:
+    """Where a value came from, for error messages."""
+
+    def __init__(self, path: str, what: str, mapping: YamlMap) -> None:
+        self.path, self.what, self.mapping = path, what, mapping
+
+    def fail(self, key: str | None, expected: str, got: Any = None, line: int | None = None) -> WorldError:
+        line = line or (self.mapping.line_of(key) if key is not None else self.mapping.line)
+        fld = f" field '{key}':" if key is not None else ""
+        tail = f", got {got!r}" if got is not None else ""
+        return WorldError(f"{self.path}:{line}: {self.what}:{fld} expected {expected}{tail}")
+
+
+def _is_num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _number(positive: bool = False, non_negative: bool = False) -> Callable:
+    def parse(v: Any, ctx: _Ctx, key: str) -> float:
+        if not _is_num(v) or (positive and v <= 0) or (non_negative and v < 0):
+            want = "a number > 0" if positive else "a number >= 0" if non_negative else "a number"
+            raise ctx.fail(key, want, v)
+        return float(v)
+    return parse
+
+
+def _text(v: Any, ctx: _Ctx, key: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise ctx.fail(key, "a non-empty string", v)
+    return v
+
+
+def _flag(v: Any, ctx: _Ctx, key: str) -> bool:
+    if not isinstance(v, bool):
+        raise ctx.fail(key, "true or false", v)
+    return v
+
+
+def _color(v: Any, ctx: _Ctx, key: str) -> Color:
+    if not isinstance(v, str) or not _HEX.match(v):
+        raise ctx.fail(key, 'a colour "#rrggbb"', v)
+    return int(v[1:3], 16), int(v[3:5], 16), int(v[5:7], 16)
+
+
+def _point(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) for x in v):
+        raise ctx.fail(key, "a point [x, y] of 2 numbers", v)
+    return np.array(v, dtype=float)
+
+
+def _size(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
+    if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) and x > 0 for x in v):
+        raise ctx.fail(key, "a size [sx, sy] of 2 numbers > 0", v)
+    return np.array(v, dtype=float)
+
+
+def _points(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
+    if not isinstance(v, list) or len(v) < 2:
+        raise ctx.fail(key, "a list of at least 2 points [x, y]", v)
+    pts = []
+    for i, p in enumerate(v):
+        if not isinstance(p, list) or len(p) != 2 or not all(_is_num(x) for x in p):
+            raise ctx.fail(f"{key}[{i}]", "a point [x, y] of 2 numbers", p, line=v.line_of(i))
+        pts.append(p)
+    arr = np.array(pts, dtype=float)
+    for i in range(len(arr) - 1):
+        if np.hypot(*(arr[i + 1] - arr[i])) < 1e-6:
+            raise ctx.fail(f"{key}[{i + 1}]", "a point different from the one before it",
+                           list(map(float, arr[i + 1])), line=v.line_of(i + 1))
+    return arr
+
+
+def _yaw(v: Any, ctx: _Ctx, key: str) -> float:
+    return math.radians(_number()(v, ctx, key))
+
+
+def _fields(data: Any, ctx: _Ctx, spec: dict[str, tuple[Callable, Any]]) -> dict[str, Any]:
+    if not isinstance(data, YamlMap):
+        raise ctx.fail(None, "a mapping", data)
+    unknown = [k for k in data if k not in spec]
+    if unknown:
+        raise ctx.fail(unknown[0], f"one of the fields {', '.join(spec)} (unknown field)")
+    out = {}
+    for key, (parse, default) in spec.items():
+        if key not in data:
+            if default is _REQUIRED:
+                raise ctx.fail(None, f"the required field '{key}'")
+            out[key] = default
+        else:
+            out[key] = parse(data[key], ctx, key)
+    return out
+
+
+def _object_spec(kind: str) -> dict[str, tuple[Callable, Any]]:
+    common = {"kind": (_text, _REQUIRED), "name": (_text, ""),
+              "height": (_number(positive=True), _DEFAULT_HEIGHT[kind]),
+              "color": (_color, _color(_DEFAULT_COLOR[kind], None, "color"))}
+    if kind == "wall":
+        return {**common, "points": (_points, _REQUIRED), "closed": (_flag, False),
+                "thickness": (_number(positive=True), 0.1)}
+    if kind == "door":
+        return {**common, "center": (_point, _REQUIRED), "width": (_number(positive=True), _REQUIRED)}
+    box = {**common, "center": (_point, _REQUIRED), "size": (_size, _REQUIRED), "yaw_deg": (_yaw, 0.0)}
+    if kind == "table":
+        return {**box, "leg_size": (_number(positive=True), 0.05),
+                "leg_inset": (_number(non_negative=True), 0.05),
+                "top_thickness": (_number(positive=True), 0.03),
+                "leg_color": (_color, (90, 90, 90))}
+    return box
+
+
+_PERSON_SPEC = {"name": (_text, _REQUIRED), "waypoints": (_points, _REQUIRED),
+                "speed": (_number(positive=True), _REQUIRED), "radius": (_number(positive=True), 0.25),
+                "height": (_number(positive=True), 1.7), "color": (_color, (60, 110, 200))}
+_POSE_SPEC = {"x": (_number(), _REQUIRED), "y": (_number(), _REQUIRED), "yaw_deg": (_yaw, 0.0)}
+_TOP_SPEC = {"name": (_text, _REQUIRED), "description": (_text, ""), "frame_id": (_text, "map"),
+             "start_pose": (None, _REQUIRED), "objects": (None, _REQUIRED), "people": (None, None)}
+
+
+def _make_object(raw: Any, index: int, line: int, path: str, world: World) -> None:
+    what = f"objects[{index}]"
+    if not isinstance(raw, YamlMap):
+        raise WorldError(f"{path}:{line}: {what}: expected a mapping with a 'kind', got {raw!r}")
+    kind = raw.get("kind")
+    ctx = _Ctx(path, what, raw)
+    if kind not in KINDS:
+        raise ctx.fail("kind" if "kind" in raw else None, f"a kind, one of {', '.join(KINDS)}", kind)
+    f = _fields(raw, _Ctx(path, f"{what} ({kind} {raw.get('name', '')!r})".replace(" ''", ""), raw),
+                _object_spec(kind))
+    name = f["name"] or f"{kind}_{index}"
+    if kind == "wall":
+        world.walls.append(Wall(name, f["points"], f["closed"], f["thickness"], f["height"],
+                                f["color"], line))
+    elif kind == "door":
+        world.doors.append(Door(name, f["center"], f["width"], f["height"], f["color"], line))
+    elif kind == "table":
+        t = Table(name, f["center"], f["size"], f["yaw_deg"], f["height"], f["leg_size"],
+                  f["leg_inset"], f["top_thickness"], f["color"], f["leg_color"], line)
+        if 2 * (t.leg_inset + t.leg_size) >= min(t.size):
+            raise ctx.fail("leg_size", f"legs that fit the table: 2 × (leg_inset + leg_size) < "
+                           f"{min(t.size)} m", t.leg_size)
+        if t.top_thickness >= t.height:
+            raise ctx.fail("top_thickness", f"less than the table height {t.height}", t.top_thickness)
+        world.tables.append(t)
+    else:
+        world.boxes.append(Box(name, kind, f["center"], f["size"], f["yaw_deg"], f["height"],
+                               f["color"], line))
+
+
+def _check_doors(world: World, path: str) -> None:
+    for door in world.doors:
+        hits = [(w, a, b, s) for w in world.walls for a, b in w.centre_segments()
+                if (s := _door_on(door, a, b, w.thickness)) is not None]
+        where = f"{path}:{door.line}: door '{door.name}':"
+        if not hits:
+            raise WorldError(f"{where} field 'center': expected a point on a wall, got "
+                             f"{list(map(float, door.center))}")
+        wall, a, b, s = hits[0]
+        length = float(np.hypot(*(b - a)))
+        if s - door.width / 2 < -1e-9 or s + door.width / 2 > length + 1e-9:
+            raise WorldError(f"{where} field 'width': expected the opening to fit inside wall "
+                             f"'{wall.name}' (segment {length:.3f} m long), got {door.width}")
+        if door.height > wall.height:
+            raise WorldError(f"{where} field 'height': expected at most the wall's height "
+                             f"{wall.height}, got {door.height}")
+
+
+def _check_people(world: World, path: str) -> None:
+    obstacles = world.footprints()
+    for person in world.people:
+        for k, (a, b) in enumerate(person.segments()):
+            seg = np.array([a, b])
+            clearance = min(polygon_distance(seg, poly) for poly in obstacles)
+            if clearance < person.radius - 1e-9:
+                raise WorldError(
+                    f"{path}:{person.line}: person '{person.name}': field 'waypoints': expected a "
+                    f"path at least radius {person.radius} m from walls and furniture; the leg "
+                    f"from {list(map(float, a))} to {list(map(float, b))} (leg {k}) comes within "
+                    f"{clearance:.3f} m")
+
+
+def load_world(path: str | Path) -> World:
+    """Read and validate a world YAML file. Raises :class:`WorldError` naming the file, the line,
+    the field and what was expected."""
+    path = Path(path)
+    src = str(path)
+    try:
+        data = load_yaml_with_lines(path)
+    except YamlFileError as exc:
+        raise WorldError(str(exc)) from None
+    if not isinstance(data, YamlMap):
+        raise WorldError(f"{src}: expected a mapping with name, start_pose, objects, people")
+    top_ctx = _Ctx(src, "world", data)
+    for key in data:
+        if key not in _TOP_SPEC:
+            raise top_ctx.fail(key, f"one of the fields {', '.join(_TOP_SPEC)} (unknown field)")
+    for key in ("name", "start_pose", "objects"):
+        if key not in data:
+            raise top_ctx.fail(None, f"the required field '{key}'")
+    scalars = _fields(YamlMap({k: v for k, v in data.items() if k in ("name", "description",
+                                                                      "frame_id")}),
+                      top_ctx, {k: _TOP_SPEC[k] for k in ("name", "description", "frame_id")})
+    pose = _fields(data["start_pose"], _Ctx(src, "start_pose", data["start_pose"])
+                   if isinstance(data["start_pose"], YamlMap) else top_ctx, _POSE_SPEC)
+    world = World(scalars["name"], src, Pose2D(pose["x"], pose["y"], pose["yaw_deg"]),
+                  frame_id=scalars["frame_id"], description=scalars["description"])
+    objects = data["objects"]
+    if not isinstance(objects, YamlList) or not objects:
+        raise top_ctx.fail("objects", "a non-empty list of objects", objects)
+    for i, raw in enumerate(objects):
+        _make_object(raw, i, objects.line_of(i), src, world)
+    if not world.walls:
+        raise top_ctx.fail("objects", "at least one object of kind 'wall'")
+    people = data.get("people") or YamlList()
+    if not isinstance(people, YamlList):
+        raise top_ctx.fail("people", "a list of people", people)
+    for i, raw in enumerate(people):
+        ctx = _Ctx(src, f"people[{i}]", raw if isinstance(raw, YamlMap) else data)
+        f = _fields(raw, ctx, _PERSON_SPEC)
+        world.people.append(PersonPath(f["name"], f["waypoints"], f["speed"], f["radius"],
+                                       f["height"], f["color"], people.line_of(i)))
+    _check_doors(world, src)
+    _check_people(world, src)
+    start = np.array([world.start_pose.x, world.start_pose.y])
+    for poly in world.collision_polygons():
+        if _point_in_convex(start, poly):
+            raise WorldError(f"{src}:{data['start_pose'].line}: start_pose: expected a free "
+                             f"position, got ({start[0]}, {start[1]}) inside an obstacle")
+    return world
