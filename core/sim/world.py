@@ -27,6 +27,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from core.geometry import Pose2D
+
 from core.io.params import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
 from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose
 
@@ -96,13 +98,6 @@ def _point_in_convex(p: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> bool
 
 
 # --- the world's parts ----------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Pose2D:
-    x: float
-    y: float
-    yaw: float  # radians
 
 
 @dataclass

@@ -1,0 +1,451 @@
+"""Regulated Pure Pursuit, after nav2_regulated_pure_pursuit_controller (Nav2 names, defaults
+and semantics; navlab adds the robot's hard velocity limits).
+
+Per control cycle (:meth:`RegulatedPurePursuitController.compute_velocity_commands`):
+
+1. the global plan is pruned to the pose nearest the robot and the part within the local
+   costmap's reach is expressed in the robot frame (Nav2's path handler);
+2. a carrot is taken on it at the lookahead distance (optionally scaled by speed, cut at a cusp
+   when reversing), interpolated on the segment that crosses the lookahead circle;
+3. near the goal (carrot within the goal checker's xy tolerance) or when the path is more than
+   ``rotate_to_heading_min_angle`` off the heading, the robot turns on the spot with bounded
+   angular acceleration; otherwise it follows the pure-pursuit arc ``w = v * 2y / L^2`` with ``v``
+   regulated by curvature, by proximity to obstacles (the inflation cost at the robot) and on
+   approach to the goal;
+4. the commanded arc is forward-simulated up to the carrot (at most
+   ``max_allowed_time_to_collision_up_to_carrot``) and every pose's footprint is checked
+   against the costmap: a lethal cell raises :class:`NoValidControl` ("collision ahead").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Protocol
+
+import numpy as np
+
+from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
+from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION, read_params
+from core.nav.footprint import in_collision
+from core.nav.layers import LayeredCostmap
+
+# nav2_msgs/action/FollowPath result error codes.
+NONE = 0
+UNKNOWN = 100
+INVALID_CONTROLLER = 101
+TF_ERROR = 102
+INVALID_PATH = 103
+PATIENCE_EXCEEDED = 104
+FAILED_TO_MAKE_PROGRESS = 105
+NO_VALID_CONTROL = 106
+CONTROLLER_TIMED_OUT = 107
+
+# P3DX limits (shared/reference/p3dx.md: Webots table / ImHyunsoo README).
+P3DX_MAX_LINEAR_VEL = 1.2
+P3DX_MAX_ANGULAR_VEL = math.radians(300.0)
+
+
+class ControllerError(Exception):
+    """The controller cannot produce a command; ``error_code`` is the FollowPath code."""
+
+    error_code = UNKNOWN
+
+
+class ControllerTFError(ControllerError):
+    error_code = TF_ERROR
+
+
+class InvalidPath(ControllerError):
+    error_code = INVALID_PATH
+
+
+class NoValidControl(ControllerError):
+    error_code = NO_VALID_CONTROL
+
+
+class GoalCheckerLike(Protocol):
+    def get_tolerances(self) -> tuple[Pose, Twist]: ...
+
+
+# (pose, target_frame) -> pose in target_frame; raise on failure. The lead wires the TF buffer.
+TransformPose = Callable[[PoseStamped, str], PoseStamped]
+
+
+@dataclass
+class RPPParams:
+    """FollowPath (RegulatedPurePursuitController) parameters with Nav2's defaults, plus
+    navlab's ``controller_frequency`` (from controller_server) and the robot's hard limits."""
+
+    desired_linear_vel: float = 0.5
+    lookahead_dist: float = 0.6
+    min_lookahead_dist: float = 0.3
+    max_lookahead_dist: float = 0.9
+    lookahead_time: float = 1.5
+    rotate_to_heading_angular_vel: float = 1.8
+    transform_tolerance: float = 0.1
+    use_velocity_scaled_lookahead_dist: bool = False
+    min_approach_linear_velocity: float = 0.05
+    approach_velocity_scaling_dist: float = 0.6
+    use_collision_detection: bool = True
+    max_allowed_time_to_collision_up_to_carrot: float = 1.0
+    use_regulated_linear_velocity_scaling: bool = True
+    use_fixed_curvature_lookahead: bool = False
+    curvature_lookahead_dist: float = 0.6
+    use_cost_regulated_linear_velocity_scaling: bool = True
+    regulated_linear_scaling_min_radius: float = 0.90
+    regulated_linear_scaling_min_speed: float = 0.25
+    cost_scaling_dist: float = 0.6
+    cost_scaling_gain: float = 1.0
+    inflation_cost_scaling_factor: float = 3.0
+    use_rotate_to_heading: bool = True
+    allow_reversing: bool = False
+    rotate_to_heading_min_angle: float = 0.785
+    max_angular_accel: float = 3.2
+    max_robot_pose_search_dist: float = -1.0  # <= 0: half the local costmap's largest side
+    interpolate_curvature_after_goal: bool = False
+    stateful: bool = True
+    use_cancel_deceleration: bool = False
+    cancel_deceleration: float = 3.2
+    min_distance_to_obstacle: float = 0.0
+    controller_frequency: float = 20.0
+    max_linear_vel: float = P3DX_MAX_LINEAR_VEL
+    max_angular_vel: float = P3DX_MAX_ANGULAR_VEL
+
+    @classmethod
+    def from_params(cls, params: Mapping[str, Any] | None, where: str = "FollowPath") -> "RPPParams":
+        p = read_params(cls, params, where)
+        p.validate(where)
+        return p
+
+    def validate(self, where: str = "FollowPath") -> None:
+        """Raise ValueError naming the parameter when the set is inconsistent."""
+        if self.use_rotate_to_heading and self.allow_reversing:
+            raise ValueError(f"{where}: use_rotate_to_heading and allow_reversing cannot both be true (as in Nav2)")
+        if not 0.0 < self.desired_linear_vel <= self.max_linear_vel:
+            raise ValueError(f"{where}: parameter 'desired_linear_vel': expected 0 < v <= {self.max_linear_vel} "
+                             f"(robot limit), got {self.desired_linear_vel}")
+        if not 0.0 < self.rotate_to_heading_angular_vel <= self.max_angular_vel:
+            raise ValueError(f"{where}: parameter 'rotate_to_heading_angular_vel': expected 0 < w <= "
+                             f"{self.max_angular_vel:.3f} (robot limit), got {self.rotate_to_heading_angular_vel}")
+        if self.min_lookahead_dist > self.max_lookahead_dist:
+            raise ValueError(f"{where}: min_lookahead_dist ({self.min_lookahead_dist}) exceeds "
+                             f"max_lookahead_dist ({self.max_lookahead_dist})")
+        if self.controller_frequency <= 0.0:
+            raise ValueError(f"{where}: parameter 'controller_frequency': expected > 0, got {self.controller_frequency}")
+
+
+def _pose_xyyaw(p: Pose) -> tuple[float, float, float]:
+    return p.position.x, p.position.y, p.orientation.yaw()
+
+
+def circle_segment_intersection(p1: tuple[float, float], p2: tuple[float, float], r: float) -> tuple[float, float]:
+    """Where the segment p1 -> p2 (p1 inside, p2 outside the circle of radius r about the
+    origin) crosses the circle."""
+    (x1, y1), (x2, y2) = p1, p2
+    dx, dy = x2 - x1, y2 - y1
+    a = dx * dx + dy * dy
+    b = 2.0 * (x1 * dx + y1 * dy)
+    c = x1 * x1 + y1 * y1 - r * r
+    if a <= 0.0:
+        return x2, y2
+    t = (-b + math.sqrt(max(0.0, b * b - 4.0 * a * c))) / (2.0 * a)
+    t = min(1.0, max(0.0, t))
+    return x1 + t * dx, y1 + t * dy
+
+
+class RegulatedPurePursuitController:
+    """Nav2's FollowPath plugin: ``set_plan(path)`` then ``compute_velocity_commands(...)``."""
+
+    def __init__(self, costmap: LayeredCostmap, params: RPPParams | None = None,
+                 transform_pose: TransformPose | None = None) -> None:
+        self.costmap = costmap
+        self.params = params or RPPParams()
+        self.params.validate()
+        self.transform_pose = transform_pose
+        self.base_desired_linear_vel = self.params.desired_linear_vel
+        self.global_plan = Path()
+        self.goal_dist_tol = 0.25
+        self.has_reached_xy_tolerance = False
+        self.cancelling = False
+        self.finished_cancelling = False
+        # For display: the carrot (robot frame) and the last collision-checked poses (costmap frame).
+        self.carrot: tuple[float, float] | None = None
+        self.local_trajectory: list[tuple[float, float, float]] = []
+        self.transformed_plan: np.ndarray = np.zeros((0, 3))
+
+    # --- plugin API -------------------------------------------------------------------------
+
+    def set_plan(self, path: Path) -> None:
+        """A new global plan (Nav2 ``setPlan``); resets the rotate-to-goal latch."""
+        if not path.poses:
+            raise InvalidPath("Received plan with zero length")
+        self.global_plan = Path(header=path.header, poses=list(path.poses))
+        self.has_reached_xy_tolerance = False
+
+    def reset(self) -> None:
+        self.cancelling = False
+        self.finished_cancelling = False
+        self.has_reached_xy_tolerance = False
+
+    def cancel(self) -> bool:
+        """True when the robot may stop now (immediately unless ``use_cancel_deceleration``)."""
+        if not self.params.use_cancel_deceleration:
+            return True
+        self.cancelling = True
+        return self.finished_cancelling
+
+    def set_speed_limit(self, speed_limit: float, percentage: bool) -> None:
+        """Nav2 ``setSpeedLimit``; 0 restores the configured speed."""
+        if speed_limit == 0.0:
+            self.params.desired_linear_vel = self.base_desired_linear_vel
+        elif percentage:
+            self.params.desired_linear_vel = self.base_desired_linear_vel * speed_limit / 100.0
+        else:
+            self.params.desired_linear_vel = min(speed_limit, self.params.max_linear_vel)
+
+    # --- path handling ----------------------------------------------------------------------
+
+    def _costmap_extent(self) -> float:
+        c = self.costmap.costmap
+        return max(c.size_in_meters_x, c.size_in_meters_y) / 2.0
+
+    def _robot_in_plan_frame(self, pose: PoseStamped) -> tuple[float, float, float]:
+        frame = self.global_plan.header.frame_id
+        if not frame or pose.header.frame_id == frame or not pose.header.frame_id:
+            return _pose_xyyaw(pose.pose)
+        if self.transform_pose is None:
+            raise ControllerTFError(f"cannot transform the robot pose from '{pose.header.frame_id}' "
+                                    f"to the plan frame '{frame}': no transform function given")
+        try:
+            return _pose_xyyaw(self.transform_pose(pose, frame).pose)
+        except Exception as exc:  # the TF buffer's own exception types
+            raise ControllerTFError(f"cannot transform the robot pose to '{frame}': {exc}") from exc
+
+    def transform_global_plan(self, pose: PoseStamped) -> np.ndarray:
+        """Prune passed poses and return the plan ahead, within the costmap's reach, in the
+        robot frame as (N, 3) rows of x, y, yaw (Nav2 ``transformGlobalPlan``)."""
+        if not self.global_plan.poses:
+            raise InvalidPath("Received plan with zero length")
+        rx, ry, ryaw = self._robot_in_plan_frame(pose)
+        xy = np.array([[p.pose.position.x, p.pose.position.y] for p in self.global_plan.poses])
+        yaw = np.array([p.pose.orientation.yaw() for p in self.global_plan.poses])
+        search = self.params.max_robot_pose_search_dist
+        if search <= 0.0:
+            search = self._costmap_extent()
+        seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+        upper = int(np.searchsorted(seg, search, side="right"))
+        upper = max(1, min(upper, len(xy)))
+        d = np.hypot(xy[:, 0] - rx, xy[:, 1] - ry)
+        begin = int(np.argmin(d[:upper]))
+        extent = self._costmap_extent()
+        beyond = np.flatnonzero(d[begin:] > extent)
+        end = begin + int(beyond[0]) if len(beyond) else len(xy)
+        end = max(end, begin + 1)
+        c, s = math.cos(ryaw), math.sin(ryaw)
+        px, py = xy[begin:end, 0] - rx, xy[begin:end, 1] - ry
+        local = np.column_stack([c * px + s * py, -s * px + c * py,
+                                 np.arctan2(np.sin(yaw[begin:end] - ryaw), np.cos(yaw[begin:end] - ryaw))])
+        self.global_plan.poses = self.global_plan.poses[begin:]
+        if len(local) == 0:
+            raise InvalidPath("Resulting plan has 0 poses in it.")
+        return local
+
+    # --- geometry helpers -------------------------------------------------------------------
+
+    def lookahead_distance(self, speed: Twist) -> float:
+        p = self.params
+        if not p.use_velocity_scaled_lookahead_dist:
+            return p.lookahead_dist
+        return min(max(abs(speed.linear.x) * p.lookahead_time, p.min_lookahead_dist), p.max_lookahead_dist)
+
+    @staticmethod
+    def lookahead_point(dist: float, plan: np.ndarray, interpolate_after_goal: bool = False) -> tuple[float, float, float]:
+        """The plan point at ``dist`` from the robot (robot frame): the first pose at least
+        ``dist`` away, moved back onto the circle along its segment; the last pose if none."""
+        r = np.hypot(plan[:, 0], plan[:, 1])
+        idx = np.flatnonzero(r >= dist)
+        if len(idx) == 0:
+            last = plan[-1]
+            if interpolate_after_goal and len(plan) > 1:
+                prev = plan[-2]
+                heading = math.atan2(last[1] - prev[1], last[0] - prev[0])
+                far = (last[0] + 2 * dist * math.cos(heading), last[1] + 2 * dist * math.sin(heading))
+                x, y = circle_segment_intersection((last[0], last[1]), far, dist)
+                return x, y, float(last[2])
+            return float(last[0]), float(last[1]), float(last[2])
+        i = int(idx[0])
+        if i == 0:
+            return float(plan[0, 0]), float(plan[0, 1]), float(plan[0, 2])
+        x, y = circle_segment_intersection((plan[i - 1, 0], plan[i - 1, 1]), (plan[i, 0], plan[i, 1]), dist)
+        return x, y, float(plan[i, 2])
+
+    @staticmethod
+    def cusp_distance(plan: np.ndarray) -> float:
+        """Distance to the first direction reversal on the plan (inf if none)."""
+        if len(plan) < 3:
+            return math.inf
+        a = plan[1:-1, :2] - plan[:-2, :2]
+        b = plan[2:, :2] - plan[1:-1, :2]
+        dots = (a * b).sum(axis=1)
+        idx = np.flatnonzero(dots < 0.0)
+        if len(idx) == 0:
+            return math.inf
+        i = int(idx[0]) + 1
+        return float(math.hypot(plan[i, 0], plan[i, 1]))
+
+    @staticmethod
+    def curvature(x: float, y: float) -> float:
+        d2 = x * x + y * y
+        return 2.0 * y / d2 if d2 > 0.001 else 0.0
+
+    # --- regulation ---------------------------------------------------------------------------
+
+    def _rotate_to_heading(self, angle: float, speed: Twist) -> tuple[float, float]:
+        p = self.params
+        sign = 1.0 if angle > 0.0 else -1.0
+        w = sign * p.rotate_to_heading_angular_vel
+        dt = 1.0 / p.controller_frequency
+        w = min(max(w, speed.angular.z - p.max_angular_accel * dt), speed.angular.z + p.max_angular_accel * dt)
+        stop = math.sqrt(2.0 * p.max_angular_accel * abs(angle))  # do not overshoot the heading
+        if abs(w) > stop:
+            w = sign * stop
+        return 0.0, w
+
+    def _cost_velocity(self, v: float, pose_cost: float) -> float:
+        p = self.params
+        if pose_cost in (NO_INFORMATION, FREE_SPACE):
+            return v
+        # Distance to the obstacle recovered from the inflation formula.
+        ratio = max(pose_cost, 1e-9) / (INSCRIBED_INFLATED_OBSTACLE - 1)
+        dist = (-1.0 / p.inflation_cost_scaling_factor) * math.log(ratio) + self.costmap.inscribed_radius
+        if dist < p.cost_scaling_dist:
+            return v * (p.cost_scaling_gain * dist / p.cost_scaling_dist)
+        return v
+
+    def _apply_constraints(self, curvature: float, pose_cost: float, plan: np.ndarray, sign: float) -> float:
+        p = self.params
+        v = p.desired_linear_vel
+        curvature_vel = cost_vel = v
+        if p.use_regulated_linear_velocity_scaling and curvature != 0.0:
+            radius = abs(1.0 / curvature)
+            if radius < p.regulated_linear_scaling_min_radius:
+                curvature_vel = v * (1.0 - abs(radius - p.regulated_linear_scaling_min_radius)
+                                     / p.regulated_linear_scaling_min_radius)
+        if p.use_cost_regulated_linear_velocity_scaling:
+            cost_vel = self._cost_velocity(v, pose_cost)
+        v = max(min(cost_vel, curvature_vel), p.regulated_linear_scaling_min_speed)
+        # Approach: slow down over the last approach_velocity_scaling_dist of the path.
+        remaining = float(np.hypot(*np.diff(plan[:, :2], axis=0).T).sum()) if len(plan) > 1 else 0.0
+        if remaining < p.approach_velocity_scaling_dist:
+            to_last = math.hypot(plan[-1, 0], plan[-1, 1])
+            approach = v * to_last / p.approach_velocity_scaling_dist
+            v = min(v, max(approach, p.min_approach_linear_velocity))
+        return sign * min(abs(v), p.desired_linear_vel)
+
+    def _limit(self, v: float, w: float) -> tuple[float, float]:
+        """Hard robot limits; an arc keeps its curvature when the angular limit binds."""
+        p = self.params
+        scale = 1.0
+        if abs(v) > p.max_linear_vel:
+            scale = p.max_linear_vel / abs(v)
+        if abs(w) * scale > p.max_angular_vel:
+            scale = p.max_angular_vel / abs(w)
+        return v * scale, w * scale
+
+    # --- collision ------------------------------------------------------------------------------
+
+    def _in_collision(self, x: float, y: float, yaw: float) -> bool:
+        return in_collision(self.costmap.costmap, x, y, yaw, self.costmap.footprint,
+                            self.costmap.params.track_unknown_space)
+
+    def is_collision_imminent(self, pose: PoseStamped, v: float, w: float, carrot_dist: float) -> bool:
+        """Forward-simulate (v, w) from ``pose`` (costmap frame) up to the carrot distance or the
+        time limit, checking the footprint at each step (Nav2 ``isCollisionImminent``)."""
+        x, y, yaw = _pose_xyyaw(pose.pose)
+        self.local_trajectory = [(x, y, yaw)]
+        if self._in_collision(x, y, yaw):
+            return True
+        res = self.costmap.costmap.resolution
+        if abs(v) < 0.01 and abs(w) > 0.01:
+            # Time for the footprint's farthest point to sweep about one cell.
+            dt = 2.0 * math.sin((res / 2.0) / self.costmap.circumscribed_radius) / abs(w)
+        elif abs(v) >= 0.01:
+            dt = res / abs(v)
+        else:
+            return False
+        limit = self.params.max_allowed_time_to_collision_up_to_carrot
+        if self.params.min_distance_to_obstacle > 0.0 and abs(v) > 0.0:
+            limit = max(limit, self.params.min_distance_to_obstacle / abs(v))
+        cx, cy, cyaw = x, y, yaw
+        i = 1
+        while i * dt < limit:
+            i += 1
+            cx += dt * v * math.cos(cyaw)
+            cy += dt * v * math.sin(cyaw)
+            cyaw += dt * w
+            if math.hypot(cx - x, cy - y) > carrot_dist:
+                break
+            self.local_trajectory.append((cx, cy, cyaw))
+            if self._in_collision(cx, cy, cyaw):
+                return True
+        return False
+
+    # --- the cycle ------------------------------------------------------------------------------
+
+    def compute_velocity_commands(self, pose: PoseStamped, velocity: Twist,
+                                  goal_checker: GoalCheckerLike | None = None) -> TwistStamped:
+        """One control cycle: ``pose`` of the robot in the costmap frame, its current
+        ``velocity``; the goal checker supplies the xy tolerance used for the final rotation.
+        Raises InvalidPath, ControllerTFError or NoValidControl."""
+        p = self.params
+        if goal_checker is not None:
+            tol_pose, _ = goal_checker.get_tolerances()
+            self.goal_dist_tol = tol_pose.position.x
+        plan = self.transform_global_plan(pose)
+        self.transformed_plan = plan
+        lookahead = self.lookahead_distance(velocity)
+        if p.allow_reversing:
+            lookahead = min(lookahead, self.cusp_distance(plan))
+        cx, cy, _ = self.lookahead_point(lookahead, plan)
+        self.carrot = (cx, cy)
+        curvature = self.curvature(cx, cy)
+        rot_x, rot_y = cx, cy
+        if p.use_fixed_curvature_lookahead:
+            rot_x, rot_y, _ = self.lookahead_point(p.curvature_lookahead_dist, plan,
+                                                   p.interpolate_curvature_after_goal)
+            curvature = self.curvature(rot_x, rot_y)
+        sign = (1.0 if cx >= 0.0 else -1.0) if p.allow_reversing else 1.0
+        angle_to_path = math.atan2(rot_y, rot_x)
+        if sign < 0.0:
+            angle_to_path = math.atan2(math.sin(angle_to_path + math.pi), math.cos(angle_to_path + math.pi))
+        if self._should_rotate_to_goal(cx, cy):
+            v, w = self._rotate_to_heading(float(plan[-1, 2]), velocity)
+        elif p.use_rotate_to_heading and abs(angle_to_path) > p.rotate_to_heading_min_angle:
+            v, w = self._rotate_to_heading(angle_to_path, velocity)
+        else:
+            robot_cost = self.costmap.costmap.cost_at_world(pose.pose.position.x, pose.pose.position.y)
+            v = self._apply_constraints(curvature, robot_cost, plan, sign)
+            if self.cancelling:
+                v = velocity.linear.x - sign * p.cancel_deceleration / p.controller_frequency
+                if v * sign <= 0.0:
+                    v = 0.0
+                    self.finished_cancelling = True
+            w = v * curvature
+        v, w = self._limit(v, w)
+        carrot_dist = math.hypot(cx, cy)
+        if p.use_collision_detection and self.is_collision_imminent(pose, v, w, carrot_dist):
+            raise NoValidControl("RegulatedPurePursuitController detected collision ahead!")
+        cmd = TwistStamped(header=Header(stamp=pose.header.stamp, frame_id=pose.header.frame_id))
+        cmd.twist.linear.x = v
+        cmd.twist.angular.z = w
+        return cmd
+
+    def _should_rotate_to_goal(self, cx: float, cy: float) -> bool:
+        if not self.params.use_rotate_to_heading:
+            return False
+        close = math.hypot(cx, cy) < self.goal_dist_tol
+        if self.params.stateful:
+            self.has_reached_xy_tolerance = self.has_reached_xy_tolerance or close
+            return self.has_reached_xy_tolerance
+        return close
