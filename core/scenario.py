@@ -13,6 +13,8 @@ Example::
     seed: 0
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
     localization: ground_truth        # where map → odom comes from
+    navigation: true                  # run the Nav2 servers and the bt_navigator
+    nav2_params: nav2_params.yaml     # a Nav2 parameter file (ROS 2 YAML), loaded unmodified
 """
 
 from __future__ import annotations
@@ -46,6 +48,8 @@ class Scenario:
     seed: int = 0
     start: tuple[float, float, float] | None = None  # x, y, yaw (radians)
     localization: str = "ground_truth"
+    navigation: bool = True
+    nav2_params: Path = paths.SCENARIOS / "nav2_params.yaml"
     source: Path | None = None
 
 
@@ -84,7 +88,7 @@ def _build(path: Path, data: dict, lines: dict[str, int]) -> Scenario:
     base = path.parent
     if "name" in data:
         scenario.name = str(data["name"])
-    for key in ("world", "robot"):
+    for key in ("world", "robot", "nav2_params"):
         if key in data:
             if not isinstance(data[key], str):
                 raise fail(key, "a file path")
@@ -96,10 +100,11 @@ def _build(path: Path, data: dict, lines: dict[str, int]) -> Scenario:
     _choice(data, "lidar", sorted(LIDAR_PRESETS), scenario, fail)
     _choice(data, "encoder_noise", sorted(ENCODER_NOISE_PRESETS), scenario, fail)
     _choice(data, "localization", list(LOCALIZATION_MODES), scenario, fail)
-    if "people" in data:
-        if not isinstance(data["people"], bool):
-            raise fail("people", "true or false")
-        scenario.people = data["people"]
+    for key in ("people", "navigation"):
+        if key in data:
+            if not isinstance(data[key], bool):
+                raise fail(key, "true or false")
+            setattr(scenario, key, data[key])
     if "seed" in data:
         if not isinstance(data["seed"], int) or isinstance(data["seed"], bool) or data["seed"] < 0:
             raise fail("seed", "a non-negative integer")

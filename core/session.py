@@ -30,6 +30,7 @@ from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
 from core.geometry import Pose2D
 from core.io.map_server import load_map
 from core.messages import NANOS_PER_SEC, JointState, TFMessage, Time, Twist, Vector3
+from core.nav.stack import Nav2Stack
 from core.robot_description import load_robot_description
 from core.scenario import Scenario, load_scenario
 from core.sim.encoders import ENCODER_NOISE_PRESETS
@@ -139,6 +140,11 @@ class Session:
             BumperPublisher(self.topics, self.sim),
         ):
             self.scheduler.add(component)
+        self.nav: Nav2Stack | None = None
+        if scenario.navigation:
+            self.nav = Nav2Stack(scenario.nav2_params, self.topics, self.tf, np.asarray(desc.footprint))
+            for component in self.nav.components():
+                self.scheduler.add(component)
         if self.map is not None:
             self.topics.publish("/map", self.map, "map_server")
         self.scheduler.run_due(self.clock.now_ns)

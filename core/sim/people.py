@@ -11,6 +11,9 @@ import pymunk
 from core.sim.p3dx import CAT_PERSON, CAT_ROBOT, COLLISION_PERSON
 
 PERSON_RADIUS = 0.25  # m: a person's legs and hips at lidar height, as one disc
+# A person stops while the robot's centre is ahead of them and within this distance of their
+# edge (the P3DX's far corner is 0.36 m from its centre, plus a step of personal space).
+YIELD_DISTANCE = 0.9
 
 
 @dataclass
@@ -45,6 +48,8 @@ class Walker:
         self._leg = -1
         self._leg_left = 0.0  # seconds until the current leg ends
         self._yaw = 0.0
+        self._leg_velocity = (0.0, 0.0)
+        self.waiting = False
         self.body.position = self.waypoints[0]
 
     def _start_leg(self, leg: int) -> None:
@@ -56,13 +61,31 @@ class Walker:
         self._yaw = math.atan2(by - ay, bx - ax)
         self._leg_left += length / self.speed
         scale = self.speed / length if length > 0 else 0.0
-        self.body.velocity = ((bx - ax) * scale, (by - ay) * scale)
+        self._leg_velocity = ((bx - ax) * scale, (by - ay) * scale)
+        self.body.velocity = self._leg_velocity
 
-    def before_step(self, dt: float) -> None:
-        """Start the next leg when the current one ends within this step."""
+    def before_step(self, dt: float, robot_xy: tuple[float, float] | None = None) -> None:
+        """Walk on, starting the next leg when the current one ends within this step; stand
+        still while the robot is close ahead (people yield rather than walk into a robot)."""
+        if robot_xy is not None and self._robot_ahead(robot_xy):
+            if not self.waiting:
+                self.waiting = True
+                self.body.velocity = (0.0, 0.0)
+            return
+        if self.waiting:
+            self.waiting = False
+            self.body.velocity = self._leg_velocity
         while self._leg_left < dt * 0.5:
             self._start_leg(self._leg + 1)
         self._leg_left -= dt
+
+    def _robot_ahead(self, robot_xy: tuple[float, float]) -> bool:
+        px, py = self.body.position
+        dx, dy = robot_xy[0] - px, robot_xy[1] - py
+        dist = math.hypot(dx, dy)
+        if dist > self.radius + YIELD_DISTANCE:
+            return False
+        return dx * math.cos(self._yaw) + dy * math.sin(self._yaw) > 0.0
 
     def state(self) -> WalkerState:
         x, y = self.body.position

@@ -103,8 +103,9 @@ class Simulator:
         left, right = self._applied_wheel_speeds
         self.encoders.advance(left * dt, right * dt)
         self.robot.before_step(now_ns, dt)
+        robot_xy = tuple(self.robot.body.position)
         for person in self.people:
-            person.before_step(dt)
+            person.before_step(dt, robot_xy)
         self.space.step(dt)
         self._applied_wheel_speeds = self.robot.wheel_speeds()
 

@@ -1,0 +1,272 @@
+"""behavior_server: Spin, BackUp, DriveOnHeading and Wait, as nav2_behaviors runs them.
+
+Each behavior is an action server cycling at ``cycle_frequency``: it reads the robot pose in
+``local_frame`` (odom) from TF, publishes ``/cmd_vel``, and checks the motion it is about to make
+for collisions by forward-simulating it over ``simulate_ahead_time`` on the local costmap with
+the robot footprint (Nav2's CostmapTopicCollisionChecker: a footprint cell at lethal or unknown
+cost is a collision). Nav2's loop quirks are kept: Spin's look-ahead stops once it has
+simulated as far as the robot has already turned, so the first cycle of a spin is not checked.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+from core.geometry import Pose2D, normalize_angle
+from core.messages import Time, Twist, Vector3
+from core.nav.actions import (ActionServer, BackUpError, DriveOnHeadingError, DriveOnHeadingGoal,
+                              GoalHandle, Result, SpinError, SpinGoal, WaitError, WaitGoal)
+from core.nav.costmap_2d import flatten_params, read_params, sub_params
+from core.nav.costmap_2d_ros import Costmap2DROS
+from core.nav.footprint import in_collision
+from core.tf import Buffer, TransformException
+from core.topics import TopicBus
+
+
+@dataclass
+class BehaviorServerParams:
+    cycle_frequency: float = 10.0
+    local_frame: str = "odom"
+    global_frame: str = "map"
+    robot_base_frame: str = "base_link"
+    transform_tolerance: float = 0.1
+    simulate_ahead_time: float = 2.0
+    max_rotational_vel: float = 1.0
+    min_rotational_vel: float = 0.4
+    rotational_acc_lim: float = 3.2
+
+
+@dataclass
+class DriveParams:
+    """Per-behavior parameters of DriveOnHeading and BackUp (Nav2 defaults)."""
+
+    acceleration_limit: float = 2.5
+    deceleration_limit: float = -2.5
+    minimum_speed: float = 0.10
+
+
+class _Behavior(ActionServer):
+    """Shared plumbing: pose lookup, cmd_vel, collision checks, time allowance."""
+
+    error_codes: Any = SpinError
+
+    def __init__(self, name: str, server: "BehaviorServer") -> None:
+        super().__init__()
+        self.name = f"behavior_server/{name}"
+        self.action_name = name
+        self.server = server
+        self.rate_hz = server.params.cycle_frequency
+        self._end_ns = 0
+        self._allowance_ns = 0
+
+    def pose(self) -> Pose2D:
+        p = self.server.params
+        t = self.server.tf.lookup_transform(p.local_frame, p.robot_base_frame, Time())
+        return Pose2D.from_transform(t.transform)
+
+    def publish(self, linear: float, angular: float) -> None:
+        self.server.topics.publish("/cmd_vel", Twist(linear=Vector3(linear, 0.0, 0.0),
+                                                     angular=Vector3(0.0, 0.0, angular)), "behavior_server")
+
+    def stop(self, result: Result) -> Result:
+        self.publish(0.0, 0.0)
+        return result
+
+    def on_cancel(self, handle: GoalHandle) -> None:
+        self.publish(0.0, 0.0)
+
+    def collision_free(self, pose: Pose2D) -> bool:
+        costmap = self.server.costmap
+        return not in_collision(costmap.costmap, pose.x, pose.y, pose.yaw, costmap.footprint, True)
+
+    def set_allowance(self, seconds: float, now_ns: int) -> None:
+        self._allowance_ns = int(seconds * 1e9)
+        self._end_ns = now_ns + self._allowance_ns
+
+    def timed_out(self, now_ns: int) -> bool:
+        return self._allowance_ns > 0 and now_ns > self._end_ns
+
+
+class Spin(_Behavior):
+    error_codes = SpinError
+
+    def start(self, handle: GoalHandle[SpinGoal], now_ns: int) -> Result | None:
+        try:
+            self._prev_yaw = self.pose().yaw
+        except TransformException:
+            return Result(SpinError.TF_ERROR, "Current robot pose is not available.")
+        self._relative_yaw = 0.0
+        self.set_allowance(handle.goal.time_allowance.seconds(), now_ns)
+        return None
+
+    def cycle(self, handle: GoalHandle[SpinGoal], now_ns: int) -> Result | None:
+        goal, p = handle.goal, self.server.params
+        if self.timed_out(now_ns):
+            return self.stop(Result(SpinError.TIMEOUT,
+                                    "Exceeded time allowance before reaching the Spin goal - Exiting Spin"))
+        try:
+            pose = self.pose()
+        except TransformException:
+            return self.stop(Result(SpinError.TF_ERROR, "Current robot pose is not available."))
+        self._relative_yaw += normalize_angle(pose.yaw - self._prev_yaw)
+        self._prev_yaw = pose.yaw
+        handle.feedback = self._relative_yaw  # angular_distance_traveled
+        remaining = abs(goal.target_yaw) - abs(self._relative_yaw)
+        if remaining < 1e-6:
+            return self.stop(Result())
+        vel = math.sqrt(2.0 * p.rotational_acc_lim * remaining)
+        vel = math.copysign(min(max(vel, p.min_rotational_vel), p.max_rotational_vel), goal.target_yaw)
+        if not goal.disable_collision_checks and not self._spin_free(pose, vel):
+            return self.stop(Result(SpinError.COLLISION_AHEAD, "Collision Ahead - Exiting Spin"))
+        self.publish(0.0, vel)
+        return None
+
+    def _spin_free(self, pose: Pose2D, vel: float) -> bool:
+        p = self.server.params
+        for k in range(int(p.cycle_frequency * p.simulate_ahead_time)):
+            change = vel * (k / p.cycle_frequency)
+            if abs(self._relative_yaw) - abs(change) <= 0.0:  # Nav2's loop bound, kept as is
+                break
+            if not self.collision_free(Pose2D(pose.x, pose.y, pose.yaw + change)):
+                return False
+        return True
+
+
+class DriveOnHeading(_Behavior):
+    """Drive straight for ``target.x`` metres at ``speed`` (both signed alike)."""
+
+    error_codes = DriveOnHeadingError
+    behavior_label = "DriveOnHeading"
+
+    def __init__(self, name: str, server: "BehaviorServer", params: DriveParams) -> None:
+        super().__init__(name, server)
+        self.drive = params
+
+    def check_goal(self, goal: DriveOnHeadingGoal) -> tuple[float, float] | Result:
+        if goal.target.y != 0.0 or goal.target.z != 0.0:
+            return Result(self.error_codes.INVALID_INPUT,
+                          "DrivingOnHeading in Y and Z not supported, will only move in X.")
+        if (goal.target.x > 0.0) != (goal.speed > 0.0):
+            return Result(self.error_codes.INVALID_INPUT, "Speed and command sign did not match")
+        return goal.target.x, goal.speed
+
+    def start(self, handle: GoalHandle[DriveOnHeadingGoal], now_ns: int) -> Result | None:
+        checked = self.check_goal(handle.goal)
+        if isinstance(checked, Result):
+            return checked
+        self._x, self._speed = checked
+        self._last_vel: float | None = None
+        self.set_allowance(handle.goal.time_allowance.seconds(), now_ns)
+        try:
+            self._initial = self.pose()
+        except TransformException:
+            return Result(self.error_codes.TF_ERROR, "Initial robot pose is not available.")
+        return None
+
+    def cycle(self, handle: GoalHandle[DriveOnHeadingGoal], now_ns: int) -> Result | None:
+        d, f = self.drive, self.server.params.cycle_frequency
+        if self.timed_out(now_ns):
+            return self.stop(Result(self.error_codes.TIMEOUT,
+                                    f"Exceeded time allowance before reaching the {self.behavior_label} "
+                                    f"goal - Exiting {self.behavior_label}"))
+        try:
+            pose = self.pose()
+        except TransformException:
+            return self.stop(Result(self.error_codes.TF_ERROR, "Current robot pose is not available."))
+        distance = math.hypot(self._initial.x - pose.x, self._initial.y - pose.y)
+        handle.feedback = distance  # distance_traveled
+        if distance >= abs(self._x):
+            return self.stop(Result())
+        current = self._last_vel or 0.0
+        forward = self._speed > 0.0
+        if forward:
+            lo, hi = current + d.deceleration_limit / f, current + d.acceleration_limit / f
+        else:
+            lo, hi = current - d.acceleration_limit / f, current - d.deceleration_limit / f
+        v = min(max(self._speed, lo), hi)
+        stop_vel = math.sqrt(-2.0 * d.deceleration_limit * (abs(self._x) - distance))
+        if stop_vel < abs(v):
+            v = stop_vel if forward else -stop_vel
+        if abs(v) < d.minimum_speed:
+            v = d.minimum_speed if forward else -d.minimum_speed
+        if not handle.goal.disable_collision_checks and not self._drive_free(pose, v, distance):
+            return self.stop(Result(self.error_codes.COLLISION_AHEAD,
+                                    f"Collision Ahead - Exiting {self.behavior_label}"))
+        self._last_vel = v
+        self.publish(v, 0.0)
+        return None
+
+    def _drive_free(self, pose: Pose2D, v: float, distance: float) -> bool:
+        p = self.server.params
+        remaining = abs(self._x) - distance
+        for k in range(int(p.cycle_frequency * p.simulate_ahead_time)):
+            change = v * (k / p.cycle_frequency)
+            if remaining - abs(change) <= 0.0:
+                break
+            probe = Pose2D(pose.x + change * math.cos(pose.yaw), pose.y + change * math.sin(pose.yaw), pose.yaw)
+            if not self.collision_free(probe):
+                return False
+        return True
+
+
+class BackUp(DriveOnHeading):
+    """DriveOnHeading backwards: the target and speed are taken as magnitudes, reversed."""
+
+    error_codes = BackUpError
+    behavior_label = "BackUp"
+
+    def check_goal(self, goal: DriveOnHeadingGoal) -> tuple[float, float] | Result:
+        if goal.target.y != 0.0 or goal.target.z != 0.0:
+            return Result(BackUpError.INVALID_INPUT, "Backing up in Y and Z not supported, will only move in X.")
+        return -abs(goal.target.x), -abs(goal.speed)
+
+
+class Wait(_Behavior):
+    error_codes = WaitError
+
+    def start(self, handle: GoalHandle[WaitGoal], now_ns: int) -> Result | None:
+        self._until_ns = now_ns + handle.goal.time.nanoseconds()
+        return None
+
+    def cycle(self, handle: GoalHandle[WaitGoal], now_ns: int) -> Result | None:
+        left = self._until_ns - now_ns
+        handle.feedback = max(0.0, left * 1e-9)  # time_left
+        return Result() if left <= 0 else None
+
+
+BEHAVIOR_TYPES = {"nav2_behaviors::Spin": "spin", "nav2_behaviors::BackUp": "backup",
+                  "nav2_behaviors::DriveOnHeading": "drive_on_heading", "nav2_behaviors::Wait": "wait"}
+
+
+class BehaviorServer:
+    """Holds the behaviors named in ``behavior_plugins``, each its own action server."""
+
+    name = "behavior_server"
+
+    def __init__(self, params: Mapping[str, Any], costmap: Costmap2DROS, topics: TopicBus, tf: Buffer,
+                 where: str = "behavior_server") -> None:
+        flat = flatten_params(params)
+        self.params = read_params(BehaviorServerParams,
+                                  {k: v for k, v in flat.items()
+                                   if k in BehaviorServerParams.__dataclass_fields__}, where)
+        self.costmap, self.topics, self.tf = costmap, topics, tf
+        self.behaviors: dict[str, _Behavior] = {}
+        for name in flat.get("behavior_plugins", ["spin", "backup", "drive_on_heading", "wait"]):
+            sub = sub_params(flat, name)
+            kind = str(sub.pop("plugin", "")).replace("/", "::")
+            if kind not in BEHAVIOR_TYPES:
+                raise ValueError(f"{where}.{name}.plugin: expected one of {sorted(BEHAVIOR_TYPES)}, got {kind!r}")
+            self.behaviors[name] = self._make(BEHAVIOR_TYPES[kind], name, sub, f"{where}.{name}")
+
+    def _make(self, kind: str, name: str, sub: dict, where: str) -> _Behavior:
+        if kind == "spin":
+            return Spin(name, self)
+        if kind == "wait":
+            return Wait(name, self)
+        drive = read_params(DriveParams, sub, where)
+        return BackUp(name, self, drive) if kind == "backup" else DriveOnHeading(name, self, drive)
+
+    def components(self) -> list[_Behavior]:
+        return list(self.behaviors.values())

@@ -1,0 +1,122 @@
+"""planner_server: the ComputePathToPose and ComputePathThroughPoses actions over the global costmap."""
+
+from __future__ import annotations
+
+from typing import Any, Mapping
+
+from core.messages import Header, Path, PoseStamped, Time
+from core.nav.actions import (ActionServer, ComputePathThroughPosesError, ComputePathThroughPosesGoal,
+                              ComputePathToPoseError, ComputePathToPoseGoal, GoalHandle, Result)
+from core.nav.costmap_2d import flatten_params, read_params, sub_params
+from core.nav.costmap_2d_ros import Costmap2DROS
+from core.nav.planner import NavfnParams, NavfnPlanner, PlanningError
+from core.tf import TransformException
+from core.topics import TopicBus
+
+PLANNER_TYPES = ("nav2_navfn_planner::NavfnPlanner", "nav2_navfn_planner/NavfnPlanner")
+
+
+class PlannerServer:
+    """Owns the planners (``planner_plugins``) and the global costmap; serves two actions.
+
+    Plans are published on ``/plan`` (nav_msgs/Path) as Nav2 does.
+    """
+
+    name = "planner_server"
+
+    def __init__(self, params: Mapping[str, Any], costmap: Costmap2DROS, topics: TopicBus,
+                 where: str = "planner_server") -> None:
+        flat = flatten_params(params)
+        self.costmap = costmap
+        self.topics = topics
+        self.planners: dict[str, NavfnPlanner] = {}
+        for pid in flat.get("planner_plugins", ["GridBased"]):
+            sub = sub_params(flat, pid)
+            kind = str(sub.pop("plugin", PLANNER_TYPES[0]))
+            if kind not in PLANNER_TYPES:
+                raise ValueError(f"{where}.{pid}.plugin: navlab provides {PLANNER_TYPES[0]}, "
+                                 f"got {kind!r}")
+            self.planners[pid] = NavfnPlanner(read_params(NavfnParams, sub, f"{where}.{pid}"))
+        self.to_pose = _ComputePathToPose(self)
+        self.through_poses = _ComputePathThroughPoses(self)
+
+    def components(self) -> list[ActionServer]:
+        return [self.to_pose, self.through_poses]
+
+    def planner(self, planner_id: str) -> NavfnPlanner | None:
+        if not planner_id and len(self.planners) == 1:
+            return next(iter(self.planners.values()))
+        return self.planners.get(planner_id)
+
+    def start_pose(self, goal_start: PoseStamped, use_start: bool) -> PoseStamped:
+        if use_start:
+            return goal_start
+        pose = self.costmap.robot_pose()
+        return PoseStamped(header=Header(frame_id=self.costmap.global_frame), pose=pose.to_pose())
+
+    def plan(self, planner: NavfnPlanner, start: PoseStamped, goal: PoseStamped, now_ns: int) -> Path:
+        return planner.create_plan(self.costmap.costmap, start, goal, Time.from_nanoseconds(now_ns))
+
+    def publish(self, path: Path) -> None:
+        self.topics.publish("/plan", path, self.name)
+
+
+class _ComputePathToPose(ActionServer[ComputePathToPoseGoal]):
+    action_name = "compute_path_to_pose"
+    name = "planner_server/compute_path_to_pose"
+    rate_hz = 100.0
+
+    def __init__(self, server: PlannerServer) -> None:
+        super().__init__()
+        self.server = server
+
+    def cycle(self, handle: GoalHandle, now_ns: int) -> Result:
+        s, goal = self.server, handle.goal
+        planner = s.planner(goal.planner_id)
+        if planner is None:
+            return Result(ComputePathToPoseError.INVALID_PLANNER,
+                          f"planner id '{goal.planner_id}' is not one of {sorted(s.planners)}")
+        try:
+            start = s.start_pose(goal.start, goal.use_start)
+            path = s.plan(planner, start, goal.goal, now_ns)
+        except TransformException as exc:
+            return Result(ComputePathToPoseError.TF_ERROR, str(exc))
+        except PlanningError as exc:
+            return Result(exc.error_code, exc.reason)
+        s.publish(path)
+        return Result(value=path)
+
+
+class _ComputePathThroughPoses(ActionServer[ComputePathThroughPosesGoal]):
+    action_name = "compute_path_through_poses"
+    name = "planner_server/compute_path_through_poses"
+    rate_hz = 100.0
+
+    def __init__(self, server: PlannerServer) -> None:
+        super().__init__()
+        self.server = server
+
+    def cycle(self, handle: GoalHandle, now_ns: int) -> Result:
+        s, goal = self.server, handle.goal
+        if not goal.goals:
+            return Result(ComputePathThroughPosesError.NO_VIAPOINTS_GIVEN, "no goals given")
+        planner = s.planner(goal.planner_id)
+        if planner is None:
+            return Result(ComputePathThroughPosesError.INVALID_PLANNER,
+                          f"planner id '{goal.planner_id}' is not one of {sorted(s.planners)}")
+        try:
+            start = s.start_pose(goal.start, goal.use_start)
+            poses: list[PoseStamped] = []
+            for target in goal.goals:
+                leg = s.plan(planner, start, target, now_ns)
+                poses.extend(leg.poses if not poses else leg.poses[1:])
+                start = target
+        except TransformException as exc:
+            return Result(ComputePathThroughPosesError.TF_ERROR, str(exc))
+        except PlanningError as exc:  # the through-poses codes are the to-pose codes + 100
+            return Result(exc.error_code + 100, exc.reason)
+        path = Path(header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id=s.costmap.global_frame),
+                    poses=poses)
+        s.publish(path)
+        return Result(value=path)
+
