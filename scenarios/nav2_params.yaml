@@ -86,7 +86,7 @@ behavior_server:
     simulate_ahead_time: 2.0
     max_rotational_vel: 1.0
     min_rotational_vel: 0.4
-    rotational_acc_lim: 3.2
+    rotational_acc_lim: 1.7  # the P3DX decelerates its turns at 100 deg/s² (ARCOS RotDecel)
 
 local_costmap:
   local_costmap:
