@@ -1,0 +1,92 @@
+"""Every Nav2 default tree (humble, jazzy, main, foxy) loads against our engine, with
+placeholder registrations of the Nav2 navigation nodes taken from that branch's
+nav2_tree_nodes.xml; and our own trees in trees/ parse with the same registrations."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from core.bt import BehaviorTreeFactory, NodeStatus, input_port
+from core.bt.nav2 import register_placeholders_from_model
+
+REF = Path("/work/shared/reference/nav2_trees")
+ROOT = Path(__file__).resolve().parents[1]
+DISTROS = ["humble", "jazzy", "main"]
+FILES = [(d, p) for d in DISTROS for p in sorted((REF / d).glob("*.xml"))
+         if p.name != "nav2_tree_nodes.xml"] if REF.exists() else []
+
+
+# Humble's nav2_tree_nodes.xml omits Spin's is_recovery port, which Humble's Spin node
+# declares (humble:nav2_behavior_tree/plugins/action/spin_action.hpp) and
+# odometry_calibration.xml uses.
+EXTRA = {"humble": {"Spin": [input_port("is_recovery")]}}
+
+
+def nav2_factory(distro: str) -> BehaviorTreeFactory:
+    f = BehaviorTreeFactory(nav2_distro=distro)
+    register_placeholders_from_model(f, REF / distro / "nav2_tree_nodes.xml",
+                                     EXTRA.get(distro))
+    return f
+
+
+@pytest.mark.skipif(not REF.exists(), reason="reference trees not available")
+@pytest.mark.parametrize("distro,path", FILES, ids=[f"{d}/{p.name}" for d, p in FILES])
+def test_nav2_default_tree_builds(distro, path):
+    f = nav2_factory(distro)
+    tree = f.create_tree_from_file(path)
+    expected_version = 3 if distro == "humble" else 4
+    assert tree.context.version == expected_version
+    assert len(tree.nodes) >= 4
+    assert len({n.uid for n in tree.nodes}) == len(tree.nodes)
+    # the tree ticks: placeholder leaves fail, recoveries run, the result is a real status
+    tree.root_blackboard().set("goal", "g")
+    assert tree.tick_once() in (NodeStatus.SUCCESS, NodeStatus.FAILURE, NodeStatus.RUNNING)
+
+
+@pytest.mark.skipif(not REF.exists(), reason="reference trees not available")
+@pytest.mark.parametrize("path", sorted((REF / "foxy-devel").glob("*.xml"))
+                         if REF.exists() else [], ids=lambda p: p.name)
+def test_foxy_trees_build_with_humble_model(path):
+    f = nav2_factory("humble")
+    assert f.create_tree_from_file(path).context.version == 3
+
+
+@pytest.mark.skipif(not REF.exists(), reason="reference trees not available")
+def test_main_navigate_to_pose_structure():
+    f = nav2_factory("main")
+    tree = f.create_tree_from_file(REF / "main" / "navigate_to_pose_w_replanning_and_recovery.xml")
+    root = tree.root_node
+    assert root.registration_id == "RecoveryNode" and root.name == "NavigateRecovery"
+    assert root.get_input("number_of_retries") == 6
+    rr = tree.node("RecoveryActions")
+    assert rr.registration_id == "RoundRobin"
+    assert [c.registration_id for c in rr.children] == ["Sequence", "Spin", "Wait", "BackUp"]
+    (rate,) = [n for n in tree.nodes if n.registration_id == "RateController"]
+    assert rate.get_input("hz") == 1.0 and rate.full_path == f"RateController::{rate.uid}"
+
+
+OUR_TREES = sorted((ROOT / "trees").glob("*.xml"))
+
+
+@pytest.mark.parametrize("path", OUR_TREES, ids=lambda p: p.name)
+def test_project_trees_parse(path):
+    from core.bt.robot_nodes import register_robot_nodes
+
+    class Robot:
+        def send_cmd_vel(self, v, w):
+            pass
+
+        def latest(self, topic):
+            return None
+
+        def now_ns(self):
+            return 0
+
+    f = nav2_factory("main")
+    register_robot_nodes(f, Robot())
+    tree = f.create_tree_from_file(path)
+    tree.root_blackboard().set("patrol_waypoints", ["wp1", "wp2"])
+    tree.root_blackboard().set("goal", "g")
+    assert tree.tick_once() in (NodeStatus.SUCCESS, NodeStatus.FAILURE, NodeStatus.RUNNING)
