@@ -278,3 +278,33 @@ class Float32:
 @dataclass
 class UInt32:
     data: int = 0
+
+
+@dataclass
+class BatteryState:
+    """sensor_msgs/BatteryState (the fields navlab's simulated battery fills)."""
+
+    header: Header = field(default_factory=Header)
+    voltage: float = float("nan")
+    temperature: float = float("nan")
+    current: float = float("nan")
+    charge: float = float("nan")
+    capacity: float = float("nan")
+    design_capacity: float = float("nan")
+    percentage: float = float("nan")  # 0..1
+    power_supply_status: int = 0
+    power_supply_health: int = 0
+    power_supply_technology: int = 0
+    present: bool = True
+    cell_voltage: list[float] = field(default_factory=list)
+    cell_temperature: list[float] = field(default_factory=list)
+    location: str = ""
+    serial_number: str = ""
+
+
+@dataclass
+class Goals:
+    """nav_msgs/Goals (Nav2 main): a list of goal poses with a header."""
+
+    header: Header = field(default_factory=Header)
+    goals: list[PoseStamped] = field(default_factory=list)

@@ -370,3 +370,17 @@ def test_unset_blackboard_node():
                                                 'output_key="k"/><UnsetBlackboard key="k"/>'
                                                 '</Sequence>')))
     assert tree.tick_once() is S and "k" not in tree.root_blackboard()
+
+
+def test_B8_1_plain_assignment_to_an_entry_a_port_created():
+    """BT.CPP's own form of B8.1: `myParam='hello'` (plain `=`) works because remapping a port
+    to {myParam} created the entry, empty, when the tree was built."""
+    f = factory()
+    tree = f.create_tree_from_text(doc(
+        ("Main", '<Sequence><Script code="myParam=\'hello\'"/>'
+                 '<SubTree ID="mySubtree" name="s1" param="{myParam}"/>'
+                 '<Script code="myParam=\'world\'"/>'
+                 '<SubTree ID="mySubtree" name="s2" param="{myParam}"/></Sequence>'),
+        ("mySubtree", '<Say message="{param}"/>')))
+    assert tree.tick_once() is S
+    assert Say.log == ["hello", "world"]

@@ -172,8 +172,10 @@ class BlackboardEnv:
         self.enums = enums if enums is not None else {}
 
     def get(self, key: str) -> Any:
+        """The entry's value; an entry that exists without a value (a port remapped to a key
+        nobody wrote yet) gives None, as BT.CPP's scripts see an empty Any."""
         e = self.bb.get_entry(key)
-        if e is None or (e.sequence_id == 0 and e.value is None):
+        if e is None:
             raise KeyError(key)
         return e.value
 
@@ -181,4 +183,4 @@ class BlackboardEnv:
         self.bb.set(key, value)
 
     def contains(self, key: str) -> bool:
-        return self.bb.contains(key)
+        return self.bb.get_entry(key) is not None

@@ -556,6 +556,8 @@ class _TreeBuilder:
     def _port_value(self, fr, el, cfg: NodeConfig, info: PortInfo, value: str,
                     attr: str | None, name: str) -> None:
         key = blackboard_key(value)
+        if key is not None:  # as BT.CPP, a remapped port creates its (empty) entry at build time
+            cfg.blackboard.create_entry(info.name if key == "=" else key, info.type)
         if info.is_input:
             cfg.input_ports[info.name] = value
             if key is None and info.type is not None:
@@ -684,6 +686,7 @@ class _TreeBuilder:
             key = blackboard_key(v)
             if key is not None:
                 bb.add_subtree_remapping(k, k if key == "=" else key)
+                fr.bb.create_entry(k if key == "=" else key)
             else:
                 bb.set_local(k, v if tag == "SubTreePlus" else literal_value(v))
         return bb
