@@ -14,7 +14,7 @@ Example::
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
     localization: ground_truth        # where map → odom comes from
     navigation: true                  # run the Nav2 servers and the bt_navigator
-    nav2_params: nav2_params.yaml     # a Nav2 parameter file (ROS 2 YAML), loaded unmodified
+    nav2_params: params/nav2_params.yaml  # a Nav2 parameter file (ROS 2 YAML), loaded unmodified
 """
 
 from __future__ import annotations
@@ -49,7 +49,7 @@ class Scenario:
     start: tuple[float, float, float] | None = None  # x, y, yaw (radians)
     localization: str = "ground_truth"
     navigation: bool = True
-    nav2_params: Path = paths.SCENARIOS / "nav2_params.yaml"
+    nav2_params: Path = paths.SCENARIOS / "params" / "nav2_params.yaml"
     source: Path | None = None
 
 

@@ -1,0 +1,270 @@
+"""The 3D scene: floor, the lab, the occupancy map, the robot, the scan, TF axes and people.
+
+Static things (walls, furniture, the robot's meshes) are sent once. Each refresh only moves
+nodes and replaces the scan points; the occupancy image is re-encoded only when ``/map``
+changes. All refresh methods run in the sim-loop thread.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import viser
+from viser.extras import ViserUrdf
+
+from core.messages import OccupancyGrid, Time, TransformStamped
+from core.session import Session
+from core.sim.world import World
+from core.tf import TransformException
+
+FIXED_FRAME = "map"
+SCAN_COLOR = (40, 210, 60)
+PERSON_COLOR = (52, 101, 164)
+PERSON_HEIGHT = 1.7
+MAP_UPSAMPLE = 4      # cells are drawn crisp: the texture is filtered linearly (viser.md §0)
+MAP_Z = 0.004         # just above the grid, so the two don't z-fight
+TF_AXES = (0.22, 0.008)           # length, radius
+TF_AXES_HIGHLIGHT = (0.45, 0.02)
+HIGHLIGHT_COLOR = (255, 200, 0)
+NORMAL_ORIGIN_COLOR = (236, 236, 0)
+
+
+def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
+    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
+
+
+def transform_wxyz_xyz(t: TransformStamped) -> tuple[tuple, tuple]:
+    q, p = t.transform.rotation, t.transform.translation
+    return (q.w, q.x, q.y, q.z), (p.x, p.y, p.z)
+
+
+def node_name(frame_id: str) -> str:
+    """A TF frame id as one scene-tree path element."""
+    return frame_id.replace("/", "_") or "_"
+
+
+def occupancy_rgb(grid: OccupancyGrid, upsample: int = MAP_UPSAMPLE) -> np.ndarray:
+    """The grid as an RViz-"map"-like image: free white, occupied black, unknown grey.
+
+    Row 0 is the row at the map origin; viser's image plane puts row 0 at −y, which is the
+    OccupancyGrid layout, so no flip is needed."""
+    w, h = grid.info.width, grid.info.height
+    cells = np.asarray(grid.data, dtype=np.int16).reshape(h, w)
+    grey = np.where(cells < 0, 205, 254 - np.clip(cells, 0, 100) * 254 // 100).astype(np.uint8)
+    grey = np.repeat(np.repeat(grey, upsample, axis=0), upsample, axis=1)
+    return np.repeat(grey[:, :, None], 3, axis=2)
+
+
+@dataclass
+class _TfNode:
+    frame: viser.FrameHandle
+    label: viser.LabelHandle
+    highlighted: bool = False
+
+
+class SceneView:
+    """Builds the static scene and keeps the moving parts in step with the session."""
+
+    def __init__(self, server: viser.ViserServer, session: Session) -> None:
+        self.server = server
+        self.show_tf = True
+        self.show_map = True
+        self.highlighted: set[str] = set()
+        self._map_key: tuple | None = None
+        self._map_msg: OccupancyGrid | None = None
+        self._map_handle: viser.ImageHandle | None = None
+        self._wheel_cfg: np.ndarray | None = None
+        self._tf_nodes: dict[str, _TfNode] = {}
+        self._people: dict[str, viser.CylinderHandle] = {}
+        self.robot_pose_source = "tf"
+        self._build_static(session)
+
+    # --- static content -------------------------------------------------------------------
+
+    def _build_static(self, session: Session) -> None:
+        scene, world = self.server.scene, session.world
+        x0, y0, x1, y1 = world.bounds
+        cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
+        size = max(x1 - x0, y1 - y0) + 4.0
+        scene.add_grid("/floor", width=size, height=size, position=(cx, cy, 0.0),
+                       cell_size=0.5, section_size=1.0, plane_color=(238, 238, 233),
+                       plane_opacity=1.0, cell_color=(215, 215, 210), section_color=(185, 185, 180))
+        self._add_world(world)
+        self.robot_frame = scene.add_frame("/robot", show_axes=False)
+        self.urdf = ViserUrdf(self.server, session.robot_description.path, root_node_name="/robot")
+        self._joint_index = {n: i for i, n in enumerate(self.urdf.get_actuated_joint_names())}
+        self.scan_frame = scene.add_frame("/scan", show_axes=False)
+        self.scan = scene.add_point_cloud("/scan/points", np.zeros((0, 3), np.float32),
+                                          colors=SCAN_COLOR, point_size=0.05,
+                                          point_shape="circle", precision="float32")
+        scene.add_frame("/tf_frames", show_axes=False)
+        # Steep enough to see over the 2.5 m walls into the rooms.
+        self.server.initial_camera.look_at = (cx, cy - 0.5, 0.0)
+        self.server.initial_camera.position = (cx, cy - 0.5 * size, 0.8 * size)
+        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+
+    def _add_world(self, world: World) -> None:
+        scene = self.server.scene
+        scene.add_frame("/lab", show_axes=False)
+        for box in world.visual_boxes():
+            scene.add_box(f"/lab/{box.kind}/{node_name(box.name)}", color=box.color,
+                          dimensions=box.size, position=box.center, wxyz=yaw_wxyz(box.yaw))
+
+    # --- per refresh ----------------------------------------------------------------------
+
+    def refresh(self, session: Session) -> None:
+        self._refresh_map(session)
+        self._refresh_robot(session)
+        self._refresh_scan(session)
+        self._refresh_people(session)
+        self._refresh_tf(session)
+
+    def set_show_map(self, visible: bool) -> None:
+        self.show_map = visible
+        if self._map_handle is not None:
+            self._map_handle.visible = visible
+
+    def set_show_tf(self, visible: bool) -> None:
+        self.show_tf = visible  # applied on the next refresh
+
+    def _refresh_map(self, session: Session) -> None:
+        grid = session.latest("/map")
+        if grid is None or grid is self._map_msg:
+            return
+        self._map_msg = grid
+        info = grid.info
+        data = np.asarray(grid.data, dtype=np.int8)
+        key = (info.width, info.height, info.resolution, info.origin.position.x,
+               info.origin.position.y, info.origin.orientation.yaw(), hash(data.tobytes()))
+        if key == self._map_key:  # same map re-published (e.g. after a reset)
+            return
+        self._map_key = key
+        yaw = info.origin.orientation.yaw()
+        half_w, half_h = info.width * info.resolution / 2, info.height * info.resolution / 2
+        c, s = math.cos(yaw), math.sin(yaw)
+        position = (info.origin.position.x + c * half_w - s * half_h,
+                    info.origin.position.y + s * half_w + c * half_h, MAP_Z)
+        if self._map_handle is not None:
+            self._map_handle.remove()
+        self._map_handle = self.server.scene.add_image(
+            "/occupancy_map", occupancy_rgb(grid), render_width=2 * half_w,
+            render_height=2 * half_h, format="png", position=position, wxyz=yaw_wxyz(yaw),
+            cast_shadow=False, receive_shadow=False, visible=self.show_map)
+
+    def _lookup(self, session: Session, target: str, source: str,
+                time: Time | None = None) -> TransformStamped | None:
+        try:
+            return session.tf.lookup_transform(target, source, time or Time())
+        except TransformException:
+            return None
+
+    def _refresh_robot(self, session: Session) -> None:
+        base = session.robot_description.root_frame
+        t = self._lookup(session, FIXED_FRAME, base)
+        if t is not None:
+            self.robot_pose_source = "tf"
+            wxyz, xyz = transform_wxyz_xyz(t)
+        else:  # no map → base chain yet: fall back to ground truth so the robot stays visible
+            self.robot_pose_source = "ground truth"
+            pose = session.ground_truth_pose()
+            wxyz, xyz = yaw_wxyz(pose.yaw), (pose.x, pose.y, 0.0)
+        self.robot_frame.wxyz, self.robot_frame.position = wxyz, xyz
+        joints = session.latest("/joint_states")
+        if joints is None:
+            return
+        cfg = np.zeros(len(self._joint_index)) if self._wheel_cfg is None else self._wheel_cfg.copy()
+        for name, position in zip(joints.name, joints.position):
+            if name in self._joint_index:
+                cfg[self._joint_index[name]] = position
+        if self._wheel_cfg is None or not np.array_equal(cfg, self._wheel_cfg):
+            self._wheel_cfg = cfg
+            self.urdf.update_cfg(cfg)
+
+    def _refresh_scan(self, session: Session) -> None:
+        scan = session.latest("/scan")
+        if scan is None:
+            return
+        # As RViz does: place the scan where the laser was when it was taken.
+        t = self._lookup(session, FIXED_FRAME, scan.header.frame_id, scan.header.stamp)
+        t = t or self._lookup(session, FIXED_FRAME, scan.header.frame_id)
+        if t is None:
+            self.scan.visible = False
+            return
+        self.scan_frame.wxyz, self.scan_frame.position = transform_wxyz_xyz(t)
+        ranges = np.asarray(scan.ranges, dtype=np.float32)
+        angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges), dtype=np.float32)
+        ok = np.isfinite(ranges) & (ranges >= scan.range_min) & (ranges <= scan.range_max)
+        points = np.zeros((int(ok.sum()), 3), np.float32)
+        points[:, 0] = ranges[ok] * np.cos(angles[ok])
+        points[:, 1] = ranges[ok] * np.sin(angles[ok])
+        self.scan.points = points
+        self.scan.visible = True
+
+    def _refresh_people(self, session: Session) -> None:
+        scene = self.server.scene
+        seen = set()
+        for walker in session.sim.people:
+            state = walker.state()
+            seen.add(walker.name)
+            handle = self._people.get(walker.name)
+            if handle is None:
+                handle = scene.add_cylinder(f"/people/{node_name(walker.name)}", radius=walker.radius,
+                                            height=PERSON_HEIGHT, color=PERSON_COLOR)
+                self._people[walker.name] = handle
+            handle.position = (state.x, state.y, PERSON_HEIGHT / 2)
+        for name in [n for n in self._people if n not in seen]:
+            self._people.pop(name).remove()
+
+    def _refresh_tf(self, session: Session) -> None:
+        names = session.tf.all_frame_names()
+        for frame_id in names:
+            node = self._tf_nodes.get(frame_id) or self._add_tf_node(frame_id)
+            highlight = frame_id in self.highlighted
+            if highlight != node.highlighted:
+                self._style_tf_node(node, frame_id, highlight)
+            if not (self.show_tf or highlight):
+                node.frame.visible = False
+                continue
+            t = self._lookup(session, FIXED_FRAME, frame_id)
+            if t is None:
+                node.frame.visible = False
+                continue
+            node.frame.wxyz, node.frame.position = transform_wxyz_xyz(t)
+            node.frame.visible = True
+        for frame_id in [f for f in self._tf_nodes if f not in names]:  # gone after a reset
+            self._tf_nodes.pop(frame_id).frame.remove()
+
+    def _add_tf_node(self, frame_id: str) -> _TfNode:
+        scene = self.server.scene
+        name = f"/tf_frames/{node_name(frame_id)}"
+        frame = scene.add_frame(name, axes_length=TF_AXES[0], axes_radius=TF_AXES[1],
+                                visible=False)
+        label = scene.add_label(f"{name}/label", frame_id, position=(0.0, 0.0, 0.05),
+                                font_screen_scale=0.7, anchor="bottom-left")
+        node = _TfNode(frame, label)
+        self._tf_nodes[frame_id] = node
+        return node
+
+    def _style_tf_node(self, node: _TfNode, frame_id: str, highlight: bool) -> None:
+        length, radius = TF_AXES_HIGHLIGHT if highlight else TF_AXES
+        node.frame.axes_length, node.frame.axes_radius = length, radius
+        node.frame.origin_color = HIGHLIGHT_COLOR if highlight else NORMAL_ORIGIN_COLOR
+        node.label.text = f"▶ {frame_id}" if highlight else frame_id
+        node.label.font_screen_scale = 1.0 if highlight else 0.7
+        node.highlighted = highlight
+
+    @property
+    def joint_positions(self) -> dict[str, float]:
+        """The robot model's actuated joint angles as last drawn (radians)."""
+        cfg = self._wheel_cfg if self._wheel_cfg is not None else np.zeros(len(self._joint_index))
+        return {name: float(cfg[i]) for name, i in self._joint_index.items()}
+
+    def tf_nodes_highlighted(self) -> set[str]:
+        """The TF frames drawn highlighted right now."""
+        return {f for f, node in self._tf_nodes.items() if node.highlighted}
+
+    def tf_node_names(self) -> dict[str, str]:
+        """TF frame id → its scene node name (for tests and the TF panel)."""
+        return {f: f"/tf_frames/{node_name(f)}" for f in self._tf_nodes}

@@ -1,0 +1,81 @@
+"""The workbench: a viser server showing one Session, with its loop thread and panels.
+
+    >>> from core.session import Session
+    >>> wb = Workbench(Session(), port=0)   # port 0: any free port (tests)
+    >>> wb.start(); print(wb.url)
+    >>> wb.stop()
+"""
+
+from __future__ import annotations
+
+import viser
+
+from core.session import Session
+
+from app.drive_panel import DrivePanel
+from app.scene import SceneView
+from app.sim_loop import SimLoop
+from app.sim_panel import SimPanel, StatusLine
+from app.tf_panel import TfPanel
+
+PANEL_WIDTH_PX = 470  # room for the TF table's four columns
+
+
+class Workbench:
+    """The page for ``session``: the 3D scene, the TF / Drive / Sim tabs and a status line."""
+
+    def __init__(self, session: Session, host: str = "127.0.0.1", port: int = 8080, *,
+                 speed: float = 1.0, verbose: bool = False) -> None:
+        self.session = session
+        self.host = host
+        self.server = viser.ViserServer(host=host, port=port, label="navlab", verbose=verbose)
+        self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False,
+                                        brand_color=(30, 96, 160))
+        self.server.gui.main_panel.dock_right()
+        self.server.gui.main_panel.set_width(PANEL_WIDTH_PX)
+        self.loop = SimLoop(session, speed=speed)
+        with self.loop.lock:
+            self._build()
+
+    def _build(self) -> None:
+        gui, session = self.server.gui, self.session
+        self.scene = SceneView(self.server, session)
+        self.status = StatusLine(gui, self.loop)
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("TF", viser.Icon.AXIS_X):
+            self.tf_panel = TfPanel(gui, self.scene, session)
+        with tabs.add_tab("Drive", viser.Icon.STEERING_WHEEL):
+            self.drive_panel = DrivePanel(gui, self.loop)
+        with tabs.add_tab("Sim", viser.Icon.PLAYER_PLAY):
+            self.sim_panel = SimPanel(gui, self.loop, self.scene)
+        self.loop.refreshers.append(self._refresh)
+
+    def _refresh(self, session: Session) -> None:
+        with self.server.atomic():
+            self.scene.refresh(session)
+            self.tf_panel.refresh(session)
+            self.drive_panel.refresh(session)
+            self.status.refresh(session)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = "localhost" if self.host in ("127.0.0.1", "::1") else self.host
+        return f"http://{host}:{self.port}/"
+
+    def start(self) -> None:
+        """Start the session loop thread (the web server is already listening)."""
+        self.loop.start()
+
+    def stop(self) -> None:
+        """Stop the loop and the web server."""
+        self.loop.stop()
+        self.server.stop()
+
+    def set_speed(self, speed: float) -> None:
+        """0 pauses, ``math.inf`` runs as fast as possible."""
+        self.loop.set_speed(speed)
+

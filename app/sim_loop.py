@@ -1,0 +1,197 @@
+"""The one background thread that runs the session for the page.
+
+It steps the session in 10 ms physics ticks, paced to a speed factor (paused, 1×, 2×, 5×, or as
+fast as the CPU allows), applies the commands the GUI queued with ``session.post`` between
+ticks, republishes the teleop command at 10 Hz of simulated time, and calls the page's refresh
+functions at about 20 Hz of wall time. Everything that touches the session runs in this thread
+while holding ``lock``; other threads (tests, the CLI) take the lock to read it.
+"""
+
+from __future__ import annotations
+
+import collections
+import logging
+import math
+import threading
+import time
+from typing import Callable
+
+from core.messages import NANOS_PER_SEC
+from core.session import Session
+
+TICK_S = 0.01                 # one physics tick of Session.step()
+REFRESH_PERIOD_S = 0.05       # GUI refresh, ~20 Hz wall
+STEP_BUDGET_S = 0.04          # wall time spent stepping before the GUI gets its turn
+MAX_LAG_S = 0.25              # sim time we may fall behind before giving up on catching up
+TELEOP_PERIOD_NS = NANOS_PER_SEC // 10  # teleop_twist_keyboard-like 10 Hz republish
+STEP_BUTTON_S = 0.1           # what one press of "Step" advances while paused
+
+log = logging.getLogger(__name__)
+
+Refresher = Callable[[Session], None]
+
+
+class Teleop:
+    """The drive panel's standing command, republished on /cmd_vel every 0.1 s of sim time.
+
+    RosAria stops the robot 0.6 s after the last cmd_vel, so a command held down in the GUI
+    has to be sent again and again, like a ROS teleop node does. Only the loop thread calls
+    these methods (the GUI reaches them through ``session.post``)."""
+
+    def __init__(self) -> None:
+        self.command: tuple[float, float] | None = None
+        self.label = "stopped"
+        self._next_ns = 0
+
+    def activate(self, session: Session, linear_x: float, angular_z: float, label: str) -> None:
+        self.command, self.label = (linear_x, angular_z), label
+        session.send_cmd_vel(linear_x, angular_z)
+        self._next_ns = session.now_ns() + TELEOP_PERIOD_NS
+
+    def stop(self, session: Session) -> None:
+        """Send one zero twist and stop republishing."""
+        self.command, self.label = None, "stopped"
+        session.send_cmd_vel(0.0, 0.0)
+
+    def clear(self) -> None:
+        self.command, self.label = None, "stopped"
+
+    def tick(self, session: Session) -> None:
+        if self.command is not None and session.now_ns() >= self._next_ns:
+            session.send_cmd_vel(*self.command)
+            self._next_ns = session.now_ns() + TELEOP_PERIOD_NS
+
+
+class SimLoop:
+    """Runs ``session`` in one thread at ``speed`` × real time and refreshes the GUI."""
+
+    def __init__(self, session: Session, speed: float = 1.0) -> None:
+        self.session = session
+        self.lock = threading.RLock()
+        self.teleop = Teleop()
+        self.refreshers: list[Refresher] = []
+        self._speed = max(0.0, speed)
+        self._anchor: tuple[float, float] | None = None  # (wall, sim) pacing reference
+        self._pending_steps = 0
+        self._history: collections.deque[tuple[float, float]] = collections.deque()
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._next_refresh = 0.0
+        self.refresh_count = 0
+        self.last_error: str | None = None
+        session.paused = self._speed == 0.0
+
+    # --- controls (any thread) ------------------------------------------------------------
+
+    @property
+    def speed(self) -> float:
+        """0 = paused, ``math.inf`` = as fast as possible, else the target real-time factor."""
+        return self._speed
+
+    def set_speed(self, speed: float) -> None:
+        """Change the speed factor (0 pauses)."""
+        if speed < 0 or math.isnan(speed):
+            raise ValueError(f"speed must be >= 0 (0 = pause, inf = max), got {speed}")
+        with self.lock:
+            self._speed = speed
+            self._anchor = None
+            self.session.paused = speed == 0.0
+
+    def request_step(self, seconds: float = STEP_BUTTON_S) -> None:
+        """Advance ``seconds`` of sim time at once (meant for when paused)."""
+        with self.lock:
+            self._pending_steps += max(1, int(round(seconds / TICK_S)))
+
+    def real_time_factor(self) -> float:
+        """Sim seconds per wall second over the last second or so (0 when paused)."""
+        with self.lock:
+            if len(self._history) < 2 or self._speed == 0.0:
+                return 0.0
+            (w0, s0), (w1, s1) = self._history[0], self._history[-1]
+            return (s1 - s0) / (w1 - w0) if w1 > w0 else 0.0
+
+    # --- the thread -----------------------------------------------------------------------
+
+    def start(self) -> None:
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="navlab-sim-loop", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            self.iterate(time.monotonic())
+            self._stop.wait(self._sleep_time())
+
+    def _sleep_time(self) -> float:
+        if math.isinf(self._speed):
+            return 0.001  # just yield to the server threads
+        return min(TICK_S / max(self._speed, 1.0), 0.01)
+
+    def iterate(self, now: float) -> None:
+        """One pass: step as far as pacing allows, then refresh the GUI if it is due."""
+        with self.lock:
+            self._advance(now)
+            self._record(now)
+            if now >= self._next_refresh:
+                self._next_refresh = now + REFRESH_PERIOD_S
+                self._refresh()
+
+    def _tick(self) -> None:
+        self.session.apply_pending()
+        self.teleop.tick(self.session)
+        self.session.step()
+
+    def _advance(self, now: float) -> None:
+        session = self.session
+        if self._speed == 0.0 or self._pending_steps:
+            session.apply_pending()
+            while self._pending_steps:
+                self._pending_steps -= 1
+                self._tick()
+            self._anchor = None
+            if self._speed == 0.0:
+                return
+        deadline = time.monotonic() + STEP_BUDGET_S
+        if math.isinf(self._speed):
+            while time.monotonic() < deadline:
+                self._tick()
+            return
+        if self._anchor is None:
+            self._anchor = (now, session.time)
+        wall0, sim0 = self._anchor
+        target = sim0 + self._speed * (now - wall0)
+        if target - session.time > MAX_LAG_S * self._speed:  # the CPU can't keep up: re-anchor
+            self._anchor = (now, session.time)
+            target = session.time + TICK_S
+        while session.time + TICK_S / 2 <= target and time.monotonic() < deadline:
+            self._tick()
+        if session.time + TICK_S / 2 > target:
+            return
+        session.apply_pending()
+
+    def _record(self, now: float) -> None:
+        self._history.append((now, self.session.time))
+        while len(self._history) > 2 and now - self._history[0][0] > 1.0:
+            self._history.popleft()
+        if self._history and self.session.time < self._history[0][1]:  # reset went back in time
+            self._history.clear()
+            self._history.append((now, self.session.time))
+
+    def _refresh(self) -> None:
+        for refresher in self.refreshers:
+            try:
+                refresher(self.session)
+            except Exception as exc:  # a broken panel must not kill the simulation
+                error = f"{type(exc).__name__}: {exc}"
+                if error != self.last_error:
+                    log.exception("GUI refresh failed")
+                self.last_error = error
+        self.refresh_count += 1
