@@ -29,7 +29,11 @@ from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
 from core.geometry import Pose2D
 from core.io.map_server import load_map
-from core.messages import NANOS_PER_SEC, JointState, TFMessage, Time, Twist, Vector3
+from core.messages import (NANOS_PER_SEC, Duration, Header, JointState, Point, PoseStamped,
+                           PoseWithCovarianceStamped, TFMessage, Time, Twist, Vector3)
+from core.nav.actions import DriveOnHeadingGoal, GoalHandle, GoalStatus, SpinGoal, TaskResult
+from core.nav.bt_context import NavContext
+from core.nav.bt_navigator import BtNavigator, NavigateThroughPosesGoal, NavigateToPoseGoal
 from core.nav.stack import Nav2Stack
 from core.robot_description import load_robot_description
 from core.scenario import Scenario, load_scenario
@@ -141,10 +145,21 @@ class Session:
         ):
             self.scheduler.add(component)
         self.nav: Nav2Stack | None = None
+        context = None
         if scenario.navigation:
             self.nav = Nav2Stack(scenario.nav2_params, self.topics, self.tf, np.asarray(desc.footprint))
             for component in self.nav.components():
                 self.scheduler.add(component)
+            params = self.nav.bt_navigator_params
+            context = NavContext(self.topics, self.tf, self.now_ns, self.nav,
+                                 global_frame=params.get("global_frame", "map"),
+                                 robot_base_frame=params.get("robot_base_frame", "base_footprint"),
+                                 odom_topic=params.get("odom_topic", "/RosAria/pose"))
+        self.bt_navigator = BtNavigator(context, self.nav.bt_navigator_params if self.nav else {},
+                                        robot=self)
+        for component in self.bt_navigator.components():
+            self.scheduler.add(component)
+        self._task: GoalHandle | None = None
         if self.map is not None:
             self.topics.publish("/map", self.map, "map_server")
         self.scheduler.run_due(self.clock.now_ns)
@@ -204,6 +219,162 @@ class Session:
         """Start again from the scenario: time zero, same seed, same start."""
         self._commands.clear()
         self._build()
+
+    # --- behavior trees (the BT panel and scripts) -------------------------------------------
+
+    def load_tree(self, xml: str, file_name: str = "<editor>") -> None:
+        """Validate ``xml`` in full and make it the running tree (a transaction).
+
+        Raises core.bt.BTError (every diagnostic: file, line, column, node) and keeps the
+        running tree if anything is wrong. Otherwise the new tree replaces the old one between
+        two ticks: mid-navigation it takes over the task with its goal; a tree that reads no
+        ``{goal}``/``{goals}`` starts running on its own (teaching trees); a navigation tree
+        becomes the tree the next goal runs.
+        """
+        loaded = self.bt_navigator.host.load(xml, file_name)
+        self._install(loaded)
+
+    def load_tree_file(self, path: str | Path) -> None:
+        """``load_tree`` from a file (errors name the file)."""
+        self._install(self.bt_navigator.host.load_file(path))
+
+    def _install(self, loaded) -> None:
+        nav = self.bt_navigator
+        active = nav.active_navigator()
+        if active is not None:
+            active.replace_tree(loaded)
+            return
+        if "{goal}" in loaded.xml or "{goals}" in loaded.xml:
+            nav.runner.halt()
+            nav.runner.loaded = None
+            nav.navigate_to_pose.replace_tree(loaded)
+        else:
+            nav.runner.start(loaded)
+
+    @property
+    def behavior_tree(self):
+        """The core.bt Tree being shown: the navigating one, the free-running one, or the
+        default navigation tree (None before any is loaded)."""
+        loaded = self.bt_navigator.shown_tree()
+        return loaded.tree if loaded is not None else None
+
+    @property
+    def behavior_tree_xml(self) -> str:
+        loaded = self.bt_navigator.shown_tree()
+        return loaded.xml if loaded is not None else ""
+
+    @property
+    def behavior_tree_source(self) -> str:
+        loaded = self.bt_navigator.shown_tree()
+        return loaded.source if loaded is not None else ""
+
+    @property
+    def behavior_tree_log(self):
+        """The core.bt.monitor.StatusChangeLog of the shown tree (None if no tree)."""
+        loaded = self.bt_navigator.shown_tree()
+        return loaded.log if loaded is not None else None
+
+    def run_tree(self) -> None:
+        """Start (or restart) the shown tree as a free run, without a navigation goal."""
+        loaded = self.bt_navigator.shown_tree()
+        if loaded is not None and self.bt_navigator.active_navigator() is None:
+            self.bt_navigator.runner.start(loaded)
+
+    def halt_tree(self) -> None:
+        """Halt the free-running tree, or cancel the navigation task running one."""
+        if self.bt_navigator.active_navigator() is not None:
+            self.cancel_task()
+        self.bt_navigator.runner.halt()
+
+    def tick_tree_once(self) -> None:
+        """One tick of the free-running tree (the panel's "step one tick" while paused)."""
+        runner = self.bt_navigator.runner
+        if runner.loaded is not None:
+            if not runner.running:
+                runner.start(runner.loaded)
+            runner.tick()
+
+    # --- navigation tasks (after nav2_simple_commander's BasicNavigator) -----------------------
+
+    def _require_nav(self) -> Nav2Stack:
+        if self.nav is None:
+            raise RuntimeError("navigation is off in this scenario (navigation: false)")
+        return self.nav
+
+    def _pose(self, x: float, y: float, yaw: float, frame: str = "map") -> PoseStamped:
+        return PoseStamped(header=Header(stamp=self.clock.now(), frame_id=frame),
+                           pose=Pose2D(x, y, yaw).to_pose())
+
+    def set_initial_pose(self, x: float, y: float, yaw: float) -> None:
+        """Publish /initialpose (what AMCL listens to), as BasicNavigator.setInitialPose."""
+        msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(), frame_id="map"))
+        msg.pose.pose = Pose2D(x, y, yaw).to_pose()
+        self.topics.publish("/initialpose", msg, "simple_commander")
+
+    def go_to_pose(self, x: float, y: float, yaw: float = 0.0,
+                   behavior_tree: str | None = None) -> GoalHandle:
+        """Start NavigateToPose to (x, y, yaw) in map; ``behavior_tree`` is a file or XML."""
+        self._require_nav()
+        goal = NavigateToPoseGoal(self._pose(x, y, yaw), behavior_tree or "")
+        self._task = self.bt_navigator.navigate_to_pose.send_goal(goal)
+        return self._task
+
+    def go_through_poses(self, poses: list[tuple[float, float, float]],
+                         behavior_tree: str | None = None) -> GoalHandle:
+        """Start NavigateThroughPoses through [(x, y, yaw), ...]."""
+        self._require_nav()
+        goal = NavigateThroughPosesGoal([self._pose(*p) for p in poses], behavior_tree or "")
+        self._task = self.bt_navigator.navigate_through_poses.send_goal(goal)
+        return self._task
+
+    def follow_waypoints(self, poses: list[tuple[float, float, float]]) -> GoalHandle:
+        """Nav2's waypoint_follower: NavigateToPose to each pose in turn."""
+        self._require_nav()
+        follower = self.bt_navigator.waypoint_follower
+        self._task = follower.send_goal([self._pose(*p) for p in poses])
+        return self._task
+
+    def spin(self, angle: float = 1.57, time_allowance: float = 10.0) -> GoalHandle:
+        """The Spin behavior by ``angle`` radians (counter-clockwise positive)."""
+        server = self._require_nav().behavior_server.behaviors["spin"]
+        self._task = server.send_goal(SpinGoal(angle, Duration.from_seconds(time_allowance)))
+        return self._task
+
+    def backup(self, distance: float = 0.15, speed: float = 0.025,
+               time_allowance: float = 10.0) -> GoalHandle:
+        """The BackUp behavior: reverse ``distance`` metres at ``speed`` m/s."""
+        server = self._require_nav().behavior_server.behaviors["backup"]
+        self._task = server.send_goal(DriveOnHeadingGoal(Point(distance, 0.0, 0.0), speed,
+                                                         Duration.from_seconds(time_allowance)))
+        return self._task
+
+    def cancel_task(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+
+    def is_task_complete(self) -> bool:
+        return self._task is None or not self._task.is_active
+
+    def get_feedback(self):
+        """The running task's latest feedback (NavigateToPose: current_pose, navigation_time,
+        distance_remaining, number_of_recoveries, ...)."""
+        return None if self._task is None else self._task.feedback
+
+    def get_result(self) -> TaskResult:
+        return TaskResult.of(self._task)
+
+    def clear_all_costmaps(self) -> None:
+        self._require_nav().clear_all_costmaps()
+
+    def run_until_complete(self, timeout: float = 300.0) -> TaskResult:
+        """Step until the task ends or ``timeout`` simulated seconds pass (then cancel it)."""
+        end = self.clock.now_ns + int(timeout * NANOS_PER_SEC)
+        while not self.is_task_complete() and self.clock.now_ns < end:
+            self.step()
+        if not self.is_task_complete():
+            self.cancel_task()
+            self.step()
+        return self.get_result()
 
     # --- reading --------------------------------------------------------------------------
 

@@ -158,6 +158,22 @@ class ActionServer(Component, Generic[G]):
         return self.current is not None or self._pending is not None
 
 
+class TaskResult(enum.IntEnum):
+    """nav2_simple_commander's TaskResult."""
+
+    UNKNOWN = 0
+    SUCCEEDED = 1
+    CANCELED = 2
+    FAILED = 3
+
+    @classmethod
+    def of(cls, handle: "GoalHandle | None") -> "TaskResult":
+        if handle is None or handle.is_active:
+            return cls.UNKNOWN
+        return {GoalStatus.STATUS_SUCCEEDED: cls.SUCCEEDED,
+                GoalStatus.STATUS_CANCELED: cls.CANCELED}.get(handle.status, cls.FAILED)
+
+
 # --- nav2_msgs action goals ------------------------------------------------------------------
 
 

@@ -1,0 +1,334 @@
+"""Nav2's BT action and service nodes, talking to navlab's action servers (nav2_behavior_tree).
+
+A :class:`BtActionNode` sends its goal to the server named by ``server_name`` on the first tick
+and returns RUNNING until the server ends the goal: SUCCEEDED → SUCCESS, ABORTED → FAILURE
+(``error_code_id`` / ``error_msg`` set from the result), CANCELED → SUCCESS, as Nav2's
+BtActionNode. Halting the node cancels its goal. While waiting, ``on_wait_for_result`` may
+update the goal (FollowPath resends when the blackboard path changed), which preempts the
+server's running goal. Ports, defaults and outputs follow Nav2 main (a3a9704).
+Service nodes (ClearEntireCostmap …) complete in the tick that calls them, as Nav2's service
+nodes do when the server answers within the BT loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from core.bt.node import ActionNodeBase, NodeConfig, SyncActionNode
+from core.bt.ports import PortInfo, input_port, output_port
+from core.bt.status import FAILURE, RUNNING, SUCCESS, NodeStatus
+from core.messages import Duration, Goals, Path, Point, PoseStamped
+from core.nav.actions import (ComputePathThroughPosesGoal, ComputePathToPoseGoal, DriveOnHeadingGoal,
+                              FollowPathGoal, GoalHandle, GoalStatus, SpinGoal, WaitGoal)
+from core.nav.bt_context import NavContext, nav_context
+
+
+def basic_ports(server_name: str) -> list[PortInfo]:
+    """Nav2's providedBasicPorts: server_name, server_timeout, error_code_id, error_msg."""
+    return [input_port("server_name", server_name, "Action server name", str),
+            input_port("server_timeout", None, "Action server timeout (ms)", float),
+            output_port("error_code_id", None, "The action's error code"),
+            output_port("error_msg", None, "The action's error message")]
+
+
+class BtActionNode(ActionNodeBase):
+    """Base of the Nav2 action nodes: subclasses build the goal in ``on_tick``."""
+
+    default_server = ""
+    ports: list[PortInfo] = []
+
+    def __init__(self, name: str, config: NodeConfig) -> None:
+        super().__init__(name, config)
+        self.goal: Any = None
+        self.handle: GoalHandle | None = None
+        self.goal_updated = False
+
+    @classmethod
+    def provided_ports(cls) -> list[PortInfo]:
+        return basic_ports(cls.default_server) + list(cls.ports)
+
+    # --- hooks -------------------------------------------------------------------------------
+    def on_tick(self, ctx: NavContext) -> Any:  # pragma: no cover - interface
+        """Return the goal to send."""
+        raise NotImplementedError
+
+    def on_wait_for_result(self, ctx: NavContext) -> None:
+        """Called each tick while the goal runs; set ``goal_updated`` to resend ``self.goal``."""
+
+    def on_success(self) -> NodeStatus:
+        self._set_error(0, "")
+        return SUCCESS
+
+    def on_aborted(self) -> NodeStatus:
+        result = self.handle.result
+        self._set_error(result.error_code, result.error_msg)
+        return FAILURE
+
+    def on_cancelled(self) -> NodeStatus:
+        self._set_error(0, "")
+        return SUCCESS
+
+    # --- the BtActionNode protocol -------------------------------------------------------------
+    def tick(self) -> NodeStatus:
+        ctx = nav_context(self)
+        if self.handle is None:
+            self.goal = self.on_tick(ctx)
+            self._send(ctx)
+            return RUNNING
+        if self.handle.is_active:
+            self.on_wait_for_result(ctx)
+            if self.goal_updated:
+                self.goal_updated = False
+                self._send(ctx)
+            return RUNNING
+        status = self.handle.status
+        if status == GoalStatus.STATUS_SUCCEEDED:
+            result = self.on_success()
+        elif status == GoalStatus.STATUS_CANCELED:
+            result = self.on_cancelled()
+        else:
+            result = self.on_aborted()
+        self.handle = None
+        return result
+
+    def halt(self) -> None:
+        if self.handle is not None and self.handle.is_active:
+            self.handle.cancel()
+        self.handle = None
+
+    def _send(self, ctx: NavContext) -> None:
+        server = ctx.action_server(self.get_input("server_name"))
+        self.handle = server.send_goal(self.goal)
+
+    def _set_error(self, code: int, msg: str) -> None:
+        self.set_output("error_code_id", int(code))
+        self.set_output("error_msg", msg)
+
+    def increment_recovery_count(self) -> None:
+        """Nav2's number_recoveries on the blackboard (read by bt_navigator's feedback)."""
+        bb = self.config.blackboard
+        bb.set("number_recoveries", int(bb.get("number_recoveries", 0) or 0) + 1)
+
+
+class ComputePathToPose(BtActionNode):
+    default_server = "compute_path_to_pose"
+    ports = [input_port("goal", None, "Destination to plan to", PoseStamped),
+             input_port("start", None, "Start pose of the path if overriding current robot pose",
+                        PoseStamped),
+             input_port("use_start", None, "Use the start pose instead of the robot's", bool),
+             input_port("planner_id", "", "Mapped name to the planner plugin type to use", str),
+             input_port("viapoints", None, "Viapoints (not supported by NavFn)", list),
+             output_port("path", None, "Path created by ComputePathToPose node")]
+
+    def on_tick(self, ctx: NavContext) -> ComputePathToPoseGoal:
+        goal = ComputePathToPoseGoal(goal=self.get_input("goal"), planner_id=self.get_input("planner_id"))
+        start = self.get_input("start", None)
+        use_start = self.get_input("use_start", None)
+        if use_start is None:
+            goal.use_start = start is not None  # Nav2's legacy rule: a given start is used
+        else:
+            goal.use_start = bool(use_start) and start is not None
+        if start is not None:
+            goal.start = start
+        return goal
+
+    def on_success(self) -> NodeStatus:
+        self.set_output("path", self.handle.result.value)
+        return super().on_success()
+
+    def on_aborted(self) -> NodeStatus:
+        self.set_output("path", Path())
+        return super().on_aborted()
+
+    def on_cancelled(self) -> NodeStatus:
+        self.set_output("path", Path())
+        return super().on_cancelled()
+
+
+def goals_list(value: Any) -> list[PoseStamped]:
+    """Accept nav_msgs/Goals (main) or a plain list of PoseStamped (Jazzy's goals port)."""
+    if isinstance(value, Goals):
+        return list(value.goals)
+    return list(value or [])
+
+
+class ComputePathThroughPoses(BtActionNode):
+    default_server = "compute_path_through_poses"
+    ports = [input_port("goals", None, "Destinations to plan through", Goals),
+             input_port("start", None, "Start pose of the path if overriding current robot pose",
+                        PoseStamped),
+             input_port("use_start", None, "Use the start pose instead of the robot's", bool),
+             input_port("planner_id", "", "Mapped name to the planner plugin type to use", str),
+             output_port("path", None, "Path created by ComputePathThroughPoses node")]
+
+    def on_tick(self, ctx: NavContext) -> ComputePathThroughPosesGoal:
+        goal = ComputePathThroughPosesGoal(goals=goals_list(self.get_input("goals")),
+                                           planner_id=self.get_input("planner_id"))
+        start = self.get_input("start", None)
+        if start is not None:
+            goal.start, goal.use_start = start, bool(self.get_input("use_start", True))
+        return goal
+
+    on_success = ComputePathToPose.on_success
+    on_aborted = ComputePathToPose.on_aborted
+    on_cancelled = ComputePathToPose.on_cancelled
+
+
+class FollowPath(BtActionNode):
+    default_server = "follow_path"
+    ports = [input_port("path", None, "Path to follow", Path),
+             input_port("controller_id", "", "", str),
+             input_port("goal_checker_id", "", "", str),
+             input_port("progress_checker_id", "", "", str),
+             input_port("path_handler_id", "", "", str),
+             output_port("tracking_feedback", None, "Tracking feedback from controller server")]
+
+    def _read(self) -> FollowPathGoal:
+        return FollowPathGoal(path=self.get_input("path"),
+                              controller_id=self.get_input("controller_id"),
+                              goal_checker_id=self.get_input("goal_checker_id"),
+                              progress_checker_id=self.get_input("progress_checker_id"))
+
+    def on_tick(self, ctx: NavContext) -> FollowPathGoal:
+        return self._read()
+
+    def on_wait_for_result(self, ctx: NavContext) -> None:
+        new = self._read()
+        old = self.goal
+        if new.path is not old.path and new.path != old.path and new.path.poses:
+            old.path = new.path
+            self.goal_updated = True
+        for field_name in ("controller_id", "goal_checker_id", "progress_checker_id"):
+            if getattr(new, field_name) != getattr(old, field_name):
+                setattr(old, field_name, getattr(new, field_name))
+                self.goal_updated = True
+        if self.goal_updated:
+            self.goal = FollowPathGoal(old.path, old.controller_id, old.goal_checker_id,
+                                       old.progress_checker_id)
+        feedback = self.handle.feedback
+        if feedback is not None:
+            self.set_output("tracking_feedback", feedback)
+
+
+class Spin(BtActionNode):
+    default_server = "spin"
+    ports = [input_port("spin_dist", 1.57, "Spin distance", float),
+             input_port("time_allowance", 10.0, "Allowed time for spinning", float),
+             input_port("is_recovery", True, "True if recovery", bool),
+             input_port("disable_collision_checks", False, "Disable collision checking", bool)]
+
+    def on_tick(self, ctx: NavContext) -> SpinGoal:
+        if self.get_input("is_recovery"):
+            self.increment_recovery_count()
+        return SpinGoal(target_yaw=self.get_input("spin_dist"),
+                        time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
+                        disable_collision_checks=self.get_input("disable_collision_checks"))
+
+
+class BackUp(BtActionNode):
+    default_server = "backup"
+    ports = [input_port("backup_dist", 0.15, "Distance to backup", float),
+             input_port("backup_speed", 0.025, "Speed at which to backup", float),
+             input_port("time_allowance", 10.0, "Allowed time for reversing", float),
+             input_port("disable_collision_checks", False, "Disable collision checking", bool)]
+
+    def on_tick(self, ctx: NavContext) -> DriveOnHeadingGoal:
+        self.increment_recovery_count()
+        return DriveOnHeadingGoal(target=Point(self.get_input("backup_dist"), 0.0, 0.0),
+                                  speed=self.get_input("backup_speed"),
+                                  time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
+                                  disable_collision_checks=self.get_input("disable_collision_checks"))
+
+
+class DriveOnHeading(BtActionNode):
+    default_server = "drive_on_heading"
+    ports = [input_port("dist_to_travel", 0.15, "Distance to travel", float),
+             input_port("speed", 0.025, "Speed at which to travel", float),
+             input_port("time_allowance", 10.0, "Allowed time for driving on heading", float),
+             input_port("disable_collision_checks", False, "Disable collision checking", bool)]
+
+    def on_tick(self, ctx: NavContext) -> DriveOnHeadingGoal:
+        return DriveOnHeadingGoal(target=Point(self.get_input("dist_to_travel"), 0.0, 0.0),
+                                  speed=self.get_input("speed"),
+                                  time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
+                                  disable_collision_checks=self.get_input("disable_collision_checks"))
+
+
+class Wait(BtActionNode):
+    default_server = "wait"
+    ports = [input_port("wait_duration", 1.0, "Wait time", float)]
+
+    def on_tick(self, ctx: NavContext) -> WaitGoal:
+        self.increment_recovery_count()
+        return WaitGoal(time=Duration.from_seconds(self.get_input("wait_duration")))
+
+
+# --- service nodes -------------------------------------------------------------------------
+
+
+class _ClearCostmapService(SyncActionNode):
+    """nav2_msgs/srv/Clear*Costmap* called on the costmap named by the service."""
+
+    default_service = ""
+    extra_ports: list[PortInfo] = []
+
+    @classmethod
+    def provided_ports(cls) -> list[PortInfo]:
+        return [input_port("service_name", cls.default_service, "Service name", str),
+                input_port("server_timeout", None, "Service timeout (ms)", float),
+                output_port("error_code_id", None, ""), output_port("error_msg", None, "")] \
+            + list(cls.extra_ports)
+
+    def tick(self) -> NodeStatus:
+        ctx = nav_context(self)
+        costmap = ctx.costmap_for_service(self.get_input("service_name"))
+        self.clear(costmap)
+        return SUCCESS
+
+    def clear(self, costmap) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class ClearEntireCostmap(_ClearCostmapService):
+    default_service = "local_costmap/clear_entirely_local_costmap"
+
+    def clear(self, costmap) -> None:
+        costmap.clear_entirely()
+
+
+class ClearCostmapAroundRobot(_ClearCostmapService):
+    default_service = "local_costmap/clear_around_local_costmap"
+    extra_ports = [input_port("reset_distance", 1.0, "Distance from the robot to clear", float)]
+
+    def clear(self, costmap) -> None:
+        costmap.clear_around_robot(self.get_input("reset_distance"))
+
+
+class ClearCostmapExceptRegion(_ClearCostmapService):
+    default_service = "local_costmap/clear_except_local_costmap"
+    extra_ports = [input_port("reset_distance", 1.0, "Distance from the robot to keep", float)]
+
+    def clear(self, costmap) -> None:
+        costmap.clear_except_region(self.get_input("reset_distance"))
+
+
+ACTION_NODES: dict[str, type] = {
+    "ComputePathToPose": ComputePathToPose,
+    "ComputePathThroughPoses": ComputePathThroughPoses,
+    "FollowPath": FollowPath,
+    "Spin": Spin,
+    "BackUp": BackUp,
+    "DriveOnHeading": DriveOnHeading,
+    "Wait": Wait,
+    "ClearEntireCostmap": ClearEntireCostmap,
+    "ClearCostmapAroundRobot": ClearCostmapAroundRobot,
+    "ClearCostmapExceptRegion": ClearCostmapExceptRegion,
+}
+
+
+def register_nav2_action_nodes(factory) -> None:
+    """Register the Nav2 action and service nodes on a BehaviorTreeFactory."""
+    for node_id, cls in ACTION_NODES.items():
+        if factory.is_registered(node_id):
+            factory.unregister_builder(node_id)
+        factory.register_node_type(node_id, cls)
