@@ -215,6 +215,22 @@ class Session:
         """Pick the robot up and put it down at (x, y, yaw) in map (odometry does not notice)."""
         self.sim.robot.teleport(x, y, yaw)
 
+    def add_obstacle(self, x: float, y: float, size_x: float = 0.6, size_y: float = 0.6,
+                     yaw: float = 0.0) -> int:
+        """Drop a box (centre, size in metres) into the world, e.g. to block a corridor.
+        The lidar and the robot meet it; the map does not know it."""
+        c, s = math.cos(yaw), math.sin(yaw)
+        corners = [(sx * size_x / 2, sy * size_y / 2) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        polygon = np.array([(x + c * u - s * v, y + s * u + c * v) for u, v in corners])
+        return self.sim.add_obstacle(polygon)
+
+    def obstacles(self) -> list[np.ndarray]:
+        """The polygons of the boxes dropped with ``add_obstacle``."""
+        return [p for _, p in self.sim.obstacles]
+
+    def clear_obstacles(self) -> None:
+        self.sim.clear_obstacles()
+
     def reset(self) -> None:
         """Start again from the scenario: time zero, same seed, same start."""
         self._commands.clear()

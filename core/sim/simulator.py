@@ -60,11 +60,8 @@ class Simulator:
         self.space.collision_slop = 0.002  # metres, not pixels (p3dx.md §4)
         self.space.iterations = 20
         for polygon in config.polygons:
-            shape = pymunk.Poly(self.space.static_body, [tuple(p) for p in polygon])
-            shape.friction = 0.6
-            shape.collision_type = COLLISION_WORLD
-            shape.filter = pymunk.ShapeFilter(categories=CAT_WORLD, mask=CAT_ROBOT)
-            self.space.add(shape)
+            self._add_static(polygon)
+        self.obstacles: list[tuple[pymunk.Poly, np.ndarray]] = []
         self.robot = P3DX(self.space, config.footprint, config.drive, *config.start)
         self.people = [Walker(self.space, p.name, np.array(p.waypoints), p.speed, p.radius)
                        for p in config.people]
@@ -95,6 +92,31 @@ class Simulator:
         self.collisions.touching = max(0, self.collisions.touching - 1)
         if self.collisions.touching == 0:
             self.collisions.front = self.collisions.rear = False
+
+    def _add_static(self, polygon: np.ndarray) -> pymunk.Poly:
+        shape = pymunk.Poly(self.space.static_body, [tuple(p) for p in polygon])
+        shape.friction = 0.6
+        shape.collision_type = COLLISION_WORLD
+        shape.filter = pymunk.ShapeFilter(categories=CAT_WORLD, mask=CAT_ROBOT)
+        self.space.add(shape)
+        return shape
+
+    def add_obstacle(self, polygon: np.ndarray) -> int:
+        """Drop a convex obstacle into the world (robot collides, lidar sees it); returns its id."""
+        polygon = np.asarray(polygon, dtype=float)
+        shape = self._add_static(polygon)
+        self.obstacles.append((shape, polygon))
+        self._rebuild_segments()
+        return len(self.obstacles) - 1
+
+    def clear_obstacles(self) -> None:
+        for shape, _ in self.obstacles:
+            self.space.remove(shape)
+        self.obstacles.clear()
+        self._rebuild_segments()
+
+    def _rebuild_segments(self) -> None:
+        self.static_segments = polygon_edges(list(self.config.polygons) + [p for _, p in self.obstacles])
 
     def step(self, now_ns: int, dt: float) -> None:
         """Advance physics by ``dt`` seconds (motors, people, contacts) and count wheel travel."""
