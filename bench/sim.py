@@ -21,11 +21,13 @@ import pymunk
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
+from core.scenario import Scenario  # noqa: E402
 from core.session import Session  # noqa: E402
 from core.sim.lidar import beam_angles, cast_rays  # noqa: E402
 
 
-def wander(session: Session, rng: np.random.Generator) -> None:
+def wander(session: Session, rng: np.random.Generator,
+           bounds: tuple[float, float, float, float]) -> None:
     """A simple scan-reactive driver: go ahead, turn away when something is near in front."""
     scan = session.latest("/scan")
     v, w = 0.6, 0.0
@@ -39,7 +41,7 @@ def wander(session: Session, rng: np.random.Generator) -> None:
             right = np.where(np.isfinite(r[a < -0.3]), r[a < -0.3], 99).mean()
             v, w = 0.05, (1.2 if left > right else -1.2)
     pose = session.ground_truth_pose()
-    x0, y0, x1, y1 = session.world.bounds
+    x0, y0, x1, y1 = bounds
     if not (x0 < pose.x < x1 and y0 < pose.y < y1):  # left through a door: head back in
         heading = math.atan2((y0 + y1) / 2 - pose.y, (x0 + x1) / 2 - pose.x)
         v, w = 0.3, 2.0 * math.atan2(math.sin(heading - pose.yaw), math.cos(heading - pose.yaw))
@@ -47,13 +49,14 @@ def wander(session: Session, rng: np.random.Generator) -> None:
 
 
 def bench_real_time_factor(minutes: float) -> None:
-    session = Session(seed=1)
+    session = Session(Scenario(navigation=False, seed=1))  # simulation alone
     rng = np.random.default_rng(1)
     sim_seconds = minutes * 60.0
     start = time.perf_counter()
     steps = int(sim_seconds * 10)
+    bounds = session.world.bounds
     for _ in range(steps):  # commands at 10 Hz, like a teleop / controller
-        wander(session, rng)
+        wander(session, rng, bounds)
         session.step(0.1)
     wall = time.perf_counter() - start
     gt = session.ground_truth_pose()
@@ -89,7 +92,7 @@ def pymunk_scan(space: pymunk.Space, x: float, y: float, yaw: float, angles: np.
 
 
 def bench_lidar() -> None:
-    session = Session(seed=0)
+    session = Session(Scenario(navigation=False))
     preset = session.sim.lidar.preset
     angles = beam_angles(preset)
     segments = session.sim.static_segments

@@ -156,7 +156,7 @@ class Session:
                                  robot_base_frame=params.get("robot_base_frame", "base_footprint"),
                                  odom_topic=params.get("odom_topic", "/RosAria/pose"))
         self.bt_navigator = BtNavigator(context, self.nav.bt_navigator_params if self.nav else {},
-                                        robot=self)
+                                        robot=self, clock=self.now_ns)
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
         self._task: GoalHandle | None = None

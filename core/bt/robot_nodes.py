@@ -11,6 +11,8 @@ finish or are halted.
 from __future__ import annotations
 
 import math
+
+import numpy as np
 from typing import Any
 
 from core.bt.node import ConditionNode, NodeConfig, StatefulActionNode
@@ -129,15 +131,15 @@ class IsPathBlocked(ConditionNode):
 
     def tick(self) -> NodeStatus:
         scan = self.robot.latest("/scan")
-        if scan is None or not scan.ranges:
+        if scan is None or len(scan.ranges) == 0:
             return FAILURE
         dist = float(self.get_input("distance"))
         half = float(self.get_input("half_angle"))
-        for i, r in enumerate(scan.ranges):
-            a = _wrap(scan.angle_min + i * scan.angle_increment)
-            if abs(a) <= half and math.isfinite(r) and scan.range_min <= r < dist:
-                return SUCCESS
-        return FAILURE
+        r = np.asarray(scan.ranges, dtype=float)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        a = np.arctan2(np.sin(a), np.cos(a))
+        ahead = (np.abs(a) <= half) & np.isfinite(r) & (r >= scan.range_min) & (r < dist)
+        return SUCCESS if ahead.any() else FAILURE
 
 
 def register_robot_nodes(factory, robot: Any) -> None:

@@ -20,6 +20,7 @@ from core.bt.status import FAILURE, RUNNING, SUCCESS, NodeStatus
 from core.messages import Duration, Goals, Path, Point, PoseStamped
 from core.nav.actions import (ComputePathThroughPosesGoal, ComputePathToPoseGoal, DriveOnHeadingGoal,
                               FollowPathGoal, GoalHandle, GoalStatus, SpinGoal, WaitGoal)
+from core.nav.bt_conditions import tracking_feedback_from_path
 from core.nav.bt_context import NavContext, nav_context
 
 
@@ -32,7 +33,10 @@ def basic_ports(server_name: str) -> list[PortInfo]:
 
 
 class BtActionNode(ActionNodeBase):
-    """Base of the Nav2 action nodes: subclasses build the goal in ``on_tick``."""
+    """Base of the Nav2 action nodes: subclasses build the goal in ``on_tick``.
+
+    As in Nav2, an optional id port (planner_id, controller_id, ...) whose blackboard entry is
+    still empty reads as "" (Nav2 ignores getInput's failure and keeps the goal's default)."""
 
     default_server = ""
     ports: list[PortInfo] = []
@@ -110,7 +114,23 @@ class BtActionNode(ActionNodeBase):
         bb.set("number_recoveries", int(bb.get("number_recoveries", 0) or 0) + 1)
 
 
-class ComputePathToPose(BtActionNode):
+class _PathResult:
+    """ComputePath*: the path output on success, an empty path otherwise (Nav2)."""
+
+    def on_success(self) -> NodeStatus:
+        self.set_output("path", self.handle.result.value)
+        return BtActionNode.on_success(self)
+
+    def on_aborted(self) -> NodeStatus:
+        self.set_output("path", Path())
+        return BtActionNode.on_aborted(self)
+
+    def on_cancelled(self) -> NodeStatus:
+        self.set_output("path", Path())
+        return BtActionNode.on_cancelled(self)
+
+
+class ComputePathToPose(_PathResult, BtActionNode):
     default_server = "compute_path_to_pose"
     ports = [input_port("goal", None, "Destination to plan to", PoseStamped),
              input_port("start", None, "Start pose of the path if overriding current robot pose",
@@ -121,7 +141,7 @@ class ComputePathToPose(BtActionNode):
              output_port("path", None, "Path created by ComputePathToPose node")]
 
     def on_tick(self, ctx: NavContext) -> ComputePathToPoseGoal:
-        goal = ComputePathToPoseGoal(goal=self.get_input("goal"), planner_id=self.get_input("planner_id"))
+        goal = ComputePathToPoseGoal(goal=self.get_input("goal"), planner_id=self.get_input("planner_id", ""))
         start = self.get_input("start", None)
         use_start = self.get_input("use_start", None)
         if use_start is None:
@@ -132,18 +152,6 @@ class ComputePathToPose(BtActionNode):
             goal.start = start
         return goal
 
-    def on_success(self) -> NodeStatus:
-        self.set_output("path", self.handle.result.value)
-        return super().on_success()
-
-    def on_aborted(self) -> NodeStatus:
-        self.set_output("path", Path())
-        return super().on_aborted()
-
-    def on_cancelled(self) -> NodeStatus:
-        self.set_output("path", Path())
-        return super().on_cancelled()
-
 
 def goals_list(value: Any) -> list[PoseStamped]:
     """Accept nav_msgs/Goals (main) or a plain list of PoseStamped (Jazzy's goals port)."""
@@ -152,7 +160,7 @@ def goals_list(value: Any) -> list[PoseStamped]:
     return list(value or [])
 
 
-class ComputePathThroughPoses(BtActionNode):
+class ComputePathThroughPoses(_PathResult, BtActionNode):
     default_server = "compute_path_through_poses"
     ports = [input_port("goals", None, "Destinations to plan through", Goals),
              input_port("start", None, "Start pose of the path if overriding current robot pose",
@@ -163,15 +171,11 @@ class ComputePathThroughPoses(BtActionNode):
 
     def on_tick(self, ctx: NavContext) -> ComputePathThroughPosesGoal:
         goal = ComputePathThroughPosesGoal(goals=goals_list(self.get_input("goals")),
-                                           planner_id=self.get_input("planner_id"))
+                                           planner_id=self.get_input("planner_id", ""))
         start = self.get_input("start", None)
         if start is not None:
             goal.start, goal.use_start = start, bool(self.get_input("use_start", True))
         return goal
-
-    on_success = ComputePathToPose.on_success
-    on_aborted = ComputePathToPose.on_aborted
-    on_cancelled = ComputePathToPose.on_cancelled
 
 
 class FollowPath(BtActionNode):
@@ -185,9 +189,9 @@ class FollowPath(BtActionNode):
 
     def _read(self) -> FollowPathGoal:
         return FollowPathGoal(path=self.get_input("path"),
-                              controller_id=self.get_input("controller_id"),
-                              goal_checker_id=self.get_input("goal_checker_id"),
-                              progress_checker_id=self.get_input("progress_checker_id"))
+                              controller_id=self.get_input("controller_id", ""),
+                              goal_checker_id=self.get_input("goal_checker_id", ""),
+                              progress_checker_id=self.get_input("progress_checker_id", ""))
 
     def on_tick(self, ctx: NavContext) -> FollowPathGoal:
         return self._read()
@@ -205,9 +209,11 @@ class FollowPath(BtActionNode):
         if self.goal_updated:
             self.goal = FollowPathGoal(old.path, old.controller_id, old.goal_checker_id,
                                        old.progress_checker_id)
-        feedback = self.handle.feedback
-        if feedback is not None:
-            self.set_output("tracking_feedback", feedback)
+        if "tracking_feedback" in self._out:  # only when the tree reads it
+            robot = ctx.try_robot_pose(old.path.header.frame_id or ctx.global_frame)
+            if robot is not None:
+                speed, _ = ctx.robot_speed()
+                self.set_output("tracking_feedback", tracking_feedback_from_path(old.path, robot, speed))
 
 
 class Spin(BtActionNode):

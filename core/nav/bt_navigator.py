@@ -328,16 +328,20 @@ class BtNavigator:
 
     name = "bt_navigator"
 
-    def __init__(self, context: NavContext, params: dict[str, Any], robot: Any = None) -> None:
+    def __init__(self, context: NavContext | None, params: dict[str, Any], robot: Any = None,
+                 clock: Callable[[], int] | None = None) -> None:
+        """``context`` is None when navigation is off: only free-running trees work then."""
         self.context = context
         self.params = params
-        self.factory = make_factory(context.clock, robot)
+        self.factory = make_factory(context.clock if context is not None else clock, robot)
         self.host = TreeHost(self.factory, context, params)
         rate = 1000.0 / float(params.get("bt_loop_duration", 10))
         to_pose = params.get("default_nav_to_pose_bt_xml") or DEFAULT_NAV_TO_POSE_TREE
         through = params.get("default_nav_through_poses_bt_xml") or DEFAULT_NAV_THROUGH_POSES_TREE
         self.navigate_to_pose = NavigateToPose(self.host, FilePath(to_pose), rate)
         self.navigate_through_poses = NavigateThroughPoses(self.host, FilePath(through), rate)
+        if context is not None:  # as Nav2's bt_navigator loads its default tree at configure
+            self.navigate_to_pose.default_tree = self.host.load_file(self.navigate_to_pose.default_tree_file)
         self.runner = TreeRunner(rate)
         self.waypoint_follower = WaypointFollower(self.navigate_to_pose)
 
