@@ -12,7 +12,10 @@ import viser
 
 from core.session import Session
 
+from app.bt_panel import BtPanel
 from app.drive_panel import DrivePanel
+from app.nav_overlays import NavOverlays
+from app.nav_panel import NavPanel
 from app.scene import SceneView
 from app.sim_loop import SimLoop
 from app.sim_panel import SimPanel, StatusLine
@@ -48,6 +51,11 @@ class Workbench:
             self.drive_panel = DrivePanel(gui, self.loop)
         with tabs.add_tab("Sim", viser.Icon.PLAYER_PLAY):
             self.sim_panel = SimPanel(gui, self.loop, self.scene)
+        with tabs.add_tab("BT", viser.Icon.BINARY_TREE):
+            self.bt_panel = BtPanel(gui, self.loop)
+        with tabs.add_tab("Nav", viser.Icon.NAVIGATION):
+            self.nav_overlays = NavOverlays(self.server)
+            self.nav_panel = NavPanel(gui, self.server, self.loop, self.nav_overlays)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
@@ -55,6 +63,9 @@ class Workbench:
             self.scene.refresh(session)
             self.tf_panel.refresh(session)
             self.drive_panel.refresh(session)
+            self.bt_panel.refresh(session)
+            self.nav_overlays.refresh(session)
+            self.nav_panel.refresh(session)
             self.status.refresh(session)
 
     @property

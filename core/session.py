@@ -37,6 +37,7 @@ from core.nav.bt_navigator import BtNavigator, NavigateThroughPosesGoal, Navigat
 from core.nav.stack import Nav2Stack
 from core.robot_description import load_robot_description
 from core.scenario import Scenario, load_scenario
+from core.sim.battery import Battery
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
 from core.sim.p3dx import P3DXParams
@@ -142,6 +143,7 @@ class Session:
             LaserScanPublisher(self.topics, self.sim,
                                (laser_offset.x, laser_offset.y, laser_offset.yaw)),
             BumperPublisher(self.topics, self.sim),
+            Battery(self.topics),
         ):
             self.scheduler.add(component)
         self.nav: Nav2Stack | None = None
