@@ -1,0 +1,325 @@
+"""Markup for the BT panel: a tree snapshot (``core.bt.snapshot``, schema navlab.bt.snapshot/1)
+drawn as an SVG diagram of boxes and edges, the blackboard as a table, the status-change log
+and load errors.
+
+Everything here is a pure function from data to an HTML string for viser's ``gui.add_html``.
+Node names, IDs, ports, blackboard values and error messages come from user files, so every
+piece of text goes through :func:`esc` (HTML-escaped, quotes included) and no element carries
+an event handler. Boxes carry ``data-uid``, ``data-status`` and ``data-last`` attributes so
+tests (and users' devtools) can read the state without parsing colours.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from dataclasses import dataclass
+from typing import Any, Iterable, Sequence
+
+# (stroke, fill) per status; IDLE boxes take the fill of their last result, faded.
+STATUS_COLOURS: dict[str, tuple[str, str]] = {
+    "SUCCESS": ("#2e7d32", "#a5d6a7"),
+    "RUNNING": ("#e65100", "#ffb74d"),
+    "FAILURE": ("#c62828", "#ef9a9a"),
+    "IDLE": ("#9e9e9e", "#f0f0f0"),
+    "SKIPPED": ("#bdbdbd", "#fafafa"),
+}
+FADED_OPACITY = 0.35  # fill opacity of an IDLE box's last result
+
+LAYOUTS = ("outline", "top-down")
+
+# outline layout (one row per node, indented by depth): fits the narrow side panel
+OUTLINE_WIDTH = 440
+ROW_H, ROW_GAP, INDENT, MARGIN = 24, 5, 16, 6
+# top-down layout (Groot's default): layers by depth, leaves side by side
+TD_BOX_W, TD_BOX_H, TD_GAP_X, TD_GAP_Y = 128, 40, 10, 26
+CHAR_W = 6.6  # average glyph width of 11 px sans-serif, for truncating text
+
+
+def esc(text: Any) -> str:
+    """``text`` as HTML text or attribute content (``<>&"'`` escaped)."""
+    return html.escape(str(text), quote=True)
+
+
+def clip(text: str, max_chars: int) -> str:
+    """``text`` shortened to ``max_chars`` characters with an ellipsis."""
+    if max_chars < 2:
+        return "…" if text else ""
+    return text if len(text) <= max_chars else text[:max_chars - 1] + "…"
+
+
+@dataclass(frozen=True)
+class Box:
+    """Where one node's box is drawn (SVG user units)."""
+
+    uid: int
+    x: float
+    y: float
+    w: float
+    h: float
+
+
+def _depths(snapshot: dict) -> list[tuple[dict, int]]:
+    """(node, depth) in depth-first order from the root (the snapshot's own order is
+    depth-first already, but we walk ``children`` so a reordered snapshot still draws)."""
+    by_uid = {n["uid"]: n for n in snapshot["nodes"]}
+    out: list[tuple[dict, int]] = []
+    seen: set[int] = set()
+    stack = [(snapshot["root_uid"], 0)]
+    while stack:
+        uid, depth = stack.pop()
+        if uid in seen or uid not in by_uid:
+            continue
+        seen.add(uid)
+        node = by_uid[uid]
+        out.append((node, depth))
+        stack.extend((c, depth + 1) for c in reversed(node["children"]))
+    return out
+
+
+def layout_outline(snapshot: dict, width: float = OUTLINE_WIDTH) -> dict[int, Box]:
+    """One row per node in depth-first order, indented by depth; all boxes end at the right
+    margin so tick counts line up."""
+    boxes = {}
+    for row, (node, depth) in enumerate(_depths(snapshot)):
+        x = MARGIN + depth * INDENT
+        boxes[node["uid"]] = Box(node["uid"], x, MARGIN + row * (ROW_H + ROW_GAP),
+                                 max(width - MARGIN - x, 40.0), ROW_H)
+    return boxes
+
+
+def layout_top_down(snapshot: dict) -> dict[int, Box]:
+    """Layers by depth; leaves take consecutive slots left to right and every parent is
+    centred over its first and last child (a simple tidy-tree layout)."""
+    by_uid = {n["uid"]: n for n in snapshot["nodes"]}
+    centre: dict[int, float] = {}
+    depth_of: dict[int, int] = {}
+    next_slot = [0]
+
+    def place(uid: int, depth: int) -> None:
+        depth_of[uid] = depth
+        kids = [c for c in by_uid[uid]["children"] if c in by_uid and c not in depth_of]
+        if not kids:
+            centre[uid] = next_slot[0] * (TD_BOX_W + TD_GAP_X)
+            next_slot[0] += 1
+            return
+        for c in kids:
+            place(c, depth + 1)
+        centre[uid] = (centre[kids[0]] + centre[kids[-1]]) / 2
+
+    if snapshot["root_uid"] in by_uid:
+        place(snapshot["root_uid"], 0)
+    return {uid: Box(uid, MARGIN + cx, MARGIN + depth_of[uid] * (TD_BOX_H + TD_GAP_Y),
+                     TD_BOX_W, TD_BOX_H)
+            for uid, cx in centre.items()}
+
+
+def _box_style(node: dict) -> tuple[str, str, float, str]:
+    """(stroke, fill, fill opacity, text colour) for a node's status."""
+    status = node["status"]
+    stroke, fill = STATUS_COLOURS.get(status, STATUS_COLOURS["IDLE"])
+    if status == "IDLE":
+        last = node.get("last_result")
+        if last in STATUS_COLOURS:
+            return stroke, STATUS_COLOURS[last][1], FADED_OPACITY, "#616161"
+        return stroke, fill, 1.0, "#616161"
+    return stroke, fill, 1.0, "#212121"
+
+
+def _subtitle(node: dict) -> str:
+    """The node's type when its name differs from it, else its kind (Action, Control, …)."""
+    return node["registration_id"] if node["name"] != node["registration_id"] else node["kind"]
+
+
+def _tooltip(node: dict) -> str:
+    lines = [f"{node['path']}  ({node['registration_id']}, {node['kind']})",
+             f"status {node['status']}, last result {node.get('last_result') or '—'}, "
+             f"{node['tick_count']} ticks"]
+    lines += [f"{k} = {v}" for k, v in node.get("ports", {}).items()]
+    src = node.get("source") or {}
+    if src.get("line"):
+        lines.append(f"{src.get('file', '')}:{src['line']}")
+    return "\n".join(lines)
+
+
+def _node_svg(node: dict, box: Box, compact: bool) -> str:
+    stroke, fill, opacity, ink = _box_style(node)
+    last = node.get("last_result") or ""
+    dash = ' stroke-dasharray="4 3"' if node["status"] in ("IDLE", "SKIPPED") else ""
+    width = 2.2 if node["status"] == "RUNNING" else 1.4
+    ticks = f"{node['tick_count']}×"
+    parts = [
+        f'<g class="bt-node" data-uid="{int(node["uid"])}" data-status="{esc(node["status"])}"'
+        f' data-last="{esc(last)}" data-name="{esc(node["name"])}">',
+        f"<title>{esc(_tooltip(node))}</title>",
+        f'<rect x="{box.x:.1f}" y="{box.y:.1f}" width="{box.w:.1f}" height="{box.h:.1f}" '
+        f'rx="5" fill="{fill}" fill-opacity="{opacity}" stroke="{stroke}" '
+        f'stroke-width="{width}"{dash}/>',
+    ]
+    if compact:  # one line: name, type in grey, tick count right-aligned
+        ty = box.y + box.h / 2 + 4
+        room = int((box.w - 12 - CHAR_W * (len(ticks) + 1)) / CHAR_W)
+        name = clip(node["name"], max(room, 3))
+        sub_room = room - len(name) - 1
+        sub = clip(_subtitle(node), sub_room) if sub_room >= 4 else ""
+        parts.append(f'<text x="{box.x + 6:.1f}" y="{ty:.1f}" fill="{ink}">'
+                     f'<tspan font-weight="600">{esc(name)}</tspan>'
+                     + (f'<tspan fill="#757575" font-size="10"> {esc(sub)}</tspan>' if sub else "")
+                     + "</text>")
+        parts.append(f'<text x="{box.x + box.w - 6:.1f}" y="{ty:.1f}" fill="{ink}" '
+                     f'text-anchor="end" font-size="10">{esc(ticks)}</text>')
+    else:  # two lines, centred: name; type and tick count
+        cx, room = box.x + box.w / 2, int((box.w - 8) / CHAR_W)
+        name = esc(clip(node["name"], room))
+        parts.append(f'<text x="{cx:.1f}" y="{box.y + 16:.1f}" fill="{ink}" '
+                     f'text-anchor="middle" font-weight="600">{name}</text>')
+        parts.append(f'<text x="{cx:.1f}" y="{box.y + 31:.1f}" fill="#757575" '
+                     f'text-anchor="middle" font-size="10">'
+                     f'{esc(clip(_subtitle(node), room - len(ticks) - 3))} · {esc(ticks)}</text>')
+    parts.append("</g>")
+    return "".join(parts)
+
+
+def _edge_svg(parent: Box, child: Box, compact: bool) -> str:
+    if compact:  # elbow from the parent's left edge down to the child's middle
+        x0, y0 = parent.x + INDENT / 2, parent.y + parent.h
+        y1 = child.y + child.h / 2
+        d = f"M{x0:.1f},{y0:.1f} V{y1:.1f} H{child.x:.1f}"
+    else:  # from the bottom centre of the parent to the top centre of the child
+        x0, y0 = parent.x + parent.w / 2, parent.y + parent.h
+        x1, y1 = child.x + child.w / 2, child.y
+        ym = (y0 + y1) / 2
+        d = f"M{x0:.1f},{y0:.1f} V{ym:.1f} H{x1:.1f} V{y1:.1f}"
+    return f'<path d="{d}" fill="none" stroke="#9e9e9e" stroke-width="1.2"/>'
+
+
+def diagram_svg(snapshot: dict, layout: str = "outline") -> str:
+    """The tree of ``snapshot`` as an inline SVG, coloured by status, with tick counts.
+
+    ``layout`` is ``"outline"`` (indented rows, for the narrow side panel) or ``"top-down"``
+    (layered, Groot's look; scaled to the panel width)."""
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    compact = layout == "outline"
+    boxes = layout_outline(snapshot) if compact else layout_top_down(snapshot)
+    if not boxes:
+        return '<div class="bt-diagram"><em>empty tree</em></div>'
+    width = max(b.x + b.w for b in boxes.values()) + MARGIN
+    height = max(b.y + b.h for b in boxes.values()) + MARGIN
+    by_uid = {n["uid"]: n for n in snapshot["nodes"]}
+    edges = [_edge_svg(boxes[uid], boxes[c], compact)
+             for uid in boxes for c in by_uid[uid]["children"] if c in boxes]
+    nodes = [_node_svg(by_uid[uid], box, compact) for uid, box in boxes.items()]
+    return (f'<div class="bt-diagram" data-tree="{esc(snapshot["tree_id"])}">'
+            f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width:.0f} {height:.0f}" '
+            f'width="100%" style="max-width:{width:.0f}px;font-family:sans-serif;font-size:11px">'
+            + "".join(edges) + "".join(nodes) + "</svg></div>")
+
+
+def status_badge(status: str) -> str:
+    """A coloured status word (HTML)."""
+    stroke, fill = STATUS_COLOURS.get(status, STATUS_COLOURS["IDLE"])
+    return (f'<span style="background:{fill};border:1px solid {stroke};border-radius:3px;'
+            f'padding:0 3px">{esc(status)}</span>')
+
+
+def header_html(snapshot: dict | None, source: str | None) -> str:
+    """One line: tree ID, file, root status and tick count."""
+    if snapshot is None:
+        return '<div class="bt-header"><em>no behavior tree loaded</em></div>'
+    return (f'<div class="bt-header" style="font-size:0.85em">'
+            f'<b>{esc(snapshot["tree_id"])}</b> from <code>{esc(source or "?")}</code> · '
+            f'root {status_badge(snapshot["root_status"])} · '
+            f'tick {int(snapshot["tick_count"])} · '
+            f't {snapshot["stamp_ns"] / 1e9:.2f} s</div>')
+
+
+def format_value(value: Any, max_chars: int = 80) -> str:
+    """A blackboard value (already JSON-ready) as short text."""
+    if isinstance(value, str):
+        text = value
+    else:
+        try:
+            text = json.dumps(value, separators=(",", ":"), ensure_ascii=False)
+        except (TypeError, ValueError):
+            text = repr(value)
+    return clip(text, max_chars)
+
+
+def blackboard_html(snapshot: dict | None) -> str:
+    """Every blackboard of the snapshot as a table: key, value, type."""
+    if snapshot is None or not snapshot["blackboards"]:
+        return '<div class="bt-blackboard"><em>no blackboard</em></div>'
+    out = ['<div class="bt-blackboard" style="font-size:0.75em">']
+    for bb in snapshot["blackboards"]:
+        title = esc(bb["tree_id"]) + (f" — {esc(bb['path'])}" if bb["path"] else "")
+        remaps = ", ".join(f"{esc(k)}→{esc(v)}" for k, v in bb["remappings"].items())
+        out.append(f"<div><b>{title}</b>{' (' + remaps + ')' if remaps else ''}</div>")
+        if not bb["entries"]:
+            out.append("<div><em>empty</em></div>")
+            continue
+        out.append('<table style="width:100%;border-collapse:collapse">'
+                   "<tr><th align=left>key</th><th align=left>value</th>"
+                   "<th align=left>type</th></tr>")
+        for key, entry in sorted(bb["entries"].items()):
+            out.append(f'<tr style="border-top:1px solid #e0e0e0"><td><code>{esc(key)}</code></td>'
+                       f'<td style="word-break:break-all">{esc(format_value(entry["value"]))}</td>'
+                       f"<td>{esc(entry['type'])}</td></tr>")
+        out.append("</table>")
+    out.append("</div>")
+    return "".join(out)
+
+
+def status_log_html(events: Sequence[Any], limit: int = 200, height_px: int = 160,
+                    hide_resets: bool = False) -> str:
+    """The most recent ``limit`` status changes, newest first, in a scrolling box. ``events``
+    are ``core.bt.monitor.StatusChange`` objects (oldest first) or their ``to_dict()``;
+    ``hide_resets`` leaves out the changes to IDLE (a parent resetting its children)."""
+    dicts = [ev if isinstance(ev, dict) else ev.to_dict() for ev in events]
+    if hide_resets:
+        dicts = [d for d in dicts if d["current_status"] != "IDLE"]
+    rows = []
+    for d in dicts[-limit:][::-1]:
+        rows.append(f'<div><code>{d["stamp_ns"] / 1e9:9.3f}</code> {esc(d["path"])} '
+                    f'{status_badge(d["previous_status"])} → {status_badge(d["current_status"])}'
+                    "</div>")
+    body = "".join(rows) or "<em>no status changes yet</em>"
+    return (f'<div class="bt-log" style="font-size:0.75em;max-height:{height_px}px;'
+            f'overflow-y:auto;line-height:1.6">{body}</div>')
+
+
+def _excerpt(xml: str, line: int, column: int) -> str:
+    lines = xml.splitlines()
+    if not 1 <= line <= len(lines):
+        return ""
+    text = lines[line - 1].expandtabs(4)
+    caret = " " * (max(column, 1) - 1) + "^" if column else ""
+    return (f'<pre style="margin:2px 0;font-size:0.9em;overflow-x:auto">'
+            f"{line:4d} | {esc(clip(text, 200))}\n"
+            + (f"     | {esc(caret)}" if caret else "") + "</pre>")
+
+
+def diagnostics_html(diagnostics: Iterable[Any], xml: str = "") -> str:
+    """Load errors: one entry per ``core.bt.Diagnostic`` (file, line, column, node, message),
+    each with the offending line of ``xml`` and a caret under the column."""
+    items = []
+    for d in diagnostics:
+        where = esc(d.file)
+        if d.line:
+            where += f", line {int(d.line)}" + (f", column {int(d.column)}" if d.column else "")
+        node = f" [{esc(d.node)}]" if d.node else ""
+        items.append(f"<li><b>{where}</b>{node}: {esc(d.message)}"
+                     f"{_excerpt(xml, d.line, d.column) if d.line else ''}</li>")
+    if not items:
+        return ""
+    return ('<div class="bt-errors" style="color:#b71c1c;background:#ffebee;'
+            'border:1px solid #ef9a9a;border-radius:4px;padding:4px 6px;font-size:0.8em">'
+            f"<b>Not applied</b> — the running tree is unchanged. {len(items)} "
+            f"problem{'s' if len(items) > 1 else ''}:<ul style=\"margin:2px 0;padding-left:18px\">"
+            + "".join(items) + "</ul></div>")
+
+
+def message_html(text: str, ok: bool = True) -> str:
+    """A one-line notice (green when ``ok``, red otherwise)."""
+    colour = "#1b5e20" if ok else "#b71c1c"
+    return f'<div class="bt-message" style="color:{colour};font-size:0.8em">{esc(text)}</div>'

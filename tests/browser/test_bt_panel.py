@@ -1,0 +1,186 @@
+"""The BT tab in a real (headless) Chromium: a good tree applied from the editor is drawn and
+coloured as it ticks; a bad one shows its error with the line and leaves the running tree (and
+its colours) alone; pause freezes the view and "Step one tick" ticks once; Revert, the file
+picker, upload and download work."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from app.bt_diagram import STATUS_COLOURS
+from core.paths import TREES
+
+pytestmark = pytest.mark.browser
+
+SQUARE_XML = """<root BTCPP_format="4">
+  <BehaviorTree ID="Square">
+    <Repeat num_cycles="-1">
+      <Sequence name="Side">
+        <DriveFor name="Ahead" speed="0.2" duration="0.6"/>
+        <Turn name="Left" angle="0.8" angular_speed="1.0"/>
+        <WaitFor name="Rest" seconds="0.3"/>
+      </Sequence>
+    </Repeat>
+  </BehaviorTree>
+</root>
+"""
+BAD_LINE = 5  # the line of the misspelt node below
+BAD_XML = SQUARE_XML.replace('<DriveFor name="Ahead"', '<DriveFar name="Ahead"').replace(
+    "Square", "Broken")
+
+BOX_JS = """(sel) => Array.from(document.querySelectorAll(sel)).map(g => ({
+    name: g.dataset.name, status: g.dataset.status, last: g.dataset.last,
+    fill: g.querySelector('rect').getAttribute('fill'),
+    computed: getComputedStyle(g.querySelector('rect')).fill}))"""
+
+
+def poll(predicate, timeout: float = 15.0, interval: float = 0.1):
+    """Wait until ``predicate()`` is truthy; return its value (fail on timeout)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            pytest.fail(f"timed out after {timeout} s waiting for {predicate.__doc__ or predicate}")
+        time.sleep(interval)
+
+
+def boxes(page) -> list[dict]:
+    return page.evaluate(BOX_JS, ".bt-diagram g.bt-node")
+
+
+def shown_tree(page) -> str | None:
+    return page.evaluate("() => document.querySelector('.bt-diagram')?.dataset.tree ?? null")
+
+
+def rgb(hex_colour: str) -> str:
+    r, g, b = (int(hex_colour[i:i + 2], 16) for i in (1, 3, 5))
+    return f"rgb({r}, {g}, {b})"
+
+
+def current_tree(workbench):
+    with workbench.loop.lock:
+        return workbench.session.behavior_tree
+
+
+def open_bt_tab(page) -> None:
+    page.get_by_role("tab", name="BT").click()
+    page.get_by_role("button", name="Apply", exact=True).wait_for()
+
+
+def apply_xml(page, workbench, xml: str) -> None:
+    editor = page.locator("textarea.mantine-Textarea-input")  # its label is not linked
+    editor.fill(xml)
+    poll(lambda: workbench.bt_panel.editor.value == xml)  # the text reached the server
+    page.get_by_role("button", name="Apply", exact=True).click()
+
+
+@pytest.fixture(scope="module")
+def square(page, workbench):
+    """The Square tree applied from the editor, running at 1×."""
+    workbench.set_speed(1.0)
+    open_bt_tab(page)
+    apply_xml(page, workbench, SQUARE_XML)
+    poll(lambda: (t := current_tree(workbench)) is not None and t.tree_id == "Square")
+    poll(lambda: shown_tree(page) == "Square")
+    return current_tree(workbench)
+
+
+def test_good_tree_is_drawn_and_coloured_as_it_ticks(page, workbench, square):
+    names = {b["name"] for b in boxes(page)}
+    assert names == {"Repeat", "Side", "Ahead", "Left", "Rest"}
+    assert "Applied" in page.locator(".bt-message").inner_text()
+    seen: dict[str, set[str]] = {}
+
+    def statuses_cycled():
+        """Ahead, Left and Rest each to be seen RUNNING and later faded to SUCCESS"""
+        for b in boxes(page):
+            seen.setdefault(b["name"], set()).add(b["status"] + ":" + b["last"])
+            if b["status"] == "RUNNING":  # the browser really paints it orange
+                assert b["computed"] == rgb(STATUS_COLOURS["RUNNING"][1]), b
+        return all({"RUNNING:", "RUNNING:SUCCESS"} & seen.get(n, set()) for n in
+                   ("Ahead", "Left", "Rest")) and any(
+            "IDLE:SUCCESS" in seen.get(n, set()) or "SUCCESS:SUCCESS" in seen.get(n, set())
+            for n in ("Ahead", "Left"))
+
+    poll(statuses_cycled, timeout=20.0, interval=0.15)
+    assert {"RUNNING:", "RUNNING:SUCCESS"} & seen["Side"]
+    page.screenshot(path="/tmp/navlab_bt_running.png")
+    # the log lists the changes of this tree, and the header counts its ticks
+    assert "Ahead" in page.locator(".bt-log").inner_text()
+    assert "Square" in page.locator(".bt-header").inner_text()
+    with workbench.loop.lock:
+        assert square.tick_count > 10
+
+
+def test_bad_tree_shows_its_line_and_the_old_tree_keeps_running(page, workbench, square):
+    ticks_before = square.tick_count
+    apply_xml(page, workbench, BAD_XML)
+    error = page.locator(".bt-errors")
+    error.wait_for(timeout=10_000)
+    text = error.inner_text()
+    assert f"line {BAD_LINE}" in text and "DriveFar" in text and "Not applied" in text
+    assert f"{BAD_LINE:4d} |" in text  # the offending line is quoted under the message
+    error.scroll_into_view_if_needed()
+    page.screenshot(path="/tmp/navlab_bt_error.png")
+    # the running tree is untouched and goes on ticking; the diagram keeps its colours
+    assert current_tree(workbench) is square
+    poll(lambda: square.tick_count > ticks_before + 20)
+    assert shown_tree(page) == "Square"
+    poll(lambda: any(b["status"] == "RUNNING" and b["computed"] ==
+                     rgb(STATUS_COLOURS["RUNNING"][1]) for b in boxes(page)))
+    # Revert puts the running tree's XML back into the editor and clears the error
+    page.get_by_role("button", name="Revert", exact=True).click()
+    poll(lambda: workbench.bt_panel.editor.value == SQUARE_XML)
+    poll(lambda: page.locator(".bt-errors").count() == 0)
+
+
+def test_pause_freezes_the_view_and_step_ticks_once(page, workbench, square):
+    step = page.get_by_role("button", name="Step one tick", exact=True)
+    assert step.is_disabled()
+    workbench.set_speed(0.0)
+    try:
+        poll(lambda: step.is_enabled())
+        time.sleep(0.5)  # the last refresh before the pause lands
+        frozen = page.inner_html(".bt-diagram")
+        with workbench.loop.lock:
+            ticks = square.tick_count
+        time.sleep(1.0)
+        assert page.inner_html(".bt-diagram") == frozen
+        step.click()
+        poll(lambda: square.tick_count == ticks + 1)
+        poll(lambda: f"tick {ticks + 1}" in page.locator(".bt-header").inner_text())
+        time.sleep(0.5)
+        assert square.tick_count == ticks + 1
+    finally:
+        workbench.set_speed(1.0)
+    poll(lambda: not step.is_enabled())
+
+
+def test_upload_then_download_round_trip(page, workbench, square):
+    xml = SQUARE_XML.replace("Square", "Uploaded").replace('seconds="0.3"', 'seconds="0.4"')
+    page.locator("input[type=file]").set_input_files(
+        files=[{"name": "my_tree.xml", "mimeType": "text/xml", "buffer": xml.encode()}])
+    poll(lambda: (t := current_tree(workbench)) is not None and t.tree_id == "Uploaded")
+    poll(lambda: shown_tree(page) == "Uploaded")
+    assert workbench.session.behavior_tree_source == "my_tree.xml"
+    with page.expect_download(timeout=10_000) as info:
+        page.get_by_role("button", name="Download XML", exact=True).click()
+    download = info.value
+    assert download.suggested_filename == "my_tree.xml"
+    assert open(download.path(), encoding="utf-8").read() == xml
+
+
+def test_picker_loads_a_file_of_trees(page, workbench, square):
+    page.get_by_label("Tree file").click()
+    page.get_by_role("option", name="teach_sequence_vs_reactive.xml", exact=True).click()
+    poll(lambda: (t := current_tree(workbench)) is not None and t.tree_id == "ReactiveDrive")
+    poll(lambda: shown_tree(page) == "ReactiveDrive")
+    expected = (TREES / "teach_sequence_vs_reactive.xml").read_text()
+    poll(lambda: workbench.bt_panel.editor.value == expected)
+    poll(lambda: any(b["name"] == "DriveWhileClear" and b["status"] == "RUNNING"
+                     for b in boxes(page)))
+    page.screenshot(path="/tmp/navlab_bt_picker.png")
