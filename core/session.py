@@ -292,6 +292,12 @@ class Session:
         loaded = self.bt_navigator.shown_tree()
         return loaded.log if loaded is not None else None
 
+    @property
+    def behavior_tree_error(self) -> str:
+        """The last tick-time error of the shown tree ("" if none): the tree was halted."""
+        loaded = self.bt_navigator.shown_tree()
+        return loaded.error if loaded is not None else ""
+
     def run_tree(self) -> None:
         """Start (or restart) the shown tree as a free run, without a navigation goal."""
         loaded = self.bt_navigator.shown_tree()

@@ -173,3 +173,14 @@ def test_route_server_trees_get_a_clear_error():
         assert "route server" in result.error_msg
         assert result.error_code in (NavigateToPoseError.FAILED_TO_LOAD_BEHAVIOR_TREE,
                                      NavigateToPoseError.UNKNOWN)
+
+
+def test_a_node_failing_at_tick_time_stops_its_tree_not_the_session():
+    s = session()
+    s.load_tree('<root BTCPP_format="4"><BehaviorTree ID="T">'
+                '<DriveFor speed="{no_such_key}" duration="1.0"/></BehaviorTree></root>')
+    s.run(0.5)  # must not raise
+    assert "no_such_key" in s.behavior_tree_error
+    assert not s.bt_navigator.runner.running
+    s.go_to_pose(*GOAL)
+    assert s.run_until_complete(90) is TaskResult.SUCCEEDED

@@ -21,6 +21,7 @@ from typing import Any, Callable
 
 from core import paths
 from core.bt import BehaviorTreeFactory, Blackboard, BTError, NodeStatus
+from core.bt.errors import BTRuntimeError
 from core.bt.errors import Diagnostic
 from core.bt.monitor import StatusChangeLog
 from core.bt.tree import Tree
@@ -64,6 +65,7 @@ class LoadedTree:
     xml: str
     source: str
     log: StatusChangeLog
+    error: str = ""  # the last tick-time error (a node raised), shown by viewers
 
 
 @dataclass
@@ -183,6 +185,7 @@ class _Navigator(ActionServer):
         except BTError as exc:
             return Result(self.errors.FAILED_TO_LOAD_BEHAVIOR_TREE, f"Error loading XML file: {exc}")
         loaded.tree.halt_tree()
+        loaded.error = ""
         self.loaded = loaded
         self._tree_name = handle.goal.behavior_tree
         bb = loaded.tree.root_blackboard()
@@ -213,7 +216,12 @@ class _Navigator(ActionServer):
 
     def cycle(self, handle: GoalHandle, now_ns: int) -> Result | None:
         tree = self.loaded.tree
-        status = tree.tick_once()
+        try:
+            status = tree.tick_once()
+        except BTRuntimeError as exc:  # a node failed at tick time: the task fails, the loop lives
+            tree.halt_tree()
+            self.loaded.error = str(exc)
+            return Result(self.errors.UNKNOWN, f"behavior tree error: {exc}")
         self.update_feedback(handle, now_ns)
         if status is NodeStatus.RUNNING:
             return None
@@ -304,6 +312,7 @@ class TreeRunner:
             self.loaded.tree.halt_tree()
         self.loaded = loaded
         loaded.tree.halt_tree()
+        loaded.error = ""
         self.running = True
 
     def halt(self) -> None:
@@ -312,7 +321,12 @@ class TreeRunner:
         self.running = False
 
     def tick(self) -> NodeStatus:
-        status = self.loaded.tree.tick_once()
+        try:
+            status = self.loaded.tree.tick_once()
+        except BTRuntimeError as exc:  # stop this tree, keep the error for the viewer
+            self.loaded.tree.halt_tree()
+            self.loaded.error = str(exc)
+            status = NodeStatus.FAILURE
         self.last_status = status
         if status is not NodeStatus.RUNNING:
             self.running = False
