@@ -37,6 +37,7 @@ from core.session import Session  # noqa: E402
 from core.geometry import Pose2D  # noqa: E402
 
 CLEARANCE = 0.45  # m of free space around sampled start and goal positions
+WALKWAY_CLEARANCE = 0.9  # m between sampled poses and the people's paths
 
 
 class FreeSpace:
@@ -55,6 +56,7 @@ class FreeSpace:
         self.fits = dist > radius
         self.h, self.w = free.shape
         self.graph = self._graph(self.fits)
+        self.walkways = [seg for person in session.world.people for seg in person.segments()]
 
     def _graph(self, fits: np.ndarray):
         """8-connected grid graph over the cells where the robot fits, edge = step length."""
@@ -82,8 +84,22 @@ class FreeSpace:
 
     def sample(self, rng: np.random.Generator) -> tuple[float, float]:
         ys, xs = np.nonzero(self.clearance > CLEARANCE)
-        k = rng.integers(len(xs))
-        return self.ox + (xs[k] + 0.5) * self.res, self.oy + (ys[k] + 0.5) * self.res
+        while True:
+            k = rng.integers(len(xs))
+            x, y = self.ox + (xs[k] + 0.5) * self.res, self.oy + (ys[k] + 0.5) * self.res
+            if self.off_walkways(x, y):
+                return x, y
+
+    def off_walkways(self, x: float, y: float) -> bool:
+        """Not parked on a person's path (people yield to a robot ahead, but a robot put down
+        on a walkway is run into from the side before anyone can react)."""
+        p = np.array([x, y])
+        for a, b in self.walkways:
+            ab = b - a
+            t = np.clip(np.dot(p - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0)
+            if np.linalg.norm(a + t * ab - p) < WALKWAY_CLEARANCE:
+                return False
+        return True
 
 
 def pairs(space: FreeSpace, n: int) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:

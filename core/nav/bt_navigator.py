@@ -14,10 +14,11 @@ share one :class:`BehaviorTreeFactory` with every node navlab provides.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Callable
+
+import numpy as np
 
 from core import paths
 from core.bt import BehaviorTreeFactory, Blackboard, BTError, NodeStatus
@@ -92,16 +93,32 @@ class NavigateThroughPosesGoal:
     behavior_tree: str = ""
 
 
+class PathLength:
+    """Length of a path from the pose nearest a point to its end, cached per path object
+    (the feedback asks every BT tick; the path changes about once a second)."""
+
+    def __init__(self) -> None:
+        self._path: Path | None = None
+        self._pts = np.zeros((0, 2))
+        self._suffix = np.zeros(0)
+
+    def __call__(self, path: Path, x: float, y: float) -> float:
+        if path is not self._path:
+            self._path = path
+            self._pts = np.array([(p.pose.position.x, p.pose.position.y) for p in path.poses],
+                                 dtype=float).reshape(-1, 2)
+            steps = np.hypot(*np.diff(self._pts, axis=0).T) if len(self._pts) > 1 else np.zeros(0)
+            self._suffix = np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
+        if len(self._pts) == 0:
+            return 0.0
+        d = np.hypot(self._pts[:, 0] - x, self._pts[:, 1] - y)
+        i = int(np.argmin(d))
+        return float(d[i] + self._suffix[i])
+
+
 def path_length_from(path: Path, x: float, y: float) -> float:
     """Length of ``path`` from its pose nearest (x, y) to its end."""
-    if not path.poses:
-        return 0.0
-    pts = [(p.pose.position.x, p.pose.position.y) for p in path.poses]
-    i = min(range(len(pts)), key=lambda k: (pts[k][0] - x) ** 2 + (pts[k][1] - y) ** 2)
-    length = math.hypot(pts[i][0] - x, pts[i][1] - y)
-    for a, b in zip(pts[i:], pts[i + 1:]):
-        length += math.hypot(b[0] - a[0], b[1] - a[1])
-    return length
+    return PathLength()(path, x, y)
 
 
 class TreeHost:
@@ -154,6 +171,7 @@ class _Navigator(ActionServer):
         self.default_tree: LoadedTree | None = None
         self.loaded: LoadedTree | None = None
         self._tree_name = ""
+        self._remaining = PathLength()
 
     # --- trees ---------------------------------------------------------------------------------
     def tree_for(self, behavior_tree: str) -> LoadedTree:
@@ -257,7 +275,7 @@ class _Navigator(ActionServer):
         fb.current_pose = pose
         path = bb.get("path", None) if bb.contains("path") else None
         if isinstance(path, Path) and path.poses:
-            fb.distance_remaining = path_length_from(path, pose.pose.position.x, pose.pose.position.y)
+            fb.distance_remaining = self._remaining(path, pose.pose.position.x, pose.pose.position.y)
             speed, _ = ctx.robot_speed()
             if speed > 0.01:
                 fb.estimated_time_remaining = Duration.from_seconds(fb.distance_remaining / speed)
