@@ -26,3 +26,4 @@ test: $(STAMP) chromium
 bench: $(STAMP)
 	$(VENV)/bin/python bench/sim.py
 	$(VENV)/bin/python bench/bt.py
+	$(VENV)/bin/python bench/nav.py
