@@ -184,3 +184,11 @@ def test_a_node_failing_at_tick_time_stops_its_tree_not_the_session():
     assert not s.bt_navigator.runner.running
     s.go_to_pose(*GOAL)
     assert s.run_until_complete(90) is TaskResult.SUCCEEDED
+
+
+def test_walking_people_cause_no_collisions():
+    s = session(people=True)
+    for goal in ((4.6, 3.9, 0.0), (8.0, 6.2, 0.0), (2.0, 6.3, math.pi), (6.0, 1.0, 0.0)):
+        s.go_to_pose(*goal)
+        assert s.run_until_complete(120) is TaskResult.SUCCEEDED, s._task.result
+    assert s.sim.collisions.total == 0

@@ -206,3 +206,20 @@ def test_same_seed_same_run_bit_for_bit():
     assert np.array_equal(a[1], b[1])
     assert a[2] == b[2]
     assert not np.array_equal(a[1], c[1])
+
+
+def test_people_yield_to_the_robot_and_turn_round_when_it_blocks_them():
+    # A person walking east along y = 0 towards a robot parked on the walkway.
+    person = PersonSpec("p", [(-3.0, 0.0), (3.5, 0.0)], 1.0)
+    sim = make_sim(start=(1.0, 0.0, math.pi / 2), people=[person])
+    walker = sim.people[0]
+    now = 0
+    closest = math.inf
+    for _ in range(1200):  # 12 s
+        sim.step(now, 0.01)
+        now += 10_000_000
+        x, y = walker.body.position
+        closest = min(closest, math.hypot(x - 1.0, y))
+    assert sim.collisions.with_people == 0
+    assert closest > 0.25 + 0.36  # never closer than touching distance
+    assert walker.direction == -1  # gave up waiting and went the other way round

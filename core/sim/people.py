@@ -14,6 +14,7 @@ PERSON_RADIUS = 0.25  # m: a person's legs and hips at lidar height, as one disc
 # A person stops while the robot's centre is ahead of them and within this distance of their
 # edge (the P3DX's far corner is 0.36 m from its centre, plus a step of personal space).
 YIELD_DISTANCE = 0.9
+PATIENCE = 3.0  # s a person waits for the robot before turning round
 
 
 @dataclass
@@ -27,7 +28,9 @@ class Walker:
     """A person walking a closed polyline at constant speed (a kinematic pymunk body).
 
     Along each leg the velocity is constant, so it is set only when a leg begins; pymunk
-    integrates the rest exactly.
+    integrates the rest exactly. A person stops while the robot is close ahead; after
+    ``PATIENCE`` seconds of waiting they turn round and walk their loop the other way, as
+    people do when a robot blocks a narrow passage (this also breaks robot–person deadlocks).
     """
 
     def __init__(self, space: pymunk.Space, name: str, waypoints: np.ndarray, speed: float,
@@ -45,45 +48,58 @@ class Walker:
         self.shape.collision_type = COLLISION_PERSON
         self.shape.filter = pymunk.ShapeFilter(categories=CAT_PERSON, mask=CAT_ROBOT)
         space.add(self.body, self.shape)
-        self._leg = -1
-        self._leg_left = 0.0  # seconds until the current leg ends
-        self._yaw = 0.0
-        self._leg_velocity = (0.0, 0.0)
-        self.waiting = False
         self.body.position = self.waypoints[0]
+        self.direction = 1  # +1: waypoints in order, -1: the loop walked backwards
+        self.waiting = False
+        self.waited = 0.0
+        self._target = 0
+        self._leg_left = 0.0  # seconds until the current target is reached
+        self._velocity = (0.0, 0.0)
+        self._yaw = 0.0
+        self._head_for(1)
 
-    def _start_leg(self, leg: int) -> None:
-        n = len(self.waypoints)
-        self._leg = leg % n
-        (ax, ay), (bx, by) = self.waypoints[self._leg], self.waypoints[(self._leg + 1) % n]
-        length = math.hypot(bx - ax, by - ay)
-        self.body.position = (ax, ay)  # snap: no drift accumulates over laps
-        self._yaw = math.atan2(by - ay, bx - ax)
-        self._leg_left += length / self.speed
-        scale = self.speed / length if length > 0 else 0.0
-        self._leg_velocity = ((bx - ax) * scale, (by - ay) * scale)
-        self.body.velocity = self._leg_velocity
+    def _head_for(self, target: int) -> None:
+        """Walk from where the person stands to waypoint ``target``."""
+        self._target = target % len(self.waypoints)
+        px, py = self.body.position
+        bx, by = self.waypoints[self._target]
+        length = math.hypot(bx - px, by - py)
+        self._leg_left = length / self.speed
+        if length > 1e-9:
+            self._yaw = math.atan2(by - py, bx - px)
+            scale = self.speed / length
+            self._velocity = ((bx - px) * scale, (by - py) * scale)
+        else:
+            self._velocity = (0.0, 0.0)
+        self.body.velocity = self._velocity
 
     def before_step(self, dt: float, robot_xy: tuple[float, float] | None = None) -> None:
-        """Walk on, starting the next leg when the current one ends within this step; stand
-        still while the robot is close ahead (people yield rather than walk into a robot)."""
+        """Walk on, turning at each waypoint; wait while the robot is close ahead."""
         if robot_xy is not None and self._robot_ahead(robot_xy):
             if not self.waiting:
-                self.waiting = True
+                self.waiting, self.waited = True, 0.0
                 self.body.velocity = (0.0, 0.0)
-            return
+            self.waited += dt
+            if self.waited < PATIENCE:
+                return
+            self.direction = -self.direction  # give up and go the other way round
+            self._head_for(self._target + self.direction)
+            self.waited = 0.0
+            if self._robot_ahead(robot_xy):
+                self.body.velocity = (0.0, 0.0)
+                return
         if self.waiting:
             self.waiting = False
-            self.body.velocity = self._leg_velocity
+            self.body.velocity = self._velocity
         while self._leg_left < dt * 0.5:
-            self._start_leg(self._leg + 1)
+            self.body.position = self.waypoints[self._target]  # snap: no drift over laps
+            self._head_for(self._target + self.direction)
         self._leg_left -= dt
 
     def _robot_ahead(self, robot_xy: tuple[float, float]) -> bool:
         px, py = self.body.position
         dx, dy = robot_xy[0] - px, robot_xy[1] - py
-        dist = math.hypot(dx, dy)
-        if dist > self.radius + YIELD_DISTANCE:
+        if math.hypot(dx, dy) > self.radius + YIELD_DISTANCE:
             return False
         return dx * math.cos(self._yaw) + dy * math.sin(self._yaw) > 0.0
 
