@@ -13,11 +13,15 @@ from core.bt.ports import input_port, parse_float, parse_int
 from core.bt.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, NodeStatus
 
 
-class SequenceNode(ControlNode):
-    """Sequence: ticks children in order, keeps its index while a child is RUNNING."""
+class _InOrder(ControlNode):
+    """Sequence and Fallback: tick children in order, keeping the index while one is RUNNING.
+    A child returning ``advance_on`` moves to the next; the other result ends the node with it;
+    when every child has advanced the node returns ``advance_on`` (SKIPPED if all skipped)."""
 
     __slots__ = ("_idx", "_skipped", "_asynch")
     asynch = False
+    advance_on = SUCCESS
+    ends_on = FAILURE
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
@@ -28,6 +32,7 @@ class SequenceNode(ControlNode):
     def tick(self) -> NodeStatus:
         children = self.children
         n = len(children)
+        advance, ends = self.advance_on, self.ends_on
         if self.status is not RUNNING:
             self._skipped = 0
             self.set_status(RUNNING)
@@ -35,17 +40,17 @@ class SequenceNode(ControlNode):
             child = children[self._idx]
             prev = child.status
             s = child.execute_tick()
-            if s is SUCCESS:
+            if s is advance:
                 self._idx += 1
                 if self._asynch and prev is IDLE and self._idx < n:
                     self.emit_wake_up_signal()
                     return RUNNING
             elif s is RUNNING:
                 return RUNNING
-            elif s is FAILURE:
+            elif s is ends:
                 self.reset_children()
                 self._idx = 0
-                return FAILURE
+                return ends
             elif s is SKIPPED:
                 self._idx += 1
                 self._skipped += 1
@@ -55,11 +60,17 @@ class SequenceNode(ControlNode):
         self.reset_children()
         self._idx = 0
         self._skipped = 0
-        return SKIPPED if all_skipped else SUCCESS
+        return SKIPPED if all_skipped else advance
 
     def halt(self) -> None:
         self._idx = 0
         ControlNode.halt(self)
+
+
+class SequenceNode(_InOrder):
+    """Sequence: ticks children in order, keeps its index while a child is RUNNING."""
+
+    __slots__ = ()
 
 
 class AsyncSequenceNode(SequenceNode):
@@ -118,89 +129,53 @@ class SequenceWithMemoryNode(ControlNode):
         ControlNode.halt(self)
 
 
-class ReactiveSequence(ControlNode):
-    """Re-ticks from the first child every tick; a RUNNING child halts all the others."""
+class _Reactive(ControlNode):
+    """ReactiveSequence and ReactiveFallback: re-tick from the first child every tick; a
+    RUNNING child halts all the others; ``advance_on`` goes on to the next child, the other
+    result ends the node with it."""
 
-    __slots__ = ("_running",)
-
-    def __init__(self, name: str, config: NodeConfig):
-        super().__init__(name, config)
-        self._running = -1
+    __slots__ = ()
+    advance_on = SUCCESS
+    ends_on = FAILURE
 
     def tick(self) -> NodeStatus:
         if self.status is not RUNNING:
-            self._running = -1
             self.set_status(RUNNING)
+        advance, ends = self.advance_on, self.ends_on
         all_skipped = True
         children = self.children
         for i, child in enumerate(children):
             s = child.execute_tick()
-            if s is SUCCESS:
+            if s is advance:
                 all_skipped = False
             elif s is RUNNING:
                 for j in range(len(children)):
                     if j != i:
                         self.halt_child(j)
-                self._running = i
                 return RUNNING
-            elif s is FAILURE:
+            elif s is ends:
                 self.reset_children()
-                return FAILURE
+                return ends
             elif s is SKIPPED:
                 self.halt_child(i)
             else:
                 raise self.child_idle_error(child)
         self.reset_children()
-        return SKIPPED if all_skipped else SUCCESS
+        return SKIPPED if all_skipped else advance
 
 
-class FallbackNode(ControlNode):
+class ReactiveSequence(_Reactive):
+    """Re-ticks from the first child every tick; a RUNNING child halts all the others."""
+
+    __slots__ = ()
+
+
+class FallbackNode(_InOrder):
     """Fallback: tries children in order until one succeeds."""
 
-    __slots__ = ("_idx", "_skipped", "_asynch")
-    asynch = False
-
-    def __init__(self, name: str, config: NodeConfig):
-        super().__init__(name, config)
-        self._idx = 0
-        self._skipped = 0
-        self._asynch = self.asynch and config.version >= 4
-
-    def tick(self) -> NodeStatus:
-        children = self.children
-        n = len(children)
-        if self.status is not RUNNING:
-            self._skipped = 0
-            self.set_status(RUNNING)
-        while self._idx < n:
-            child = children[self._idx]
-            prev = child.status
-            s = child.execute_tick()
-            if s is FAILURE:
-                self._idx += 1
-                if self._asynch and prev is IDLE and self._idx < n:
-                    self.emit_wake_up_signal()
-                    return RUNNING
-            elif s is RUNNING:
-                return RUNNING
-            elif s is SUCCESS:
-                self.reset_children()
-                self._idx = 0
-                return SUCCESS
-            elif s is SKIPPED:
-                self._idx += 1
-                self._skipped += 1
-            else:
-                raise self.child_idle_error(child)
-        all_skipped = self._skipped == n
-        self.reset_children()
-        self._idx = 0
-        self._skipped = 0
-        return SKIPPED if all_skipped else FAILURE
-
-    def halt(self) -> None:
-        self._idx = 0
-        ControlNode.halt(self)
+    __slots__ = ()
+    advance_on = FAILURE
+    ends_on = SUCCESS
 
 
 class AsyncFallbackNode(FallbackNode):
@@ -210,33 +185,12 @@ class AsyncFallbackNode(FallbackNode):
     asynch = True
 
 
-class ReactiveFallback(ControlNode):
+class ReactiveFallback(_Reactive):
     """Re-ticks from the first child every tick; mirror of ReactiveSequence."""
 
     __slots__ = ()
-
-    def tick(self) -> NodeStatus:
-        self.set_status(RUNNING)
-        all_skipped = True
-        children = self.children
-        for i, child in enumerate(children):
-            s = child.execute_tick()
-            if s is FAILURE:
-                all_skipped = False
-            elif s is RUNNING:
-                for j in range(len(children)):
-                    if j != i:
-                        self.halt_child(j)
-                return RUNNING
-            elif s is SUCCESS:
-                self.reset_children()
-                return SUCCESS
-            elif s is SKIPPED:
-                self.halt_child(i)
-            else:
-                raise self.child_idle_error(child)
-        self.reset_children()
-        return SKIPPED if all_skipped else FAILURE
+    advance_on = FAILURE
+    ends_on = SUCCESS
 
 
 def _threshold(t: int, n: int) -> int:
