@@ -27,19 +27,15 @@ import numpy as np
 
 from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
 from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION, read_params
+from core.nav.actions import FollowPathError
 from core.nav.footprint import in_collision
 from core.nav.layers import LayeredCostmap
 
 # nav2_msgs/action/FollowPath result error codes.
-NONE = 0
-UNKNOWN = 100
-INVALID_CONTROLLER = 101
-TF_ERROR = 102
-INVALID_PATH = 103
-PATIENCE_EXCEEDED = 104
-FAILED_TO_MAKE_PROGRESS = 105
-NO_VALID_CONTROL = 106
-CONTROLLER_TIMED_OUT = 107
+UNKNOWN = FollowPathError.UNKNOWN
+TF_ERROR = FollowPathError.TF_ERROR
+INVALID_PATH = FollowPathError.INVALID_PATH
+NO_VALID_CONTROL = FollowPathError.NO_VALID_CONTROL
 
 # P3DX limits (shared/reference/p3dx.md: Webots table / ImHyunsoo README).
 P3DX_MAX_LINEAR_VEL = 1.2

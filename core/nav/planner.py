@@ -27,18 +27,17 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from core.nav.actions import ComputePathToPoseError
 from core.messages import Header, Path, Point, Pose, PoseStamped, Quaternion, Time
 from core.nav.costmap_2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D, read_params
 
 # nav2_msgs/action/ComputePathToPose result error codes.
-NONE = 0
-UNKNOWN = 200
-START_OUTSIDE_MAP = 203
-GOAL_OUTSIDE_MAP = 204
-START_OCCUPIED = 205
-GOAL_OCCUPIED = 206
-TIMEOUT = 207
-NO_VALID_PATH = 208
+UNKNOWN = ComputePathToPoseError.UNKNOWN
+START_OUTSIDE_MAP = ComputePathToPoseError.START_OUTSIDE_MAP
+GOAL_OUTSIDE_MAP = ComputePathToPoseError.GOAL_OUTSIDE_MAP
+START_OCCUPIED = ComputePathToPoseError.START_OCCUPIED
+GOAL_OCCUPIED = ComputePathToPoseError.GOAL_OCCUPIED
+NO_VALID_PATH = ComputePathToPoseError.NO_VALID_PATH
 
 
 class PlanningError(Exception):

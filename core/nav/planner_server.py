@@ -48,6 +48,9 @@ class PlannerServer:
             return next(iter(self.planners.values()))
         return self.planners.get(planner_id)
 
+    def unknown_planner(self, planner_id: str, code: int) -> Result:
+        return Result(code, f"planner id '{planner_id}' is not one of {sorted(self.planners)}")
+
     def start_pose(self, goal_start: PoseStamped, use_start: bool) -> PoseStamped:
         if use_start:
             return goal_start
@@ -74,8 +77,7 @@ class _ComputePathToPose(ActionServer[ComputePathToPoseGoal]):
         s, goal = self.server, handle.goal
         planner = s.planner(goal.planner_id)
         if planner is None:
-            return Result(ComputePathToPoseError.INVALID_PLANNER,
-                          f"planner id '{goal.planner_id}' is not one of {sorted(s.planners)}")
+            return s.unknown_planner(goal.planner_id, ComputePathToPoseError.INVALID_PLANNER)
         try:
             start = s.start_pose(goal.start, goal.use_start)
             path = s.plan(planner, start, goal.goal, now_ns)
@@ -102,8 +104,7 @@ class _ComputePathThroughPoses(ActionServer[ComputePathThroughPosesGoal]):
             return Result(ComputePathThroughPosesError.NO_VIAPOINTS_GIVEN, "no goals given")
         planner = s.planner(goal.planner_id)
         if planner is None:
-            return Result(ComputePathThroughPosesError.INVALID_PLANNER,
-                          f"planner id '{goal.planner_id}' is not one of {sorted(s.planners)}")
+            return s.unknown_planner(goal.planner_id, ComputePathThroughPosesError.INVALID_PLANNER)
         try:
             start = s.start_pose(goal.start, goal.use_start)
             poses: list[PoseStamped] = []
