@@ -338,7 +338,7 @@ class NavPanel:
     # --- per refresh (loop thread) --------------------------------------------------------------
 
     def refresh(self, session: Session) -> None:
-        task = session._task  # read-only: the session's current task handle
+        task = session.current_task
         if id(task) != self._task_id:
             self._task_id = id(task)
             self._last_feedback = None

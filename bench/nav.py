@@ -154,7 +154,7 @@ def run_pair(index: int, start, goal, timeout: float, latencies: list[float]) ->
             "yaw_error": abs(normalize_angle(final.yaw - goal[2])),
             "recoveries": (session.get_feedback().number_of_recoveries
                            if session.get_feedback() is not None else 0),
-            "message": session._task.result.error_msg if session._task.result else ""}
+            "message": session.current_task.result.error_msg if session.current_task.result else ""}
 
 
 def across_the_lab_latency(runs: int = 30) -> list[float]:

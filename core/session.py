@@ -372,6 +372,12 @@ class Session:
                                                          Duration.from_seconds(time_allowance)))
         return self._task
 
+    @property
+    def current_task(self) -> GoalHandle | None:
+        """The handle of the last task started (go_to_pose, spin, ...): status, feedback,
+        result (error_code, error_msg)."""
+        return self._task
+
     def cancel_task(self) -> None:
         if self._task is not None:
             self._task.cancel()

@@ -52,7 +52,7 @@ def test_go_through_poses_and_follow_waypoints():
     assert near(s, GOAL, 0.35)
     s.follow_waypoints([(3.0, 3.9, 0.0), (1.45, 3.9, math.pi)])
     assert s.run_until_complete(120) is TaskResult.SUCCEEDED
-    assert s._task.result.value == []  # no missed waypoints
+    assert s.current_task.result.value == []  # no missed waypoints
     assert near(s, (1.45, 3.9), 0.35)
 
 
@@ -77,8 +77,8 @@ def test_unreachable_goal_fails_with_the_planner_error():
     s.nav.planner_server.planners["GridBased"].params.tolerance = 0.0
     s.go_to_pose(9.7, 2.2, 0.0)  # inside the column
     assert s.run_until_complete(200) is TaskResult.FAILED
-    code = s._task.result.error_code
-    assert 200 <= code < 300, s._task.result
+    code = s.current_task.result.error_code
+    assert 200 <= code < 300, s.current_task.result
 
 
 def test_blocked_corridor_runs_the_recovery_branch_in_tree_order():
@@ -98,7 +98,7 @@ def test_blocked_corridor_runs_the_recovery_branch_in_tree_order():
             order.append(name)
     assert order[:5] == ["ClearLocalCostmap-Subtree", "ClearGlobalCostmap-Subtree", "Spin", "Wait", "BackUp"]
     assert s.get_feedback().number_of_recoveries >= 3  # Spin, Wait and BackUp count
-    result = s._task.result
+    result = s.current_task.result
     assert result.error_code in (105, 106), result  # FollowPath: no progress / collision ahead
     assert result.error_msg
     assert s.sim.collisions.total == 0
@@ -155,7 +155,7 @@ def test_nav2_default_tree_reaches_a_goal(tree: Path):
     else:
         s.go_to_pose(*GOAL, behavior_tree=str(tree))
     result = s.run_until_complete(120)
-    assert result is TaskResult.SUCCEEDED, s._task.result
+    assert result is TaskResult.SUCCEEDED, s.current_task.result
     assert near(s, GOAL, 0.35)
     assert s.sim.collisions.total == 0
 
@@ -169,7 +169,7 @@ def test_route_server_trees_get_a_clear_error():
         s.go_to_pose(*GOAL, behavior_tree=str(tree))
         s.run(0.5)
         assert s.get_result() is TaskResult.FAILED
-        result = s._task.result
+        result = s.current_task.result
         assert "route server" in result.error_msg
         assert result.error_code in (NavigateToPoseError.FAILED_TO_LOAD_BEHAVIOR_TREE,
                                      NavigateToPoseError.UNKNOWN)
@@ -190,5 +190,17 @@ def test_walking_people_cause_no_collisions():
     s = session(people=True)
     for goal in ((4.6, 3.9, 0.0), (8.0, 6.2, 0.0), (2.0, 6.3, math.pi), (6.0, 1.0, 0.0)):
         s.go_to_pose(*goal)
-        assert s.run_until_complete(120) is TaskResult.SUCCEEDED, s._task.result
+        assert s.run_until_complete(120) is TaskResult.SUCCEEDED, s.current_task.result
     assert s.sim.collisions.total == 0
+
+
+def test_goal_heading_holds_after_arrival():
+    """The P3DX turns slowly to a stop (ARCOS RotDecel 100°/s²): the default parameters turn
+    to the goal heading slowly enough that the robot does not coast out of the tolerance."""
+    s = session()
+    s.go_to_pose(4.6, 3.9, math.pi / 2)
+    assert s.run_until_complete(90) is TaskResult.SUCCEEDED
+    s.run(3.0)
+    yaw_error = math.atan2(math.sin(s.ground_truth_pose().yaw - math.pi / 2),
+                           math.cos(s.ground_truth_pose().yaw - math.pi / 2))
+    assert abs(yaw_error) < 0.25 + 0.05

@@ -191,7 +191,7 @@ def test_goal_tool_sends_a_goal_and_overlays_follow(workbench):
     assert panel.tool == "Orbit"                  # one goal per pick, as RViz
     run(wb, 1.0)
     session = wb.session
-    goal = session._task.goal.pose
+    goal = session.current_task.goal.pose
     assert (goal.pose.position.x, goal.pose.position.y) == pytest.approx((1.45, 2.6))
     assert goal.pose.orientation.yaw() == pytest.approx(0.0, abs=1e-9)
     assert "NavigateToPose" in panel.status.content and "distance remaining" in panel.status.content
@@ -237,7 +237,7 @@ def test_click_goal_faces_away_from_the_robot(workbench):
     panel.set_tool("Goal")
     panel.apply_tool((robot.x + 1.0, robot.y + 1.0), None)  # a click, no drag
     run(workbench, 0.1)
-    yaw = session._task.goal.pose.pose.orientation.yaw()
+    yaw = session.current_task.goal.pose.pose.orientation.yaw()
     assert yaw == pytest.approx(math.pi / 4, abs=1e-6)
     panel._post(lambda s: s.cancel_task())
     run(workbench, 0.2)
@@ -276,8 +276,8 @@ def test_waypoints_collect_then_start(workbench):
     assert "2. (3.00, 3.90, 90°)" in panel.waypoint_list.content
     panel.start_waypoints("follow_waypoints")
     run(workbench, 0.5)
-    assert session._task.action == "follow_waypoints" and panel.waypoints == []
-    assert [p[:2] for p in task_poses(session._task)] == [(1.45, 3.9), (3.0, 3.9)]
+    assert session.current_task.action == "follow_waypoints" and panel.waypoints == []
+    assert [p[:2] for p in task_poses(session.current_task)] == [(1.45, 3.9), (3.0, 3.9)]
     assert "FollowWaypoints" in panel.status.content and "waypoint | 1 / 2" in panel.status.content
     panel._post(lambda s: s.cancel_task())
     run(workbench, 0.2)

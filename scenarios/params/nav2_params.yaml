@@ -38,7 +38,7 @@ controller_server:
       min_lookahead_dist: 0.3
       max_lookahead_dist: 0.9
       lookahead_time: 1.5
-      rotate_to_heading_angular_vel: 1.8
+      rotate_to_heading_angular_vel: 0.6  # the P3DX stops a turn at only 100 deg/s² (ARCOS RotDecel)
       transform_tolerance: 0.1
       use_velocity_scaled_lookahead_dist: false
       min_approach_linear_velocity: 0.05
@@ -52,7 +52,7 @@ controller_server:
       use_rotate_to_heading: true
       allow_reversing: false
       rotate_to_heading_min_angle: 0.785
-      max_angular_accel: 3.2
+      max_angular_accel: 1.7  # rad/s², the P3DX's ARCOS RotAccel
       max_robot_pose_search_dist: 10.0
 
 planner_server:

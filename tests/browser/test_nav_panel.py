@@ -96,7 +96,7 @@ def canvas_pixels(page, path: str) -> np.ndarray:
 
 def task(workbench):
     with workbench.loop.lock:
-        return workbench.session._task
+        return workbench.session.current_task
 
 
 def test_projection_round_trip():
