@@ -223,3 +223,12 @@ def test_people_yield_to_the_robot_and_turn_round_when_it_blocks_them():
     assert sim.collisions.with_people == 0
     assert closest > 0.25 + 0.36  # never closer than touching distance
     assert walker.direction == -1  # gave up waiting and went the other way round
+
+
+def test_walker_bookkeeping_matches_pymunk_position():
+    sim = make_sim(start=(-4.0, -2.5, 0.0), people=[PersonSpec("p", [(0, 0), (2, 0), (2, 2)], 0.9)])
+    walker, now = sim.people[0], 0
+    for _ in range(700):
+        sim.step(now, 0.01)
+        now += 10_000_000
+        assert walker._position() == pytest.approx(tuple(walker.body.position), abs=1e-9)

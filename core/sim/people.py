@@ -52,6 +52,7 @@ class Walker:
         self.direction = 1  # +1: waypoints in order, -1: the loop walked backwards
         self.waiting = False
         self.waited = 0.0
+        self._stood = self.waypoints[0]
         self._target = 0
         self._leg_left = 0.0  # seconds until the current target is reached
         self._velocity = (0.0, 0.0)
@@ -77,15 +78,19 @@ class Walker:
         """Walk on, turning at each waypoint; wait while the robot is close ahead."""
         if robot_xy is not None and self._robot_ahead(robot_xy):
             if not self.waiting:
+                self._stood = self._position()
                 self.waiting, self.waited = True, 0.0
                 self.body.velocity = (0.0, 0.0)
             self.waited += dt
             if self.waited < PATIENCE:
                 return
             self.direction = -self.direction  # give up and go the other way round
+            self.waiting = False
             self._head_for(self._target + self.direction)
             self.waited = 0.0
             if self._robot_ahead(robot_xy):
+                self._stood = self._position()
+                self.waiting = True
                 self.body.velocity = (0.0, 0.0)
                 return
         if self.waiting:
@@ -96,10 +101,19 @@ class Walker:
             self._head_for(self._target + self.direction)
         self._leg_left -= dt
 
+    def _position(self) -> tuple[float, float]:
+        """Where the person is, from the leg being walked (no pymunk call: hot path)."""
+        if self.waiting:
+            return self._stood
+        tx, ty = self.waypoints[self._target]
+        vx, vy = self._velocity
+        return tx - vx * self._leg_left, ty - vy * self._leg_left
+
     def _robot_ahead(self, robot_xy: tuple[float, float]) -> bool:
-        px, py = self.body.position
+        px, py = self._position()
         dx, dy = robot_xy[0] - px, robot_xy[1] - py
-        if math.hypot(dx, dy) > self.radius + YIELD_DISTANCE:
+        reach = self.radius + YIELD_DISTANCE
+        if dx * dx + dy * dy > reach * reach:
             return False
         return dx * math.cos(self._yaw) + dy * math.sin(self._yaw) > 0.0
 
