@@ -31,7 +31,7 @@ from core.geometry import Pose2D
 from core.io.map_server import load_map
 from core.messages import (NANOS_PER_SEC, Duration, Header, JointState, Point, PoseStamped,
                            PoseWithCovarianceStamped, TFMessage, Time, Twist, Vector3)
-from core.nav.actions import DriveOnHeadingGoal, GoalHandle, GoalStatus, SpinGoal, TaskResult
+from core.nav.actions import DriveOnHeadingGoal, GoalHandle, SpinGoal, TaskResult
 from core.nav.bt_context import NavContext
 from core.nav.bt_navigator import BtNavigator, NavigateThroughPosesGoal, NavigateToPoseGoal
 from core.nav.stack import Nav2Stack

@@ -125,11 +125,14 @@ def test_backup_drives_backwards_the_distance():
 
 
 def test_backup_into_a_wall_is_a_collision_ahead():
-    s = quiet_session(start=(1.45, 0.45, math.pi / 2))  # back to the south wall, beside the door
+    s = quiet_session(start=(3.0, 0.5, math.pi / 2))  # back 0.2 m from the south wall
     s.run(1.0)
     h = s.nav.behavior_server.behaviors["backup"].send_goal(
         DriveOnHeadingGoal(target=Point(1.0, 0.0, 0.0), speed=0.2))
     run_until_done(s, h, 15.0)
+    assert h.status == GoalStatus.STATUS_ABORTED
+    assert h.result.error_code == BackUpError.COLLISION_AHEAD
+    assert h.result.error_msg == "Collision Ahead - Exiting BackUp"
     assert s.sim.collisions.total == 0
 
 

@@ -70,7 +70,8 @@ def test_laser_scan_topic_in_laser_frame_sees_the_lab():
 
 def test_same_seed_identical_run_and_scans():
     a, b, c = Session(seed=5), Session(seed=5), Session(seed=6)
-    ta, tb, tc = drive(a, COMMANDS), drive(b, COMMANDS), drive(c, COMMANDS)
+    ta, tb = drive(a, COMMANDS), drive(b, COMMANDS)
+    drive(c, COMMANDS)
     assert ta == tb
     assert np.array_equal(a.latest("/scan").ranges, b.latest("/scan").ranges)
     assert a.latest("/RosAria/pose") == b.latest("/RosAria/pose")

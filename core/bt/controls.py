@@ -5,7 +5,6 @@ References: bt_semantics.md §1.3 (BT.CPP ``src/controls/*.cpp``, master 879522c
 
 from __future__ import annotations
 
-import re
 
 from core.bt.errors import LogicError
 from core.bt.node import ControlNode, NodeConfig

@@ -8,6 +8,7 @@ from __future__ import annotations
 import time
 
 import pytest
+from support import poll
 
 from app.bt_diagram import STATUS_COLOURS
 from core.paths import TREES
@@ -34,18 +35,6 @@ BOX_JS = """(sel) => Array.from(document.querySelectorAll(sel)).map(g => ({
     name: g.dataset.name, status: g.dataset.status, last: g.dataset.last,
     fill: g.querySelector('rect').getAttribute('fill'),
     computed: getComputedStyle(g.querySelector('rect')).fill}))"""
-
-
-def poll(predicate, timeout: float = 15.0, interval: float = 0.1):
-    """Wait until ``predicate()`` is truthy; return its value (fail on timeout)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout} s waiting for {predicate.__doc__ or predicate}")
-        time.sleep(interval)
 
 
 def boxes(page) -> list[dict]:

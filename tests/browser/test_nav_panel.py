@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import io
 import math
-import time
 
 import numpy as np
 import pytest
+from support import poll
 from PIL import Image
 from viser import transforms as vtf
 
@@ -38,18 +38,6 @@ def workbench():
         yield wb
     finally:
         wb.stop()
-
-
-def poll(predicate, timeout: float = 15.0, interval: float = 0.1):
-    """Wait until ``predicate()`` is truthy; return its value (fail on timeout)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout} s waiting for {predicate.__doc__ or predicate}")
-        time.sleep(interval)
 
 
 def project(camera, point) -> tuple[float, float]:

@@ -6,10 +6,10 @@ from __future__ import annotations
 
 import io
 import math
-import time
 
 import numpy as np
 import pytest
+from support import poll
 from PIL import Image
 
 from core.messages import Time
@@ -17,18 +17,6 @@ from core.messages import Time
 pytestmark = pytest.mark.browser
 
 ROBOT_JS = "() => window.__viserMutable.nodeRefFromName['/robot'].position.toArray()"
-
-
-def poll(predicate, timeout: float = 15.0, interval: float = 0.1):
-    """Wait until ``predicate()`` is truthy; return its value (fail on timeout)."""
-    deadline = time.monotonic() + timeout
-    while True:
-        value = predicate()
-        if value:
-            return value
-        if time.monotonic() > deadline:
-            pytest.fail(f"timed out after {timeout} s waiting for {predicate.__doc__ or predicate}")
-        time.sleep(interval)
 
 
 def canvas_pixels(page, path: str) -> np.ndarray:
@@ -122,7 +110,7 @@ def test_picking_a_frame_highlights_it(page, workbench):
     poll(lambda: "laser" in workbench.scene.highlighted)
     node = workbench.scene.tf_node_names()["laser"]
     poll(lambda: page.evaluate(
-        f"() => document.body.innerText.includes(\"lookup_transform('map', 'laser'\")"))
+        "() => document.body.innerText.includes(\"lookup_transform('map', 'laser'\")"))
     assert workbench.scene.tf_nodes_highlighted() >= {"laser", "map"}
     assert page.evaluate(f"() => window.__viserMutable.nodeRefFromName['{node}'] !== undefined")
 
