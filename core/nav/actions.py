@@ -22,6 +22,8 @@ G = TypeVar("G")
 class GoalStatus(enum.IntEnum):
     """action_msgs/GoalStatus."""
 
+    __str__ = enum.Enum.__str__
+
     STATUS_UNKNOWN = 0
     STATUS_ACCEPTED = 1
     STATUS_EXECUTING = 2
@@ -160,6 +162,8 @@ class ActionServer(Component, Generic[G]):
 
 class TaskResult(enum.IntEnum):
     """nav2_simple_commander's TaskResult."""
+
+    __str__ = enum.Enum.__str__  # print "TaskResult.SUCCEEDED", not "1"
 
     UNKNOWN = 0
     SUCCEEDED = 1
