@@ -18,6 +18,7 @@ from core.messages import OccupancyGrid, Time, TransformStamped
 from core.session import Session
 from core.sim.world import World
 from core.tf import TransformException
+from core.tf.transforms import transform_to_matrix
 
 FIXED_FRAME = "map"
 SCAN_COLOR = (40, 210, 60)
@@ -95,8 +96,7 @@ class SceneView:
         self.robot_frame = scene.add_frame("/robot", show_axes=False)
         self.urdf = ViserUrdf(self.server, session.robot_description.path, root_node_name="/robot")
         self._joint_index = {n: i for i, n in enumerate(self.urdf.get_actuated_joint_names())}
-        self.scan_frame = scene.add_frame("/scan", show_axes=False)
-        self.scan = scene.add_point_cloud("/scan/points", np.zeros((0, 3), np.float32),
+        self.scan = scene.add_point_cloud("/scan", np.zeros((0, 3), np.float32),
                                           colors=SCAN_COLOR, point_size=0.05,
                                           point_shape="circle", precision="float32")
         scene.add_frame("/tf_frames", show_axes=False)
@@ -192,14 +192,16 @@ class SceneView:
         if t is None:
             self.scan.visible = False
             return
-        self.scan_frame.wxyz, self.scan_frame.position = transform_wxyz_xyz(t)
-        ranges = np.asarray(scan.ranges, dtype=np.float32)
-        angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges), dtype=np.float32)
+        ranges = np.asarray(scan.ranges, dtype=np.float64)
+        angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
         ok = np.isfinite(ranges) & (ranges >= scan.range_min) & (ranges <= scan.range_max)
-        points = np.zeros((int(ok.sum()), 3), np.float32)
-        points[:, 0] = ranges[ok] * np.cos(angles[ok])
-        points[:, 1] = ranges[ok] * np.sin(angles[ok])
-        self.scan.points = points
+        local = np.zeros((int(ok.sum()), 4))
+        local[:, 0] = ranges[ok] * np.cos(angles[ok])
+        local[:, 1] = ranges[ok] * np.sin(angles[ok])
+        local[:, 3] = 1.0
+        # Points go out already in the fixed frame: one message, so the browser never draws
+        # new points under an old laser pose (or the reverse) while the robot turns.
+        self.scan.points = (local @ transform_to_matrix(t.transform).T)[:, :3].astype(np.float32)
         self.scan.visible = True
 
     def _refresh_people(self, session: Session) -> None:

@@ -156,3 +156,26 @@ def test_workbench_without_a_browser(lab_session):
         assert moved(start, lab_session.ground_truth_pose()) < 1e-6
     finally:
         wb.stop()
+
+
+def test_scan_points_in_the_scene_lie_on_the_world_while_turning(lab_session):
+    """The scan goes to the browser already in map coordinates: every point sits on an
+    obstacle edge (or a person) even while the robot spins."""
+    wb = Workbench(lab_session, port=0, speed=0.0)
+    try:
+        for _ in range(20):
+            lab_session.send_cmd_vel(0.0, 1.5)
+            wb.loop.request_step(0.1)
+            wb.loop.iterate(0.0)
+        assert abs(lab_session.sim.robot.angular) > 1.0
+        points = np.asarray(wb.scene.scan.points)[:, :2]
+        segments = lab_session.sim.lidar_segments()
+        a, b = segments[:, :2], segments[:, 2:]
+        ab = b - a
+        rel = points[:, None, :] - a[None, :, :]
+        t = np.clip((rel * ab).sum(-1) / np.maximum((ab * ab).sum(-1), 1e-12), 0.0, 1.0)
+        nearest = np.linalg.norm(rel - t[..., None] * ab, axis=-1).min(axis=1)
+        assert np.median(nearest) < 0.03  # lidar noise is σ = 1 cm
+        assert (nearest < 0.1).mean() > 0.9
+    finally:
+        wb.stop()
