@@ -136,6 +136,14 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     assert math.hypot(robot.x - GOAL[0], robot.y - GOAL[1]) < 0.3
     poll(lambda: "Result SUCCEEDED" in page.inner_text("body"))
     page.screenshot(path="/tmp/navlab_nav_arrived.png")
+    # ... and the Nav2 tree in the BT tab has turned green: its root ended in SUCCESS
+    page.get_by_role("tab", name="BT").click()
+    root = """() => { const g = document.querySelector('.bt-diagram g.bt-node');
+        return g ? [g.dataset.name, g.dataset.status, g.dataset.last] : null; }"""
+    poll(lambda: (page.evaluate(root) or [None, None, None])[2] == "SUCCESS"
+         or (page.evaluate(root) or [None, None])[1] == "SUCCESS")
+    assert page.evaluate(root)[0] == "NavigateRecovery"
+    page.screenshot(path="/tmp/navlab_nav_tree_green.png")
 
 
 def test_obstacle_tool_drops_a_box_into_the_scene(page, workbench):
