@@ -232,3 +232,16 @@ def test_walker_bookkeeping_matches_pymunk_position():
         sim.step(now, 0.01)
         now += 10_000_000
         assert walker._position() == pytest.approx(tuple(walker.body.position), abs=1e-9)
+
+
+def test_caster_trails_the_motion():
+    sim = make_sim()
+    p = sim.robot.params
+    p.trans_accel = p.trans_decel = p.rot_accel = p.rot_decel = 100.0
+    drive(sim, 0.3, 0.0, 0.5)
+    assert sim.robot.caster_swivel_angle == pytest.approx(0.0)
+    drive(sim, 0.0, 1.0, 0.5)  # turning on the spot: the swivel axis moves sideways
+    assert sim.robot.caster_swivel_angle == pytest.approx(-math.pi / 2)
+    drive(sim, -0.3, 0.0, 0.5)  # reversing: the caster swings round
+    assert abs(sim.robot.caster_swivel_angle) == pytest.approx(math.pi)
+    assert sim.robot.caster_wheel_angle > 0.0

@@ -37,6 +37,8 @@ class P3DXParams:
     rot_accel: float = math.radians(100.0)  # rad/s^2, ARCOS RotAccel 100 deg/s^2
     rot_decel: float = math.radians(100.0)
     cmd_vel_timeout: float = 0.6  # s, RosAria's watchdog
+    caster_x: float = -0.185  # m, swivel axis behind the axle (p3dx.md §1)
+    caster_radius: float = 0.0375  # m
 
 
 def _ramp(current: float, target: float, accel: float, decel: float, dt: float) -> float:
@@ -73,6 +75,8 @@ class P3DX:
         self.angular = 0.0
         self.left_wheel_angle = 0.0
         self.right_wheel_angle = 0.0
+        self.caster_swivel_angle = 0.0  # the trailing caster turns to where its axis moves
+        self.caster_wheel_angle = 0.0
 
     def command(self, linear_x: float, angular_z: float, now_ns: int) -> None:
         """Accept a cmd_vel (clamped to the limits, like ARIA's setVel / setRotVel)."""
@@ -101,6 +105,12 @@ class P3DX:
             half = p.wheel_separation / 2.0
             self.left_wheel_angle += (self.linear - self.angular * half) / p.wheel_radius * dt
             self.right_wheel_angle += (self.linear + self.angular * half) / p.wheel_radius * dt
+            # the swivel axis moves at (v, ω·x) in base_link; the caster wheel rolls along it
+            vx, vy = self.linear, self.angular * p.caster_x
+            speed = math.hypot(vx, vy)
+            if speed > 1e-6:
+                self.caster_swivel_angle = math.atan2(vy, vx)
+                self.caster_wheel_angle += speed / p.caster_radius * dt
 
     def wheel_speeds(self) -> tuple[float, float]:
         """Left and right wheel surface speeds (m/s) the motor controller is driving."""

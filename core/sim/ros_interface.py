@@ -21,6 +21,8 @@ from core.topics import TopicBus
 
 LEFT_WHEEL_JOINT = "left_wheel_joint"
 RIGHT_WHEEL_JOINT = "right_wheel_joint"
+CASTER_SWIVEL_JOINT = "caster_swivel_joint"
+CASTER_WHEEL_JOINT = "caster_wheel_joint"
 
 
 @dataclass
@@ -49,7 +51,8 @@ class CmdVelSubscriber:
 
 
 class JointStatePublisher(Component):
-    """Wheel joint positions from the encoders (what wheel odometry and robot_state_publisher read)."""
+    """Wheel joint positions from the encoders (what wheel odometry and robot_state_publisher
+    read), and the free caster's swivel and roll from the motion."""
 
     name = "joint_state_broadcaster"
 
@@ -62,10 +65,12 @@ class JointStatePublisher(Component):
         rad_per_tick = 2 * math.pi / self._sim.encoders.ticks_per_revolution
         left_speed, right_speed = self._sim.robot.wheel_speeds()
         radius = self._sim.robot.params.wheel_radius
+        robot = self._sim.robot
         self._topics.publish("/joint_states", JointState(
             header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id=""),
-            name=[LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT],
-            position=[left * rad_per_tick, right * rad_per_tick],
+            name=[LEFT_WHEEL_JOINT, RIGHT_WHEEL_JOINT, CASTER_SWIVEL_JOINT, CASTER_WHEEL_JOINT],
+            position=[left * rad_per_tick, right * rad_per_tick, robot.caster_swivel_angle,
+                      robot.caster_wheel_angle],
             velocity=[left_speed / radius, right_speed / radius]))
 
 
