@@ -24,16 +24,16 @@ from typing import Any, Callable
 import numpy as np
 
 from core.clock import SimClock
-from core.component import Component, Scheduler
+from core.component import Scheduler
 from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
 from core.geometry import Pose2D
 from core.io.map_server import load_map
-from core.messages import (NANOS_PER_SEC, Duration, Header, JointState, Point, PoseStamped,
-                           PoseWithCovarianceStamped, TFMessage, Time, Twist, Vector3)
-from core.nav.actions import DriveOnHeadingGoal, GoalHandle, SpinGoal, TaskResult
+from core.messages import NANOS_PER_SEC, TFMessage, Time, Twist, Vector3
+from core.nav.actions import GoalHandle
 from core.nav.bt_context import NavContext
-from core.nav.bt_navigator import BtNavigator, NavigateThroughPosesGoal, NavigateToPoseGoal
+from core.nav.bt_navigator import BtNavigator
+from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
 from core.robot_description import load_robot_description
 from core.scenario import Scenario, load_scenario
@@ -46,30 +46,11 @@ from core.sim.ros_interface import (BumperPublisher, CmdVelSubscriber, GroundTru
 from core.sim.simulator import PersonSpec, SimConfig, Simulator
 from core.sim.world import load_world
 from core.tf import Buffer
-from core.tf.robot_state_publisher import RobotStatePublisher
+from core.tf.robot_state_publisher import RobotStatePublisher, RobotStatePublisherNode
 from core.topics import MessageInfo, TopicBus
 
 PHYSICS_RATE_HZ = 100
 PHYSICS_DT_NS = NANOS_PER_SEC // PHYSICS_RATE_HZ
-
-
-class RobotStatePublisherNode(Component):
-    """robot_state_publisher: fixed joints once on ``/tf_static``, wheel joints on ``/tf``."""
-
-    name = "robot_state_publisher"
-
-    def __init__(self, topics: TopicBus, publisher: RobotStatePublisher) -> None:
-        self._topics, self._rsp = topics, publisher
-        topics.subscribe("/joint_states", self._on_joint_states)
-
-    def publish_static(self, stamp: Time) -> None:
-        self._topics.publish("/tf_static", TFMessage(self._rsp.static_transforms(stamp)), self.name)
-
-    def _on_joint_states(self, msg: JointState) -> None:
-        positions = dict(zip(msg.name, msg.position))
-        transforms = self._rsp.moving_transforms(positions, msg.header.stamp)
-        if transforms:
-            self._topics.publish("/tf", TFMessage(transforms), self.name)
 
 
 @dataclass
@@ -86,7 +67,7 @@ class SessionSnapshot:
     paused: bool
 
 
-class Session:
+class Session(SimpleCommander):
     """A running system built from a scenario (default: the lab, the P3DX, seed 0)."""
 
     def __init__(self, scenario: Scenario | str | Path | None = None, *,
@@ -317,94 +298,6 @@ class Session:
             if not runner.running:
                 runner.start(runner.loaded)
             runner.tick()
-
-    # --- navigation tasks (after nav2_simple_commander's BasicNavigator) -----------------------
-
-    def _require_nav(self) -> Nav2Stack:
-        if self.nav is None:
-            raise RuntimeError("navigation is off in this scenario (navigation: false)")
-        return self.nav
-
-    def _pose(self, x: float, y: float, yaw: float, frame: str = "map") -> PoseStamped:
-        return PoseStamped(header=Header(stamp=self.clock.now(), frame_id=frame),
-                           pose=Pose2D(x, y, yaw).to_pose())
-
-    def set_initial_pose(self, x: float, y: float, yaw: float) -> None:
-        """Publish /initialpose (what AMCL listens to), as BasicNavigator.setInitialPose."""
-        msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(), frame_id="map"))
-        msg.pose.pose = Pose2D(x, y, yaw).to_pose()
-        self.topics.publish("/initialpose", msg, "simple_commander")
-
-    def go_to_pose(self, x: float, y: float, yaw: float = 0.0,
-                   behavior_tree: str | None = None) -> GoalHandle:
-        """Start NavigateToPose to (x, y, yaw) in map; ``behavior_tree`` is a file or XML."""
-        self._require_nav()
-        goal = NavigateToPoseGoal(self._pose(x, y, yaw), behavior_tree or "")
-        self._task = self.bt_navigator.navigate_to_pose.send_goal(goal)
-        return self._task
-
-    def go_through_poses(self, poses: list[tuple[float, float, float]],
-                         behavior_tree: str | None = None) -> GoalHandle:
-        """Start NavigateThroughPoses through [(x, y, yaw), ...]."""
-        self._require_nav()
-        goal = NavigateThroughPosesGoal([self._pose(*p) for p in poses], behavior_tree or "")
-        self._task = self.bt_navigator.navigate_through_poses.send_goal(goal)
-        return self._task
-
-    def follow_waypoints(self, poses: list[tuple[float, float, float]]) -> GoalHandle:
-        """Nav2's waypoint_follower: NavigateToPose to each pose in turn."""
-        self._require_nav()
-        follower = self.bt_navigator.waypoint_follower
-        self._task = follower.send_goal([self._pose(*p) for p in poses])
-        return self._task
-
-    def spin(self, angle: float = 1.57, time_allowance: float = 10.0) -> GoalHandle:
-        """The Spin behavior by ``angle`` radians (counter-clockwise positive)."""
-        server = self._require_nav().behavior_server.behaviors["spin"]
-        self._task = server.send_goal(SpinGoal(angle, Duration.from_seconds(time_allowance)))
-        return self._task
-
-    def backup(self, distance: float = 0.15, speed: float = 0.025,
-               time_allowance: float = 10.0) -> GoalHandle:
-        """The BackUp behavior: reverse ``distance`` metres at ``speed`` m/s."""
-        server = self._require_nav().behavior_server.behaviors["backup"]
-        self._task = server.send_goal(DriveOnHeadingGoal(Point(distance, 0.0, 0.0), speed,
-                                                         Duration.from_seconds(time_allowance)))
-        return self._task
-
-    @property
-    def current_task(self) -> GoalHandle | None:
-        """The handle of the last task started (go_to_pose, spin, ...): status, feedback,
-        result (error_code, error_msg)."""
-        return self._task
-
-    def cancel_task(self) -> None:
-        if self._task is not None:
-            self._task.cancel()
-
-    def is_task_complete(self) -> bool:
-        return self._task is None or not self._task.is_active
-
-    def get_feedback(self):
-        """The running task's latest feedback (NavigateToPose: current_pose, navigation_time,
-        distance_remaining, number_of_recoveries, ...)."""
-        return None if self._task is None else self._task.feedback
-
-    def get_result(self) -> TaskResult:
-        return TaskResult.of(self._task)
-
-    def clear_all_costmaps(self) -> None:
-        self._require_nav().clear_all_costmaps()
-
-    def run_until_complete(self, timeout: float = 300.0) -> TaskResult:
-        """Step until the task ends or ``timeout`` simulated seconds pass (then cancel it)."""
-        end = self.clock.now_ns + int(timeout * NANOS_PER_SEC)
-        while not self.is_task_complete() and self.clock.now_ns < end:
-            self.step()
-        if not self.is_task_complete():
-            self.cancel_task()
-            self.step()
-        return self.get_result()
 
     # --- reading --------------------------------------------------------------------------
 

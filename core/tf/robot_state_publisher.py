@@ -16,7 +16,9 @@ from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
-from core.messages import Header, JointState, Time, TransformStamped
+from core.component import Component
+from core.messages import Header, JointState, TFMessage, Time, TransformStamped
+from core.topics import TopicBus
 from core.tf.transforms import (
     Quat,
     Vec3,
@@ -127,3 +129,22 @@ def _make_joint(j) -> _Joint:
         origin_q=quat_of(matrix_to_quaternion(origin[:3, :3])),
         axis=tuple(float(v) for v in axis),
     )
+
+
+class RobotStatePublisherNode(Component):
+    """robot_state_publisher: fixed joints once on ``/tf_static``, wheel joints on ``/tf``."""
+
+    name = "robot_state_publisher"
+
+    def __init__(self, topics: TopicBus, publisher: RobotStatePublisher) -> None:
+        self._topics, self._rsp = topics, publisher
+        topics.subscribe("/joint_states", self._on_joint_states)
+
+    def publish_static(self, stamp: Time) -> None:
+        self._topics.publish("/tf_static", TFMessage(self._rsp.static_transforms(stamp)), self.name)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        positions = dict(zip(msg.name, msg.position))
+        transforms = self._rsp.moving_transforms(positions, msg.header.stamp)
+        if transforms:
+            self._topics.publish("/tf", TFMessage(transforms), self.name)

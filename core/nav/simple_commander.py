@@ -1,0 +1,120 @@
+"""The scripting API for navigation tasks, after nav2_simple_commander's BasicNavigator.
+
+Mixed into :class:`core.session.Session`, so a plain script reads as a Nav2 user expects::
+
+    s = Session()
+    s.go_to_pose(4.6, 3.9, 0.0)
+    while not s.is_task_complete():
+        s.step()
+    print(s.get_result(), s.get_feedback())
+
+Each call starts an action on the session's servers and returns its goal handle; the session
+keeps the last one as ``current_task``.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from core.geometry import Pose2D
+from core.messages import (NANOS_PER_SEC, Duration, Header, Point, PoseStamped,
+                           PoseWithCovarianceStamped)
+from core.nav.actions import DriveOnHeadingGoal, GoalHandle, SpinGoal, TaskResult
+from core.nav.bt_navigator import NavigateThroughPosesGoal, NavigateToPoseGoal
+
+if TYPE_CHECKING:
+    from core.nav.stack import Nav2Stack
+
+
+class SimpleCommander:
+    """BasicNavigator's methods over the session's navigation stack (``self.nav``), its
+    bt_navigator and its topics; needs ``_task``, ``clock``, ``step``."""
+
+    _task: GoalHandle | None
+
+    def _require_nav(self) -> Nav2Stack:
+        if self.nav is None:
+            raise RuntimeError("navigation is off in this scenario (navigation: false)")
+        return self.nav
+
+    def _pose(self, x: float, y: float, yaw: float, frame: str = "map") -> PoseStamped:
+        return PoseStamped(header=Header(stamp=self.clock.now(), frame_id=frame),
+                           pose=Pose2D(x, y, yaw).to_pose())
+
+    def set_initial_pose(self, x: float, y: float, yaw: float) -> None:
+        """Publish /initialpose (what AMCL listens to), as BasicNavigator.setInitialPose."""
+        msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(), frame_id="map"))
+        msg.pose.pose = Pose2D(x, y, yaw).to_pose()
+        self.topics.publish("/initialpose", msg, "simple_commander")
+
+    def go_to_pose(self, x: float, y: float, yaw: float = 0.0,
+                   behavior_tree: str | None = None) -> GoalHandle:
+        """Start NavigateToPose to (x, y, yaw) in map; ``behavior_tree`` is a file or XML."""
+        self._require_nav()
+        goal = NavigateToPoseGoal(self._pose(x, y, yaw), behavior_tree or "")
+        self._task = self.bt_navigator.navigate_to_pose.send_goal(goal)
+        return self._task
+
+    def go_through_poses(self, poses: list[tuple[float, float, float]],
+                         behavior_tree: str | None = None) -> GoalHandle:
+        """Start NavigateThroughPoses through [(x, y, yaw), ...]."""
+        self._require_nav()
+        goal = NavigateThroughPosesGoal([self._pose(*p) for p in poses], behavior_tree or "")
+        self._task = self.bt_navigator.navigate_through_poses.send_goal(goal)
+        return self._task
+
+    def follow_waypoints(self, poses: list[tuple[float, float, float]]) -> GoalHandle:
+        """Nav2's waypoint_follower: NavigateToPose to each pose in turn."""
+        self._require_nav()
+        follower = self.bt_navigator.waypoint_follower
+        self._task = follower.send_goal([self._pose(*p) for p in poses])
+        return self._task
+
+    def spin(self, angle: float = 1.57, time_allowance: float = 10.0) -> GoalHandle:
+        """The Spin behavior by ``angle`` radians (counter-clockwise positive)."""
+        server = self._require_nav().behavior_server.behaviors["spin"]
+        self._task = server.send_goal(SpinGoal(angle, Duration.from_seconds(time_allowance)))
+        return self._task
+
+    def backup(self, distance: float = 0.15, speed: float = 0.025,
+               time_allowance: float = 10.0) -> GoalHandle:
+        """The BackUp behavior: reverse ``distance`` metres at ``speed`` m/s."""
+        server = self._require_nav().behavior_server.behaviors["backup"]
+        self._task = server.send_goal(DriveOnHeadingGoal(Point(distance, 0.0, 0.0), speed,
+                                                         Duration.from_seconds(time_allowance)))
+        return self._task
+
+    @property
+    def current_task(self) -> GoalHandle | None:
+        """The handle of the last task started (go_to_pose, spin, ...): status, feedback,
+        result (error_code, error_msg)."""
+        return self._task
+
+    def cancel_task(self) -> None:
+        if self._task is not None:
+            self._task.cancel()
+
+    def is_task_complete(self) -> bool:
+        return self._task is None or not self._task.is_active
+
+    def get_feedback(self):
+        """The running task's latest feedback (NavigateToPose: current_pose, navigation_time,
+        distance_remaining, number_of_recoveries, ...)."""
+        return None if self._task is None else self._task.feedback
+
+    def get_result(self) -> TaskResult:
+        return TaskResult.of(self._task)
+
+    def clear_all_costmaps(self) -> None:
+        self._require_nav().clear_all_costmaps()
+
+    def run_until_complete(self, timeout: float = 300.0) -> TaskResult:
+        """Step until the task ends or ``timeout`` simulated seconds pass (then cancel it)."""
+        end = self.clock.now_ns + int(timeout * NANOS_PER_SEC)
+        while not self.is_task_complete() and self.clock.now_ns < end:
+            self.step()
+        if not self.is_task_complete():
+            self.cancel_task()
+            self.step()
+        return self.get_result()
+
