@@ -229,12 +229,29 @@ class TreeNode:
             raise LogicError(f"tick() returned {s!r}, not a NodeStatus", self.full_path)
         self.set_status(s)
 
+    def set_pre_tick_function(self, fn: Callable[["TreeNode"], NodeStatus] | None) -> None:
+        """BT.CPP ``setPreTickFunction``: ``fn(node)`` runs before each tick; a status other
+        than IDLE is used instead of ticking the node (for tests, mocks and tools)."""
+        self.__dict__["_pre_tick"] = fn
+        self._slow = True
+
+    def set_post_tick_function(self, fn: Callable[["TreeNode", NodeStatus], NodeStatus] | None) -> None:
+        """BT.CPP ``setPostTickFunction``: ``fn(node, status)`` runs after each tick; a status
+        other than IDLE replaces the one the node returned."""
+        self.__dict__["_post_tick"] = fn
+        self._slow = True
+
     def _execute_tick_slow(self) -> NodeStatus:
         self.tick_count += 1
         s = None
         pre = self._pre
         if pre is not None:
             s = self._check_pre(pre)
+        hook = self.__dict__.get("_pre_tick")
+        if s is None and hook is not None:
+            hooked = hook(self)
+            if hooked is not None and hooked is not IDLE:
+                s = hooked
         if s is None:
             try:
                 if self._profile:
@@ -247,6 +264,11 @@ class TreeNode:
                 raise
             except Exception as exc:
                 raise NodeExecutionError(f"{type(exc).__name__}: {exc}", self.full_path) from exc
+        hook = self.__dict__.get("_post_tick")
+        if hook is not None:
+            hooked = hook(self, s)
+            if hooked is not None and hooked is not IDLE:
+                s = hooked
         post = self._post
         if post is not None and (s is SUCCESS or s is FAILURE):
             script = post[0] if s is SUCCESS else post[1]

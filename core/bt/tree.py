@@ -179,7 +179,8 @@ class Tree:
         inclusive of children). For profiling only; it never affects tree logic."""
         for n in self.nodes:
             n._profile = on
-            n._slow = on or n._pre is not None or n._post is not None
+            n._slow = (on or n._pre is not None or n._post is not None
+                       or "_pre_tick" in n.__dict__ or "_post_tick" in n.__dict__)
 
     def reset_statistics(self) -> None:
         for n in self.nodes:
