@@ -58,6 +58,10 @@ def occupancy_rgb(grid: OccupancyGrid, upsample: int = MAP_UPSAMPLE) -> np.ndarr
     return np.repeat(grey[:, :, None], 3, axis=2)
 
 
+LABEL_CROWD_RADIUS = 0.35  # m: frames closer than this (in x, y) share a label column
+LABEL_STEP = 0.12  # m between stacked labels
+
+
 @dataclass
 class _TfNode:
     frame: viser.FrameHandle
@@ -100,6 +104,7 @@ class SceneView:
                                           colors=SCAN_COLOR, point_size=0.05,
                                           point_shape="circle", precision="float32")
         scene.add_frame("/tf_frames", show_axes=False)
+        scene.add_frame("/tf_labels", show_axes=False)
         # Steep enough to see over the 2.5 m walls into the rooms.
         self.server.initial_camera.look_at = (cx, cy - 0.5, 0.0)
         self.server.initial_camera.position = (cx, cy - 0.5 * size, 0.8 * size)
@@ -221,30 +226,43 @@ class SceneView:
 
     def _refresh_tf(self, session: Session) -> None:
         names = session.tf.all_frame_names()
+        placed: list[tuple[str, tuple]] = []
         for frame_id in names:
             node = self._tf_nodes.get(frame_id) or self._add_tf_node(frame_id)
             highlight = frame_id in self.highlighted
             if highlight != node.highlighted:
                 self._style_tf_node(node, frame_id, highlight)
             if not (self.show_tf or highlight):
-                node.frame.visible = False
+                node.frame.visible = node.label.visible = False
                 continue
             t = self._lookup(session, FIXED_FRAME, frame_id)
             if t is None:
-                node.frame.visible = False
+                node.frame.visible = node.label.visible = False
                 continue
             node.frame.wxyz, node.frame.position = transform_wxyz_xyz(t)
-            node.frame.visible = True
+            node.frame.visible = node.label.visible = True
+            placed.append((frame_id, node.frame.position))
+        self._stack_labels(placed)
         for frame_id in [f for f in self._tf_nodes if f not in names]:  # gone after a reset
-            self._tf_nodes.pop(frame_id).frame.remove()
+            node = self._tf_nodes.pop(frame_id)
+            node.frame.remove()
+            node.label.remove()
+
+    def _stack_labels(self, placed: list[tuple[str, tuple]]) -> None:
+        """Labels of frames that sit close together (the robot's links) go in a column
+        above them instead of on top of each other; labels stay upright as frames turn."""
+        for i, (frame_id, (x, y, z)) in enumerate(placed):
+            k = sum(1 for _, (x2, y2, _z) in placed[:i]
+                    if (x - x2) ** 2 + (y - y2) ** 2 < LABEL_CROWD_RADIUS ** 2)
+            self._tf_nodes[frame_id].label.position = (x, y, z + 0.05 + LABEL_STEP * k)
 
     def _add_tf_node(self, frame_id: str) -> _TfNode:
         scene = self.server.scene
         name = f"/tf_frames/{node_name(frame_id)}"
         frame = scene.add_frame(name, axes_length=TF_AXES[0], axes_radius=TF_AXES[1],
                                 visible=False)
-        label = scene.add_label(f"{name}/label", frame_id, position=(0.0, 0.0, 0.05),
-                                font_screen_scale=0.7, anchor="bottom-left")
+        label = scene.add_label(f"/tf_labels/{node_name(frame_id)}", frame_id,
+                                font_screen_scale=0.7, anchor="bottom-left", visible=False)
         node = _TfNode(frame, label)
         self._tf_nodes[frame_id] = node
         return node
