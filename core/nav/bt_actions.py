@@ -231,6 +231,14 @@ class Spin(BtActionNode):
                         disable_collision_checks=self.get_input("disable_collision_checks"))
 
 
+def drive_goal(node: BtActionNode, distance_port: str, speed_port: str) -> DriveOnHeadingGoal:
+    """The DriveOnHeading / BackUp goal from the node's ports."""
+    return DriveOnHeadingGoal(target=Point(node.get_input(distance_port), 0.0, 0.0),
+                              speed=node.get_input(speed_port),
+                              time_allowance=Duration.from_seconds(node.get_input("time_allowance")),
+                              disable_collision_checks=node.get_input("disable_collision_checks"))
+
+
 class BackUp(BtActionNode):
     default_server = "backup"
     ports = [input_port("backup_dist", 0.15, "Distance to backup", float),
@@ -240,10 +248,7 @@ class BackUp(BtActionNode):
 
     def on_tick(self, ctx: NavContext) -> DriveOnHeadingGoal:
         self.increment_recovery_count()
-        return DriveOnHeadingGoal(target=Point(self.get_input("backup_dist"), 0.0, 0.0),
-                                  speed=self.get_input("backup_speed"),
-                                  time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
-                                  disable_collision_checks=self.get_input("disable_collision_checks"))
+        return drive_goal(self, "backup_dist", "backup_speed")
 
 
 class DriveOnHeading(BtActionNode):
@@ -254,10 +259,7 @@ class DriveOnHeading(BtActionNode):
              input_port("disable_collision_checks", False, "Disable collision checking", bool)]
 
     def on_tick(self, ctx: NavContext) -> DriveOnHeadingGoal:
-        return DriveOnHeadingGoal(target=Point(self.get_input("dist_to_travel"), 0.0, 0.0),
-                                  speed=self.get_input("speed"),
-                                  time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
-                                  disable_collision_checks=self.get_input("disable_collision_checks"))
+        return drive_goal(self, "dist_to_travel", "speed")
 
 
 class Wait(BtActionNode):
