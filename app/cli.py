@@ -94,7 +94,15 @@ def serve(args: argparse.Namespace) -> int:
     except FileNotFoundError as exc:
         print(f"navlab serve: {exc}", file=sys.stderr)
         return 2
-    session = Session(scenario, seed=args.seed)
+    from core.bt import BTError
+
+    try:
+        session = Session(scenario, seed=args.seed)
+    except (ValueError, BTError) as exc:  # every file error names its file, line and field
+        print(f"navlab serve: {exc}", file=sys.stderr)
+        return 2
+    for warning in session.warnings:
+        print(f"navlab serve: warning: {warning}", file=sys.stderr)
     workbench = Workbench(session, host=args.host, port=args.port,
                           speed=speed_value(args.speed))
     workbench.start()

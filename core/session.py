@@ -302,6 +302,11 @@ class Session(SimpleCommander):
     # --- reading --------------------------------------------------------------------------
 
     @property
+    def warnings(self) -> list[str]:
+        """What the session could not do as the user's files asked (and did instead)."""
+        return list(self.nav.warnings) if self.nav is not None else []
+
+    @property
     def time(self) -> float:
         return self.clock.seconds()
 

@@ -91,3 +91,13 @@ def test_console_script_and_python_m_app_help():
     result = _run(sys.executable, "-m", "app", "--help")
     assert result.returncode == 0, result.stderr
     assert "usage: navlab serve" in result.stdout
+
+
+def test_serve_reports_a_bad_scenario_file_and_exits_2(tmp_path, capsys):
+    from app.cli import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("lidar: velodyne\n")
+    assert main(["serve", str(bad)]) == 2
+    err = capsys.readouterr().err
+    assert f"{bad}:1: field 'lidar'" in err

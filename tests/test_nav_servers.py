@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from pathlib import Path
 
 from core.geometry import normalize_angle
 from core.messages import Duration, Header, Point, Pose, PoseStamped, Quaternion
-from core.nav.actions import (ComputePathToPoseError, ComputePathToPoseGoal, DriveOnHeadingGoal,
+from core.nav.actions import (TaskResult, ComputePathToPoseError, ComputePathToPoseGoal, DriveOnHeadingGoal,
                               FollowPathGoal, GoalStatus, SpinError, SpinGoal, WaitGoal, BackUpError)
 from core.nav.costmap_2d import LETHAL_OBSTACLE
 from core.scenario import Scenario
@@ -178,3 +179,17 @@ def test_clear_entire_costmap_forgets_obstacles_but_keeps_the_map():
     glob.clear_entirely()
     assert obstacle.grid.data[50, 50] != LETHAL_OBSTACLE
     assert glob.costmap.get_cost(*wall_cell) == LETHAL_OBSTACLE
+
+
+REFERENCE_PARAMS = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ros_params"
+
+
+def test_nav2s_own_full_parameter_file_runs_with_stand_ins_named(tmp_path):
+    full = REFERENCE_PARAMS / "nav2_params__full__main.yaml"
+    if not full.is_file():
+        pytest.skip("the shared reference folder is not beside this checkout")
+    s = quiet_session(nav2_params=full)
+    assert any("MPPIController is not available" in w for w in s.warnings)
+    assert any("AssistedTeleop is not available" in w for w in s.warnings)
+    s.go_to_pose(4.6, 3.9, 0.0)
+    assert s.run_until_complete(90) is TaskResult.SUCCEEDED

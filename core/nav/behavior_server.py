@@ -253,11 +253,17 @@ class BehaviorServer:
                                    if k in BehaviorServerParams.__dataclass_fields__}, where)
         self.costmap, self.topics, self.tf = costmap, topics, tf
         self.behaviors: dict[str, _Behavior] = {}
+        self.warnings: list[str] = []
         for name in flat.get("behavior_plugins", ["spin", "backup", "drive_on_heading", "wait"]):
             sub = sub_params(flat, name)
             kind = str(sub.pop("plugin", "")).replace("/", "::")
             if kind not in BEHAVIOR_TYPES:
-                raise ValueError(f"{where}.{name}.plugin: expected one of {sorted(BEHAVIOR_TYPES)}, got {kind!r}")
+                if not kind.startswith("nav2_behaviors::"):
+                    raise ValueError(f"{where}.{name}.plugin: expected one of "
+                                     f"{sorted(BEHAVIOR_TYPES)}, got {kind!r}")
+                self.warnings.append(f"{where}.{name}.plugin: {kind} is not available in navlab; "
+                                     f"the '{name}' action server is left out")
+                continue
             self.behaviors[name] = self._make(BEHAVIOR_TYPES[kind], name, sub, f"{where}.{name}")
 
     def _make(self, kind: str, name: str, sub: dict, where: str) -> _Behavior:

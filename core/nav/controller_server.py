@@ -73,6 +73,7 @@ class ControllerServer(ActionServer[FollowPathGoal]):
                                    ControllerServerParams.__dataclass_fields__}, where)
         self.rate_hz = self.params.controller_frequency
         self.costmap, self.topics, self.tf = costmap, topics, tf
+        self.warnings: list[str] = []
         self.transform_pose = make_transform_pose(tf)
         self.controllers = {cid: self._controller(flat, cid, where)
                             for cid in flat.get("controller_plugins", ["FollowPath"])}
@@ -89,7 +90,11 @@ class ControllerServer(ActionServer[FollowPathGoal]):
         sub = sub_params(flat, cid)
         kind = str(sub.pop("plugin", CONTROLLER_TYPES[0]))
         if kind not in CONTROLLER_TYPES:
-            raise ValueError(f"{where}.{cid}.plugin: navlab provides {CONTROLLER_TYPES[0]}, got {kind!r}")
+            # A user's Nav2 file (e.g. Nav2's own defaults with MPPI) still runs: RPP stands in,
+            # with its defaults, and the user is told so.
+            self.warnings.append(f"{where}.{cid}.plugin: {kind} is not available in navlab; "
+                                 f"{CONTROLLER_TYPES[0]} runs in its place with its defaults")
+            sub = {}
         sub.setdefault("controller_frequency", self.params.controller_frequency)
         params = RPPParams.from_params(sub, f"{where}.{cid}")
         return RegulatedPurePursuitController(self.costmap.layered, params, self.transform_pose)

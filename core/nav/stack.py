@@ -46,6 +46,7 @@ class Nav2Stack:
         self.behavior_server = BehaviorServer(section("/behavior_server"), self.local_costmap, topics,
                                               tf, f"{where}: behavior_server")
         self.bt_navigator_params = section("/bt_navigator")
+        self.warnings = self.controller_server.warnings + self.behavior_server.warnings
 
     def components(self) -> list[Component]:
         return [self.global_costmap, self.local_costmap, *self.planner_server.components(),
