@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
-from pathlib import Path
 
 from core.geometry import normalize_angle
 from core.messages import Duration, Header, Point, Pose, PoseStamped, Quaternion
-from core.nav.actions import (TaskResult, ComputePathToPoseError, ComputePathToPoseGoal, DriveOnHeadingGoal,
+from core.nav.actions import (ComputePathToPoseError, ComputePathToPoseGoal, DriveOnHeadingGoal, TaskResult,
                               FollowPathGoal, GoalStatus, SpinError, SpinGoal, WaitGoal, BackUpError)
 from core.nav.costmap_2d import LETHAL_OBSTACLE
 from core.scenario import Scenario
