@@ -193,3 +193,24 @@ def test_nav2s_own_full_parameter_file_runs_with_stand_ins_named(tmp_path):
     assert any("AssistedTeleop is not available" in w for w in s.warnings)
     s.go_to_pose(4.6, 3.9, 0.0)
     assert s.run_until_complete(90) is TaskResult.SUCCEEDED
+
+
+def test_smooth_path_node_smooths_a_zigzag_plan():
+    s = quiet_session()
+    s.load_tree("""<root BTCPP_format="4"><BehaviorTree ID="T"><Sequence>
+        <ComputePathToPose goal="{goal}" path="{path}"/>
+        <SmoothPath unsmoothed_path="{path}" smoothed_path="{smooth}" check_for_collisions="true"
+                    was_completed="{done}"/>
+      </Sequence></BehaviorTree></root>""", "smooth.xml")
+    s.go_to_pose(4.6, 3.9, 0.0)
+    s.run_until_complete(10)
+    bb = s.behavior_tree.root_blackboard()
+    raw, smooth = bb.get("path"), bb.get("smooth")
+    assert bb.get("done") is True
+    assert len(smooth.poses) == len(raw.poses)
+    assert smooth.poses[-1].pose.position == raw.poses[-1].pose.position
+
+    def bending(path) -> float:  # sum of heading changes along the path
+        yaws = [p.pose.orientation.yaw() for p in path.poses[:-1]]
+        return sum(abs(normalize_angle(b - a)) for a, b in zip(yaws, yaws[1:]))
+    assert bending(smooth) <= bending(raw) + 1e-9

@@ -22,6 +22,7 @@ from core.nav.actions import (ComputePathThroughPosesGoal, ComputePathToPoseGoal
                               FollowPathGoal, GoalHandle, GoalStatus, SpinGoal, WaitGoal)
 from core.nav.bt_conditions import tracking_feedback_from_path
 from core.nav.bt_context import NavContext, nav_context
+from core.nav.smoother_server import SmoothPathGoal
 
 
 def basic_ports(server_name: str) -> list[PortInfo]:
@@ -216,6 +217,32 @@ class FollowPath(BtActionNode):
                 self.set_output("tracking_feedback", tracking_feedback_from_path(old.path, robot, speed))
 
 
+class SmoothPath(BtActionNode):
+    default_server = "smooth_path"
+    ports = [input_port("unsmoothed_path", None, "Path to be smoothed", Path),
+             input_port("max_smoothing_duration", 3.0, "Maximum smoothing duration", float),
+             input_port("check_for_collisions", False,
+                        "If true collision check will be performed after smoothing", bool),
+             input_port("smoother_id", "", "", str),
+             output_port("smoothed_path", None, "Path smoothed by SmootherServer node"),
+             output_port("smoothing_duration", None, "Time taken to smooth path"),
+             output_port("was_completed", None, "True if smoothing was not interrupted by time limit")]
+
+    def on_tick(self, ctx: NavContext) -> SmoothPathGoal:
+        return SmoothPathGoal(path=self.get_input("unsmoothed_path"),
+                              smoother_id=self.get_input("smoother_id", ""),
+                              max_smoothing_duration=Duration.from_seconds(
+                                  self.get_input("max_smoothing_duration")),
+                              check_for_collisions=self.get_input("check_for_collisions"))
+
+    def on_success(self) -> NodeStatus:
+        path, completed = self.handle.result.value
+        self.set_output("smoothed_path", path)
+        self.set_output("smoothing_duration", self.handle.result.total_elapsed_time.seconds())
+        self.set_output("was_completed", completed)
+        return super().on_success()
+
+
 class Spin(BtActionNode):
     default_server = "spin"
     ports = [input_port("spin_dist", 1.57, "Spin distance", float),
@@ -324,6 +351,7 @@ ACTION_NODES: dict[str, type] = {
     "ComputePathToPose": ComputePathToPose,
     "ComputePathThroughPoses": ComputePathThroughPoses,
     "FollowPath": FollowPath,
+    "SmoothPath": SmoothPath,
     "Spin": Spin,
     "BackUp": BackUp,
     "DriveOnHeading": DriveOnHeading,

@@ -79,7 +79,8 @@ class NavContext:
 
     def action_server(self, server_name: str) -> "ActionServer":
         """The action server called ``server_name`` (Nav2's names: compute_path_to_pose,
-        compute_path_through_poses, follow_path, spin, backup, drive_on_heading, wait);
+        compute_path_through_poses, smooth_path, follow_path, spin, backup, drive_on_heading,
+        wait);
         a leading '/' is ignored. Raises KeyError with the known names."""
         name = server_name.lstrip("/")
         servers = self.servers()
@@ -91,7 +92,8 @@ class NavContext:
         s = self.stack
         out: dict[str, Any] = {"compute_path_to_pose": s.planner_server.to_pose,
                                "compute_path_through_poses": s.planner_server.through_poses,
-                               "follow_path": s.controller_server}
+                               "follow_path": s.controller_server,
+                               "smooth_path": s.smoother_server}
         out.update(s.behavior_server.behaviors)
         out.update(self.extra_servers)
         return out

@@ -18,6 +18,7 @@ from core.nav.behavior_server import BehaviorServer
 from core.nav.controller_server import ControllerServer
 from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.planner_server import PlannerServer
+from core.nav.smoother_server import SmootherServer
 from core.tf import Buffer
 from core.topics import TopicBus
 
@@ -43,6 +44,8 @@ class Nav2Stack:
                                             f"{where}: planner_server")
         self.controller_server = ControllerServer(section("/controller_server"), self.local_costmap,
                                                   topics, tf, f"{where}: controller_server")
+        self.smoother_server = SmootherServer(section("/smoother_server"), self.global_costmap,
+                                              f"{where}: smoother_server")
         self.behavior_server = BehaviorServer(section("/behavior_server"), self.local_costmap, topics,
                                               tf, f"{where}: behavior_server")
         self.bt_navigator_params = section("/bt_navigator")
@@ -50,7 +53,7 @@ class Nav2Stack:
 
     def components(self) -> list[Component]:
         return [self.global_costmap, self.local_costmap, *self.planner_server.components(),
-                self.controller_server, *self.behavior_server.components()]
+                self.smoother_server, self.controller_server, *self.behavior_server.components()]
 
     def clear_all_costmaps(self) -> None:
         self.global_costmap.clear_entirely()
