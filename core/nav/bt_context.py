@@ -92,8 +92,9 @@ class NavContext:
         s = self.stack
         out: dict[str, Any] = {"compute_path_to_pose": s.planner_server.to_pose,
                                "compute_path_through_poses": s.planner_server.through_poses,
-                               "follow_path": s.controller_server,
-                               "smooth_path": s.smoother_server}
+                               "follow_path": s.controller_server}
+        if getattr(s, "smoother_server", None) is not None:
+            out["smooth_path"] = s.smoother_server
         out.update(s.behavior_server.behaviors)
         out.update(self.extra_servers)
         return out
