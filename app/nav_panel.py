@@ -16,6 +16,7 @@ between two steps; ``refresh`` runs in that thread too. Gesture callbacks are ``
 from __future__ import annotations
 
 import enum
+import html
 import logging
 import math
 import threading
@@ -118,7 +119,7 @@ def result_text(task: GoalHandle | None) -> str:
         name = ERROR_CODE_NAMES.get(code, "")
         text += f" — error {code}" + (f" ({name})" if name else "")
         if task.result.error_msg:
-            text += f": {task.result.error_msg}"
+            text += f": {html.escape(task.result.error_msg)}"
     return text
 
 
@@ -397,5 +398,5 @@ class NavPanel:
                 lines.append("\n| feedback | |\n|---|---|\n" +
                              "\n".join(f"| {k} | {v} |" for k, v in rows))
         if self.last_error:
-            lines.append(f"<span style=\"color:#c0392b\">{self.last_error}</span>")
+            lines.append(f"<span style=\"color:#c0392b\">{html.escape(self.last_error)}</span>")
         return "  \n".join(lines)

@@ -138,7 +138,14 @@ class SimLoop:
     def iterate(self, now: float) -> None:
         """One pass: step as far as pacing allows, then refresh the GUI if it is due."""
         with self.lock:
-            self._advance(now)
+            try:
+                self._advance(now)
+            except Exception as exc:  # keep the page alive: pause and show what broke
+                log.exception("the simulation stopped")
+                self.last_error = f"simulation paused after an error: {type(exc).__name__}: {exc}"
+                self._speed = 0.0
+                self._pending_steps = 0
+                self.session.paused = True
             self._record(now)
             if now >= self._next_refresh:
                 self._next_refresh = now + REFRESH_PERIOD_S

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import math
 
 import viser
@@ -57,9 +58,14 @@ class StatusLine:
         rtf = self.loop.real_time_factor()
         collisions = session.sim.collisions.total
         colour = "#c0392b" if collisions else "#2e7d32"
-        return (f"**t** {session.time:8.2f} s · **RTF** {rtf:5.2f}× · "
+        text = (f"**t** {session.time:8.2f} s · **RTF** {rtf:5.2f}× · "
                 f"**speed** {speed_label(self.loop.speed)} · "
                 f"**collisions** <span style=\"color:{colour}\">{collisions}</span>")
+        problems = [self.loop.last_error] if self.loop.last_error else []
+        problems += [f"warning: {w}" for w in session.warnings]
+        for problem in problems:  # the loop's last error, the scenario's warnings
+            text += f"<br/><span style=\"color:#c0392b\">{html.escape(problem)}</span>"
+        return text
 
     def refresh(self, session: Session) -> None:
         self.markdown.content = self.text(session)

@@ -179,3 +179,19 @@ def test_scan_points_in_the_scene_lie_on_the_world_while_turning(lab_session):
         assert (nearest < 0.1).mean() > 0.9
     finally:
         wb.stop()
+
+
+def test_an_error_in_the_loop_pauses_the_sim_and_shows_on_the_status_line():
+    session = Session()
+    wb = Workbench(session, port=0, speed=1.0)
+    try:
+        def broken() -> None:
+            raise RuntimeError("<b>boom</b>")
+        session.post(broken)
+        wb.loop.iterate(0.0)
+        wb.loop.iterate(0.1)
+        assert wb.loop.speed == 0.0 and session.paused
+        text = wb.status.text(session)
+        assert "simulation paused after an error" in text and "&lt;b&gt;boom" in text
+    finally:
+        wb.stop()
