@@ -22,6 +22,8 @@ import numpy as np
 import trimesh
 import yourdfpy
 from lxml import etree
+
+from core.bt.xml_doc import safe_parser
 from scipy.spatial import ConvexHull
 
 from core.messages import Transform
@@ -111,7 +113,7 @@ def load_robot_description(path: str | Path, *, base_frame: str = "base_link",
 
 def _parse_xml(path: Path) -> etree._ElementTree:
     try:
-        return etree.parse(str(path))
+        return etree.parse(str(path), safe_parser())
     except etree.XMLSyntaxError as exc:
         line = exc.lineno if exc.lineno else "?"
         raise RobotDescriptionError(

@@ -207,3 +207,19 @@ def test_duplicate_node_registration():
     f = factory()
     with pytest.raises(BTError, match="already registered"):
         f.register_node_type("Move", Move)
+
+
+def test_external_entities_are_never_read(tmp_path):
+    """A tree file cannot make navlab read another file through an XML entity."""
+    secret = tmp_path / "secret.txt"
+    secret.write_text("TOP-SECRET")
+    xml = (f'<?xml version="1.0"?><!DOCTYPE root [<!ENTITY x SYSTEM "file://{secret}">]>'
+           '<root BTCPP_format="4"><BehaviorTree ID="T">'
+           '<SetBlackboard output_key="k" value="&x;"/></BehaviorTree></root>')
+    from core.bt import BehaviorTreeFactory, BTError
+    try:
+        tree = BehaviorTreeFactory().create_tree_from_text(xml)
+    except BTError:
+        return  # refused: fine
+    tree.tick_once()
+    assert "TOP-SECRET" not in str(tree.root_blackboard().get("k", ""))

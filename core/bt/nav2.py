@@ -23,6 +23,7 @@ from core.bt.node import (ActionNodeBase, ConditionNode, ControlNode, DecoratorN
                           NodeConfig)
 from core.bt.ports import PortDirection, PortInfo, input_port
 from core.bt.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, NodeStatus, NodeType
+from core.bt.xml_doc import safe_parser
 
 if TYPE_CHECKING:
     from core.bt.factory import BehaviorTreeFactory
@@ -422,7 +423,7 @@ _DIRECTIONS = {"input_port": PortDirection.INPUT, "output_port": PortDirection.O
 
 def read_tree_nodes_model(path: str | Path) -> dict[str, tuple[NodeType, list[PortInfo]]]:
     """Node ID → (kind, ports) from the ``<TreeNodesModel>`` of an XML file."""
-    doc = etree.parse(str(path))
+    doc = etree.parse(str(path), safe_parser())
     out: dict[str, tuple[NodeType, list[PortInfo]]] = {}
     for model in doc.getroot().iter("TreeNodesModel"):
         for el in model:

@@ -17,7 +17,13 @@ from lxml import etree
 from core.bt.errors import Diagnostic
 from core.bt.ports import PortDirection, PortInfo
 
+# Never fetch or expand external entities: a tree file must not make us read other files.
 _PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=False)
+
+
+def safe_parser() -> etree.XMLParser:
+    """The XML parser for every file navlab reads (no entities, no network)."""
+    return _PARSER
 
 
 @dataclass
