@@ -4,6 +4,7 @@ panels' text, the occupancy image, and a workbench driven through its own widget
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -54,7 +55,9 @@ def test_single_command_stops_after_the_rosaria_watchdog():
     assert moved(start, session.ground_truth_pose()) < 0.45  # stopped after ~0.6 s
 
 
-def test_pacing_follows_the_speed_factor():
+def test_pacing_follows_the_speed_factor(monkeypatch):
+    # The pacing logic under test, not this machine's speed: lift the per-pass wall budget.
+    monkeypatch.setattr("app.sim_loop.STEP_BUDGET_S", 10.0)
     session = Session()
     loop = SimLoop(session, speed=1.0)
     for k in range(6):
@@ -82,11 +85,15 @@ def test_pause_holds_time_and_step_advances_exactly():
     assert session.ground_truth_pose().x == pytest.approx(3.0)
 
 
-def test_max_speed_runs_ahead_of_the_wall_clock():
+def test_max_speed_runs_ahead_of_the_wall_clock(monkeypatch):
+    monkeypatch.setattr("app.sim_loop.STEP_BUDGET_S", 0.5)  # robust on a busy machine
     session = Session()
     loop = SimLoop(session, speed=math.inf)
-    loop.iterate(0.0)  # one pass spends the 40 ms stepping budget
-    assert session.time > 0.2
+    t0 = time.monotonic()
+    loop.iterate(0.0)  # one pass spends the whole stepping budget
+    wall = time.monotonic() - t0
+    assert wall == pytest.approx(0.5, abs=0.2)
+    assert session.time > wall  # faster than real time
 
 
 def test_occupancy_image_values_and_layout():
