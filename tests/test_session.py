@@ -161,3 +161,19 @@ def test_bad_world_file_is_reported_and_nothing_runs(tmp_path):
 def test_missing_scenario_file():
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario("/nonexistent/scenario.yaml")
+
+
+def test_snapshot_copies_what_a_viewer_needs():
+    s = Session(seed=1)
+    for _ in range(10):
+        s.send_cmd_vel(0.3, 0.2)
+        s.step(0.1)
+    snap = s.snapshot()
+    assert snap.time_sec == pytest.approx(1.0)
+    assert snap.robot_pose == s.ground_truth_pose()
+    assert snap.cmd_vel == (s.sim.robot.linear, s.sim.robot.angular)
+    assert len(snap.people) == len(s.world.people)
+    assert snap.scan_points.shape[1] == 2 and len(snap.scan_points) > 500
+    assert snap.collisions == 0 and snap.paused is False
+    s.step(0.5)
+    assert snap.time_sec == pytest.approx(1.0)  # a copy: the loop moving on does not change it
