@@ -89,13 +89,24 @@ class Session(SimpleCommander):
     # --- construction ---------------------------------------------------------------------
 
     def _build(self) -> None:
-        scenario, desc = self.scenario, self.robot_description
-        self.rng = np.random.default_rng(scenario.seed)
+        """Everything that runs: clock, topics, TF, the simulated robot and the Nav2 stack."""
+        self.rng = np.random.default_rng(self.scenario.seed)  # the session's one RNG
         self.clock = SimClock()
         self.topics = TopicBus()
         self.tf = Buffer()
         self.topics.subscribe_with_info("/tf", self._on_tf)
         self.topics.subscribe_with_info("/tf_static", self._on_tf_static)
+        self.scheduler = Scheduler()
+        self._build_robot()
+        self._build_navigation()
+        self._task: GoalHandle | None = None
+        if self.map is not None:
+            self.topics.publish("/map", self.map, "map_server")
+        self.scheduler.run_due(self.clock.now_ns)
+
+    def _build_robot(self) -> None:
+        """The simulator and the drivers a real P3DX would run (RosAria, lidar, odometry)."""
+        scenario, desc = self.scenario, self.robot_description
         sp = self.world.start_pose
         start = scenario.start if scenario.start is not None else (sp.x, sp.y, sp.yaw)
         drive = P3DXParams(wheel_radius=desc.wheel_radius, wheel_separation=desc.wheel_separation)
@@ -107,7 +118,6 @@ class Session(SimpleCommander):
             lidar=LIDAR_PRESETS[scenario.lidar],
             encoder_noise=ENCODER_NOISE_PRESETS[scenario.encoder_noise],
             start=start, people=people), self.rng)
-        self.scheduler = Scheduler()
         rsp = RobotStatePublisherNode(self.topics, RobotStatePublisher(desc))
         rsp.publish_static(self.clock.now())
         laser = self.tf.lookup_transform("base_footprint", "laser", Time())
@@ -127,6 +137,10 @@ class Session(SimpleCommander):
             Battery(self.topics),
         ):
             self.scheduler.add(component)
+
+    def _build_navigation(self) -> None:
+        """The Nav2 servers (if the scenario navigates) and the bt_navigator."""
+        scenario, desc = self.scenario, self.robot_description
         self.nav: Nav2Stack | None = None
         context = None
         if scenario.navigation:
@@ -142,10 +156,6 @@ class Session(SimpleCommander):
                                         robot=self, clock=self.now_ns)
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
-        self._task: GoalHandle | None = None
-        if self.map is not None:
-            self.topics.publish("/map", self.map, "map_server")
-        self.scheduler.run_due(self.clock.now_ns)
 
     def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
         for transform in msg.transforms:
