@@ -51,102 +51,82 @@ class ForceFailureNode(ForceSuccessNode):
     forced = FAILURE
 
 
-class RepeatNode(DecoratorNode):
-    """Repeat the child ``num_cycles`` times (-1 = forever) while it succeeds."""
+class _LoopNode(DecoratorNode):
+    """Repeat and RetryUntilSuccessful: tick the child again each time it returns
+    ``again_on``, up to the ``port`` count (-1 = forever); the other result ends the node with
+    it, and running out of tries returns ``again_on``. v4 yields (RUNNING + wake-up) after each
+    synchronous pass."""
 
     __slots__ = ("_count",)
+    port = ""
+    again_on = SUCCESS
+    reread_v4 = False  # RetryUntilSuccessful re-reads its port after each failure in v4
+
+    def __init__(self, name: str, config: NodeConfig):
+        super().__init__(name, config)
+        self._count = 0
+
+    def tick(self) -> NodeStatus:
+        v4 = self.config.version >= 4
+        limit = self.get_input(self.port)
+        again = self.again_on
+        do_loop = self._count < limit or limit == -1
+        self.set_status(RUNNING)
+        child = self.children[0]
+        while do_loop:
+            prev = child.status
+            s = child.execute_tick()
+            if s is again:
+                self._count += 1
+                if v4 and self.reread_v4:
+                    limit = self.get_input(self.port)
+                do_loop = self._count < limit or limit == -1
+                self.reset_child()
+                if v4 and prev is IDLE and do_loop:
+                    self.emit_wake_up_signal()
+                    return RUNNING
+            elif s is SUCCESS or s is FAILURE:
+                self._count = 0
+                self.reset_child()
+                return s
+            elif s is RUNNING:
+                return RUNNING
+            elif s is SKIPPED:
+                return SKIPPED
+            else:
+                raise LogicError("the child returned IDLE", self.full_path)
+        self._count = 0
+        return again
+
+    def halt(self) -> None:
+        self._count = 0
+        DecoratorNode.halt(self)
+
+
+class RepeatNode(_LoopNode):
+    """Repeat the child ``num_cycles`` times (-1 = forever) while it succeeds."""
+
+    __slots__ = ()
+    port = "num_cycles"
 
     @staticmethod
     def provided_ports():
         return [input_port("num_cycles", None, "repeat this many times (-1 = forever)",
                            type=int, required=True)]
 
-    def __init__(self, name: str, config: NodeConfig):
-        super().__init__(name, config)
-        self._count = 0
 
-    def tick(self) -> NodeStatus:
-        num = self.get_input("num_cycles")
-        yields = self.config.version >= 4
-        do_loop = self._count < num or num == -1
-        self.set_status(RUNNING)
-        child = self.children[0]
-        while do_loop:
-            prev = child.status
-            s = child.execute_tick()
-            if s is SUCCESS:
-                self._count += 1
-                do_loop = self._count < num or num == -1
-                self.reset_child()
-                if yields and prev is IDLE and do_loop:
-                    self.emit_wake_up_signal()
-                    return RUNNING
-            elif s is FAILURE:
-                self._count = 0
-                self.reset_child()
-                return FAILURE
-            elif s is RUNNING:
-                return RUNNING
-            elif s is SKIPPED:
-                return SKIPPED
-            else:
-                raise LogicError("the child returned IDLE", self.full_path)
-        self._count = 0
-        return SUCCESS
-
-    def halt(self) -> None:
-        self._count = 0
-        DecoratorNode.halt(self)
-
-
-class RetryNode(DecoratorNode):
+class RetryNode(_LoopNode):
     """RetryUntilSuccessful: retry a failing child up to ``num_attempts`` (-1 = forever)."""
 
-    __slots__ = ("_tries",)
+    __slots__ = ()
+    port = "num_attempts"
+    again_on = FAILURE
+    reread_v4 = True
 
     @staticmethod
     def provided_ports():
         return [input_port("num_attempts", None, "attempts before giving up (-1 = forever)",
                            type=int, required=True)]
-
-    def __init__(self, name: str, config: NodeConfig):
-        super().__init__(name, config)
-        self._tries = 0
-
-    def tick(self) -> NodeStatus:
-        v4 = self.config.version >= 4
-        max_attempts = self.get_input("num_attempts")
-        do_loop = self._tries < max_attempts or max_attempts == -1
-        self.set_status(RUNNING)
-        child = self.children[0]
-        while do_loop:
-            prev = child.status
-            s = child.execute_tick()
-            if s is SUCCESS:
-                self._tries = 0
-                self.reset_child()
-                return SUCCESS
-            if s is FAILURE:
-                self._tries += 1
-                if v4:  # v4 re-reads the port after each failure
-                    max_attempts = self.get_input("num_attempts")
-                do_loop = self._tries < max_attempts or max_attempts == -1
-                self.reset_child()
-                if v4 and prev is IDLE and do_loop:
-                    self.emit_wake_up_signal()
-                    return RUNNING
-            elif s is RUNNING:
-                return RUNNING
-            elif s is SKIPPED:
-                return SKIPPED
-            else:
-                raise LogicError("the child returned IDLE", self.full_path)
-        self._tries = 0
-        return FAILURE
-
-    def halt(self) -> None:
-        self._tries = 0
-        DecoratorNode.halt(self)
 
 
 class KeepRunningUntilFailureNode(DecoratorNode):

@@ -273,29 +273,48 @@ def _input_or_blackboard(node, key: str) -> Any:
     return node.config.blackboard.get(key, None)
 
 
+def _goal_ports() -> list[PortInfo]:
+    return [input_port("goal", None, "destination"), input_port("goals", None, "poses")]
+
+
+class _GoalMemory:
+    """The last ``goal``/``goals`` a node saw (port if set, else the blackboard key)."""
+
+    __slots__ = ("goal", "goals")
+
+    def __init__(self) -> None:
+        self.goal = self.goals = None
+
+    def remember(self, node) -> None:
+        self.goal, self.goals = _input_or_blackboard(node, "goal"), _input_or_blackboard(node, "goals")
+
+    def update(self, node) -> bool:
+        """Read the goals again; True (and remembered) if they changed."""
+        goal, goals = _input_or_blackboard(node, "goal"), _input_or_blackboard(node, "goals")
+        if goal != self.goal or goals != self.goals:
+            self.goal, self.goals = goal, goals
+            return True
+        return False
+
+
 class GoalUpdatedController(DecoratorNode):
     """Tick the child on activation, when ``goal``/``goals`` changed, or while it runs."""
 
-    __slots__ = ("_goal", "_goals", "_updated")
-
-    @staticmethod
-    def provided_ports():
-        return [input_port("goal", None, "destination"), input_port("goals", None, "poses")]
+    __slots__ = ("_memory", "_updated")
+    provided_ports = staticmethod(_goal_ports)
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
-        self._goal = self._goals = None
+        self._memory = _GoalMemory()
         self._updated = False
 
     def tick(self) -> NodeStatus:
         if not self.status.is_active():
-            self._goals = _input_or_blackboard(self, "goals")
-            self._goal = _input_or_blackboard(self, "goal")
+            self._memory.remember(self)
             self._updated = True
         self.set_status(RUNNING)
-        goals, goal = _input_or_blackboard(self, "goals"), _input_or_blackboard(self, "goal")
-        if goal != self._goal or goals != self._goals:
-            self._goal, self._goals, self._updated = goal, goals, True
+        if self._memory.update(self):
+            self._updated = True
         if self.children[0].status is RUNNING or self._updated:
             self._updated = False
             return self.tick_child()
@@ -306,51 +325,37 @@ class GoalUpdated(ConditionNode):
     """FAILURE on activation (stores the goal); then SUCCESS when the goal changed. Under a
     reactive parent that resets it every tick it never fires (Nav2 #6082), as upstream."""
 
-    __slots__ = ("_goal", "_goals")
-
-    @staticmethod
-    def provided_ports():
-        return [input_port("goal", None, "destination"), input_port("goals", None, "poses")]
+    __slots__ = ("_memory",)
+    provided_ports = staticmethod(_goal_ports)
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
-        self._goal = self._goals = None
+        self._memory = _GoalMemory()
 
     def tick(self) -> NodeStatus:
-        goals, goal = _input_or_blackboard(self, "goals"), _input_or_blackboard(self, "goal")
         if not self.status.is_active():
-            self._goal, self._goals = goal, goals
+            self._memory.remember(self)
             return FAILURE
-        if goal != self._goal or goals != self._goals:
-            self._goal, self._goals = goal, goals
-            return SUCCESS
-        return FAILURE
+        return SUCCESS if self._memory.update(self) else FAILURE
 
 
 class GlobalUpdatedGoal(ConditionNode):
     """SUCCESS on its first tick ever, then SUCCESS whenever the goal changed."""
 
-    __slots__ = ("_goal", "_goals", "_first")
-
-    @staticmethod
-    def provided_ports():
-        return [input_port("goal", None, "destination"), input_port("goals", None, "poses")]
+    __slots__ = ("_memory", "_first")
+    provided_ports = staticmethod(_goal_ports)
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
-        self._goal = self._goals = None
+        self._memory = _GoalMemory()
         self._first = True
 
     def tick(self) -> NodeStatus:
-        goals, goal = _input_or_blackboard(self, "goals"), _input_or_blackboard(self, "goal")
         if self._first:
             self._first = False
-            self._goal, self._goals = goal, goals
+            self._memory.remember(self)
             return SUCCESS
-        if goal != self._goal or goals != self._goals:
-            self._goal, self._goals = goal, goals
-            return SUCCESS
-        return FAILURE
+        return SUCCESS if self._memory.update(self) else FAILURE
 
 
 NAV2_NODES: dict[str, type] = {
