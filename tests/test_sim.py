@@ -10,7 +10,7 @@ import pytest
 from core.estimation.wheel_odometry import _integrate_arc
 from core.geometry import Pose2D
 from core.sim.encoders import ENCODER_NOISE_PRESETS, WheelEncoders
-from core.sim.lidar import LIDAR_PRESETS, Lidar, LidarPreset, beam_angles, cast_rays
+from core.sim.lidar import LIDAR_PRESETS, Lidar, LidarPreset, beam_angles, cast_rays, polygon_edges
 from core.sim.p3dx import P3DXParams
 from core.sim.simulator import PersonSpec, SimConfig, Simulator
 
@@ -245,3 +245,14 @@ def test_caster_trails_the_motion():
     drive(sim, -0.3, 0.0, 0.5)  # reversing: the caster swings round
     assert abs(sim.robot.caster_swivel_angle) == pytest.approx(math.pi)
     assert sim.robot.caster_wheel_angle > 0.0
+
+
+def test_an_obstacle_is_not_dropped_onto_the_robot_or_a_person():
+    sim = make_sim(start=(0.0, 0.0, 0.0), people=[PersonSpec("ann", [(-3.0, 2.0), (-2.0, 2.0)], 0.5)])
+    box = np.array([(-0.1, -0.1), (0.1, -0.1), (0.1, 0.1), (-0.1, 0.1)])
+    with pytest.raises(ValueError, match="land on the robot"):
+        sim.add_obstacle(box)
+    with pytest.raises(ValueError, match="land on ann"):
+        sim.add_obstacle(box + np.array([-3.0, 2.0]))
+    assert sim.add_obstacle(box + np.array([1.0, 1.0])) == 0
+    assert len(sim.static_segments) == len(polygon_edges(sim.config.polygons)) + 4

@@ -12,6 +12,7 @@ from core.sim.lidar import Lidar, LidarPreset, circle_segments, polygon_edges
 from core.sim.p3dx import (CAT_ROBOT, CAT_WORLD, COLLISION_PERSON, COLLISION_ROBOT,
                            COLLISION_WORLD, P3DX, P3DXParams)
 from core.sim.people import PERSON_RADIUS, Walker
+from core.sim.world import convex_overlap
 
 
 @dataclass
@@ -102,8 +103,19 @@ class Simulator:
         return shape
 
     def add_obstacle(self, polygon: np.ndarray) -> int:
-        """Drop a convex obstacle into the world (robot collides, lidar sees it); returns its id."""
+        """Drop a convex obstacle into the world (robot collides, lidar sees it); returns its id.
+        Refused (ValueError) where it would land on the robot or a person."""
         polygon = np.asarray(polygon, dtype=float)
+        robot = np.array([tuple(self.robot.body.local_to_world(v)) for v in self.robot.shape.get_vertices()])
+        if convex_overlap(polygon, robot):
+            x, y, _ = self.robot.pose()
+            raise ValueError(f"the obstacle would land on the robot at ({x:.2f}, {y:.2f}); "
+                             "drop it somewhere free")
+        for person in self.people:
+            px, py = person.body.position
+            person_box = circle_segments(px, py, person.radius, 8)[:, :2]
+            if convex_overlap(polygon, person_box):
+                raise ValueError(f"the obstacle would land on {person.name} at ({px:.2f}, {py:.2f})")
         shape = self._add_static(polygon)
         self.obstacles.append((shape, polygon))
         self._rebuild_segments()
