@@ -49,7 +49,8 @@ def to_json_value(v: Any, depth: int = 0) -> Any:
         return v if math.isfinite(v) else repr(v)
     if isinstance(v, Enum):
         return v.name
-    if depth > 6:
+    if depth > 6 or getattr(v, "snapshot_as_repr", False):  # handles, contexts: their repr
+        return repr(v)
         return repr(v)
     if dataclasses.is_dataclass(v) and not isinstance(v, type):
         return {f.name: to_json_value(getattr(v, f.name), depth + 1)

@@ -41,6 +41,11 @@ class NavContext:
     transform_tolerance: float = 0.1
     number_of_recoveries: int = 0
     extra_servers: dict[str, "ActionServer"] = field(default_factory=dict)
+    snapshot_as_repr = True  # tree snapshots show the repr below, not every field
+
+    def __repr__(self) -> str:
+        return (f"NavContext({self.global_frame} ← {self.robot_base_frame}, "
+                f"odometry {self.odom_topic})")
 
     # --- time and pose ---------------------------------------------------------------------
 
