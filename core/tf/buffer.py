@@ -287,6 +287,10 @@ class Buffer:
 
     @staticmethod
     def _validate(frame_id: str, child: str, t: Vec3, q: Quat, authority: str) -> list[str]:
+        norm2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
+        if (child and frame_id and child != frame_id and abs(norm2 - 1.0) < QUATERNION_NORMALIZATION_TOLERANCE
+                and t[0] == t[0] and t[1] == t[1] and t[2] == t[2]):  # x == x: not NaN
+            return []  # the common case, without building any message
         errors = []
         if child == frame_id:
             errors.append(
