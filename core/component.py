@@ -16,6 +16,7 @@ class Component:
 
     name: str = "component"
     rate_hz: float = 10.0
+    idle: bool = False  # True while there is nothing to do: the scheduler skips the call
 
     def update(self, now_ns: int) -> None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -57,7 +58,9 @@ class Scheduler:
             return
         for entry in self._entries:
             if now_ns >= entry.next_due_ns:
-                entry.component.update(now_ns)
+                component = entry.component
+                if not component.idle:
+                    component.update(now_ns)
                 entry.next_due_ns += entry.period_ns
                 if entry.next_due_ns <= now_ns:  # fell behind (rate above the physics rate)
                     entry.next_due_ns = now_ns + entry.period_ns

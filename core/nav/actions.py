@@ -159,6 +159,11 @@ class ActionServer(Component, Generic[G]):
     def is_busy(self) -> bool:
         return self.current is not None or self._pending is not None
 
+    @property
+    def idle(self) -> bool:
+        """No goal pending or running: the loop need not call ``update``."""
+        return self.current is None and self._pending is None
+
 
 class TaskResult(enum.IntEnum):
     """nav2_simple_commander's TaskResult."""

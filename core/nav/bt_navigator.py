@@ -338,6 +338,10 @@ class TreeRunner:
             self.loaded.tree.halt_tree()
         self.running = False
 
+    @property
+    def idle(self) -> bool:
+        return not self.running
+
     def tick(self) -> NodeStatus:
         try:
             status = self.loaded.tree.tick_once()
