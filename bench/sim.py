@@ -26,27 +26,28 @@ from core.session import Session  # noqa: E402
 from core.sim.lidar import beam_angles, cast_rays  # noqa: E402
 
 
-def wander(session: Session, rng: np.random.Generator,
-           bounds: tuple[float, float, float, float]) -> None:
-    """A simple scan-reactive driver: go ahead, turn away when something is near in front."""
+def wander(session: Session, rng: np.random.Generator) -> None:
+    """A simple scan-reactive driver: wander ahead, slow down and turn towards the open side
+    when something is close in front."""
+    v, w = 0.5, rng.normal(0, 0.1)
     scan = session.latest("/scan")
-    v, w = 0.5, 0.0
     if scan is not None:
         r = np.asarray(scan.ranges)
         r = np.where(np.isfinite(r), r, 99.0)
         a = scan.angle_min + scan.angle_increment * np.arange(len(r))
         # the free distance straight ahead for the robot's width, and the room on each side
-        ahead = np.abs(r * np.sin(a)) < 0.3
-        near = (r * np.cos(a))[ahead & (np.abs(a) < math.pi / 2)].min(initial=99.0)
+        ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
+        near = (r * np.cos(a))[ahead].min(initial=99.0)
         if near < 1.3:
             left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
             v, w = max(0.0, 0.4 * (near - 0.8)), (1.0 if left > right else -1.0)
-    pose = session.ground_truth_pose()
-    x0, y0, x1, y1 = bounds
-    if not (x0 < pose.x < x1 and y0 < pose.y < y1):  # left through a door: head back in
-        heading = math.atan2((y0 + y1) / 2 - pose.y, (x0 + x1) / 2 - pose.x)
-        v, w = 0.3, 2.0 * math.atan2(math.sin(heading - pose.yaw), math.cos(heading - pose.yaw))
-    session.send_cmd_vel(v, w + rng.normal(0, 0.1))
+    session.send_cmd_vel(v, w)
+
+
+def close_outer_doors(session: Session) -> None:
+    """Boxes in the lab's two outer doorways, so the wanderer stays in the lab."""
+    session.add_obstacle(1.45, -0.05, 1.0, 0.1)  # main door, south wall
+    session.add_obstacle(-0.05, 6.45, 0.1, 1.0)  # emergency door, west wall
 
 
 def bench_real_time_factor(minutes: float) -> None:
@@ -54,17 +55,19 @@ def bench_real_time_factor(minutes: float) -> None:
     rng = np.random.default_rng(1)
     sim_seconds = minutes * 60.0
     steps = int(sim_seconds * 10)
-    bounds = session.world.bounds
+    close_outer_doors(session)
     wall = 0.0  # the simulation's time only, not the bench's own driver
+    driven, last = 0.0, session.ground_truth_pose()
     for _ in range(steps):  # commands at 10 Hz, like a teleop / controller
-        wander(session, rng, bounds)
+        wander(session, rng)
         t0 = time.perf_counter()
         session.step(0.1)
         wall += time.perf_counter() - t0
-    gt = session.ground_truth_pose()
+        pose = session.ground_truth_pose()
+        driven, last = driven + math.hypot(pose.x - last.x, pose.y - last.y), pose
     print(f"[rtf] {sim_seconds:.0f} s simulated in {wall:.2f} s wall: real-time factor "
-          f"{sim_seconds / wall:.0f}x (target >= 200x); collisions {session.sim.collisions.total}; "
-          f"scans {session.topics.message_count('/scan')}; final pose ({gt.x:.2f}, {gt.y:.2f})")
+          f"{sim_seconds / wall:.0f}x (target >= 200x); driven {driven:.0f} m, "
+          f"{session.topics.message_count('/scan')} scans, 3 people walking")
 
 
 def free_poses(session: Session, n: int, rng: np.random.Generator) -> list[tuple[float, float, float]]:

@@ -74,14 +74,21 @@ class Walker:
             self._velocity = (0.0, 0.0)
         self.body.velocity = self._velocity
 
-    def before_step(self, dt: float, robot_xy: tuple[float, float] | None = None) -> None:
-        """Walk on, turning at each waypoint; wait while the robot is close ahead."""
-        if robot_xy is not None and self._robot_ahead(robot_xy):
+    def before_step(self, dt: float, robot_xy: tuple[float, float] | None = None,
+                    since_look: float | None = None) -> None:
+        """Walk on, turning at each waypoint; wait while the robot is close ahead.
+
+        ``robot_xy`` is given when the person looks up (every ``since_look`` seconds, about a
+        human reaction time); between looks they keep doing what they decided."""
+        if robot_xy is None:
+            if self.waiting:
+                return
+        elif self._robot_ahead(robot_xy):
             if not self.waiting:
                 self._stood = self._position()
                 self.waiting, self.waited = True, 0.0
                 self.body.velocity = (0.0, 0.0)
-            self.waited += dt
+            self.waited += dt if since_look is None else since_look
             if self.waited < PATIENCE:
                 return
             self.direction = -self.direction  # give up and go the other way round

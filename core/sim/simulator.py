@@ -15,6 +15,9 @@ from core.sim.people import PERSON_RADIUS, Walker
 from core.sim.world import convex_overlap
 
 
+PEOPLE_LOOK_EVERY = 5  # physics steps between a person's looks at the robot (50 ms)
+
+
 @dataclass
 class PersonSpec:
     """A person walking a closed path (from the world description)."""
@@ -70,6 +73,7 @@ class Simulator:
         self.lidar = Lidar(config.lidar, rng)
         self.collisions = CollisionCounter()
         self._applied_wheel_speeds = (0.0, 0.0)
+        self._steps = 0
         self.static_segments = polygon_edges(config.polygons)
         self.space.on_collision(COLLISION_ROBOT, COLLISION_WORLD,
                                 begin=self._on_begin, separate=self._on_separate, data={"kind": "world"})
@@ -137,9 +141,14 @@ class Simulator:
         left, right = self._applied_wheel_speeds
         self.encoders.advance(left * dt, right * dt)
         self.robot.before_step(now_ns, dt)
-        robot_xy = tuple(self.robot.body.position)
-        for person in self.people:
-            person.before_step(dt, robot_xy)
+        self._steps += 1
+        if self._steps % PEOPLE_LOOK_EVERY:
+            for person in self.people:
+                person.before_step(dt)
+        else:
+            robot_xy = tuple(self.robot.body.position)
+            for person in self.people:
+                person.before_step(dt, robot_xy, dt * PEOPLE_LOOK_EVERY)
         self.space.step(dt)
         self._applied_wheel_speeds = self.robot.wheel_speeds()
 
