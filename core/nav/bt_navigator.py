@@ -37,6 +37,7 @@ from core.tf import TransformException
 DEFAULT_NAV_TO_POSE_TREE = paths.TREES / "navigate_w_replanning_and_recovery.xml"
 DEFAULT_NAV_THROUGH_POSES_TREE = paths.TREES / "navigate_through_poses_w_replanning_and_recovery.xml"
 # Nav2 main's bt_navigator error_code_name_prefixes.
+FEEDBACK_EVERY = 10  # BT ticks between feedback updates (10 Hz at Nav2's 10 ms loop)
 ERROR_CODE_PREFIXES = ("assisted_teleop", "backup", "compute_path", "dock_robot", "drive_on_heading",
                        "follow_path", "nav_thru_poses", "nav_to_pose", "route", "spin",
                        "undock_robot", "wait")
@@ -171,6 +172,7 @@ class _Navigator(ActionServer):
         self.default_tree: LoadedTree | None = None
         self.loaded: LoadedTree | None = None
         self._tree_name = ""
+        self._ticks = 0
         self._remaining = PathLength()
 
     # --- trees ---------------------------------------------------------------------------------
@@ -240,9 +242,12 @@ class _Navigator(ActionServer):
             tree.halt_tree()
             self.loaded.error = str(exc)
             return Result(self.errors.UNKNOWN, f"behavior tree error: {exc}")
-        self.update_feedback(handle, now_ns)
         if status is NodeStatus.RUNNING:
+            self._ticks += 1
+            if self._ticks % FEEDBACK_EVERY == 1:
+                self.update_feedback(handle, now_ns)
             return None
+        self.update_feedback(handle, now_ns)
         tree.halt_tree()
         if status is NodeStatus.SUCCESS:
             return Result()

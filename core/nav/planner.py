@@ -107,9 +107,15 @@ class _GridGraph:
     length: np.ndarray
     corner_a: np.ndarray  # for diagonal moves, the two side cells that must be free (else -1)
     corner_b: np.ndarray
+    indptr: np.ndarray  # CSR row starts: edges are sorted by source cell
+    diagonal: np.ndarray  # corner_a >= 0
+    corner_a0: np.ndarray  # corners with -1 replaced by 0 (indexable; masked by ``diagonal``)
+    corner_b0: np.ndarray
 
 
 _GRAPHS: dict[tuple[int, int], _GridGraph] = {}
+# Dijkstra first searches up to this many times the neutral cost of the straight line.
+_SEARCH_LIMIT_FACTOR = 4.0
 
 
 def _grid_graph(size_x: int, size_y: int) -> _GridGraph:
@@ -129,7 +135,9 @@ def _grid_graph(size_x: int, size_y: int) -> _GridGraph:
         parts.append((s, d, np.full(len(s), length), ca, cb))
     src, dst, length, ca, cb = (np.concatenate(p) for p in zip(*parts))
     order = np.argsort(src, kind="stable")
-    graph = _GridGraph(src[order], dst[order], length[order], ca[order], cb[order])
+    src, dst, length, ca, cb = src[order], dst[order], length[order], ca[order], cb[order]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=size_x * size_y))])
+    graph = _GridGraph(src, dst, length, ca, cb, indptr, ca >= 0, np.maximum(ca, 0), np.maximum(cb, 0))
     _GRAPHS[key] = graph
     return graph
 
@@ -172,17 +180,17 @@ class NavfnPlanner:
     # --- search -----------------------------------------------------------------------------
 
     def _dijkstra(self, costmap: Costmap2D, cost: np.ndarray, passable: np.ndarray,
-                  start: int) -> tuple[np.ndarray, np.ndarray]:
+                  start: int, limit: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
         g = _grid_graph(costmap.size_x, costmap.size_y)
-        keep = passable[g.src] & passable[g.dst]
-        diag = g.corner_a >= 0
-        keep &= ~diag | (passable[np.maximum(g.corner_a, 0)] & passable[np.maximum(g.corner_b, 0)])
-        src, dst = g.src[keep], g.dst[keep]
-        weight = g.length[keep] * 0.5 * (cost[src] + cost[dst])
+        # The edge structure is fixed; an edge into or out of a wall, or a diagonal that cuts
+        # a wall's corner, weighs +inf (never relaxed), so no per-plan graph is built.
+        blocked = np.where(passable, 0.0, np.inf)
+        weight = g.length * 0.5 * (cost[g.src] + cost[g.dst]) + blocked[g.src] + blocked[g.dst]
+        weight += np.where(g.diagonal, blocked[g.corner_a0] + blocked[g.corner_b0], 0.0)
         n = costmap.size_x * costmap.size_y
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
-        graph = csr_matrix((weight, dst, indptr), shape=(n, n))
-        dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True)
+        graph = csr_matrix((weight, g.dst, g.indptr), shape=(n, n))
+        dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True,
+                              limit=limit)
         return dist, pred
 
     def _astar(self, costmap: Costmap2D, cost: np.ndarray, passable: np.ndarray,
@@ -258,7 +266,14 @@ class NavfnPlanner:
         if self.params.use_astar and passable[g_idx]:
             cells = self._astar(costmap, cost, passable, s_idx, g_idx)
         if cells is None:
-            dist, pred = self._dijkstra(costmap, cost, passable, s_idx)
+            # Search only as far as a path to the goal could plausibly cost; every cell settled
+            # within the limit has its exact distance. If the goal is not among them (a long
+            # detour, or a goal in an obstacle needing the tolerance), search everything.
+            straight = math.hypot(g_cell[0] - s_cell[0], g_cell[1] - s_cell[1])
+            limit = _SEARCH_LIMIT_FACTOR * self.params.neutral_cost * (straight + 10.0)
+            dist, pred = self._dijkstra(costmap, cost, passable, s_idx, limit)
+            if not np.isfinite(dist[g_idx]):
+                dist, pred = self._dijkstra(costmap, cost, passable, s_idx)
             target = self._pick_target(costmap, dist, passable, g_idx, gx, gy)
             if target is None:
                 raise NoValidPathCouldBeFound(
