@@ -16,7 +16,7 @@ class Component:
 
     name: str = "component"
     rate_hz: float = 10.0
-    idle: bool = False  # True while there is nothing to do: the scheduler skips the call
+    idle: bool = False  # True while there is nothing to do: the scheduler does not call it
 
     def update(self, now_ns: int) -> None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -54,6 +54,7 @@ class Scheduler:
         return [e.component for e in self._entries]
 
     def run_due(self, now_ns: int) -> None:
+        """Update the components that are due; idle ones keep their beat but are not called."""
         if now_ns < self._next_due_ns:
             return
         for entry in self._entries:

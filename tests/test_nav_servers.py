@@ -214,3 +214,18 @@ def test_smooth_path_node_smooths_a_zigzag_plan():
         yaws = [p.pose.orientation.yaw() for p in path.poses[:-1]]
         return sum(abs(normalize_angle(b - a)) for a, b in zip(yaws, yaws[1:]))
     assert bending(smooth) <= bending(raw) + 1e-9
+
+
+def test_cancelling_a_preempting_goal_before_it_starts_stops_the_running_one():
+    """nav2_util's SimpleActionServer: a cancel of the pending goal is a cancel for the server."""
+    s = quiet_session()
+    path = plan(s, 4.6, 3.9).result.value
+    first = s.nav.controller_server.send_goal(FollowPathGoal(path=path))
+    s.run(2.0)
+    second = s.nav.controller_server.send_goal(FollowPathGoal(path=path))
+    second.cancel()  # before the server's next cycle picks it up
+    s.step(0.1)
+    assert second.status == GoalStatus.STATUS_CANCELED
+    s.step(0.1)
+    assert first.status == GoalStatus.STATUS_CANCELED
+    assert s.latest("/cmd_vel").linear.x == 0.0

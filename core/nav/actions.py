@@ -98,7 +98,11 @@ class ActionServer(Component, Generic[G]):
         if self._pending is not None:
             handle, self._pending = self._pending, None
             if handle.cancel_requested:
+                # As nav2_util's SimpleActionServer: cancelling the goal that was to preempt
+                # the running one is a cancel request for the server, so both end.
                 self._finish(handle, Result(), GoalStatus.STATUS_CANCELED)
+                if self.current is not None and self.current.is_active:
+                    self.current.cancel()
             else:
                 self._activate(handle, now_ns)
         handle = self.current

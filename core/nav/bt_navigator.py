@@ -26,6 +26,7 @@ from core.bt.errors import BTRuntimeError
 from core.bt.errors import Diagnostic
 from core.bt.monitor import StatusChangeLog
 from core.bt.tree import Tree
+from core.component import Component
 from core.messages import Duration, Goals, Header, Path, PoseStamped
 from core.nav.actions import (ActionServer, GoalHandle, GoalStatus, NavigateThroughPosesError,
                               NavigateToPoseError, Result)
@@ -319,7 +320,7 @@ class NavigateThroughPoses(_Navigator):
             handle.feedback.number_of_poses_remaining = len(goals.goals)
 
 
-class TreeRunner:
+class TreeRunner(Component):
     """Ticks a loaded tree with no navigation goal until it returns (teaching trees)."""
 
     name = "bt_runner"
