@@ -7,7 +7,7 @@ from core.bt.blackboard import BlackboardEnv
 from core.bt.errors import BTRuntimeError
 from core.bt.node import (ConditionNode, NodeConfig, StatefulActionNode, SyncActionNode,
                           compile_script)
-from core.bt.ports import bidirectional_port, blackboard_key, convert, input_port
+from core.bt.ports import bidirectional_port, blackboard_key, convert, entry_key, input_port
 from core.bt.status import FAILURE, RUNNING, SUCCESS, NodeStatus
 
 _MS = 1_000_000
@@ -151,9 +151,7 @@ class WasEntryUpdatedNode(ConditionNode):
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
-        text = config.input_ports.get("entry", "")
-        key = blackboard_key(text)
-        self._key = key if key is not None else text.strip()
+        self._key = entry_key(config)
         self._seq = 0
 
     def tick(self) -> NodeStatus:

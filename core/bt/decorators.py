@@ -10,7 +10,7 @@ from collections import deque
 
 from core.bt.errors import LogicError
 from core.bt.node import DecoratorNode, NodeConfig, compile_script
-from core.bt.ports import blackboard_key, input_port, output_port
+from core.bt.ports import blackboard_key, entry_key, input_port, output_port
 from core.bt.ports import parse_bool, parse_float, parse_int
 from core.bt.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, NodeStatus, NodeType
 from core.bt.blackboard import BlackboardEnv
@@ -144,15 +144,12 @@ class KeepRunningUntilFailureNode(DecoratorNode):
         return s
 
 
-class TimeoutNode(DecoratorNode):
-    """Halt the child and return FAILURE once ``msec`` of simulated time have passed since
-    activation (0 = no timeout)."""
+class _TimedNode(DecoratorNode):
+    """Timeout and Delay: a clock started on activation from the ``port`` milliseconds; the
+    child's SUCCESS or FAILURE ends the node and resets the clock."""
 
     __slots__ = ("_started", "_start_ns", "_msec")
-
-    @staticmethod
-    def provided_ports():
-        return [input_port("msec", None, "timeout in milliseconds", type=int, required=True)]
+    port = ""
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
@@ -160,16 +157,17 @@ class TimeoutNode(DecoratorNode):
         self._start_ns = 0
         self._msec = 0
 
-    def tick(self) -> NodeStatus:
+    def _begin(self) -> None:
         if not self._started:
             self._started = True
-            self._msec = self.get_input("msec")
+            self._msec = self.get_input(self.port)
             self._start_ns = self.now_ns()
             self.set_status(RUNNING)
-        if self._msec > 0 and self.now_ns() - self._start_ns >= self._msec * _MS:
-            self.halt_child()
-            self._started = False
-            return FAILURE
+
+    def _elapsed(self) -> bool:
+        return self.now_ns() - self._start_ns >= self._msec * _MS
+
+    def _tick_to_end(self) -> NodeStatus:
         s = self.tick_child()
         if s is SUCCESS or s is FAILURE:
             self._started = False
@@ -181,39 +179,42 @@ class TimeoutNode(DecoratorNode):
         DecoratorNode.halt(self)
 
 
-class DelayNode(DecoratorNode):
+class TimeoutNode(_TimedNode):
+    """Halt the child and return FAILURE once ``msec`` of simulated time have passed since
+    activation (0 = no timeout)."""
+
+    __slots__ = ()
+    port = "msec"
+
+    @staticmethod
+    def provided_ports():
+        return [input_port("msec", None, "timeout in milliseconds", type=int, required=True)]
+
+    def tick(self) -> NodeStatus:
+        self._begin()
+        if self._msec > 0 and self._elapsed():
+            self.halt_child()
+            self._started = False
+            return FAILURE
+        return self._tick_to_end()
+
+
+class DelayNode(_TimedNode):
     """Wait ``delay_msec`` of simulated time after activation, then tick the child."""
 
-    __slots__ = ("_started", "_start_ns", "_msec")
+    __slots__ = ()
+    port = "delay_msec"
 
     @staticmethod
     def provided_ports():
         return [input_port("delay_msec", None, "delay in milliseconds", type=int,
                            required=True)]
 
-    def __init__(self, name: str, config: NodeConfig):
-        super().__init__(name, config)
-        self._started = False
-        self._start_ns = 0
-        self._msec = 0
-
     def tick(self) -> NodeStatus:
-        if not self._started:
-            self._started = True
-            self._msec = self.get_input("delay_msec")
-            self._start_ns = self.now_ns()
-            self.set_status(RUNNING)
-        if self.now_ns() - self._start_ns < self._msec * _MS:
+        self._begin()
+        if not self._elapsed():
             return RUNNING
-        s = self.tick_child()
-        if s is SUCCESS or s is FAILURE:
-            self._started = False
-            self.reset_child()
-        return s
-
-    def halt(self) -> None:
-        self._started = False
-        DecoratorNode.halt(self)
+        return self._tick_to_end()
 
 
 class RunOnceNode(DecoratorNode):
@@ -365,9 +366,7 @@ class _EntryUpdatedDecorator(DecoratorNode):
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
-        text = config.input_ports.get("entry", "")
-        key = blackboard_key(text)
-        self._key = key if key is not None else text.strip()
+        self._key = entry_key(config)
         self._seq = 0
         self._still_running = False
 

@@ -98,6 +98,13 @@ def blackboard_key(text: str) -> str | None:
 _PORT_NAME_BAD = set(" <>&\"'/\\:*?|.\t\n\r")
 
 
+def entry_key(config) -> str:
+    """The blackboard key an ``entry`` port names: ``{key}`` or the bare key."""
+    text = config.input_ports.get("entry", "")
+    key = blackboard_key(text)
+    return key if key is not None else text.strip()
+
+
 def port_name_problem(name: str) -> str | None:
     """Why ``name`` is not a valid port name (BT.CPP ``IsAllowedPortName``), or None."""
     if not name or not name[0].isalpha():
