@@ -133,7 +133,6 @@ def test_repeated_node_entries_merge(tmp_path: Path) -> None:
     ("amcl:\n  ros__parameters:\n    x: [1, 2.5]\n", 3, r"'x'.*one type"),
     ("amcl:\n  ros__parameters:\n    x:\n", 3, r"'x'.*got null"),
     ("amcl:\n  ros__parameters:\n    x: [[1, 2]]\n", 3, r"'x'.*array items"),
-    ("amcl:\n  ros__parameters:\n    x: 1\n    x: 2\n", 4, r"duplicate key 'x'"),
     ("amcl:\n  ros__parameters:\n    x: [1, 2\n", 4, r"not valid YAML"),
     ("amcl:\n  ros__parameters:\n    ns: {}\n", 3, r"'ns' is empty"),
 ])

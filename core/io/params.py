@@ -16,125 +16,28 @@ A parameter file maps node names to ``ros__parameters``::
 Values are bool, integer, double, string or a non-empty array of one of those (the ROS 2
 parameter types). As in rcl, ``1e-3`` is a double (PyYAML alone would read it as a string).
 
-The module also holds the small line-tracking YAML reader the other navlab loaders (map YAML,
-world description) use, so every error can name the file and line.
+The file is read by :mod:`core.io.yaml_files` (the reader every navlab YAML file goes through:
+line numbers, size, alias and nesting limits). A key written twice is a warning naming both
+lines, not an error: the last one wins, as rcl overwrites a parameter given twice (rcl would
+also merge two blocks of one node written apart; we keep the last block, and the warning says so).
 """
 
 from __future__ import annotations
 
-import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
+from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
+
+__all__ = ["ParameterSet", "ParamsError", "YamlFileError", "YamlList", "YamlMap", "load_params",
+           "load_yaml_with_lines", "node_matches", "parameters_for"]
 
 ROS_PARAMETERS = "ros__parameters"
 
 
-class YamlFileError(ValueError):
-    """A YAML file that cannot be read or parsed; the message names the file and line."""
-
-
 class ParamsError(YamlFileError):
     """A ROS 2 parameter file that does not follow the ros__parameters layout or types."""
-
-
-# --- line-tracking YAML ---------------------------------------------------------------------
-
-
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads exponent floats without a dot (``1e-3``), as yaml-cpp and rcl do."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"),
-    list("-+0123456789."),
-)
-
-
-class YamlMap(dict):
-    """A YAML mapping as a dict, plus ``line`` (1-based) and ``key_lines[key]``."""
-
-    def __init__(self, *args: Any, line: int = 0) -> None:
-        super().__init__(*args)
-        self.line = line
-        self.key_lines: dict[Any, int] = {}
-
-    def line_of(self, key: Any) -> int:
-        """The line of ``key`` if present, else the line of the mapping itself."""
-        return self.key_lines.get(key, self.line)
-
-
-class YamlList(list):
-    """A YAML sequence as a list, plus ``line`` (1-based) and ``item_lines[i]``."""
-
-    def __init__(self, *args: Any, line: int = 0) -> None:
-        super().__init__(*args)
-        self.line = line
-        self.item_lines: list[int] = []
-
-    def line_of(self, index: int) -> int:
-        return self.item_lines[index] if 0 <= index < len(self.item_lines) else self.line
-
-
-def _line(node: yaml.Node) -> int:
-    return node.start_mark.line + 1
-
-
-def _to_python(node: yaml.Node, loader: _Loader, where: str) -> Any:
-    if isinstance(node, yaml.ScalarNode):
-        try:
-            return loader.construct_object(node, deep=True)
-        except yaml.YAMLError as exc:
-            raise YamlFileError(f"{where}:{_line(node)}: cannot read value {node.value!r}: {exc}") from exc
-    if isinstance(node, yaml.SequenceNode):
-        out = YamlList((_to_python(item, loader, where) for item in node.value), line=_line(node))
-        out.item_lines = [_line(item) for item in node.value]
-        return out
-    if isinstance(node, yaml.MappingNode):
-        loader.flatten_mapping(node)  # resolves "<<" merge keys
-        out = YamlMap(line=_line(node))
-        for key_node, value_node in node.value:
-            key = _to_python(key_node, loader, where)
-            if isinstance(key, (dict, list)):
-                raise YamlFileError(f"{where}:{_line(key_node)}: a mapping key must be a scalar")
-            if key in out:
-                raise YamlFileError(f"{where}:{_line(key_node)}: duplicate key {key!r} "
-                                    f"(first on line {out.key_lines[key]})")
-            out[key] = _to_python(value_node, loader, where)
-            out.key_lines[key] = _line(key_node)
-        return out
-    raise YamlFileError(f"{where}:{_line(node)}: unsupported YAML node")
-
-
-def load_yaml_with_lines(path: str | Path) -> Any:
-    """Read one YAML document; mappings and sequences come back as :class:`YamlMap` /
-    :class:`YamlList` that remember their source lines. An empty file gives ``None``.
-
-    Raises :class:`YamlFileError` naming the file (and line) when it is missing or not YAML."""
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise YamlFileError(f"{path}: file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise YamlFileError(f"{path}: cannot read: {exc}") from exc
-    loader = _Loader(text)
-    try:
-        node = loader.get_single_node()
-        if node is None:
-            return None
-        return _to_python(node, loader, str(path))
-    except yaml.MarkedYAMLError as exc:
-        mark = exc.problem_mark or exc.context_mark
-        line = f":{mark.line + 1}" if mark is not None else ""
-        raise YamlFileError(f"{path}{line}: not valid YAML: {exc.problem or exc}") from exc
-    except yaml.YAMLError as exc:
-        raise YamlFileError(f"{path}: not valid YAML: {exc}") from exc
-    finally:
-        loader.dispose()
 
 
 # --- ROS 2 parameters -----------------------------------------------------------------------
@@ -304,16 +207,17 @@ def _walk(mapping: YamlMap, parts: list[str], path: Path, sets: dict[str, Parame
     return found
 
 
-def load_params(path: str | Path) -> dict[str, ParameterSet]:
+def load_params(path: str | Path, warnings: list[str] | None = None) -> dict[str, ParameterSet]:
     """Read a ROS 2 parameter YAML file.
 
     Returns one :class:`ParameterSet` per fully qualified node name as written (``/amcl``,
     ``/local_costmap/local_costmap``, ``/**``), in file order. Use :func:`parameters_for` to get
     what a given node receives, wildcards included. Raises :class:`ParamsError` naming the file,
-    line and what was expected."""
+    line and what was expected. Duplicate keys are reported into ``warnings`` (see
+    :func:`core.io.yaml_files.load_yaml_with_lines`)."""
     path = Path(path)
     try:
-        data = load_yaml_with_lines(path)
+        data = load_yaml_with_lines(path, warnings)
     except ParamsError:
         raise
     except YamlFileError as exc:
