@@ -17,12 +17,14 @@ from __future__ import annotations
 
 import collections
 import math
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from core import validate
 from core.clock import SimClock
 from core.component import Scheduler
 from core.estimation.ground_truth_localization import GroundTruthLocalization
@@ -48,6 +50,7 @@ from core.sim.world import load_world
 from core.tf import Buffer
 from core.tf.robot_state_publisher import RobotStatePublisher, RobotStatePublisherNode
 from core.topics import MessageInfo, TopicBus
+from core.validate import CommandError
 
 PHYSICS_RATE_HZ = 100
 PHYSICS_DT_NS = NANOS_PER_SEC // PHYSICS_RATE_HZ
@@ -77,6 +80,9 @@ class Session(SimpleCommander):
         elif not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario)
         if seed is not None:
+            if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
+                raise CommandError(f"Session: seed must be a non-negative integer, "
+                                   f"got {validate.shown(seed)}")
             scenario.seed = seed
         self.scenario = scenario
         self.world = load_world(scenario.world)
@@ -168,7 +174,10 @@ class Session(SimpleCommander):
     # --- the loop -------------------------------------------------------------------------
 
     def step(self, dt: float | None = None) -> None:
-        """Advance simulated time by ``dt`` seconds (default: one 10 ms physics tick)."""
+        """Advance simulated time by ``dt`` seconds (default: one 10 ms physics tick; at
+        least one tick, at most validate.MAX_DURATION_S)."""
+        if dt is not None:
+            dt = validate.duration("step", "dt", dt)
         ticks = 1 if dt is None else max(1, int(round(dt * PHYSICS_RATE_HZ)))
         for _ in range(ticks):
             self._apply_commands()
@@ -178,10 +187,12 @@ class Session(SimpleCommander):
 
     def run(self, seconds: float) -> None:
         """Run for ``seconds`` of simulated time, as fast as the CPU allows."""
-        self.step(seconds)
+        self.step(validate.duration("run", "seconds", seconds))
 
     def post(self, command: Callable[..., Any], *args: Any) -> None:
         """Queue ``command(*args)`` to run between two steps (thread-safe; for the GUI)."""
+        if not callable(command):
+            raise CommandError(f"post: command must be callable, got {validate.shown(command)}")
         self._commands.append((command, args))
 
     def _apply_commands(self) -> None:
@@ -196,7 +207,9 @@ class Session(SimpleCommander):
     # --- commands -------------------------------------------------------------------------
 
     def send_cmd_vel(self, linear_x: float, angular_z: float) -> None:
-        """Publish a geometry_msgs/Twist on /cmd_vel."""
+        """Publish a geometry_msgs/Twist on /cmd_vel (the robot clamps it to its limits)."""
+        linear_x = validate.speed("send_cmd_vel", "linear_x", linear_x, "m/s")
+        angular_z = validate.speed("send_cmd_vel", "angular_z", angular_z, "rad/s")
         self.topics.publish("/cmd_vel", Twist(linear=Vector3(linear_x, 0.0, 0.0),
                                               angular=Vector3(0.0, 0.0, angular_z)), "teleop")
 
@@ -205,17 +218,39 @@ class Session(SimpleCommander):
         self.sim.robot.stop()
 
     def set_robot_pose(self, x: float, y: float, yaw: float) -> None:
-        """Pick the robot up and put it down at (x, y, yaw) in map (odometry does not notice)."""
+        """Pick the robot up and put it down at (x, y, yaw) in map (odometry does not notice).
+        Refused outside the world's bounds and where the robot would overlap something."""
+        x, y, yaw = validate.pose("set_robot_pose", x, y, yaw)
+        polygons = self.world.collision_polygons()
+        if polygons:
+            x0, y0, x1, y1 = self.world.bounds
+            validate.number("set_robot_pose", "x", x, x0, x1, "m", "(the world's bounds)")
+            validate.number("set_robot_pose", "y", y, y0, y1, "m", "(the world's bounds)")
+        blocker = self.sim.robot_blocked_at(x, y, yaw)
+        if blocker is not None:
+            raise CommandError(f"set_robot_pose: the robot at ({x:.2f}, {y:.2f}, {yaw:.2f}) would "
+                               f"overlap {blocker}; pick a free pose")
         self.sim.robot.teleport(x, y, yaw)
 
     def add_obstacle(self, x: float, y: float, size_x: float = 0.6, size_y: float = 0.6,
                      yaw: float = 0.0) -> int:
         """Drop a box (centre, size in metres) into the world, e.g. to block a corridor.
-        The lidar and the robot meet it; the map does not know it."""
+        The lidar and the robot meet it; the map does not know it. Refused on the robot or a
+        person, and beyond validate.MAX_OBSTACLES boxes."""
+        x, y, yaw = validate.pose("add_obstacle", x, y, yaw)
+        lo, hi = validate.MIN_OBSTACLE_SIZE_M, validate.MAX_OBSTACLE_SIZE_M
+        size_x = validate.number("add_obstacle", "size_x", size_x, lo, hi, "m")
+        size_y = validate.number("add_obstacle", "size_y", size_y, lo, hi, "m")
+        if len(self.sim.obstacles) >= validate.MAX_OBSTACLES:
+            raise CommandError(f"add_obstacle: the world holds {len(self.sim.obstacles)} obstacles "
+                               f"already, the most there may be (clear_obstacles to start over)")
         c, s = math.cos(yaw), math.sin(yaw)
         corners = [(sx * size_x / 2, sy * size_y / 2) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         polygon = np.array([(x + c * u - s * v, y + s * u + c * v) for u, v in corners])
-        return self.sim.add_obstacle(polygon)
+        try:
+            return self.sim.add_obstacle(polygon)
+        except ValueError as exc:  # on the robot or a person
+            raise CommandError(f"add_obstacle: {exc}") from exc
 
     def obstacles(self) -> list[np.ndarray]:
         """The polygons of the boxes dropped with ``add_obstacle``."""
@@ -240,11 +275,16 @@ class Session(SimpleCommander):
         ``{goal}``/``{goals}`` starts running on its own (teaching trees); a navigation tree
         becomes the tree the next goal runs.
         """
+        xml = validate.text("load_tree", "xml", xml)
+        file_name = validate.text("load_tree", "file_name", file_name)
         loaded = self.bt_navigator.host.load(xml, file_name)
         self._install(loaded)
 
     def load_tree_file(self, path: str | Path) -> None:
         """``load_tree`` from a file (errors name the file)."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"load_tree_file: path must be a str or a path, "
+                               f"got {validate.shown(path)}")
         self._install(self.bt_navigator.host.load_file(path))
 
     def _install(self, loaded) -> None:
@@ -322,6 +362,7 @@ class Session(SimpleCommander):
 
     def latest(self, topic: str) -> Any:
         """The last message published on ``topic`` (None if none yet)."""
+        topic = validate.text("latest", "topic", topic)
         return self.topics.latest(topic)
 
     def now_ns(self) -> int:

@@ -10,6 +10,7 @@ Error codes and messages are those of the nav2_msgs action definitions (Nav2 mai
 from __future__ import annotations
 
 import enum
+import logging
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
 
@@ -17,6 +18,7 @@ from core.component import Component
 from core.messages import Duration, Path, Point, PoseStamped
 
 G = TypeVar("G")
+log = logging.getLogger(__name__)
 
 
 class GoalStatus(enum.IntEnum):
@@ -95,6 +97,40 @@ class ActionServer(Component, Generic[G]):
         return handle
 
     def update(self, now_ns: int) -> None:
+        """Accept a pending goal, handle a cancel request, or advance the current goal.
+
+        As nav2_util's SimpleActionServer, an exception from the server's own code does not
+        escape: the goals are aborted with the exception's text (and the server cleans up as on
+        a cancel), so the loop, and every other component, runs on."""
+        try:
+            self._update(now_ns)
+        except Exception as exc:  # noqa: BLE001 - whatever broke, the loop must live
+            self._terminate_all(exc)
+
+    def _terminate_all(self, exc: Exception) -> None:
+        log.error("%s: action server failed while executing action callback", self.action_name,
+                  exc_info=exc)
+        msg = f'Action server failed while executing action callback: "{type(exc).__name__}: {exc}"'
+        pending, current = self._pending, self.current
+        self._pending = self.current = None
+        for handle in (pending, current):
+            if handle is not None and handle.is_active:
+                handle.result = Result(self.unknown_error_code, msg)
+                handle.status = GoalStatus.STATUS_ABORTED
+        if current is None:
+            return
+        try:
+            self.on_cancel(current)  # stop the robot, halt the tree, cancel a leg
+            self.on_end(current)
+        except Exception:  # noqa: BLE001 - already failing; the goal has ended either way
+            log.exception("%s: cleanup after the failure failed too", self.action_name)
+
+    @property
+    def unknown_error_code(self) -> int:
+        """The action's UNKNOWN error code (nav2_msgs), given when the server itself fails."""
+        return int(UNKNOWN_ERROR_CODES.get(self.action_name, 0))
+
+    def _update(self, now_ns: int) -> None:
         if self._pending is not None:
             handle, self._pending = self._pending, None
             if handle.cancel_requested:
@@ -322,3 +358,19 @@ class NavigateThroughPosesError(enum.IntEnum):
     FAILED_TO_LOAD_BEHAVIOR_TREE = 9101
     TF_ERROR = 9102
     TIMEOUT = 9103
+
+
+# The UNKNOWN code of each Nav2 action, by its default action name.
+UNKNOWN_ERROR_CODES = {
+    "compute_path_to_pose": ComputePathToPoseError.UNKNOWN,
+    "compute_path_through_poses": ComputePathThroughPosesError.UNKNOWN,
+    "follow_path": FollowPathError.UNKNOWN,
+    "smooth_path": 500,
+    "spin": SpinError.UNKNOWN,
+    "backup": BackUpError.UNKNOWN,
+    "drive_on_heading": DriveOnHeadingError.UNKNOWN,
+    "wait": WaitError.UNKNOWN,
+    "follow_waypoints": 600,
+    "navigate_to_pose": NavigateToPoseError.UNKNOWN,
+    "navigate_through_poses": NavigateThroughPosesError.UNKNOWN,
+}

@@ -23,6 +23,7 @@ from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.footprint import in_collision
 from core.tf import Buffer, TransformException
 from core.topics import TopicBus
+from core.validate import CommandError, angle, coordinate, speed
 
 
 @dataclass
@@ -61,6 +62,10 @@ class _Behavior(ActionServer):
         self._end_ns = 0
         self._allowance_ns = 0
 
+    @property
+    def unknown_error_code(self) -> int:
+        return int(self.error_codes.UNKNOWN)
+
     def pose(self) -> Pose2D:
         p = self.server.params
         t = self.server.tf.lookup_transform(p.local_frame, p.robot_base_frame, Time())
@@ -93,6 +98,10 @@ class Spin(_Behavior):
     error_codes = SpinError
 
     def start(self, handle: GoalHandle[SpinGoal], now_ns: int) -> Result | None:
+        try:  # Nav2 takes any target; a NaN one would spin on with every check false
+            angle(self.action_name, "target_yaw", handle.goal.target_yaw)
+        except CommandError as exc:
+            return Result(SpinError.UNKNOWN, str(exc))
         try:
             self._prev_yaw = self.pose().yaw
         except TransformException:
@@ -144,10 +153,22 @@ class DriveOnHeading(_Behavior):
         super().__init__(name, server)
         self.drive = params
 
+    def finite_goal(self, goal: DriveOnHeadingGoal) -> Result | None:
+        """INVALID_INPUT unless target.x and speed are finite and sane (NaN drove 1 m)."""
+        try:
+            coordinate(self.action_name, "target.x", goal.target.x)
+            speed(self.action_name, "speed", goal.speed)
+        except CommandError as exc:
+            return Result(self.error_codes.INVALID_INPUT, str(exc))
+        return None
+
     def check_goal(self, goal: DriveOnHeadingGoal) -> tuple[float, float] | Result:
         if goal.target.y != 0.0 or goal.target.z != 0.0:
             return Result(self.error_codes.INVALID_INPUT,
                           "DrivingOnHeading in Y and Z not supported, will only move in X.")
+        invalid = self.finite_goal(goal)
+        if invalid is not None:
+            return invalid
         if (goal.target.x > 0.0) != (goal.speed > 0.0):
             return Result(self.error_codes.INVALID_INPUT, "Speed and command sign did not match")
         return goal.target.x, goal.speed
@@ -220,6 +241,9 @@ class BackUp(DriveOnHeading):
     def check_goal(self, goal: DriveOnHeadingGoal) -> tuple[float, float] | Result:
         if goal.target.y != 0.0 or goal.target.z != 0.0:
             return Result(BackUpError.INVALID_INPUT, "Backing up in Y and Z not supported, will only move in X.")
+        invalid = self.finite_goal(goal)
+        if invalid is not None:
+            return invalid
         return -abs(goal.target.x), -abs(goal.speed)
 
 

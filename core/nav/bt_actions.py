@@ -23,6 +23,20 @@ from core.nav.actions import (ComputePathThroughPosesGoal, ComputePathToPoseGoal
 from core.nav.bt_conditions import tracking_feedback_from_path
 from core.nav.bt_context import NavContext, nav_context
 from core.nav.smoother_server import SmoothPathGoal
+from core.validate import MAX_DURATION_S, number
+
+
+def seconds_input(node: ActionNodeBase, port: str) -> float:
+    """A duration port in seconds. Negative values pass, as in Nav2 (a time_allowance <= 0 is
+    no limit); NaN, inf or beyond ±MAX_DURATION_S raise a CommandError naming the node and
+    port, so the tick fails with it and the loop runs on."""
+    return number(f"{type(node).__name__} '{node.name}'", port, node.get_input(port),
+                  -MAX_DURATION_S, MAX_DURATION_S, "s")
+
+
+def seconds_port(node: ActionNodeBase, port: str) -> Duration:
+    """:func:`seconds_input` as builtin_interfaces/Duration."""
+    return Duration.from_seconds(seconds_input(node, port))
 
 
 def basic_ports(server_name: str) -> list[PortInfo]:
@@ -231,8 +245,7 @@ class SmoothPath(BtActionNode):
     def on_tick(self, ctx: NavContext) -> SmoothPathGoal:
         return SmoothPathGoal(path=self.get_input("unsmoothed_path"),
                               smoother_id=self.get_input("smoother_id", ""),
-                              max_smoothing_duration=Duration.from_seconds(
-                                  self.get_input("max_smoothing_duration")),
+                              max_smoothing_duration=seconds_port(self, "max_smoothing_duration"),
                               check_for_collisions=self.get_input("check_for_collisions"))
 
     def on_success(self) -> NodeStatus:
@@ -254,7 +267,7 @@ class Spin(BtActionNode):
         if self.get_input("is_recovery"):
             self.increment_recovery_count()
         return SpinGoal(target_yaw=self.get_input("spin_dist"),
-                        time_allowance=Duration.from_seconds(self.get_input("time_allowance")),
+                        time_allowance=seconds_port(self, "time_allowance"),
                         disable_collision_checks=self.get_input("disable_collision_checks"))
 
 
@@ -262,7 +275,7 @@ def drive_goal(node: BtActionNode, distance_port: str, speed_port: str) -> Drive
     """The DriveOnHeading / BackUp goal from the node's ports."""
     return DriveOnHeadingGoal(target=Point(node.get_input(distance_port), 0.0, 0.0),
                               speed=node.get_input(speed_port),
-                              time_allowance=Duration.from_seconds(node.get_input("time_allowance")),
+                              time_allowance=seconds_port(node, "time_allowance"),
                               disable_collision_checks=node.get_input("disable_collision_checks"))
 
 
@@ -295,7 +308,8 @@ class Wait(BtActionNode):
 
     def on_tick(self, ctx: NavContext) -> WaitGoal:
         self.increment_recovery_count()
-        return WaitGoal(time=Duration.from_seconds(self.get_input("wait_duration")))
+        # Nav2's Wait node: "Wait duration is negative or zero. Setting to positive."
+        return WaitGoal(time=Duration.from_seconds(abs(seconds_input(self, "wait_duration"))))
 
 
 # --- service nodes -------------------------------------------------------------------------

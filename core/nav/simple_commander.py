@@ -9,7 +9,8 @@ Mixed into :class:`core.session.Session`, so a plain script reads as a Nav2 user
     print(s.get_result(), s.get_feedback())
 
 Each call starts an action on the session's servers and returns its goal handle; the session
-keeps the last one as ``current_task``.
+keeps the last one as ``current_task``. Every argument is checked first (core.validate): a
+refused call raises CommandError and leaves the running task as it was.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from core.messages import (NANOS_PER_SEC, Duration, Header, Point, PoseStamped,
                            PoseWithCovarianceStamped)
 from core.nav.actions import DriveOnHeadingGoal, GoalHandle, SpinGoal, TaskResult
 from core.nav.bt_navigator import NavigateThroughPosesGoal, NavigateToPoseGoal
+from core import validate
 
 if TYPE_CHECKING:
     from core.nav.stack import Nav2Stack
@@ -37,12 +39,20 @@ class SimpleCommander:
             raise RuntimeError("navigation is off in this scenario (navigation: false)")
         return self.nav
 
+    def _behavior(self, name: str):
+        behaviors = self._require_nav().behavior_server.behaviors
+        if name not in behaviors:
+            raise RuntimeError(f"the behavior server has no '{name}' behavior "
+                               f"(behavior_plugins: {sorted(behaviors)})")
+        return behaviors[name]
+
     def _pose(self, x: float, y: float, yaw: float, frame: str = "map") -> PoseStamped:
         return PoseStamped(header=Header(stamp=self.clock.now(), frame_id=frame),
                            pose=Pose2D(x, y, yaw).to_pose())
 
     def set_initial_pose(self, x: float, y: float, yaw: float) -> None:
         """Publish /initialpose (what AMCL listens to), as BasicNavigator.setInitialPose."""
+        x, y, yaw = validate.pose("set_initial_pose", x, y, yaw)
         msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(), frame_id="map"))
         msg.pose.pose = Pose2D(x, y, yaw).to_pose()
         self.topics.publish("/initialpose", msg, "simple_commander")
@@ -50,38 +60,50 @@ class SimpleCommander:
     def go_to_pose(self, x: float, y: float, yaw: float = 0.0,
                    behavior_tree: str | None = None) -> GoalHandle:
         """Start NavigateToPose to (x, y, yaw) in map; ``behavior_tree`` is a file or XML."""
+        target = validate.pose("go_to_pose", x, y, yaw)
+        tree = validate.text("go_to_pose", "behavior_tree", behavior_tree, optional=True)
         self._require_nav()
-        goal = NavigateToPoseGoal(self._pose(x, y, yaw), behavior_tree or "")
+        goal = NavigateToPoseGoal(self._pose(*target), tree)
         self._task = self.bt_navigator.navigate_to_pose.send_goal(goal)
         return self._task
 
     def go_through_poses(self, poses: list[tuple[float, float, float]],
                          behavior_tree: str | None = None) -> GoalHandle:
         """Start NavigateThroughPoses through [(x, y, yaw), ...]."""
+        checked = validate.pose_list("go_through_poses", "poses", poses)
+        tree = validate.text("go_through_poses", "behavior_tree", behavior_tree, optional=True)
         self._require_nav()
-        goal = NavigateThroughPosesGoal([self._pose(*p) for p in poses], behavior_tree or "")
+        goal = NavigateThroughPosesGoal([self._pose(*p) for p in checked], tree)
         self._task = self.bt_navigator.navigate_through_poses.send_goal(goal)
         return self._task
 
     def follow_waypoints(self, poses: list[tuple[float, float, float]]) -> GoalHandle:
         """Nav2's waypoint_follower: NavigateToPose to each pose in turn."""
+        checked = validate.pose_list("follow_waypoints", "poses", poses)
         self._require_nav()
         follower = self.bt_navigator.waypoint_follower
-        self._task = follower.send_goal([self._pose(*p) for p in poses])
+        self._task = follower.send_goal([self._pose(*p) for p in checked])
         return self._task
 
     def spin(self, angle: float = 1.57, time_allowance: float = 10.0) -> GoalHandle:
-        """The Spin behavior by ``angle`` radians (counter-clockwise positive)."""
-        server = self._require_nav().behavior_server.behaviors["spin"]
-        self._task = server.send_goal(SpinGoal(angle, Duration.from_seconds(time_allowance)))
+        """The Spin behavior by ``angle`` radians (counter-clockwise positive).
+        ``time_allowance`` 0 means no limit, as in Nav2."""
+        target = validate.angle("spin", "angle", angle)
+        allowance = validate.duration("spin", "time_allowance", time_allowance, "(0: no limit)")
+        server = self._behavior("spin")
+        self._task = server.send_goal(SpinGoal(target, Duration.from_seconds(allowance)))
         return self._task
 
     def backup(self, distance: float = 0.15, speed: float = 0.025,
                time_allowance: float = 10.0) -> GoalHandle:
-        """The BackUp behavior: reverse ``distance`` metres at ``speed`` m/s."""
-        server = self._require_nav().behavior_server.behaviors["backup"]
-        self._task = server.send_goal(DriveOnHeadingGoal(Point(distance, 0.0, 0.0), speed,
-                                                         Duration.from_seconds(time_allowance)))
+        """The BackUp behavior: reverse ``distance`` metres at ``speed`` m/s (magnitudes, as
+        Nav2 takes them). ``time_allowance`` 0 means no limit, as in Nav2."""
+        dist = validate.coordinate("backup", "distance", distance)
+        velocity = validate.speed("backup", "speed", speed)
+        allowance = validate.duration("backup", "time_allowance", time_allowance, "(0: no limit)")
+        server = self._behavior("backup")
+        self._task = server.send_goal(DriveOnHeadingGoal(Point(dist, 0.0, 0.0), velocity,
+                                                         Duration.from_seconds(allowance)))
         return self._task
 
     @property
@@ -110,6 +132,7 @@ class SimpleCommander:
 
     def run_until_complete(self, timeout: float = 300.0) -> TaskResult:
         """Step until the task ends or ``timeout`` simulated seconds pass (then cancel it)."""
+        timeout = validate.duration("run_until_complete", "timeout", timeout)
         end = self.clock.now_ns + int(timeout * NANOS_PER_SEC)
         while not self.is_task_complete() and self.clock.now_ns < end:
             self.step()

@@ -74,7 +74,9 @@ class Simulator:
         self.collisions = CollisionCounter()
         self._applied_wheel_speeds = (0.0, 0.0)
         self._steps = 0
-        self.static_segments = polygon_edges(config.polygons)
+        self._world_edges = polygon_edges(config.polygons)
+        self._obstacle_edges: list[np.ndarray] = []
+        self._segments: np.ndarray | None = self._world_edges
         self.space.on_collision(COLLISION_ROBOT, COLLISION_WORLD,
                                 begin=self._on_begin, separate=self._on_separate, data={"kind": "world"})
         self.space.on_collision(COLLISION_ROBOT, COLLISION_PERSON,
@@ -122,17 +124,46 @@ class Simulator:
                 raise ValueError(f"the obstacle would land on {person.name} at ({px:.2f}, {py:.2f})")
         shape = self._add_static(polygon)
         self.obstacles.append((shape, polygon))
-        self._rebuild_segments()
+        # Only this box's edges: the (N, 4) array is joined once, when the lidar next asks, so
+        # adding n boxes stays linear in n (rebuilding all edges per box made it quadratic).
+        self._obstacle_edges.append(polygon_edges([polygon]))
+        self._segments = None
         return len(self.obstacles) - 1
 
     def clear_obstacles(self) -> None:
         for shape, _ in self.obstacles:
             self.space.remove(shape)
         self.obstacles.clear()
-        self._rebuild_segments()
+        self._obstacle_edges.clear()
+        self._segments = self._world_edges
 
-    def _rebuild_segments(self) -> None:
-        self.static_segments = polygon_edges(list(self.config.polygons) + [p for _, p in self.obstacles])
+    @property
+    def static_segments(self) -> np.ndarray:
+        """(N, 4) counter-clockwise edges of the world's polygons and the dropped obstacles."""
+        if self._segments is None:
+            self._segments = np.vstack([self._world_edges, *self._obstacle_edges])
+        return self._segments
+
+    def robot_blocked_at(self, x: float, y: float, yaw: float) -> str | None:
+        """What the robot's footprint would overlap at (x, y, yaw): "a person (NAME)", "a wall
+        or an obstacle", or None where the pose is free. Nothing moves: static shapes answer a
+        pymunk shape query, people (whose cached boxes lag a step) their current circle."""
+        c, s = np.cos(yaw), np.sin(yaw)
+        local = np.array([tuple(v) for v in self.robot.shape.get_vertices()])
+        footprint = local @ np.array([[c, s], [-s, c]]) + (x, y)
+        for person in self.people:
+            px, py = person.body.position
+            if convex_overlap(footprint, circle_segments(px, py, person.radius, 8)[:, :2]):
+                return f"a person ({person.name})"
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position = (x, y)
+        body.angle = yaw
+        probe = pymunk.Poly(body, [tuple(v) for v in local])
+        probe.filter = pymunk.ShapeFilter(categories=CAT_ROBOT, mask=CAT_WORLD)
+        for hit in self.space.shape_query(probe):
+            if hit.contact_point_set.points:
+                return "a wall or an obstacle"
+        return None
 
     def step(self, now_ns: int, dt: float) -> None:
         """Advance physics by ``dt`` seconds (motors, people, contacts) and count wheel travel."""
