@@ -20,16 +20,21 @@ Example::
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
-
-import yaml
+from typing import TYPE_CHECKING, Any, Callable
 
 from core import paths
+from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
 
+if TYPE_CHECKING:
+    from core.messages import OccupancyGrid
+    from core.sim.world import World
+
 LOCALIZATION_MODES = ("ground_truth",)
+MAX_COORDINATE = 1e5  # m: a start pose further out than 100 km is a typo, and breaks the physics
 
 
 class ScenarioError(ValueError):
@@ -51,52 +56,53 @@ class Scenario:
     navigation: bool = True
     nav2_params: Path = paths.SCENARIOS / "params" / "nav2_params.yaml"
     source: Path | None = None
+    lines: dict[str, int] = field(default_factory=dict)  # field name -> line in ``source``
+    warnings: list[str] = field(default_factory=list)  # what loads but looks wrong (file:line)
+
+
+_NOT_FIELDS = {"source", "lines", "warnings"}
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate a scenario file."""
+    """Read and validate a scenario file. Raises :class:`ScenarioError` naming the file, line
+    and field; what loads but looks wrong (a duplicate key) goes to ``Scenario.warnings``."""
     path = Path(path)
+    warnings: list[str] = []
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError(f"{path}: cannot read the scenario file ({exc.strerror})") from exc
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)  # nodes only: nothing is constructed
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ScenarioError(f"{path}: not valid YAML: {exc}") from exc
+        data = load_yaml_with_lines(path, warnings, "scenario file")
+    except YamlFileError as exc:
+        raise ScenarioError(str(exc)) from None
     if data is None:
-        data = {}
-    if not isinstance(data, dict):
-        raise ScenarioError(f"{path}:1: a scenario is a mapping of fields, got {type(data).__name__}")
-    lines = {k.value: k.start_mark.line + 1 for k, _ in node.value} if node is not None else {}
-    return _build(path, data, lines)
+        data = YamlMap(line=1)
+    if not isinstance(data, YamlMap):
+        raise ScenarioError(f"{path}:{getattr(data, 'line', 1) or 1}: a scenario is a mapping of "
+                            f"fields, got {type(data).__name__}")
+    scenario = _build(path, data, {str(k): v for k, v in data.key_lines.items()})
+    scenario.warnings = warnings
+    return scenario
 
 
-def _build(path: Path, data: dict, lines: dict[str, int]) -> Scenario:
-    known = {f.name for f in fields(Scenario)} - {"source"}
+def _build(path: Path, data: YamlMap, lines: dict[str, int]) -> Scenario:
+    known = {f.name for f in fields(Scenario)} - _NOT_FIELDS
 
     def fail(key: str, expected: str) -> ScenarioError:
         return ScenarioError(f"{path}:{lines.get(key, 1)}: field '{key}': expected {expected}, "
-                             f"got {data.get(key)!r}")
+                             f"got {_short(data.get(key))}")
 
     for key in data:
         if key not in known:
-            raise ScenarioError(f"{path}:{lines.get(key, 1)}: unknown field '{key}' "
+            raise ScenarioError(f"{path}:{lines.get(str(key), 1)}: unknown field {_short(key)} "
                                 f"(known: {', '.join(sorted(known))})")
-    scenario = Scenario(source=path)
+    scenario = Scenario(source=path, lines=dict(lines))
     base = path.parent
     if "name" in data:
         scenario.name = str(data["name"])
     for key in ("world", "robot", "nav2_params"):
         if key in data:
-            if not isinstance(data[key], str):
-                raise fail(key, "a file path")
-            setattr(scenario, key, (base / data[key]).resolve())
+            setattr(scenario, key, _file(base, data[key], fail(key, "a file path")))
     if "map" in data:
-        if data["map"] is not None and not isinstance(data["map"], str):
-            raise fail("map", "a map_server YAML path or null (no map: SLAM)")
-        scenario.map = None if data["map"] is None else (base / data["map"]).resolve()
+        expected = fail("map", "a map_server YAML path or null (no map: SLAM)")
+        scenario.map = None if data["map"] is None else _file(base, data["map"], expected)
     _choice(data, "lidar", sorted(LIDAR_PRESETS), scenario, fail)
     _choice(data, "encoder_noise", sorted(ENCODER_NOISE_PRESETS), scenario, fail)
     _choice(data, "localization", list(LOCALIZATION_MODES), scenario, fail)
@@ -110,12 +116,39 @@ def _build(path: Path, data: dict, lines: dict[str, int]) -> Scenario:
             raise fail("seed", "a non-negative integer")
         scenario.seed = data["seed"]
     if "start" in data:
-        start = data["start"]
-        if (not isinstance(start, list) or len(start) != 3
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in start)):
-            raise fail("start", "[x, y, yaw_degrees] (three numbers)")
-        scenario.start = (float(start[0]), float(start[1]), math.radians(float(start[2])))
+        scenario.start = _start(path, data["start"], lines.get("start", 1), fail)
     return scenario
+
+
+def _short(value: Any, limit: int = 80) -> str:
+    """``repr`` of a value, cut short for error messages."""
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _file(base: Path, value: Any, error: ScenarioError) -> Path:
+    if not isinstance(value, str) or not value:
+        raise error
+    try:
+        return (base / value).resolve()
+    except (OSError, ValueError):  # an embedded NUL byte, a name too long for the OS
+        raise error from None
+
+
+def _start(path: Path, start: Any, line: int, fail: Callable[[str, str], ScenarioError]
+           ) -> tuple[float, float, float]:
+    if (not isinstance(start, list) or len(start) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in start)):
+        raise fail("start", "[x, y, yaw_degrees] (three numbers)")
+    for i, (name, limit) in enumerate((("x", MAX_COORDINATE), ("y", MAX_COORDINATE),
+                                       ("yaw_degrees", math.inf))):
+        value = start[i]
+        item_line = start.line_of(i) if isinstance(start, YamlList) else line
+        bound = f" within ±{limit:g} m" if math.isfinite(limit) else ""
+        if not math.isfinite(value) or abs(value) > limit:
+            raise ScenarioError(f"{path}:{item_line}: field 'start[{i}]' ({name}): expected a "
+                                f"finite number{bound}, got {value!r}")
+    return float(start[0]), float(start[1]), math.radians(float(start[2]))
 
 
 def _choice(data: dict, key: str, options: list[str], scenario: Scenario, fail) -> None:
@@ -123,3 +156,48 @@ def _choice(data: dict, key: str, options: list[str], scenario: Scenario, fail) 
         if data[key] not in options:
             raise fail(key, "one of " + ", ".join(options))
         setattr(scenario, key, data[key])
+
+
+# --- the start pose against the world and the map -------------------------------------------
+
+
+def start_pose_warnings(scenario: Scenario, world: "World", grid: "OccupancyGrid | None") -> list[str]:
+    """Warnings (``file:line: ...``) for a start pose inside an obstacle of ``world`` or outside
+    ``grid`` (or on a cell the map marks occupied). The session still starts there: a teacher
+    may mean it, and the robot's collision is then visible."""
+    if scenario.start is not None:
+        x, y = scenario.start[0], scenario.start[1]
+        where = f"{scenario.source}:{scenario.lines.get('start', 1)}: field 'start'"
+    else:
+        x, y = world.start_pose.x, world.start_pose.y
+        where = f"{world.source}:{world.start_line}: start_pose"
+    out = []
+    obstacle = world.obstacle_at(x, y)
+    if obstacle is not None:
+        out.append(f"{where}: the robot starts at ({x:g}, {y:g}), inside {obstacle} of the world "
+                   f"{world.source}; it starts in collision")
+    if grid is not None:
+        cell = _map_cell(grid, x, y)
+        if cell is None:
+            info = grid.info
+            out.append(f"{where}: the robot starts at ({x:g}, {y:g}), outside the map "
+                       f"({info.width} x {info.height} cells of {info.resolution:g} m from "
+                       f"({info.origin.position.x:g}, {info.origin.position.y:g}))")
+        elif obstacle is None and int(grid.data[cell]) == 100:
+            out.append(f"{where}: the robot starts at ({x:g}, {y:g}), on a cell the map marks "
+                       f"occupied")
+    return out
+
+
+def _map_cell(grid: "OccupancyGrid", x: float, y: float) -> int | None:
+    """Index into ``grid.data`` of the cell under (x, y), or None off the map."""
+    info = grid.info
+    o = info.origin
+    yaw = float(o.orientation.yaw())
+    dx, dy = x - o.position.x, y - o.position.y
+    c, s = math.cos(yaw), math.sin(yaw)
+    mx = math.floor((c * dx + s * dy) / info.resolution)
+    my = math.floor((-s * dx + c * dy) / info.resolution)
+    if 0 <= mx < info.width and 0 <= my < info.height:
+        return my * info.width + mx
+    return None

@@ -18,6 +18,11 @@ shared/reference/localization.md §4):
 Saving writes what ``map_saver`` writes: trinary 254 free / 0 occupied / 205 unknown, scale grey
 (100 − v)/100 with transparent unknown, raw v with 255 unknown, and the YAML with 3-decimal
 numbers (trinary always writes ``occupied_thresh: 0.65`` and ``free_thresh: 0.196``).
+
+Limits (nav2_map_server has none; a hostile file would exhaust memory): a map has at most
+:data:`MAX_MAP_CELLS` cells (2048 x 2048, a 100 m square at 5 cm), checked from the image
+header before any pixel is decoded; ``resolution`` lies in [:data:`MIN_RESOLUTION`,
+:data:`MAX_RESOLUTION`] m and the origin within ±:data:`MAX_ORIGIN` m.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from typing import Any
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
-from core.io.params import YamlFileError, YamlMap, load_yaml_with_lines
+from core.io.yaml_files import YamlFileError, YamlMap, load_yaml_with_lines
 from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose, Quaternion
 
 MODES = ("trinary", "scale", "raw")
@@ -37,6 +42,11 @@ FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
 # map_saver writes these fixed thresholds for trinary maps (Jazzy map_io.cpp, localization.md §4)
 TRINARY_SAVED_OCCUPIED, TRINARY_SAVED_FREE = 0.65, 0.196
 DEFAULT_OCCUPIED_THRESH, DEFAULT_FREE_THRESH = 0.65, 0.25
+
+MAX_MAP_CELLS = 2048 * 2048  # 4 Mi cells; the lab map has 44 196
+MIN_RESOLUTION, MAX_RESOLUTION = 1e-3, 100.0  # m per cell: 1 mm .. 100 m
+MAX_ORIGIN = 1e5  # m
+MAX_IMAGE_BYTES = 64 << 20  # an uncompressed 2048 x 2048 RGBA image is 16 MiB
 
 
 class MapError(ValueError):
@@ -60,12 +70,27 @@ def _require(doc: YamlMap, key: str, path: Path) -> Any:
     return doc[key]
 
 
-def read_map_yaml(yaml_path: str | Path) -> dict[str, Any]:
+def _origin(doc: YamlMap, path: Path) -> list[float]:
+    origin = _require(doc, "origin", path)
+    if (not isinstance(origin, list) or len(origin) != 3
+            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in origin)):
+        raise MapError(f"{path}:{doc.line_of('origin')}: field 'origin': expected 3 numbers "
+                       f"[x, y, yaw], got {origin!r}")
+    for i, (name, limit) in enumerate((("x", MAX_ORIGIN), ("y", MAX_ORIGIN), ("yaw", math.inf))):
+        if not math.isfinite(origin[i]) or abs(origin[i]) > limit:
+            within = f" within ±{limit:g} m" if math.isfinite(limit) else ""
+            raise MapError(f"{path}:{origin.line_of(i)}: field 'origin[{i}]' ({name}): expected a "
+                           f"finite number{within}, got {origin[i]!r}")
+    return [float(v) for v in origin]
+
+
+def read_map_yaml(yaml_path: str | Path, warnings: list[str] | None = None) -> dict[str, Any]:
     """Parse and validate a map YAML; returns image (absolute Path), resolution, origin,
-    negate (bool), occupied_thresh, free_thresh, mode."""
+    negate (bool), occupied_thresh, free_thresh, mode, and ``image_line`` (the line of
+    ``image``). Duplicate keys are reported into ``warnings``."""
     path = Path(yaml_path)
     try:
-        doc = load_yaml_with_lines(path)
+        doc = load_yaml_with_lines(path, warnings)
     except YamlFileError as exc:
         raise MapError(str(exc)) from None
     if not isinstance(doc, YamlMap):
@@ -84,11 +109,10 @@ def read_map_yaml(yaml_path: str | Path) -> dict[str, Any]:
     if resolution <= 0:
         raise MapError(f"{path}:{doc.line_of('resolution')}: field 'resolution': expected > 0 "
                        f"(metres per cell), got {resolution}")
-    origin = _require(doc, "origin", path)
-    if (not isinstance(origin, list) or len(origin) != 3
-            or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in origin)):
-        raise MapError(f"{path}:{doc.line_of('origin')}: field 'origin': expected 3 numbers "
-                       f"[x, y, yaw], got {origin!r}")
+    if not MIN_RESOLUTION <= resolution <= MAX_RESOLUTION:
+        raise MapError(f"{path}:{doc.line_of('resolution')}: field 'resolution': expected "
+                       f"{MIN_RESOLUTION:g} to {MAX_RESOLUTION:g} metres per cell, got {resolution!r}")
+    origin = _origin(doc, path)
     occ, free = _number(doc, "occupied_thresh", path), _number(doc, "free_thresh", path)
     if not (0.0 <= free <= occ <= 1.0):
         raise MapError(f"{path}:{doc.line_of('free_thresh')}: fields 'free_thresh' {free} and "
@@ -101,17 +125,25 @@ def read_map_yaml(yaml_path: str | Path) -> dict[str, Any]:
     if not isinstance(mode, str) or mode.lower() not in MODES:
         raise MapError(f"{path}:{doc.line_of('mode')}: field 'mode': expected one of "
                        f"{', '.join(MODES)}, got {mode!r}")
-    return {"image": image_path, "resolution": resolution, "origin": [float(v) for v in origin],
+    return {"image": image_path, "resolution": resolution, "origin": origin,
             "negate": bool(negate), "occupied_thresh": occ, "free_thresh": free,
-            "mode": mode.lower()}
+            "mode": mode.lower(), "image_line": doc.line_of("image")}
 
 
-def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarray | None]:
-    """Grey level 0..255 (float) and alpha 0..255 (or None) of every pixel, top row first."""
+def _read_image(image_path: Path, yaml_path: Path, line: int = 0
+                ) -> tuple[np.ndarray, np.ndarray | None]:
+    """Grey level 0..255 (float) and alpha 0..255 (or None) of every pixel, top row first.
+    The size is checked from the header (PIL reads it lazily) before any pixel is decoded."""
+    where = f"{yaml_path}:{line}" if line else str(yaml_path)
     if not image_path.is_file():
-        raise MapError(f"{yaml_path}: field 'image': file {image_path} not found")
+        raise MapError(f"{where}: field 'image': file {image_path} not found")
+    size = image_path.stat().st_size
+    if size > MAX_IMAGE_BYTES:
+        raise MapError(f"{where}: field 'image': {image_path} is {size} bytes; a map image may "
+                       f"be at most {MAX_IMAGE_BYTES} bytes ({MAX_IMAGE_BYTES >> 20} MiB)")
     try:
         with Image.open(image_path) as img:
+            _check_image_size(img.size, image_path, where)
             img.load()
             if img.mode in ("I;16", "I;16B", "I"):
                 return np.asarray(img, dtype=np.float64) * (255.0 / 65535.0), None
@@ -120,8 +152,11 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
             if img.mode == "1":
                 img = img.convert("L")
             arr = np.asarray(img, dtype=np.float64)
-    except (UnidentifiedImageError, OSError, SyntaxError) as exc:
-        raise MapError(f"{yaml_path}: field 'image': {image_path} is not a readable image "
+    except Image.DecompressionBombError as exc:  # over twice PIL's own limit: no size given
+        raise MapError(f"{where}: field 'image': {image_path} is far too large ({exc}); a map "
+                       f"may have at most {MAX_MAP_CELLS} cells ({_SIDE} x {_SIDE})") from None
+    except (UnidentifiedImageError, OSError, SyntaxError, ValueError) as exc:
+        raise MapError(f"{where}: field 'image': {image_path} is not a readable image "
                        f"({exc})") from None
     if arr.ndim == 2:
         return arr, None
@@ -130,6 +165,17 @@ def _read_image(image_path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarr
     grey = 0.299 * arr[:, :, 0] + 0.587 * arr[:, :, 1] + 0.114 * arr[:, :, 2]
     alpha = arr[:, :, 3] if arr.shape[2] == 4 else None
     return grey, alpha
+
+
+_SIDE = math.isqrt(MAX_MAP_CELLS)
+
+
+def _check_image_size(size: tuple[int, int], image_path: Path, where: str) -> None:
+    width, height = size
+    if width * height > MAX_MAP_CELLS:
+        raise MapError(f"{where}: field 'image': {image_path} is {width} x {height} = "
+                       f"{width * height} pixels; a map may have at most {MAX_MAP_CELLS} cells "
+                       f"({_SIDE} x {_SIDE})")
 
 
 def occupancy_from_pixels(grey: np.ndarray, alpha: np.ndarray | None, mode: str, negate: bool,
@@ -151,15 +197,17 @@ def occupancy_from_pixels(grey: np.ndarray, alpha: np.ndarray | None, mode: str,
     return cells.astype(np.int8)
 
 
-def load_map(yaml_path: str | Path, frame_id: str = "map") -> OccupancyGrid:
+def load_map(yaml_path: str | Path, frame_id: str = "map",
+             warnings: list[str] | None = None) -> OccupancyGrid:
     """Load a nav2_map_server map (YAML + image) as a nav_msgs/OccupancyGrid.
 
     ``data`` is an int8 numpy array of width × height, row 0 at the origin. ``map_load_time``
     and the header stamp stay zero (there is no wall clock in core); set them from the sim clock.
-    Raises :class:`MapError` naming the file, field and what was expected."""
+    Raises :class:`MapError` naming the file, line, field and what was expected; duplicate
+    keys in the YAML are reported into ``warnings``."""
     yaml_path = Path(yaml_path)
-    meta = read_map_yaml(yaml_path)
-    grey, alpha = _read_image(meta["image"], yaml_path)
+    meta = read_map_yaml(yaml_path, warnings)
+    grey, alpha = _read_image(meta["image"], yaml_path, meta["image_line"])
     if grey.size == 0:
         raise MapError(f"{yaml_path}: field 'image': {meta['image']} has no pixels")
     cells = occupancy_from_pixels(grey, alpha, meta["mode"], meta["negate"],

@@ -287,9 +287,9 @@ def read_text_file(path: str | Path, max_bytes: int, what: str = "file") -> str:
         with path.open("rb") as f:
             data = f.read(max_bytes + 1)
     except FileNotFoundError:
-        raise YamlFileError(f"{path}: file not found") from None
+        raise YamlFileError(f"{path}: file not found (cannot read the {what})") from None
     except OSError as exc:
-        raise YamlFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
+        raise YamlFileError(f"{path}: cannot read the {what}: {exc.strerror or exc}") from None
     if len(data) > max_bytes:
         raise YamlFileError(f"{path}: larger than {max_bytes} bytes; a {what} may be at most "
                             f"{max_bytes} bytes ({max_bytes / (1 << 20):g} MiB)")
@@ -302,12 +302,13 @@ def read_text_file(path: str | Path, max_bytes: int, what: str = "file") -> str:
                             f"UTF-8") from None
 
 
-def load_yaml_with_lines(path: str | Path, warnings: list[str] | None = None) -> Any:
+def load_yaml_with_lines(path: str | Path, warnings: list[str] | None = None,
+                         what: str = "YAML file") -> Any:
     """Read one YAML document; mappings and sequences come back as :class:`YamlMap` /
     :class:`YamlList` that remember their source lines. An empty file gives ``None``.
 
     Raises :class:`YamlFileError` naming the file (and line) when it is missing, too large, not
     text, not YAML, or over the alias and nesting limits. Duplicate keys are reported into
-    ``warnings`` (see the module docstring)."""
-    text = read_text_file(path, MAX_YAML_BYTES, "YAML file")
+    ``warnings`` (see the module docstring); ``what`` names the kind of file in messages."""
+    text = read_text_file(path, MAX_YAML_BYTES, what)
     return parse_yaml(text, str(path), warnings)

@@ -14,6 +14,10 @@ has a ``kind``:
 
 Every object also has ``height`` (m, for the 3D view) and ``color`` (``"#rrggbb"``); both
 default per kind. Errors raise :class:`WorldError` naming file, line, field and expectation.
+
+Numbers must be finite and sane: coordinates within ±:data:`MAX_COORDINATE` m, lengths up to
+:data:`MAX_LENGTH` m, heights up to :data:`MAX_HEIGHT` m, people no faster than
+:data:`MAX_PERSON_SPEED` m/s and no wider than :data:`MAX_PERSON_RADIUS` m.
 """
 
 from __future__ import annotations
@@ -29,10 +33,20 @@ import numpy as np
 
 from core.geometry import Pose2D
 
-from core.io.params import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
+from core.io.map_server import MAX_MAP_CELLS
+from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
 from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose
 
 Color = tuple[int, int, int]
+
+MAX_COORDINATE = 1e4  # m: a world 20 km across is a typo (and a map of it would not fit)
+MAX_LENGTH = 1e4  # m: sizes, widths, thicknesses
+MAX_HEIGHT = 100.0  # m
+MAX_PERSON_SPEED = 10.0  # m/s: a sprinter
+MAX_PERSON_RADIUS = 5.0  # m
+MAX_OBJECTS = 2000  # walls, doors and furniture in one world (the lab has 60)
+MAX_PEOPLE = 100
+MAX_POINTS = 1000  # points of one wall or one person's path
 
 
 class WorldError(ValueError):
@@ -88,6 +102,19 @@ def polygon_distance(a: np.ndarray, b: np.ndarray) -> float:
                 break
             best = min(best, float(_point_segment_distance(p, q[i], q[j]).min()))
     return best
+
+
+def _bounding_boxes(polys: list[np.ndarray]) -> np.ndarray:
+    """(n, 4) [x_min, y_min, x_max, y_max] of each polygon."""
+    if not polys:
+        return np.zeros((0, 4))
+    return np.array([[*p.min(axis=0), *p.max(axis=0)] for p in polys], dtype=float)
+
+
+def _boxes_hold(boxes: np.ndarray, lo: np.ndarray, hi: np.ndarray, margin: float = 1e-6) -> np.ndarray:
+    """Mask of the boxes that overlap the box ``lo``..``hi`` grown by ``margin``."""
+    return ((boxes[:, 0] <= hi[0] + margin) & (boxes[:, 2] >= lo[0] - margin)
+            & (boxes[:, 1] <= hi[1] + margin) & (boxes[:, 3] >= lo[1] - margin))
 
 
 def _point_in_convex(p: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> bool:
@@ -251,6 +278,7 @@ class World:
     people: list[PersonPath] = field(default_factory=list)
     frame_id: str = "map"
     description: str = ""
+    start_line: int = 0  # line of ``start_pose`` in ``source``
 
     @cached_property
     def wall_pieces(self) -> list[WallPiece]:
@@ -271,16 +299,31 @@ class World:
         return ([p.polygon() for p in self.wall_pieces] + [b.polygon() for b in self.boxes]
                 + [t.footprint() for t in self.tables])
 
+    def obstacle_at(self, x: float, y: float) -> str | None:
+        """What holds point (x, y) among the collision polygons (``"wall 'north'"``,
+        ``"bench 'b1'"``, ``"a leg of table 't1'"``), or None where the point is free."""
+        p = np.array([x, y], dtype=float)
+        named = [(f"wall '{piece.wall.name}'", piece.polygon()) for piece in self.wall_pieces]
+        named += [(f"{b.kind} '{b.name}'", b.polygon()) for b in self.boxes]
+        named += [(f"a leg of table '{t.name}'", leg) for t in self.tables for leg in t.legs()]
+        for name, poly in named:
+            if _point_in_convex(p, poly):
+                return name
+        return None
+
     @cached_property
     def _segments(self) -> np.ndarray:
         polys = self.collision_polygons()
+        boxes = _bounding_boxes(polys)
         rows = []
         for i, poly in enumerate(polys):
             for a, b in zip(poly, np.roll(poly, -1, axis=0)):
                 # An edge inside (or on) another convex polygon can never be the first hit of
-                # a ray cast from free space, so ray casting does not need it.
-                hidden = any(j != i and _point_in_convex(a, q) and _point_in_convex(b, q)
-                             for j, q in enumerate(polys))
+                # a ray cast from free space, so ray casting does not need it. Only polygons
+                # whose bounding box holds the edge can hide it (this keeps it near linear).
+                near = np.flatnonzero(_boxes_hold(boxes, np.minimum(a, b), np.maximum(a, b)))
+                hidden = any(j != i and _point_in_convex(a, polys[j]) and _point_in_convex(b, polys[j])
+                             for j in near)
                 if not hidden:
                     rows.append([a[0], a[1], b[0], b[1]])
         return np.array(rows, dtype=float).reshape(-1, 4)
@@ -337,12 +380,20 @@ class World:
         (outside the walls, beyond the outer doors, pockets closed in by furniture) are
         unknown (−1). The origin is on the resolution grid, ``margin`` beyond the
         bounds."""
+        if not (math.isfinite(resolution) and resolution > 0 and math.isfinite(margin)):
+            raise WorldError(f"{self.source}: to_occupancy_grid: expected a finite resolution > 0 "
+                             f"and a finite margin, got {resolution!r} and {margin!r}")
         x0, y0, x1, y1 = self.bounds
         # the 1e-6 keeps float noise in the bounds (-0.1000000000000001) from adding a cell
         ox = math.floor((x0 - margin) / resolution + 1e-6) * resolution
         oy = math.floor((y0 - margin) / resolution + 1e-6) * resolution
-        width = int(math.ceil((x1 + margin - ox) / resolution - 1e-9))
-        height = int(math.ceil((y1 + margin - oy) / resolution - 1e-9))
+        cells_x = math.ceil((x1 + margin - ox) / resolution - 1e-9)
+        cells_y = math.ceil((y1 + margin - oy) / resolution - 1e-9)
+        if cells_x * cells_y > MAX_MAP_CELLS:
+            raise WorldError(f"{self.source}: a map of this world at {resolution:g} m would need "
+                             f"{cells_x} x {cells_y} = {cells_x * cells_y} cells; maps are limited "
+                             f"to {MAX_MAP_CELLS} cells")
+        width, height = int(cells_x), int(cells_y)
         occupied = rasterize(self.collision_polygons(), (ox, oy), resolution, width, height)
         cells = np.where(occupied, 100, 0).astype(np.int8)
         if unknown_outside:
@@ -484,13 +535,26 @@ def _is_num(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
-def _number(positive: bool = False, non_negative: bool = False) -> Callable:
+def _number(positive: bool = False, non_negative: bool = False,
+            limit: float = MAX_COORDINATE) -> Callable:
+    """A parser for a finite number, > 0 or >= 0 if asked, of magnitude at most ``limit``."""
     def parse(v: Any, ctx: _Ctx, key: str) -> float:
         if not _is_num(v) or (positive and v <= 0) or (non_negative and v < 0):
             want = "a number > 0" if positive else "a number >= 0" if non_negative else "a number"
             raise ctx.fail(key, want, v)
+        if abs(v) > limit:
+            raise ctx.fail(key, f"at most {limit:g}" if positive or non_negative
+                           else f"a number within ±{limit:g}", v)
         return float(v)
     return parse
+
+
+_LENGTH = _number(positive=True, limit=MAX_LENGTH)
+_HEIGHT_M = _number(positive=True, limit=MAX_HEIGHT)
+
+
+def _coordinates_ok(values: list) -> bool:
+    return all(_is_num(x) and abs(x) <= MAX_COORDINATE for x in values)
 
 
 def _text(v: Any, ctx: _Ctx, key: str) -> str:
@@ -514,22 +578,31 @@ def _color(v: Any, ctx: _Ctx, key: str) -> Color:
 def _point(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
     if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) for x in v):
         raise ctx.fail(key, "a point [x, y] of 2 numbers", v)
+    if not _coordinates_ok(v):
+        raise ctx.fail(key, f"a point [x, y] within ±{MAX_COORDINATE:g} m", v)
     return np.array(v, dtype=float)
 
 
 def _size(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
     if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) and x > 0 for x in v):
         raise ctx.fail(key, "a size [sx, sy] of 2 numbers > 0", v)
+    if max(v) > MAX_LENGTH:
+        raise ctx.fail(key, f"a size [sx, sy] of at most {MAX_LENGTH:g} m", v)
     return np.array(v, dtype=float)
 
 
 def _points(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
-    if not isinstance(v, list) or len(v) < 2:
+    if not isinstance(v, list) or not 2 <= len(v) <= MAX_POINTS:
+        if isinstance(v, list) and len(v) > MAX_POINTS:
+            raise ctx.fail(key, f"at most {MAX_POINTS} points", f"{len(v)} points")
         raise ctx.fail(key, "a list of at least 2 points [x, y]", v)
     pts = []
     for i, p in enumerate(v):
         if not isinstance(p, list) or len(p) != 2 or not all(_is_num(x) for x in p):
             raise ctx.fail(f"{key}[{i}]", "a point [x, y] of 2 numbers", p, line=v.line_of(i))
+        if not _coordinates_ok(p):
+            raise ctx.fail(f"{key}[{i}]", f"a point [x, y] within ±{MAX_COORDINATE:g} m", p,
+                           line=v.line_of(i))
         pts.append(p)
     arr = np.array(pts, dtype=float)
     for i in range(len(arr) - 1):
@@ -540,7 +613,7 @@ def _points(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
 
 
 def _yaw(v: Any, ctx: _Ctx, key: str) -> float:
-    return math.radians(_number()(v, ctx, key))
+    return math.radians(_number(limit=1e6)(v, ctx, key))
 
 
 def _fields(data: Any, ctx: _Ctx, spec: dict[str, tuple[Callable, Any]]) -> dict[str, Any]:
@@ -562,25 +635,26 @@ def _fields(data: Any, ctx: _Ctx, spec: dict[str, tuple[Callable, Any]]) -> dict
 
 def _object_spec(kind: str) -> dict[str, tuple[Callable, Any]]:
     common = {"kind": (_text, _REQUIRED), "name": (_text, ""),
-              "height": (_number(positive=True), _DEFAULT_HEIGHT[kind]),
+              "height": (_HEIGHT_M, _DEFAULT_HEIGHT[kind]),
               "color": (_color, _color(_DEFAULT_COLOR[kind], None, "color"))}
     if kind == "wall":
         return {**common, "points": (_points, _REQUIRED), "closed": (_flag, False),
-                "thickness": (_number(positive=True), 0.1)}
+                "thickness": (_LENGTH, 0.1)}
     if kind == "door":
-        return {**common, "center": (_point, _REQUIRED), "width": (_number(positive=True), _REQUIRED)}
+        return {**common, "center": (_point, _REQUIRED), "width": (_LENGTH, _REQUIRED)}
     box = {**common, "center": (_point, _REQUIRED), "size": (_size, _REQUIRED), "yaw_deg": (_yaw, 0.0)}
     if kind == "table":
-        return {**box, "leg_size": (_number(positive=True), 0.05),
-                "leg_inset": (_number(non_negative=True), 0.05),
-                "top_thickness": (_number(positive=True), 0.03),
+        return {**box, "leg_size": (_LENGTH, 0.05),
+                "leg_inset": (_number(non_negative=True, limit=MAX_LENGTH), 0.05),
+                "top_thickness": (_HEIGHT_M, 0.03),
                 "leg_color": (_color, (90, 90, 90))}
     return box
 
 
 _PERSON_SPEC = {"name": (_text, _REQUIRED), "waypoints": (_points, _REQUIRED),
-                "speed": (_number(positive=True), _REQUIRED), "radius": (_number(positive=True), 0.25),
-                "height": (_number(positive=True), 1.7), "color": (_color, (60, 110, 200))}
+                "speed": (_number(positive=True, limit=MAX_PERSON_SPEED), _REQUIRED),
+                "radius": (_number(positive=True, limit=MAX_PERSON_RADIUS), 0.25),
+                "height": (_HEIGHT_M, 1.7), "color": (_color, (60, 110, 200))}
 _POSE_SPEC = {"x": (_number(), _REQUIRED), "y": (_number(), _REQUIRED), "yaw_deg": (_yaw, 0.0)}
 _TOP_SPEC = {"name": (_text, _REQUIRED), "description": (_text, ""), "frame_id": (_text, "map"),
              "start_pose": (None, _REQUIRED), "objects": (None, _REQUIRED), "people": (None, None)}
@@ -636,10 +710,14 @@ def _check_doors(world: World, path: str) -> None:
 
 def _check_people(world: World, path: str) -> None:
     obstacles = world.footprints()
+    boxes = _bounding_boxes(obstacles)
     for person in world.people:
         for k, (a, b) in enumerate(person.segments()):
             seg = np.array([a, b])
-            clearance = min(polygon_distance(seg, poly) for poly in obstacles)
+            # only obstacles within a radius of the leg's bounding box can come too close
+            near = np.flatnonzero(_boxes_hold(boxes, seg.min(axis=0), seg.max(axis=0),
+                                              person.radius + 1e-6))
+            clearance = min((polygon_distance(seg, obstacles[j]) for j in near), default=math.inf)
             if clearance < person.radius - 1e-9:
                 raise WorldError(
                     f"{path}:{person.line}: person '{person.name}': field 'waypoints': expected a "
@@ -648,13 +726,14 @@ def _check_people(world: World, path: str) -> None:
                     f"{clearance:.3f} m")
 
 
-def load_world(path: str | Path) -> World:
+def load_world(path: str | Path, warnings: list[str] | None = None) -> World:
     """Read and validate a world YAML file. Raises :class:`WorldError` naming the file, the line,
-    the field and what was expected."""
+    the field and what was expected. Duplicate keys are reported into ``warnings`` (see
+    :func:`core.io.yaml_files.load_yaml_with_lines`)."""
     path = Path(path)
     src = str(path)
     try:
-        data = load_yaml_with_lines(path)
+        data = load_yaml_with_lines(path, warnings)
     except YamlFileError as exc:
         raise WorldError(str(exc)) from None
     if not isinstance(data, YamlMap):
@@ -672,10 +751,13 @@ def load_world(path: str | Path) -> World:
     pose = _fields(data["start_pose"], _Ctx(src, "start_pose", data["start_pose"])
                    if isinstance(data["start_pose"], YamlMap) else top_ctx, _POSE_SPEC)
     world = World(scalars["name"], src, Pose2D(pose["x"], pose["y"], pose["yaw_deg"]),
-                  frame_id=scalars["frame_id"], description=scalars["description"])
+                  frame_id=scalars["frame_id"], description=scalars["description"],
+                  start_line=data["start_pose"].line)
     objects = data["objects"]
     if not isinstance(objects, YamlList) or not objects:
         raise top_ctx.fail("objects", "a non-empty list of objects", objects)
+    if len(objects) > MAX_OBJECTS:
+        raise top_ctx.fail("objects", f"at most {MAX_OBJECTS} objects", f"{len(objects)} objects")
     for i, raw in enumerate(objects):
         _make_object(raw, i, objects.line_of(i), src, world)
     if not world.walls:
@@ -683,6 +765,8 @@ def load_world(path: str | Path) -> World:
     people = data.get("people") or YamlList()
     if not isinstance(people, YamlList):
         raise top_ctx.fail("people", "a list of people", people)
+    if len(people) > MAX_PEOPLE:
+        raise top_ctx.fail("people", f"at most {MAX_PEOPLE} people", f"{len(people)} people")
     for i, raw in enumerate(people):
         ctx = _Ctx(src, f"people[{i}]", raw if isinstance(raw, YamlMap) else data)
         f = _fields(raw, ctx, _PERSON_SPEC)
@@ -690,9 +774,8 @@ def load_world(path: str | Path) -> World:
                                        f["height"], f["color"], people.line_of(i)))
     _check_doors(world, src)
     _check_people(world, src)
-    start = np.array([world.start_pose.x, world.start_pose.y])
-    for poly in world.collision_polygons():
-        if _point_in_convex(start, poly):
-            raise WorldError(f"{src}:{data['start_pose'].line}: start_pose: expected a free "
-                             f"position, got ({start[0]}, {start[1]}) inside an obstacle")
+    obstacle = world.obstacle_at(world.start_pose.x, world.start_pose.y)
+    if obstacle is not None:
+        raise WorldError(f"{src}:{world.start_line}: start_pose: expected a free position, got "
+                         f"({world.start_pose.x}, {world.start_pose.y}) inside {obstacle}")
     return world
