@@ -57,18 +57,30 @@ class _LoopNode(DecoratorNode):
     it, and running out of tries returns ``again_on``. v4 yields (RUNNING + wake-up) after each
     synchronous pass."""
 
-    __slots__ = ("_count",)
+    __slots__ = ("_count", "_limit")
     port = ""
     again_on = SUCCESS
     reread_v4 = False  # RetryUntilSuccessful re-reads its port after each failure in v4
+    child_does = "always succeeds"
 
     def __init__(self, name: str, config: NodeConfig):
         super().__init__(name, config)
         self._count = 0
+        self._limit = 0
+
+    def loops_forever(self) -> bool:
+        return self._limit == -1
+
+    def budget_explanation(self) -> str:
+        """Why this loop used up a tick's budget (core.bt.budget)."""
+        head = f"{self.port}={self._limit} over a child that {self.child_does}"
+        if self._limit == -1:
+            return head + " never yields"
+        return head + f" does not yield for {self._limit} cycles"
 
     def tick(self) -> NodeStatus:
         v4 = self.config.version >= 4
-        limit = self.get_input(self.port)
+        limit = self._limit = self.get_input(self.port)
         again = self.again_on
         do_loop = self._count < limit or limit == -1
         self.set_status(RUNNING)
@@ -79,7 +91,7 @@ class _LoopNode(DecoratorNode):
             if s is again:
                 self._count += 1
                 if v4 and self.reread_v4:
-                    limit = self.get_input(self.port)
+                    limit = self._limit = self.get_input(self.port)
                 do_loop = self._count < limit or limit == -1
                 self.reset_child()
                 if v4 and prev is IDLE and do_loop:
@@ -122,6 +134,7 @@ class RetryNode(_LoopNode):
     port = "num_attempts"
     again_on = FAILURE
     reread_v4 = True
+    child_does = "always fails"
 
     @staticmethod
     def provided_ports():

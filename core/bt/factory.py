@@ -15,7 +15,9 @@ from typing import Any, Callable
 
 from core.bt import actions, controls, decorators
 from core.bt.blackboard import Blackboard
-from core.bt.errors import BTError, Diagnostic
+from core.bt.errors import BTError, Diagnostic, shorten, window
+from core.bt.expansion import SUBTREE_TAGS, big_number, tree_shape
+from core.bt.limits import MAX_DIAGNOSTICS, MAX_TREE_DEPTH, MAX_TREE_NODES
 from core.bt.node import (ConditionNode, ControlNode, DecoratorNode, NodeConfig,
                           SimpleActionNode, SimpleConditionNode, TreeContext, TreeNode)
 from core.bt.ports import (PortDirection, PortInfo, blackboard_key, convert, literal_value,
@@ -28,7 +30,7 @@ PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
 POST_CONDITIONS = ("_onSuccess", "_onFailure", "_post", "_onHalted")
 _EXPLICIT = {"Action": NodeType.ACTION, "Condition": NodeType.CONDITION,
              "Control": NodeType.CONTROL, "Decorator": NodeType.DECORATOR}
-_SUBTREE_TAGS = ("SubTree", "SubTreePlus")
+_SUBTREE_TAGS = SUBTREE_TAGS
 _ASYNC_TAGS = {"ThreadedAction", "StatefulActionNode", "CoroActionNode", "AsyncSequence"}
 _HINTS = {
     "SequenceStar": "SequenceStar is the v3 name of SequenceWithMemory (v4 files, with "
@@ -55,6 +57,14 @@ class NodeManifest:
 
     def ports_for(self, version: int) -> dict[str, PortInfo]:
         return self.ports_v3 if version < 4 and self.ports_v3 is not None else self.ports
+
+
+def _script_excerpt(code: str, column: int | None) -> str:
+    """A script quoted in an error: whole when short, else a window around ``column``."""
+    if column is None:
+        return shorten(code)
+    piece, _ = window(code, column, 60)
+    return piece
 
 
 def _kind_of(cls: type) -> NodeType:
@@ -218,23 +228,22 @@ class BehaviorTreeFactory:
         docs = reader.out
         for tid, td in docs.trees.items():
             if tid in self._manifests:
-                docs.diagnostics.append(td.doc.diag(
-                    f"BehaviorTree ID \"{tid}\" is the name of a registered node; pick "
-                    f"another ID", td.element, "ID", tid))
+                docs.report(td.doc, f"BehaviorTree ID \"{tid}\" is the name of a registered "
+                                    f"node; pick another ID", td.element, "ID", tid)
         if docs.diagnostics:
-            raise BTError(docs.diagnostics)
+            raise docs.error()
         return docs
 
     def _merge(self, docs: DocumentSet, into: DocumentSet) -> None:
-        diags = []
+        clash = DocumentSet()
         for tid, td in docs.trees.items():
             if tid in into.trees:
                 prev = into.trees[tid]
-                diags.append(td.doc.diag(
-                    f"duplicate BehaviorTree ID \"{tid}\" (already registered from "
-                    f"{prev.doc.file} line {prev.element.sourceline})", td.element, "ID", tid))
-        if diags:
-            raise BTError(diags)
+                clash.report(td.doc, f"duplicate BehaviorTree ID \"{shorten(tid)}\" (already "
+                                     f"registered from {prev.doc.file} line "
+                                     f"{prev.element.sourceline})", td.element, "ID", tid)
+        if clash.diagnostics:
+            raise clash.error()
         into.trees.update(docs.trees)
         into.models.update(docs.models)
         into.docs.extend(docs.docs)
@@ -359,6 +368,7 @@ class _TreeBuilder:
         self.f = factory
         self.docs = docs
         self.diags: list[Diagnostic] = []
+        self.n_problems = 0  # all problems found; only the first MAX_DIAGNOSTICS are described
         self.nodes: list[TreeNode] = []
         self.subtrees: list[SubtreeInfo] = []
         self.uid = 0
@@ -368,6 +378,7 @@ class _TreeBuilder:
 
     def build(self, tree_id: str, blackboard: Blackboard | None) -> Tree:
         td = self.docs.trees[tree_id]
+        self._check_shape(td)
         bb = blackboard if blackboard is not None else Blackboard(name=tree_id)
         if bb.clock is None:
             bb.clock = self.f.clock
@@ -377,16 +388,45 @@ class _TreeBuilder:
         self.subtrees.append(main)
         root = self._node(td.root_element, _Frame(td.doc, bb, "", (tree_id,), main))
         if self.diags or root is None:
-            raise BTError(self.diags or [Diagnostic("empty tree", td.doc.file)])
+            raise BTError(self.diags or [Diagnostic("empty tree", td.doc.file)],
+                          more=self.n_problems - len(self.diags))
         return Tree(root, self.nodes, self.subtrees, bb, self.ctx, tree_id, self.docs.docs)
 
     def check_only(self, tree_id: str) -> None:
         self.build(tree_id, None)
 
+    def _check_shape(self, td) -> None:
+        """Refuse, before building anything, a tree whose SubTree expansion is too big."""
+        nodes, depth = tree_shape(self.docs, td.id)
+        if nodes > MAX_TREE_NODES:
+            raise BTError(td.doc.diag(
+                f"tree would have {big_number(nodes)} nodes after SubTree expansion; the limit "
+                f"is {MAX_TREE_NODES} (core.bt.limits.MAX_TREE_NODES)", td.element, node=td.id))
+        if depth > MAX_TREE_DEPTH:
+            raise BTError(td.doc.diag(
+                f"tree would be {big_number(depth)} nodes deep after SubTree expansion; the "
+                f"limit is {MAX_TREE_DEPTH} (core.bt.limits.MAX_TREE_DEPTH)", td.element,
+                node=td.id))
+
     # --- helpers --------------------------------------------------------------------------
+    @property
+    def _full(self) -> bool:
+        """Whether further problems are only counted (not located nor described)."""
+        return len(self.diags) >= MAX_DIAGNOSTICS
+
     def _diag(self, fr: _Frame, msg: str, el, attr: str | None = None, node: str = "",
               value_offset: int | None = None) -> None:
-        self.diags.append(fr.doc.diag(msg, el, attr, node, value_offset))
+        self.n_problems += 1
+        if not self._full:
+            self.diags.append(fr.doc.diag(msg, el, attr, node, value_offset))
+
+    def _count_only(self) -> bool:
+        """Count a problem without describing it when the list is full (skips the costly
+        hints: close matches, locations)."""
+        if self._full:
+            self.n_problems += 1
+            return True
+        return False
 
     def _script(self, fr: _Frame, el, attr: str, node: str):
         from core.bt.node import compile_script
@@ -398,8 +438,10 @@ class _TreeBuilder:
         except Exception as exc:
             col = getattr(exc, "column", None)
             msg = getattr(exc, "message", None) or str(exc)
-            self._diag(fr, f"script error in {attr}=\"{el.get(attr)}\": {msg}", el, attr, node,
-                       value_offset=(col - 1) if isinstance(col, int) and col > 0 else None)
+            col = col if isinstance(col, int) and col > 0 else None
+            self._diag(fr, f"script error in {attr}=\"{_script_excerpt(el.get(attr), col)}\": "
+                           f"{shorten(msg, 300)}", el, attr, node,
+                       value_offset=col - 1 if col else None)
         return None
 
     def _path(self, fr: _Frame, name: str, node_id: str, uid: int) -> str:
@@ -458,13 +500,17 @@ class _TreeBuilder:
         attr = "code" if el.get("code") is not None else ("if" if el.get("if") is not None
                                                           else None)
         if col is not None and attr is not None:
-            self._diag(fr, f"script error in {attr}=\"{el.get(attr)}\": "
-                           f"{getattr(exc, 'message', exc)}", el, attr, name,
+            self._diag(fr, f"script error in {attr}=\"{_script_excerpt(el.get(attr), int(col))}\""
+                           f": {shorten(str(getattr(exc, 'message', exc)), 300)}", el, attr, name,
                        value_offset=max(int(col) - 1, 0))
         else:
-            self._diag(fr, f"cannot create the node: {type(exc).__name__}: {exc}", el, node=name)
+            self._diag(fr, f"cannot create the node: {type(exc).__name__}: "
+                           f"{shorten(str(exc), 300)}", el, node=name)
 
     def _unknown(self, fr, el, node_id, name, m, version) -> None:
+        if self._count_only():
+            return
+        node_id = shorten(node_id)
         if m is not None and m.only_version == 4:
             self._diag(fr, f"{node_id} exists only in BehaviorTree.CPP v4: add "
                            f"BTCPP_format=\"4\" to <root>", el, node=name)
@@ -483,7 +529,7 @@ class _TreeBuilder:
         self._diag(fr, f"unknown node \"{node_id}\": {hint}", el, node=name)
 
     def _check_children(self, fr, el, m: NodeManifest, n: int, name: str) -> bool:
-        before = len(self.diags)
+        before = self.n_problems
         k = m.kind
         if k in (NodeType.ACTION, NodeType.CONDITION) and n:
             self._diag(fr, f"{m.registration_id} is a{'n' if k is NodeType.ACTION else ''} "
@@ -504,13 +550,13 @@ class _TreeBuilder:
             if len(asyncs) > 1:
                 self._diag(fr, "a ReactiveSequence cannot have more than one asynchronous child "
                                f"({', '.join(asyncs)})", el, node=name)
-        return len(self.diags) == before
+        return self.n_problems == before
 
     def _config(self, el, fr: _Frame, m: NodeManifest, name: str, uid: int, path: str,
                 ports: dict[str, PortInfo] | None = None) -> NodeConfig | None:
         version = fr.doc.version
         ports = ports if ports is not None else m.ports_for(version)
-        n_before = len(self.diags)
+        n_before = self.n_problems
         cfg = NodeConfig(fr.bb, ports=ports, uid=uid, path=path,
                          registration_id=m.registration_id, context=self.ctx, version=version,
                          source_file=fr.doc.file, source_line=el.sourceline or 0, kind=m.kind)
@@ -532,6 +578,8 @@ class _TreeBuilder:
                 continue
             info = ports.get(attr)
             if info is None:
+                if self._count_only():
+                    continue
                 close = difflib.get_close_matches(attr, list(ports), 1, 0.6)
                 hint = f"did you mean '{close[0]}'? " if close else ""
                 known = ", ".join(ports) if ports else "none"
@@ -551,7 +599,7 @@ class _TreeBuilder:
                 self._diag(fr, f"missing required port \"{pname}\" of {m.registration_id}"
                                f"{' (' + info.description + ')' if info.description else ''}",
                            el, node=name)
-        return cfg if len(self.diags) == n_before else None
+        return cfg if self.n_problems == n_before else None
 
     def _port_value(self, fr, el, cfg: NodeConfig, info: PortInfo, value: str,
                     attr: str | None, name: str) -> None:
@@ -565,12 +613,13 @@ class _TreeBuilder:
                     convert(value, info.type)
                 except (ValueError, TypeError) as exc:
                     where = "" if attr else " (its default)"
-                    self._diag(fr, f"bad value for port \"{info.name}\"{where}: {exc} "
+                    self._diag(fr, f"bad value for port \"{info.name}\"{where}: "
+                                   f"{shorten(str(exc), 200)} "
                                    f"(expected {info.type_name})", el, attr, name)
         if info.is_output:
             if info.direction is PortDirection.OUTPUT and key is None and value.strip():
                 self._diag(fr, f"output port \"{info.name}\" must be a blackboard pointer like "
-                               f"\"{{key}}\", not \"{value}\"", el, attr, name)
+                               f"\"{{key}}\", not \"{shorten(value)}\"", el, attr, name)
             cfg.output_ports[info.name] = value
 
     # --- subtrees -------------------------------------------------------------------------
@@ -587,6 +636,9 @@ class _TreeBuilder:
             return None
         td = self.docs.trees.get(sub_id)
         if td is None:
+            if self._count_only():
+                return None
+            sub_id = shorten(sub_id)
             if sub_id in self.f._manifests:
                 msg = f"\"{sub_id}\" is a registered node, not a BehaviorTree"
             else:
@@ -669,7 +721,8 @@ class _TreeBuilder:
         try:
             autoremap = parse_bool(auto_text.strip()) if auto_text is not None else False
         except ValueError as exc:
-            self._diag(fr, f"bad value for _autoremap: {exc}", el, "_autoremap", name)
+            self._diag(fr, f"bad value for _autoremap: {shorten(str(exc), 200)}", el,
+                       "_autoremap", name)
             return None
         bb = Blackboard(fr.bb, autoremap=autoremap, name=name)
         values = {k: v for k, v in attrs.items() if not k.startswith("_")}

@@ -137,6 +137,11 @@ class RecoveryNode(ControlNode):
         self.halt()
         return FAILURE
 
+    def budget_explanation(self) -> str:
+        """Why this node used up a tick's budget (core.bt.budget)."""
+        return (f"number_of_retries={self._num}: the first child fails and the recovery "
+                f"succeeds at once, so it retries {self._num} times within one tick")
+
     def halt(self) -> None:
         ControlNode.halt(self)
         self._retries = 0

@@ -24,15 +24,23 @@ from core.bt.status import FAILURE, IDLE, RUNNING, SKIPPED, SUCCESS, NodeStatus,
 _MISSING = object()
 
 
-class TreeContext:
-    """State shared by all nodes of one tree: clock, wake-up flag, format version, enums."""
+#: ``TreeContext.visits_left`` outside a tree's tick: nodes ticked directly are not budgeted.
+UNBOUNDED_VISITS = 1 << 62
 
-    __slots__ = ("clock", "wake_up", "version", "enums", "nav2_distro", "tree")
+
+class TreeContext:
+    """State shared by all nodes of one tree: clock, wake-up flag (and the node that last
+    emitted it), format version, enums, and the node visits left in the current tick."""
+
+    __slots__ = ("clock", "wake_up", "waker", "version", "enums", "nav2_distro", "tree",
+                 "visits_left")
 
     def __init__(self, clock: Callable[[], int], version: int = 4,
                  enums: dict[str, int] | None = None, nav2_distro: str = "main"):
         self.clock = clock
         self.wake_up = False
+        self.waker: TreeNode | None = None
+        self.visits_left = UNBOUNDED_VISITS
         self.version = version
         self.enums = enums if enums is not None else {}
         self.nav2_distro = nav2_distro
@@ -58,6 +66,12 @@ class NodeConfig:
     source_line: int = 0
     other_attributes: dict[str, str] = field(default_factory=dict)
     kind: NodeType = NodeType.ACTION
+
+
+def _over_budget(node: "TreeNode") -> None:
+    """Raise the TickBudgetError for the visit of ``node`` that overran its tree's budget."""
+    from core.bt.budget import tick_budget_error
+    raise tick_budget_error(node)
 
 
 def compile_script(source: str):
@@ -89,7 +103,7 @@ class TreeNode:
         self.children: list[TreeNode] = []
         self.parent: TreeNode | None = None
         self._obs = None
-        self._ctx = config.context
+        self._ctx = config.context if config.context is not None else TreeContext(lambda: 0)
         self._profile = False
         self._in: dict[str, tuple[bool, Any, Any]] = {}
         self._out: dict[str, str] = {}
@@ -185,7 +199,9 @@ class TreeNode:
 
     def emit_wake_up_signal(self) -> None:
         """Ask ``Tree.tick_once()`` to tick again at once (BT.CPP ``emitWakeUpSignal``)."""
-        self._ctx.wake_up = True
+        ctx = self._ctx
+        ctx.wake_up = True
+        ctx.waker = self
 
     # --- status ---------------------------------------------------------------------------
     def set_status(self, status: NodeStatus) -> None:
@@ -210,6 +226,11 @@ class TreeNode:
         """Tick with pre/post conditions and status bookkeeping (BT.CPP ``executeTick``)."""
         if self._slow:
             return self._execute_tick_slow()
+        ctx = self._ctx
+        left = ctx.visits_left - 1
+        ctx.visits_left = left
+        if left < 0:
+            _over_budget(self)
         self.tick_count += 1
         try:
             s = self.tick()
@@ -242,6 +263,10 @@ class TreeNode:
         self._slow = True
 
     def _execute_tick_slow(self) -> NodeStatus:
+        ctx = self._ctx
+        ctx.visits_left -= 1
+        if ctx.visits_left < 0:
+            _over_budget(self)
         self.tick_count += 1
         s = None
         pre = self._pre
@@ -327,6 +352,11 @@ class SyncActionNode(ActionNodeBase):
         if self._slow:
             s = self._execute_tick_slow()
         else:
+            ctx = self._ctx
+            left = ctx.visits_left - 1
+            ctx.visits_left = left
+            if left < 0:
+                _over_budget(self)
             self.tick_count += 1
             try:
                 s = self.tick()

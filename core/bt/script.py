@@ -50,6 +50,10 @@ error (BT.CPP leaves the key unchanged). A self-referencing ``x := x + 1`` on a 
 
 Columns in errors are 1-based character offsets into the script source (a newline counts as one
 character).
+
+Bounds (core.bt.limits): a script has at most ``MAX_SCRIPT_CHARS`` characters and its
+expressions nest at most ``MAX_SCRIPT_DEPTH`` levels (operators, parentheses, prefix operators),
+so parsing, compiling and running never come near Python's recursion limit.
 """
 
 from __future__ import annotations
@@ -61,6 +65,8 @@ from dataclasses import dataclass
 from typing import Any, Callable, Protocol
 
 import numpy as np
+
+from core.bt.limits import MAX_SCRIPT_CHARS, MAX_SCRIPT_DEPTH
 
 __all__ = [
     "ScriptEnv",
@@ -319,10 +325,41 @@ def _describe(tok: _Token) -> str:
     return "end of script" if tok.kind == "eof" else f"'{tok.text}'"
 
 
+def _too_deep(col: int) -> ScriptError:
+    return ScriptError(f"the expression nests deeper than {MAX_SCRIPT_DEPTH} levels "
+                       f"(core.bt.limits.MAX_SCRIPT_DEPTH)", col)
+
+
+def _operands(node: object) -> tuple[object, ...]:
+    if isinstance(node, _Binary):
+        return (node.lhs, node.rhs)
+    if isinstance(node, _Unary):
+        return (node.operand,)
+    if isinstance(node, _Compare):
+        return node.operands
+    if isinstance(node, _Ternary):
+        return (node.cond, node.then, node.other)
+    if isinstance(node, _Assign):
+        return (node.rhs,)
+    return ()
+
+
+def _check_depth(statement: object, col: int) -> None:
+    """Refuse a statement whose tree is deeper than MAX_SCRIPT_DEPTH (``1+1+1+...`` nests
+    to the left without the parser recursing); walked without recursion."""
+    stack = [(statement, 1)]
+    while stack:
+        node, depth = stack.pop()
+        if depth > MAX_SCRIPT_DEPTH:
+            raise _too_deep(getattr(node, "col", None) or col)
+        stack.extend((child, depth + 1) for child in _operands(node))
+
+
 class _Parser:
     def __init__(self, tokens: list[_Token]) -> None:
         self._tokens = tokens
         self._pos = 0
+        self._depth = 0
 
     def _peek(self) -> _Token:
         return self._tokens[self._pos]
@@ -342,11 +379,21 @@ class _Parser:
         while self._peek().kind != "eof":
             cols.append(self._peek().col)
             statements.append(self.parse_expr(0))
+            _check_depth(statements[-1], cols[-1])
             while self._is_op(";"):
                 self._advance()
         return statements, cols
 
     def parse_expr(self, min_bp: int) -> object:
+        self._depth += 1
+        if self._depth > MAX_SCRIPT_DEPTH:
+            raise _too_deep(self._peek().col)
+        try:
+            return self._parse_expr(min_bp)
+        finally:
+            self._depth -= 1
+
+    def _parse_expr(self, min_bp: int) -> object:
         left = self._parse_prefix()
         while True:
             tok = self._peek()
@@ -932,7 +979,11 @@ class ScriptProgram:
 
 
 def parse_script(source: str) -> ScriptProgram:
-    """Parse a BT.CPP v4 script. Raises ScriptError (1-based column) when it is not valid."""
+    """Parse a BT.CPP v4 script. Raises ScriptError (1-based column) when it is not valid,
+    is longer than MAX_SCRIPT_CHARS or nests deeper than MAX_SCRIPT_DEPTH."""
+    if len(source) > MAX_SCRIPT_CHARS:
+        raise ScriptError(f"the script is {len(source)} characters long; the limit is "
+                          f"{MAX_SCRIPT_CHARS} (core.bt.limits.MAX_SCRIPT_CHARS)", 1)
     statements, cols = _Parser(_tokenize(source)).parse_all()
     if not statements:
         raise ScriptError("empty script: expected at least one statement", 1)

@@ -7,7 +7,9 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
 from core.bt.blackboard import Blackboard
-from core.bt.node import TreeContext, TreeNode
+from core.bt.errors import TickBudgetError
+from core.bt.limits import tick_budget_for
+from core.bt.node import UNBOUNDED_VISITS, TreeContext, TreeNode
 from core.bt.status import FAILURE, IDLE, RUNNING, SUCCESS, NodeStatus
 
 StatusObserver = Callable[[TreeNode, NodeStatus, NodeStatus], None]
@@ -46,7 +48,13 @@ class SubtreeInfo:
 
 
 class Tree:
-    """The running tree. ``nodes`` lists every node in depth-first order."""
+    """The running tree. ``nodes`` lists every node in depth-first order.
+
+    Each tick (``tick_exactly_once``, or ``tick_once`` with its immediate re-ticks) may make
+    ``tick_budget`` node visits (``core.bt.limits.tick_budget_for``); the visit beyond halts
+    the tree and raises :class:`~core.bt.errors.TickBudgetError` naming the looping node.
+    ``last_tick_visits`` is what the last tick used.
+    """
 
     def __init__(self, root: TreeNode, nodes: list[TreeNode], subtrees: list[SubtreeInfo],
                  blackboard: Blackboard, context: TreeContext, tree_id: str,
@@ -61,6 +69,8 @@ class Tree:
         self.tick_count = 0
         self.last_status = IDLE
         self.max_wakeup_reticks = 100_000
+        self.tick_budget = tick_budget_for(len(nodes))
+        self.last_tick_visits = 0
         self._observers: list[StatusObserver] = []
         context.tree = self
 
@@ -81,19 +91,39 @@ class Tree:
         self.last_status = s
         return s
 
+    def _budgeted(self, tick: Callable[[], NodeStatus]) -> NodeStatus:
+        ctx = self.context
+        ctx.visits_left = self.tick_budget
+        ctx.waker = None
+        try:
+            s = tick()
+        except TickBudgetError:
+            self.last_tick_visits = self.tick_budget
+            ctx.visits_left = UNBOUNDED_VISITS
+            self.halt_tree()
+            raise
+        finally:
+            if ctx.visits_left != UNBOUNDED_VISITS:
+                self.last_tick_visits = self.tick_budget - ctx.visits_left
+                ctx.visits_left = UNBOUNDED_VISITS
+        return self._finish(s)
+
     def tick_exactly_once(self) -> NodeStatus:
         """One tick of the root; the wake-up signal is ignored."""
-        return self._finish(self._tick_root())
+        return self._budgeted(self._tick_root)
 
     def tick_once(self) -> NodeStatus:
         """Tick; tick again at once while the result is RUNNING and a node emitted the
         wake-up signal (as Nav2 Jazzy's engine does)."""
+        return self._budgeted(self._tick_with_reticks)
+
+    def _tick_with_reticks(self) -> NodeStatus:
         s = self._tick_root()
         n = 0
         while s is RUNNING and self.context.wake_up and n < self.max_wakeup_reticks:
             s = self._tick_root()
             n += 1
-        return self._finish(s)
+        return s
 
     def tick_while_running(self, sleep: Callable[[int], None] | None = None,
                            period_ns: int = 10_000_000, max_ticks: int = 1_000_000

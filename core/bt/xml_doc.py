@@ -14,7 +14,8 @@ from pathlib import Path
 
 from lxml import etree
 
-from core.bt.errors import Diagnostic
+from core.bt.errors import BTError, Diagnostic, shorten
+from core.bt.limits import MAX_DIAGNOSTICS, MAX_XML_CHARS
 from core.bt.ports import PortDirection, PortInfo
 
 # Never fetch or expand external entities: a tree file must not make us read other files.
@@ -24,6 +25,37 @@ _PARSER = etree.XMLParser(resolve_entities=False, no_network=True, huge_tree=Fal
 def safe_parser() -> etree.XMLParser:
     """The XML parser for every file navlab reads (no entities, no network)."""
     return _PARSER
+
+
+def _too_big(size: int, what: str) -> str:
+    return (f"{what} is {size} characters long; the limit is {MAX_XML_CHARS} "
+            f"(core.bt.limits.MAX_XML_CHARS)")
+
+
+def read_tree_text(path: str | Path, file: str | None = None) -> str:
+    """The text of a tree file, refused with a BTError naming ``file`` (default: the path)
+    when it cannot be read, is not UTF-8 or is over :data:`~core.bt.limits.MAX_XML_CHARS`
+    (checked on the file's size before reading it)."""
+    file = str(path) if file is None else file
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+        if size > 4 * MAX_XML_CHARS:  # a UTF-8 character takes at most 4 bytes
+            raise BTError(Diagnostic(f"the file is {size} bytes long; the limit is "
+                                     f"{MAX_XML_CHARS} characters (core.bt.limits.MAX_XML_CHARS)",
+                                     file))
+        data = p.read_bytes()
+    except OSError as exc:
+        raise BTError(Diagnostic(f"cannot read the file: {exc.strerror or exc}", file)) from exc
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = data.count(b"\n", 0, exc.start) + 1
+        raise BTError(Diagnostic(f"the file is not UTF-8 text ({exc.reason} at byte "
+                                 f"{exc.start})", file, line)) from None
+    if len(text) > MAX_XML_CHARS:
+        raise BTError(Diagnostic(_too_big(len(text), "the file"), file))
+    return text
 
 
 @dataclass
@@ -93,6 +125,7 @@ class SourceDoc:
 
     def diag(self, message: str, el: etree._Element | None = None, attr: str | None = None,
              node: str = "", value_offset: int | None = None) -> Diagnostic:
+        """A Diagnostic at ``el`` (its attribute ``attr``, or a character of its value)."""
         line, col = self.locate(el, attr, value_offset) if el is not None else (0, 0)
         return Diagnostic(message, self.file, line, col, node)
 
@@ -122,13 +155,33 @@ class SubtreeModel:
 
 @dataclass
 class DocumentSet:
-    """Everything read from one text or file, with its includes."""
+    """Everything read from one text or file, with its includes. ``diagnostics`` holds the
+    first :data:`~core.bt.limits.MAX_DIAGNOSTICS` problems, ``more`` counts the others."""
 
     docs: list[SourceDoc] = field(default_factory=list)
     trees: dict[str, TreeDef] = field(default_factory=dict)
     models: dict[str, SubtreeModel] = field(default_factory=dict)
     main_tree_to_execute: str | None = None
     diagnostics: list[Diagnostic] = field(default_factory=list)
+    more: int = 0
+
+    @property
+    def full(self) -> bool:
+        """Whether further problems are only counted (their location is not worked out)."""
+        return len(self.diagnostics) >= MAX_DIAGNOSTICS
+
+    def report(self, doc: SourceDoc | None, message: str, el=None, attr: str | None = None,
+               node: str = "", file: str = "<string>", line: int = 0, column: int = 0) -> None:
+        """Record a problem (at ``el`` of ``doc``, or at file/line/column without a doc)."""
+        if self.full:
+            self.more += 1
+        elif doc is not None:
+            self.diagnostics.append(doc.diag(message, el, attr, node))
+        else:
+            self.diagnostics.append(Diagnostic(message, file, line, column, node))
+
+    def error(self) -> BTError:
+        return BTError(self.diagnostics, more=self.more)
 
 
 _PORT_TAGS = {"input_port": PortDirection.INPUT, "output_port": PortDirection.OUTPUT,
@@ -150,7 +203,8 @@ class DocumentReader:
     """Reads a document and its includes into a :class:`DocumentSet`.
 
     Includes are resolved relative to the including file (or ``base_dir`` for text) and
-    must stay inside ``base_dir`` or one of ``search_paths``.
+    must stay inside ``base_dir`` or one of ``search_paths``. A text over
+    :data:`~core.bt.limits.MAX_XML_CHARS` characters is refused unread.
     """
 
     def __init__(self, base_dir: str | Path | None = None,
@@ -161,20 +215,36 @@ class DocumentReader:
         self._seen: set[Path] = set()
         self._tree_counter = 0
 
-    def read_text(self, text: str, file: str = "<string>", path: Path | None = None,
-                  include_el=None, include_doc: SourceDoc | None = None) -> None:
+    def _parse(self, text: str, file: str) -> etree._Element | None:
+        if len(text) > MAX_XML_CHARS:
+            self.out.report(None, _too_big(len(text), "the tree XML"), file=file)
+            return None
         try:
-            root = etree.fromstring(text.encode("utf-8"), _PARSER)
+            data = text.encode("utf-8")
+        except UnicodeEncodeError as exc:  # a lone surrogate, e.g. from a browser's JSON
+            line = text.count("\n", 0, exc.start) + 1
+            col = exc.start - (text.rfind("\n", 0, exc.start) + 1) + 1
+            self.out.report(None, f"the text holds a character that is not valid Unicode "
+                                  f"({exc.reason})", file=file, line=line, column=col)
+            return None
+        try:
+            return etree.fromstring(data, _PARSER)
         except etree.XMLSyntaxError as exc:
             line, col = exc.position if exc.position else (exc.lineno or 0, exc.offset or 0)
             msg = exc.msg or str(exc)
             msg = re.sub(r", line \d+, column \d+$", "", msg)
-            self.out.diagnostics.append(Diagnostic(f"XML syntax error: {msg}", file, line, col))
+            self.out.report(None, f"XML syntax error: {msg}", file=file, line=line, column=col)
+            return None
+
+    def read_text(self, text: str, file: str = "<string>", path: Path | None = None) -> None:
+        """Read one document (and its includes)."""
+        root = self._parse(text, file)
+        if root is None:
             return
         doc = SourceDoc(file, text, root, 4, path)
         if root.tag != "root":
-            self.out.diagnostics.append(doc.diag(
-                f"the XML must have a root element called <root>, found <{root.tag}>", root))
+            self.out.report(doc, f"the XML must have a root element called <root>, found "
+                                 f"<{shorten(str(root.tag))}>", root)
             return
         fmt = root.get("BTCPP_format")
         if fmt is None:
@@ -182,23 +252,23 @@ class DocumentReader:
         elif fmt.strip() in ("3", "4"):
             doc.version = int(fmt.strip())
         else:
-            self.out.diagnostics.append(doc.diag(
-                f"BTCPP_format must be \"3\" or \"4\", not \"{fmt}\"", root, "BTCPP_format"))
+            self.out.report(doc, f"BTCPP_format must be \"3\" or \"4\", not "
+                                 f"\"{shorten(fmt)}\"", root, "BTCPP_format")
         self.out.docs.append(doc)
         if self.out.main_tree_to_execute is None and len(self.out.docs) == 1:
             self.out.main_tree_to_execute = root.get("main_tree_to_execute")
         self._read_root(doc)
 
     def read_file(self, path: str | Path) -> None:
+        """Read a file (and its includes); its directory becomes the include root if none."""
         p = Path(path).resolve()
         if not self.roots:
             self.roots = [p.parent]
         self._seen.add(p)
         try:
-            text = p.read_text(encoding="utf-8")
-        except OSError as exc:
-            self.out.diagnostics.append(Diagnostic(f"cannot read the file: {exc.strerror}",
-                                                   str(path)))
+            text = read_tree_text(p, str(path))
+        except BTError as exc:
+            self.out.diagnostics.extend(exc.diagnostics)
             return
         self.read_text(text, str(path), p)
 
@@ -213,35 +283,32 @@ class DocumentReader:
             elif el.tag == "TreeNodesModel":
                 n_models += 1
                 if n_models > 1:
-                    self.out.diagnostics.append(doc.diag(
-                        "only one <TreeNodesModel> is allowed per file", el))
+                    self.out.report(doc, "only one <TreeNodesModel> is allowed per file", el)
                 self._models(doc, el)
             else:
-                self.out.diagnostics.append(doc.diag(
-                    f"unexpected element <{el.tag}> under <root>; expected <BehaviorTree>, "
-                    f"<include> or <TreeNodesModel>", el))
+                self.out.report(doc, f"unexpected element <{shorten(el.tag)}> under <root>; "
+                                     f"expected <BehaviorTree>, <include> or <TreeNodesModel>",
+                                el)
 
     def _tree(self, doc: SourceDoc, el, n_root_children: int) -> None:
         tree_id = el.get("ID")
         if tree_id is None:
             if n_root_children != 1:
-                self.out.diagnostics.append(doc.diag(
-                    "<BehaviorTree> needs an ID attribute when the file has more than one "
-                    "element under <root>", el))
+                self.out.report(doc, "<BehaviorTree> needs an ID attribute when the file has "
+                                     "more than one element under <root>", el)
                 return
             tree_id = f"BehaviorTree_{self._tree_counter}"
             self._tree_counter += 1
         kids = [c for c in el if isinstance(c.tag, str)]
         if len(kids) != 1:
-            self.out.diagnostics.append(doc.diag(
-                f"<BehaviorTree ID=\"{tree_id}\"> must have exactly 1 child element, "
-                f"found {len(kids)}", el, node=tree_id))
+            self.out.report(doc, f"<BehaviorTree ID=\"{shorten(tree_id)}\"> must have exactly "
+                                 f"1 child element, found {len(kids)}", el, node=tree_id)
             return
         prev = self.out.trees.get(tree_id)
         if prev is not None:
-            self.out.diagnostics.append(doc.diag(
-                f"duplicate BehaviorTree ID \"{tree_id}\" (first defined in {prev.doc.file} "
-                f"line {prev.element.sourceline})", el, "ID", tree_id))
+            self.out.report(doc, f"duplicate BehaviorTree ID \"{shorten(tree_id)}\" (first "
+                                 f"defined in {prev.doc.file} line {prev.element.sourceline})",
+                            el, "ID", tree_id)
             return
         self.out.trees[tree_id] = TreeDef(tree_id, el, doc)
 
@@ -258,32 +325,38 @@ class DocumentReader:
 
     def _include(self, doc: SourceDoc, el) -> None:
         if el.get("ros_pkg") is not None:
-            self.out.diagnostics.append(doc.diag(
-                "<include ros_pkg=...> is not supported: give a path relative to the file",
-                el, "ros_pkg"))
+            self.out.report(doc, "<include ros_pkg=...> is not supported: give a path relative "
+                                 "to the file", el, "ros_pkg")
             return
         rel = el.get("path")
         if not rel:
-            self.out.diagnostics.append(doc.diag("<include> needs a path attribute", el))
+            self.out.report(doc, "<include> needs a path attribute", el)
             return
         base = doc.path.parent if doc.path is not None else (self.roots[0] if self.roots
                                                               else None)
+        shown = shorten(rel)
         if base is None:
-            self.out.diagnostics.append(doc.diag(
-                f"cannot resolve include \"{rel}\": the XML was given as text without a base "
-                f"directory", el, "path"))
+            self.out.report(doc, f"cannot resolve include \"{shown}\": the XML was given as "
+                                 f"text without a base directory", el, "path")
             return
-        target = (base / rel).resolve()
+        try:
+            target = (base / rel).resolve()
+        except (OSError, ValueError) as exc:  # a NUL byte, a loop of links
+            self.out.report(doc, f"bad include path \"{shown}\": {exc}", el, "path")
+            return
         if not _within(target, self.roots):
-            self.out.diagnostics.append(doc.diag(
-                f"include \"{rel}\" points outside the allowed directories "
-                f"({', '.join(str(r) for r in self.roots)})", el, "path"))
+            self.out.report(doc, f"include \"{shown}\" points outside the allowed directories "
+                                 f"({', '.join(str(r) for r in self.roots)})", el, "path")
             return
         if target in self._seen:
             return
         if not target.is_file():
-            self.out.diagnostics.append(doc.diag(f"included file \"{rel}\" not found "
-                                                 f"({target})", el, "path"))
+            self.out.report(doc, f"included file \"{shown}\" not found ({target})", el, "path")
             return
         self._seen.add(target)
-        self.read_text(target.read_text(encoding="utf-8"), str(target), target)
+        try:
+            text = read_tree_text(target)
+        except BTError as exc:
+            self.out.report(doc, f"cannot include \"{shown}\": {exc.first.message}", el, "path")
+            return
+        self.read_text(text, str(target), target)

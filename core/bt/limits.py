@@ -1,0 +1,58 @@
+"""Documented bounds of the behavior-tree engine: what a tree file, a script or a tick may cost.
+
+BehaviorTree.CPP has none of these: in C++ a runaway tree burns one core; here it would freeze
+the workbench's one loop (issue 7 §2). Every bound is far above what Nav2's trees and navlab's
+``trees/*.xml`` use (figures in the comments, measured when the bounds were set), and every
+refusal names the bound it met, so a user who hits one knows what to change.
+"""
+
+from __future__ import annotations
+
+# --- loading --------------------------------------------------------------------------------
+#: Largest tree XML accepted, in characters (the text of one file or editor buffer). Nav2's
+#: biggest default tree is 4 KB; navlab's trees are under 6 KB.
+MAX_XML_CHARS = 2_000_000
+
+#: A tree refused for many problems reports the first this many in full, then "and K more".
+MAX_DIAGNOSTICS = 20
+
+#: Characters of a source line shown in an error excerpt (a window around the column).
+EXCERPT_WIDTH = 120
+
+#: Longest message one diagnostic or tick-time error may carry; longer ones are cut with a
+#: note of their length. Quoted user text (attribute values, scripts) is excerpted well before.
+MAX_MESSAGE_CHARS = 1_000
+
+#: Longest piece of user text (an attribute value, a name) quoted inside a message.
+MAX_QUOTED_CHARS = 80
+
+# --- building -------------------------------------------------------------------------------
+#: Most nodes a tree may have after SubTree expansion; counted from the XML before building.
+#: Nav2's trees have 20-40 nodes, navlab's up to ~60.
+MAX_TREE_NODES = 100_000
+
+#: Deepest nesting of nodes after SubTree expansion (the root is at depth 1). Ticking and
+#: halting recurse through Python frames (about 4 per level); 100 levels keep a tick far from
+#: Python's recursion limit. Nav2's trees are 8-10 levels deep.
+MAX_TREE_DEPTH = 100
+
+# --- scripts --------------------------------------------------------------------------------
+#: Longest script (``Script code=``, ``_skipIf`` ...), in characters.
+MAX_SCRIPT_CHARS = 10_000
+
+#: Deepest nesting of a script expression (operators, parentheses, prefix operators). The
+#: parser, compiler and evaluator recurse once or twice per level.
+MAX_SCRIPT_DEPTH = 64
+
+# --- ticking --------------------------------------------------------------------------------
+#: Node visits (one ``execute_tick`` of one node) one tick of the tree may make, including the
+#: immediate re-ticks of ``Tree.tick_once``. A tree larger than ``TICK_VISIT_BUDGET /
+#: TICK_VISITS_PER_NODE`` nodes gets ``TICK_VISITS_PER_NODE`` visits per node instead. Nav2's
+#: trees and navlab's use at most a few dozen visits per tick (see tests/test_bt_hostile.py).
+TICK_VISIT_BUDGET = 10_000
+TICK_VISITS_PER_NODE = 10
+
+
+def tick_budget_for(n_nodes: int) -> int:
+    """The node-visit budget of one tick of a tree with ``n_nodes`` nodes."""
+    return max(TICK_VISIT_BUDGET, TICK_VISITS_PER_NODE * n_nodes)
