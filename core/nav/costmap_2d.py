@@ -17,6 +17,7 @@ from typing import Any, Mapping, TypeVar
 
 import numpy as np
 
+from core.io.map_server import MAX_MAP_CELLS
 from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose, Time
 
 # Nav2 cost values (nav2_costmap_2d/include/nav2_costmap_2d/cost_values.hpp).
@@ -25,6 +26,22 @@ MAX_NON_OBSTACLE = 252
 INSCRIBED_INFLATED_OBSTACLE = 253
 LETHAL_OBSTACLE = 254
 NO_INFORMATION = 255
+
+# A costmap has at most as many cells as a map may have (2048 x 2048): one byte a cell here, but
+# the planner and the inflation layer keep several arrays of that size.
+MAX_COSTMAP_CELLS = MAX_MAP_CELLS
+
+
+class CostmapSizeError(ValueError):
+    """A costmap geometry that would need more than :data:`MAX_COSTMAP_CELLS` cells."""
+
+
+def check_costmap_size(size_x: int, size_y: int, where: str = "Costmap2D") -> None:
+    """Refuse (before allocating) a grid of more than :data:`MAX_COSTMAP_CELLS` cells."""
+    if size_x * size_y > MAX_COSTMAP_CELLS:
+        side = math.isqrt(MAX_COSTMAP_CELLS)
+        raise CostmapSizeError(f"{where}: {size_x} x {size_y} = {size_x * size_y} cells; "
+                               f"costmaps are limited to {MAX_COSTMAP_CELLS} cells ({side} x {side})")
 
 
 def _cost_translation_table() -> np.ndarray:
@@ -60,6 +77,7 @@ class Costmap2D:
             raise ValueError(f"Costmap2D: size must be >= 0, got {self.size_x} x {self.size_y}")
         if not self.resolution > 0.0:
             raise ValueError(f"Costmap2D: resolution must be > 0, got {self.resolution}")
+        check_costmap_size(self.size_x, self.size_y)
         if self.data is None:
             self.data = np.full((self.size_y, self.size_x), self.default_value, dtype=np.uint8)
         else:
@@ -132,7 +150,9 @@ class Costmap2D:
         self.data.fill(self.default_value)
 
     def resize(self, size_x: int, size_y: int, resolution: float, origin_x: float, origin_y: float) -> None:
-        """New geometry; every cell back to ``default_value``."""
+        """New geometry; every cell back to ``default_value``. A geometry over the size limit
+        raises :class:`CostmapSizeError` and leaves the costmap as it was."""
+        check_costmap_size(int(size_x), int(size_y))
         self.size_x, self.size_y, self.resolution = int(size_x), int(size_y), float(resolution)
         self.origin_x, self.origin_y = float(origin_x), float(origin_y)
         self.data = np.full((self.size_y, self.size_x), self.default_value, dtype=np.uint8)

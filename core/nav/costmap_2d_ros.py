@@ -9,6 +9,7 @@ nav2_costmap_2d clearing services.
 
 from __future__ import annotations
 
+import math
 from typing import Any, Mapping
 
 import numpy as np
@@ -17,10 +18,34 @@ from core.clock import hz_to_period_ns
 from core.component import Component
 from core.geometry import Pose2D
 from core.messages import LaserScan, OccupancyGrid, Time
-from core.nav.costmap_2d import Costmap2D, flatten_params
+from core.nav.costmap_2d import Costmap2D, check_costmap_size, flatten_params
 from core.nav.layers import LayeredCostmap, ObstacleLayer, scan_to_points
 from core.tf import Buffer, TransformException
 from core.topics import TopicBus
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def check_costmap_geometry(params: Mapping[str, Any], where: str) -> None:
+    """Refuse, before anything is allocated, a ``resolution`` that is not a finite number > 0,
+    a non-finite origin, and a ``width`` x ``height`` that would need more cells than a costmap
+    may have. Values of the wrong type are left to the parameter reader to report."""
+    flat = flatten_params(params)
+    res, width, height = (flat.get(k, d) for k, d in (("resolution", 0.1), ("width", 5), ("height", 5)))
+    if _number(res) and not (math.isfinite(res) and res > 0):
+        raise ValueError(f"{where}: parameter 'resolution': expected a finite number > 0 "
+                         f"(metres per cell), got {res!r}")
+    for key in ("width", "height", "origin_x", "origin_y"):
+        value = flat.get(key)
+        if _number(value) and (not math.isfinite(value) or (key in ("width", "height") and value < 0)):
+            raise ValueError(f"{where}: parameter '{key}': expected a finite number"
+                             f"{' >= 0' if key in ('width', 'height') else ''}, got {value!r}")
+    if _number(res) and _number(width) and _number(height):
+        cells_x, cells_y = round(width / res), round(height / res)
+        check_costmap_size(cells_x, cells_y, f"{where}: parameters 'width' {width} m x 'height' "
+                                             f"{height} m at 'resolution' {res} m")
 
 
 class Costmap2DROS(Component):
@@ -29,6 +54,7 @@ class Costmap2DROS(Component):
     def __init__(self, name: str, params: Mapping[str, Any], topics: TopicBus, tf: Buffer,
                  footprint: np.ndarray | None = None, where: str = "") -> None:
         self.name = name
+        check_costmap_geometry(params, where or name)
         self.layered = LayeredCostmap.from_params(params, name, where or name, footprint)
         p = self.layered.params
         self.rate_hz = p.update_frequency

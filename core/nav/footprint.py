@@ -13,8 +13,8 @@ import math
 from typing import Sequence
 
 import numpy as np
-import yaml
 
+from core.io.yaml_files import YamlFileError, parse_yaml
 from core.nav.costmap_2d import LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 
 # P3DX footprint: body 0.511 m long (0.210 m ahead of and 0.301 m behind the rotation centre,
@@ -24,6 +24,15 @@ P3DX_FOOTPRINT = np.array([
     [0.210, 0.130], [0.140, 0.200], [-0.231, 0.200], [-0.301, 0.130],
     [-0.301, -0.130], [-0.231, -0.200], [0.140, -0.200], [0.210, -0.130],
 ])
+
+
+MAX_FOOTPRINT_POINTS = 1000
+MAX_FOOTPRINT_EXTENT = 100.0  # m from the robot's origin: a footprint is checked cell by cell
+
+
+def _excerpt(value: object, limit: int = 80) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + f"... ({len(text)} characters)"
 
 
 def p3dx_footprint() -> np.ndarray:
@@ -38,22 +47,30 @@ def footprint_to_string(footprint: np.ndarray) -> str:
 
 def parse_footprint(value: str | Sequence[Sequence[float]], where: str = "footprint") -> np.ndarray:
     """A Nav2 ``footprint`` parameter (string ``"[[x, y], ...]"`` or a list of pairs) as an
-    ``(N, 2)`` array. Raises ``ValueError`` naming ``where`` for anything else, or fewer than
-    3 points."""
+    ``(N, 2)`` array. Raises ``ValueError`` naming ``where`` for anything else, fewer than 3 or
+    more than :data:`MAX_FOOTPRINT_POINTS` points, or a point further than
+    :data:`MAX_FOOTPRINT_EXTENT` m out. A string is read by navlab's one YAML reader (so an
+    alias bomb in it is refused too)."""
     points = value
     if isinstance(value, str):
         try:
-            points = yaml.safe_load(value)
-        except yaml.YAMLError as exc:
-            raise ValueError(f"{where}: cannot read footprint {value!r}: {exc}") from None
+            points = parse_yaml(value, where)
+        except YamlFileError as exc:
+            raise ValueError(f"{exc} (reading footprint {_excerpt(value)})") from None
     try:
         arr = np.asarray(points, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{where}: expected a list of [x, y] points, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{where}: expected a list of [x, y] points, got {_excerpt(value)}") from None
     if arr.ndim != 2 or arr.shape[1] != 2 or not np.all(np.isfinite(arr)):
-        raise ValueError(f"{where}: expected a list of [x, y] points, got {value!r}")
+        raise ValueError(f"{where}: expected a list of [x, y] points, got {_excerpt(value)}")
     if len(arr) < 3:
         raise ValueError(f"{where}: a footprint needs at least 3 points, got {len(arr)}")
+    if len(arr) > MAX_FOOTPRINT_POINTS:
+        raise ValueError(f"{where}: a footprint may have at most {MAX_FOOTPRINT_POINTS} points, "
+                         f"got {len(arr)}")
+    if np.abs(arr).max() > MAX_FOOTPRINT_EXTENT:
+        raise ValueError(f"{where}: expected footprint points within {MAX_FOOTPRINT_EXTENT:g} m "
+                         f"of the robot, got {_excerpt(arr[np.abs(arr).max(axis=1).argmax()].tolist())}")
     return arr
 
 
