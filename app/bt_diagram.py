@@ -7,14 +7,21 @@ Node names, IDs, ports, blackboard values and error messages come from user file
 piece of text goes through :func:`esc` (HTML-escaped, quotes included) and no element carries
 an event handler. Boxes carry ``data-uid``, ``data-status`` and ``data-last`` attributes so
 tests (and users' devtools) can read the state without parsing colours.
+
+Every piece is bounded, whatever the tree: a tree of more than ``MAX_DIAGRAM_NODES`` nodes is
+drawn as its outline (the levels nearest the root; a box whose children are left out says
+how many nodes it hides, and a note says "N nodes: showing the outline"), texts and tooltips
+are clipped, and the blackboard table shows at most ``MAX_BLACKBOARD_ROWS`` entries. So the
+markup sent to every page stays under about a megabyte even for a 100 000-node tree.
 """
 
 from __future__ import annotations
 
+import collections
 import html
 import json
 from dataclasses import dataclass
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 # (stroke, fill) per status; IDLE boxes take the fill of their last result, faded.
 STATUS_COLOURS: dict[str, tuple[str, str]] = {
@@ -35,10 +42,24 @@ ROW_H, ROW_GAP, INDENT, MARGIN = 24, 5, 16, 6
 TD_BOX_W, TD_BOX_H, TD_GAP_X, TD_GAP_Y = 128, 40, 10, 26
 CHAR_W = 6.6  # average glyph width of 11 px sans-serif, for truncating text
 
+MAX_DIAGRAM_NODES = 300     # boxes drawn; a larger tree shows its outline
+MAX_BLACKBOARD_ROWS = 200   # blackboard entries shown, over all blackboards
+MAX_TEXT_CHARS = 200        # any one name, path or value in the markup
+MAX_TOOLTIP_PORTS = 8
+MAX_TOOLTIP_CHARS = 120   # one tooltip line
+MAX_DIAGNOSTICS_SHOWN = 20  # load errors listed; the rest are counted
+MAX_MESSAGE_CHARS = 500     # one error message
+EXCERPT_CHARS = 200         # the quoted source line (a window around the column)
+
 
 def esc(text: Any) -> str:
     """``text`` as HTML text or attribute content (``<>&"'`` escaped)."""
     return html.escape(str(text), quote=True)
+
+
+def megabytes(n: float) -> str:
+    """A byte count for people: ``1.0 MB``."""
+    return f"{n / 1e6:.1f} MB"
 
 
 def clip(text: str, max_chars: int) -> str:
@@ -135,22 +156,27 @@ def _tooltip(node: dict) -> str:
     lines = [f"{node['path']}  ({node['registration_id']}, {node['kind']})",
              f"status {node['status']}, last result {node.get('last_result') or '—'}, "
              f"{node['tick_count']} ticks"]
-    lines += [f"{k} = {v}" for k, v in node.get("ports", {}).items()]
+    ports = list(node.get("ports", {}).items())
+    lines += [f"{k} = {v}" for k, v in ports[:MAX_TOOLTIP_PORTS]]
+    if len(ports) > MAX_TOOLTIP_PORTS:
+        lines.append(f"… and {len(ports) - MAX_TOOLTIP_PORTS} more ports")
     src = node.get("source") or {}
     if src.get("line"):
         lines.append(f"{src.get('file', '')}:{src['line']}")
-    return "\n".join(lines)
+    return "\n".join(clip(str(line), MAX_TOOLTIP_CHARS) for line in lines)
 
 
-def _node_svg(node: dict, box: Box, compact: bool) -> str:
+def _node_svg(node: dict, box: Box, compact: bool, hidden: int = 0) -> str:
     stroke, fill, opacity, ink = _box_style(node)
     last = node.get("last_result") or ""
     dash = ' stroke-dasharray="4 3"' if node["status"] in ("IDLE", "SKIPPED") else ""
     width = 2.2 if node["status"] == "RUNNING" else 1.4
-    ticks = f"{node['tick_count']}×"
+    ticks = f"{node['tick_count']}×" + (f" +{hidden}" if hidden else "")
+    collapsed = f' data-hidden="{hidden}"' if hidden else ""
     parts = [
         f'<g class="bt-node" data-uid="{int(node["uid"])}" data-status="{esc(node["status"])}"'
-        f' data-last="{esc(last)}" data-name="{esc(node["name"])}">',
+        f' data-last="{esc(last)}" data-name="{esc(clip(str(node["name"]), MAX_TEXT_CHARS))}"'
+        f'{collapsed}>',
         f"<title>{esc(_tooltip(node))}</title>",
         f'<rect x="{box.x:.1f}" y="{box.y:.1f}" width="{box.w:.1f}" height="{box.h:.1f}" '
         f'rx="5" fill="{fill}" fill-opacity="{opacity}" stroke="{stroke}" '
@@ -193,13 +219,70 @@ def _edge_svg(parent: Box, child: Box, compact: bool) -> str:
     return f'<path d="{d}" fill="none" stroke="#9e9e9e" stroke-width="1.2"/>'
 
 
-def diagram_svg(snapshot: dict, layout: str = "outline") -> str:
+def outline_cut(root: int, children: Mapping[int, Sequence[int]], limit: int = MAX_DIAGRAM_NODES
+                ) -> tuple[dict[int, list[int]], dict[int, int]]:
+    """The outline of a tree of more than ``limit`` nodes: at most ``limit`` nodes nearest
+    the root (opened breadth-first), each with the children it keeps, and for each node that
+    keeps fewer children than it has, how many nodes it hides. ``children`` maps every uid to
+    its children's uids."""
+    order, seen, stack = [], {root}, [root]
+    while stack:  # pre-order walk, for the subtree sizes
+        uid = stack.pop()
+        order.append(uid)
+        kids = [c for c in children.get(uid, ()) if c not in seen]
+        seen.update(kids)
+        stack.extend(reversed(kids))
+    sizes: dict[int, int] = {}
+    for uid in reversed(order):
+        sizes[uid] = 1 + sum(sizes.get(c, 0) for c in children.get(uid, ()))
+    kept: dict[int, list[int]] = {root: []}
+    hidden: dict[int, int] = {}
+    queue = collections.deque([root])
+    while queue:
+        uid = queue.popleft()
+        kids = [c for c in children.get(uid, ()) if c in sizes and c not in kept]
+        shown = kids[:max(0, limit - len(kept))]
+        left = sum(sizes[c] for c in kids[len(shown):])
+        if left:
+            hidden[uid] = left
+        kept[uid] = shown
+        for c in shown:
+            kept[c] = []
+            queue.append(c)
+    return kept, hidden
+
+
+def outline_view(snapshot: dict, limit: int = MAX_DIAGRAM_NODES) -> tuple[dict, dict[int, int]]:
+    """``snapshot`` cut to its outline (:func:`outline_cut`) and the hidden counts."""
+    by_uid = {n["uid"]: n for n in snapshot["nodes"]}
+    children = {uid: [c for c in n["children"] if c in by_uid] for uid, n in by_uid.items()}
+    if snapshot["root_uid"] not in by_uid:
+        return dict(snapshot, nodes=[]), {}
+    kept, hidden = outline_cut(snapshot["root_uid"], children, limit)
+    return dict(snapshot, nodes=[dict(by_uid[u], children=k) for u, k in kept.items()]), hidden
+
+
+def _outline_note(total: int, shown: int) -> str:
+    return (f'<div class="bt-diagram-note" style="font-size:0.8em;color:#616161">'
+            f"{total} nodes: showing the outline ({shown} nearest the root; a box marked "
+            f"+N hides N nodes)</div>")
+
+
+def diagram_svg(snapshot: dict, layout: str = "outline", limit: int = MAX_DIAGRAM_NODES, *,
+                hidden: Mapping[int, int] | None = None, total: int | None = None) -> str:
     """The tree of ``snapshot`` as an inline SVG, coloured by status, with tick counts.
 
     ``layout`` is ``"outline"`` (indented rows, for the narrow side panel) or ``"top-down"``
-    (layered, Groot's look; scaled to the panel width)."""
+    (layered, Groot's look; scaled to the panel width). Over ``limit`` nodes, only the
+    outline nearest the root is drawn (:func:`outline_view`). A caller that cut the tree
+    itself passes the snapshot of the outline, ``hidden`` (nodes hidden under each box) and
+    ``total`` (the whole tree's node count)."""
     if layout not in LAYOUTS:
         raise ValueError(f"layout must be one of {LAYOUTS}, got {layout!r}")
+    hidden = dict(hidden or {})
+    total = len(snapshot["nodes"]) if total is None else total
+    if len(snapshot["nodes"]) > limit:
+        snapshot, hidden = outline_view(snapshot, limit)
     compact = layout == "outline"
     boxes = layout_outline(snapshot) if compact else layout_top_down(snapshot)
     if not boxes:
@@ -209,8 +292,11 @@ def diagram_svg(snapshot: dict, layout: str = "outline") -> str:
     by_uid = {n["uid"]: n for n in snapshot["nodes"]}
     edges = [_edge_svg(boxes[uid], boxes[c], compact)
              for uid in boxes for c in by_uid[uid]["children"] if c in boxes]
-    nodes = [_node_svg(by_uid[uid], box, compact) for uid, box in boxes.items()]
-    return (f'<div class="bt-diagram" data-tree="{esc(snapshot["tree_id"])}">'
+    nodes = [_node_svg(by_uid[uid], box, compact, hidden.get(uid, 0))
+             for uid, box in boxes.items()]
+    note = _outline_note(total, len(boxes)) if total > len(boxes) else ""
+    return (f'<div class="bt-diagram" data-tree="{esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))}"'
+            f' data-nodes="{total}">{note}'
             f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width:.0f} {height:.0f}" '
             f'width="100%" style="max-width:{width:.0f}px;font-family:sans-serif;font-size:11px">'
             + "".join(edges) + "".join(nodes) + "</svg></div>")
@@ -228,7 +314,8 @@ def header_html(snapshot: dict | None, source: str | None) -> str:
     if snapshot is None:
         return '<div class="bt-header"><em>no behavior tree loaded</em></div>'
     return (f'<div class="bt-header" style="font-size:0.85em">'
-            f'<b>{esc(snapshot["tree_id"])}</b> from <code>{esc(source or "?")}</code> · '
+            f'<b>{esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))}</b> from '
+            f'<code>{esc(clip(source or "?", MAX_TEXT_CHARS))}</code> · '
             f'root {status_badge(snapshot["root_status"])} · '
             f'tick {int(snapshot["tick_count"])} · '
             f't {snapshot["stamp_ns"] / 1e9:.2f} s</div>')
@@ -251,23 +338,44 @@ def blackboard_html(snapshot: dict | None) -> str:
     if snapshot is None or not snapshot["blackboards"]:
         return '<div class="bt-blackboard"><em>no blackboard</em></div>'
     out = ['<div class="bt-blackboard" style="font-size:0.75em">']
-    for bb in snapshot["blackboards"]:
-        title = esc(bb["tree_id"]) + (f" — {esc(bb['path'])}" if bb["path"] else "")
-        remaps = ", ".join(f"{esc(k)}→{esc(v)}" for k, v in bb["remappings"].items())
-        out.append(f"<div><b>{title}</b>{' (' + remaps + ')' if remaps else ''}</div>")
-        if not bb["entries"]:
+    rows = 0
+    blackboards = snapshot["blackboards"]
+    for shown, bb in enumerate(blackboards):
+        if rows >= MAX_BLACKBOARD_ROWS:
+            left = len(blackboards) - shown
+            out.append(f"<div><em>… and {left} more blackboard{'s' if left > 1 else ''}</em></div>")
+            break
+        out.append(_blackboard_title(bb))
+        entries = sorted(bb["entries"].items())
+        if not entries:
             out.append("<div><em>empty</em></div>")
             continue
-        out.append('<table style="width:100%;border-collapse:collapse">'
-                   "<tr><th align=left>key</th><th align=left>value</th>"
-                   "<th align=left>type</th></tr>")
-        for key, entry in sorted(bb["entries"].items()):
-            out.append(f'<tr style="border-top:1px solid #e0e0e0"><td><code>{esc(key)}</code></td>'
-                       f'<td style="word-break:break-all">{esc(format_value(entry["value"]))}</td>'
-                       f"<td>{esc(entry['type'])}</td></tr>")
-        out.append("</table>")
+        room = MAX_BLACKBOARD_ROWS - rows
+        out.append(_blackboard_table(entries[:room]))
+        rows += min(room, len(entries))
+        if len(entries) > room:
+            out.append(f"<div><em>… and {len(entries) - room} more entries</em></div>")
     out.append("</div>")
     return "".join(out)
+
+
+def _blackboard_title(bb: dict) -> str:
+    title = esc(clip(str(bb["tree_id"]), MAX_TEXT_CHARS))
+    if bb["path"]:
+        title += f" — {esc(clip(str(bb['path']), MAX_TEXT_CHARS))}"
+    remaps = clip(", ".join(f"{k}→{v}" for k, v in list(bb["remappings"].items())[:20]),
+                  MAX_TEXT_CHARS)
+    return f"<div><b>{title}</b>{' (' + esc(remaps) + ')' if remaps else ''}</div>"
+
+
+def _blackboard_table(entries: list[tuple[str, dict]]) -> str:
+    rows = [f'<tr style="border-top:1px solid #e0e0e0">'
+            f"<td><code>{esc(clip(str(key), MAX_TEXT_CHARS))}</code></td>"
+            f'<td style="word-break:break-all">{esc(format_value(entry["value"]))}</td>'
+            f"<td>{esc(clip(str(entry['type']), 80))}</td></tr>" for key, entry in entries]
+    return ('<table style="width:100%;border-collapse:collapse">'
+            "<tr><th align=left>key</th><th align=left>value</th><th align=left>type</th></tr>"
+            + "".join(rows) + "</table>")
 
 
 def status_log_html(events: Sequence[Any], limit: int = 200, height_px: int = 160,
@@ -280,7 +388,8 @@ def status_log_html(events: Sequence[Any], limit: int = 200, height_px: int = 16
         dicts = [d for d in dicts if d["current_status"] != "IDLE"]
     rows = []
     for d in dicts[-limit:][::-1]:
-        rows.append(f'<div><code>{d["stamp_ns"] / 1e9:9.3f}</code> {esc(d["path"])} '
+        rows.append(f'<div><code>{d["stamp_ns"] / 1e9:9.3f}</code> '
+                    f'{esc(clip(str(d["path"]), MAX_TEXT_CHARS))} '
                     f'{status_badge(d["previous_status"])} → {status_badge(d["current_status"])}'
                     "</div>")
     body = "".join(rows) or "<em>no status changes yet</em>"
@@ -288,34 +397,51 @@ def status_log_html(events: Sequence[Any], limit: int = 200, height_px: int = 16
             f'overflow-y:auto;line-height:1.6">{body}</div>')
 
 
-def _excerpt(xml: str, line: int, column: int) -> str:
-    lines = xml.splitlines()
+def _excerpt(lines: Sequence[str], line: int, column: int) -> str:
+    """Line ``line`` of the text (a window of ``EXCERPT_CHARS`` around ``column`` when it is
+    long) and a caret under the column."""
     if not 1 <= line <= len(lines):
         return ""
     text = lines[line - 1].expandtabs(4)
-    caret = " " * (max(column, 1) - 1) + "^" if column else ""
+    col = max(column, 1) - 1 if column else 0
+    start = max(0, col - EXCERPT_CHARS // 2) if col >= EXCERPT_CHARS - 1 else 0
+    prefix = "…" if start else ""
+    shown = prefix + clip(text[start:], EXCERPT_CHARS)
+    caret = " " * (len(prefix) + col - start) + "^" if column else ""
     return (f'<pre style="margin:2px 0;font-size:0.9em;overflow-x:auto">'
-            f"{line:4d} | {esc(clip(text, 200))}\n"
+            f"{line:4d} | {esc(shown)}\n"
             + (f"     | {esc(caret)}" if caret else "") + "</pre>")
 
 
-def diagnostics_html(diagnostics: Iterable[Any], xml: str = "") -> str:
+def _diagnostic_item(d: Any, lines: Sequence[str], source: str | None) -> str:
+    where = esc(clip(str(d.file), MAX_TEXT_CHARS))
+    if d.line:
+        where += f", line {int(d.line)}" + (f", column {int(d.column)}" if d.column else "")
+    node = f" [{esc(clip(str(d.node), MAX_TEXT_CHARS))}]" if d.node else ""
+    quote = d.line and (source is None or d.file == source)
+    return (f"<li><b>{where}</b>{node}: {esc(clip(str(d.message), MAX_MESSAGE_CHARS))}"
+            f"{_excerpt(lines, d.line, d.column) if quote else ''}</li>")
+
+
+def diagnostics_html(diagnostics: Iterable[Any], xml: str = "", source: str | None = None,
+                     limit: int = MAX_DIAGNOSTICS_SHOWN) -> str:
     """Load errors: one entry per ``core.bt.Diagnostic`` (file, line, column, node, message),
-    each with the offending line of ``xml`` and a caret under the column."""
-    items = []
-    for d in diagnostics:
-        where = esc(d.file)
-        if d.line:
-            where += f", line {int(d.line)}" + (f", column {int(d.column)}" if d.column else "")
-        node = f" [{esc(d.node)}]" if d.node else ""
-        items.append(f"<li><b>{where}</b>{node}: {esc(d.message)}"
-                     f"{_excerpt(xml, d.line, d.column) if d.line else ''}</li>")
-    if not items:
+    each with the offending line of ``xml`` and a caret under the column; the first
+    ``limit`` of them, then "and K more". With ``source``, only diagnostics of that file
+    quote ``xml`` (an included file's line is not in it)."""
+    diagnostics = list(diagnostics)
+    if not diagnostics:
         return ""
+    lines = xml.splitlines() if any(d.line for d in diagnostics[:limit]) else []
+    items = [_diagnostic_item(d, lines, source) for d in diagnostics[:limit]]
+    more = len(diagnostics) - len(items)
+    if more:
+        items.append(f"<li><em>… and {more} more problem{'s' if more > 1 else ''}</em></li>")
+    n = len(diagnostics)
     return ('<div class="bt-errors" style="color:#b71c1c;background:#ffebee;'
             'border:1px solid #ef9a9a;border-radius:4px;padding:4px 6px;font-size:0.8em">'
-            f"<b>Not applied</b> — the running tree is unchanged. {len(items)} "
-            f"problem{'s' if len(items) > 1 else ''}:<ul style=\"margin:2px 0;padding-left:18px\">"
+            f"<b>Not applied</b> — the running tree is unchanged. {n} "
+            f"problem{'s' if n > 1 else ''}:<ul style=\"margin:2px 0;padding-left:18px\">"
             + "".join(items) + "</ul></div>")
 
 

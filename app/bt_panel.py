@@ -2,6 +2,11 @@
 the recent status changes, run / halt / step-one-tick controls, and an XML editor (Apply,
 Revert, pick a file of trees/, upload, download).
 
+Nothing the page sends becomes a path: the picker's labels map to the files the server listed
+(anything else is refused), an upload is read in memory under a label (``<upload NAME>``) and
+its includes resolve inside trees/, and editor texts and uploads over ``MAX_TREE_BYTES`` are
+refused. Error excerpts quote only the text that was loaded.
+
 Every command goes to the session through ``session.post`` and so runs in the sim-loop thread
 between two steps; ``refresh`` runs in that thread too (holding the loop lock). The markup is
 rebuilt a few times a second and only sent when it changed, so the page does not flicker, and
@@ -21,6 +26,8 @@ from core.paths import TREES
 from core.session import Session
 
 from app import bt_diagram as markup
+from app.bt_outline import TreeOutline
+from app.message_gate import Limits
 from app.sim_loop import SimLoop
 
 REFRESH_EVERY = 5      # GUI refreshes (~20 Hz) per diagram rebuild: ~4 Hz
@@ -28,13 +35,42 @@ LOG_LENGTH = 200       # status changes shown in the log view
 LOG_KEPT = 2000        # status changes kept (a reactive tree makes several per tick)
 PICK_PROMPT = "(pick a file)"
 EDITOR_FILE = "<editor>"
+MAX_TREE_BYTES = Limits().max_text_bytes  # editor text and uploads: 1 MB
+MAX_LABEL_CHARS = 60
 
 log = logging.getLogger(__name__)
 
 
-def tree_files(folder: Path = TREES) -> list[str]:
-    """The behavior-tree files offered by the picker (names of ``*.xml`` in ``folder``)."""
-    return sorted(p.name for p in folder.glob("*.xml")) if folder.is_dir() else []
+def tree_files(folder: Path = TREES) -> dict[str, Path]:
+    """The behavior-tree files offered by the picker: label (file name) → path, for every
+    ``*.xml`` in ``folder``."""
+    if not folder.is_dir():
+        return {}
+    return {p.name: p for p in sorted(folder.glob("*.xml"))}
+
+
+def upload_label(client_name: str) -> str:
+    """An uploaded file's name as the tree's source label: never a path (a label in angle
+    brackets, so the tree's includes resolve inside trees/), printable, and short."""
+    name = client_name.replace("\\", "/").rsplit("/", 1)[-1]
+    name = "".join(c if c.isprintable() and c not in "<>" else "_" for c in name)
+    return f"<upload {markup.clip(name or 'file', MAX_LABEL_CHARS)}>"
+
+
+def download_name(source: str | None) -> str:
+    """The file name a download of the tree from ``source`` is offered under."""
+    if source and source.startswith("<upload ") and source.endswith(">"):
+        return source[len("<upload "):-1] or "tree.xml"
+    return Path(source).name if source and not source.startswith("<") else "tree.xml"
+
+
+def too_big(text: str, what: str) -> str | None:
+    """The refusal for a tree text over ``MAX_TREE_BYTES``, or None."""
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size <= MAX_TREE_BYTES:
+        return None
+    return (f"refused: {what} is {markup.megabytes(size)}; the limit is "
+            f"{markup.megabytes(MAX_TREE_BYTES)}")
 
 
 class _Watch:
@@ -45,6 +81,18 @@ class _Watch:
         self.tree = tree
         self.stats = TreeStatistics(tree)
         self.log = StatusChangeLog(tree, maxlen=LOG_KEPT)
+        self.outline = TreeOutline(tree) if TreeOutline.needed(tree) else None
+
+    def snapshot(self) -> dict:
+        """The tree's snapshot (only its outline's nodes when it is large)."""
+        if self.outline is not None:
+            return self.outline.snapshot(statistics=self.stats)
+        return self.tree.snapshot(statistics=self.stats)
+
+    def diagram(self, snapshot: dict, layout: str) -> str:
+        if self.outline is not None:
+            return self.outline.diagram(snapshot, layout)
+        return markup.diagram_svg(snapshot, layout)
 
     def detach(self) -> None:
         self.stats.detach()
@@ -82,7 +130,8 @@ class BtPanel:
             self._build_editor(gui)
 
     def _build_editor(self, gui: viser.GuiApi) -> None:
-        self.picker = gui.add_dropdown("Tree file", (PICK_PROMPT, *tree_files()),
+        self.offered = tree_files()  # the only files the picker may open
+        self.picker = gui.add_dropdown("Tree file", (PICK_PROMPT, *self.offered),
                                        initial_value=PICK_PROMPT)
         self.picker.on_update(self._on_pick)
         self.editor = gui.add_text("XML", initial_value="", multiline=True)
@@ -95,7 +144,7 @@ class BtPanel:
                                             mime_type=".xml,text/xml,application/xml")
         self.download = gui.add_button("Download XML", icon=viser.Icon.DOWNLOAD,
                                        hint="the running tree's XML")
-        self.apply.on_click(lambda _: self._post(self._load_text, self.editor.value, EDITOR_FILE))
+        self.apply.on_click(lambda _: self.apply_editor())
         self.revert.on_click(lambda _: self._post(self._revert))
         self.upload.on_upload(self._on_upload)
         self.download.on_click(self._on_download)
@@ -120,22 +169,53 @@ class BtPanel:
         getattr(self.session, name)()
         self._invalidate()
 
-    def _load_text(self, xml: str, file_name: str) -> None:
+    def _load_text(self, xml: str, label: str) -> None:
+        """Load ``xml`` held in memory; ``label`` starts with "<" (never a path)."""
+        assert label.startswith("<"), label
         try:
-            self.session.load_tree(xml, file_name=file_name)
+            self.session.load_tree(xml, file_name=label)
         except BTError as exc:
-            self._show_result(markup.diagnostics_html(exc.diagnostics, xml))
+            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=label))
             return
-        self._loaded(file_name)
+        self._loaded(label)
 
-    def _load_file(self, name: str) -> None:
-        path = TREES / name
+    def _load_file(self, path: Path) -> None:
+        """Load one of the files the picker offered (read once, shown from that text)."""
         try:
-            self.session.load_tree_file(path)
-        except BTError as exc:
-            self._show_result(markup.diagnostics_html(exc.diagnostics, path.read_text()))
+            xml = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            self._show_result(markup.message_html(f"cannot read {path.name}: {exc}", ok=False))
             return
-        self._loaded(name)
+        if (refusal := too_big(xml, path.name)) is not None:
+            self._show_result(markup.message_html(refusal, ok=False))
+            return
+        try:
+            self.session.load_tree(xml, file_name=str(path))
+        except BTError as exc:
+            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=str(path)))
+            return
+        self._loaded(path.name)
+
+    def refuse(self, text: str) -> None:
+        """Show a refusal under Apply (any thread); the running tree is untouched."""
+        self._show_result(markup.message_html(text, ok=False))
+
+    def apply_editor(self) -> None:
+        """Validate the editor's text and make it the running tree."""
+        xml = self.editor.value
+        if (refusal := too_big(xml, "the editor's text")) is not None:
+            self.refuse(refusal)
+            return
+        self._post(self._load_text, xml, EDITOR_FILE)
+
+    def pick(self, label: str) -> None:
+        """Load the file the picker offered under ``label``; refuse any other label."""
+        path = self.offered.get(label) if isinstance(label, str) else None
+        if path is None:
+            shown = markup.clip(str(label), 80)
+            self.refuse(f"refused: {shown!r} is not one of the tree files offered")
+            return
+        self._post(self._load_file, path)
 
     def _loaded(self, name: str) -> None:
         self._show_result(markup.message_html(f"Applied {name}: now running "
@@ -150,18 +230,23 @@ class BtPanel:
     def _on_pick(self, event: viser.GuiEvent) -> None:
         if event.client is None or self.picker.value == PICK_PROMPT:
             return  # set by the server, not picked by a user
-        self._post(self._load_file, self.picker.value)
+        self.pick(self.picker.value)
 
     def _on_upload(self, _event: viser.GuiEvent) -> None:
         uploaded = self.upload.value
+        label = upload_label(uploaded.name)
+        if len(uploaded.content) > MAX_TREE_BYTES:
+            self.refuse(f"refused: {label} is {markup.megabytes(len(uploaded.content))}; "
+                        f"the limit is {markup.megabytes(MAX_TREE_BYTES)}")
+            return
         try:
             xml = uploaded.content.decode("utf-8")
         except UnicodeDecodeError as exc:
             self._show_result(markup.diagnostics_html(
-                [Diagnostic(f"not UTF-8 text ({exc.reason} at byte {exc.start})", uploaded.name)]))
+                [Diagnostic(f"not UTF-8 text ({exc.reason} at byte {exc.start})", label)]))
             return
         self.editor.value = xml
-        self._post(self._load_text, xml, uploaded.name)
+        self._post(self._load_text, xml, label)
 
     def _on_download(self, event: viser.GuiEvent) -> None:
         with self.loop.lock:
@@ -169,8 +254,8 @@ class BtPanel:
             source = self.session.behavior_tree_source
         if event.client is None or not xml:
             return
-        name = Path(source).name if source and not source.startswith("<") else "tree.xml"
-        event.client.send_file_download(name, xml.encode("utf-8"), save_immediately=True)
+        event.client.send_file_download(download_name(source), xml.encode("utf-8"),
+                                        save_immediately=True)
 
     def _show_result(self, content: str) -> None:
         self.result.content = content
@@ -210,11 +295,11 @@ class BtPanel:
         if watch is None:
             snapshot, events = None, []
         else:
-            snapshot, events = watch.tree.snapshot(statistics=watch.stats), watch.log.events
+            snapshot, events = watch.snapshot(), watch.log.events
         self._set("header", self.header,
                   markup.header_html(snapshot, session.behavior_tree_source))
         self._set("diagram", self.diagram,
-                  markup.diagram_svg(snapshot, self.layout.value) if snapshot else "")
+                  watch.diagram(snapshot, self.layout.value) if snapshot and watch else "")
         self._set("blackboard", self.blackboard, markup.blackboard_html(snapshot))
         self._set("changes", self.changes, markup.status_log_html(
             events, LOG_LENGTH, hide_resets=self.hide_resets.value))

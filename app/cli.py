@@ -1,9 +1,15 @@
 """The ``navlab`` command line.
 
-    navlab serve [--host 127.0.0.1] [--port 8080] [--seed N] [--speed 1] [SCENARIO]
+    navlab serve [--host 127.0.0.1] [--port 8080] [--seed N] [--speed 1]
+                 [--allow-origin ORIGIN ...] [SCENARIO]
 
 ``SCENARIO`` is a scenario YAML file, or the name of one in ``scenarios/`` (``lab`` →
 ``scenarios/lab.yaml``); without it the session uses the default lab.
+
+Only the page itself may connect to its WebSocket (``--allow-origin`` adds origins); with
+``--host`` other than this machine's loopback the page needs the random token printed in its
+URL. Exit status: 0 after Ctrl-C, 2 for a bad file or argument, 70 for an internal error
+while reading the files, 1 when the web server cannot start.
 """
 
 from __future__ import annotations
@@ -19,6 +25,7 @@ from typing import Sequence
 from core import paths
 
 SPEED_CHOICES = ("pause", "1", "2", "5", "max")
+EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sysexits.h)
 SUBCOMMANDS = ("serve",)
 
 
@@ -40,7 +47,21 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--seed", type=_seed, default=None, help="random seed (overrides the scenario)")
     serve.add_argument("--speed", choices=SPEED_CHOICES, default="1",
                        help="initial simulation speed (default 1 = real time)")
+    serve.add_argument("--allow-origin", action="append", type=_origin, default=[],
+                       metavar="ORIGIN", dest="allow_origins",
+                       help="also accept the page's WebSocket from this origin, e.g. "
+                            "https://lab.example:8443 (repeatable; by default only the page "
+                            "itself may connect)")
     return parser
+
+
+def _origin(text: str) -> str:
+    from app.security import normalize_origin  # no viser import for --help
+
+    try:
+        return normalize_origin(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _port(text: str) -> int:
@@ -84,27 +105,50 @@ def speed_value(choice: str) -> float:
     return named[choice] if choice in named else float(choice)
 
 
+def load_session(scenario: Path | None, seed: int | None):
+    """``(Session, 0)``, or ``(None, exit status)`` after printing why it could not be built:
+    a bad file (its error names file, line and field) is 2, anything else an internal error
+    (70) reported with the file being read, never a traceback."""
+    from core.bt import BTError
+    from core.session import Session
+
+    try:
+        return Session(scenario, seed=seed), 0
+    except (ValueError, BTError) as exc:  # every file error names its file, line and field
+        print(f"navlab serve: {exc}", file=sys.stderr)
+        return None, EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"navlab serve: cannot read {exc.filename or scenario}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return None, EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - reported, not a traceback
+        source = scenario if scenario is not None else "the default lab"
+        print(f"navlab serve: internal error while reading {source}: "
+              f"{type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
+        return None, EXIT_INTERNAL
+
+
 def serve(args: argparse.Namespace) -> int:
     """Build the session and the page, print the URL, and serve until Ctrl-C."""
     from app.server import Workbench  # viser is imported only when serving
-    from core.session import Session
 
     try:
         scenario = resolve_scenario(args.scenario)
     except FileNotFoundError as exc:
         print(f"navlab serve: {exc}", file=sys.stderr)
-        return 2
-    from core.bt import BTError
-
-    try:
-        session = Session(scenario, seed=args.seed)
-    except (ValueError, BTError) as exc:  # every file error names its file, line and field
-        print(f"navlab serve: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_BAD_INPUT
+    session, status = load_session(scenario, args.seed)
+    if session is None:
+        return status
     for warning in session.warnings:
         print(f"navlab serve: warning: {warning}", file=sys.stderr)
-    workbench = Workbench(session, host=args.host, port=args.port,
-                          speed=speed_value(args.speed))
+    try:
+        workbench = Workbench(session, host=args.host, port=args.port,
+                              speed=speed_value(args.speed), allow_origins=args.allow_origins)
+    except OSError as exc:
+        print(f"navlab serve: cannot start the web server on {args.host}:{args.port}: {exc}",
+              file=sys.stderr)
+        return EXIT_NO_SERVER
     workbench.start()
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # `kill` stops as cleanly as Ctrl-C
     print(f"navlab is running at {workbench.url}  (Ctrl-C to stop)", flush=True)

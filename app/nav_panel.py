@@ -8,6 +8,10 @@ sends it, as RViz's 2D Goal Pose. The drag reports the pointer on a plane facing
 so the panel casts it back onto the floor from the camera position. A plain click (no drag)
 arrives through ``scene.on_click`` as a ray, intersected with z = 0.
 
+Every point from the page is checked before it reaches the session: a ray, camera position
+or floor point that is not finite, or a point off the tool surface, is refused with a
+message (in the Nav tab and as a notification) and the session is not touched.
+
 Every session command goes through ``session.post`` and so runs in the sim-loop thread
 between two steps; ``refresh`` runs in that thread too. Gesture callbacks are ``async`` with no
 ``await`` so viser runs them in order on its event loop (viser.md §1.1).
@@ -123,6 +127,20 @@ def result_text(task: GoalHandle | None) -> str:
     return text
 
 
+def finite_vector(values: Any, what: str, size: int = 3) -> tuple[float, ...]:
+    """``values`` as ``size`` finite floats; ValueError naming ``what`` otherwise."""
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise ValueError(f"{what} is not {size} numbers: {str(values)[:80]}") from None
+    if len(out) != size:
+        raise ValueError(f"{what} has {len(out)} numbers, expected {size}")
+    if not all(math.isfinite(v) for v in out):
+        shown = ", ".join(f"{v:g}" for v in out)
+        raise ValueError(f"{what} ({shown}) is not finite: nothing was sent")
+    return out
+
+
 def _pose_text(pose: tuple[float, float, float]) -> str:
     x, y, yaw = pose
     return f"({x:.2f}, {y:.2f}, {int(round(math.degrees(yaw)))}°)"
@@ -231,34 +249,66 @@ class NavPanel:
         return surface
 
     async def _on_drag(self, event: viser.SceneNodeDragEvent) -> None:
-        eye = event.client.camera.position
-        if event.phase == "start":
-            self._drag_start = ov.floor_point_through(eye, event.start_position)
-            if self._drag_start is not None:
-                self.overlays.show_preview(self._drag_start, None)
-            return
-        start = self._drag_start
-        end = ov.floor_point_through(eye, event.end_position)
-        if start is None or end is None:
-            return
-        yaw = ov.heading(start, end, MIN_DRAG)
-        if event.phase == "update":
-            self.overlays.show_preview(start, yaw)
-            return
-        self._drag_start = None  # "end"
-        self.overlays.hide_preview()
-        self.apply_tool(start, end if yaw is not None else None)
+        try:
+            eye = finite_vector(event.client.camera.position, "the camera position")
+            if event.phase == "start":
+                start = finite_vector(event.start_position, "the press point")
+                self._drag_start = ov.floor_point_through(eye, start)
+                if self._drag_start is not None:
+                    self.overlays.show_preview(self._drag_start, None)
+                return
+            start = self._drag_start
+            end = ov.floor_point_through(eye, finite_vector(event.end_position, "the pointer"))
+            if start is None or end is None:
+                return
+            yaw = ov.heading(start, end, MIN_DRAG)
+            if event.phase == "update":
+                self.overlays.show_preview(start, yaw)
+                return
+            self._drag_start = None  # "end"
+            self.overlays.hide_preview()
+            self.apply_tool(start, end if yaw is not None else None)
+        except ValueError as exc:
+            self._drag_start = None
+            self.overlays.hide_preview()
+            self.refuse(str(exc), event.client)
 
     async def _on_click(self, event: viser.SceneClickEvent) -> None:
         if self.tool == "Orbit":
             return
-        point = ov.ray_floor_intersection(event.ray_origin, event.ray_direction)
-        if point is not None:
-            self.apply_tool(point, None)
+        try:
+            origin = finite_vector(event.ray_origin, "the click's ray origin")
+            direction = finite_vector(event.ray_direction, "the click's ray direction")
+            point = ov.ray_floor_intersection(origin, direction)
+            if point is not None:
+                self.apply_tool(point, None)
+        except ValueError as exc:
+            self.refuse(str(exc), event.client)
+
+    def refuse(self, reason: str, client: viser.ClientHandle | None = None) -> None:
+        """Show why a gesture was refused (in the Nav tab, and to ``client``)."""
+        self.last_error = f"refused: {reason}"
+        log.warning("navigation tool %s", self.last_error)
+        if client is not None:
+            client.add_notification("navlab refused a gesture", self.last_error, color="red",
+                                    auto_close_seconds=10.0)
+
+    def check_point(self, point: tuple[float, float], what: str) -> tuple[float, float]:
+        """``point`` if it is finite and on the tool surface; else ValueError saying why."""
+        x, y = finite_vector(point, what, size=2)
+        x0, y0, x1, y1 = self._bounds
+        m = SURFACE_MARGIN
+        if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
+            raise ValueError(f"{what} ({x:.6g}, {y:.6g}) is off the floor "
+                             f"(x {x0 - m:g} to {x1 + m:g}, y {y0 - m:g} to {y1 + m:g} m)")
+        return x, y
 
     def apply_tool(self, start: tuple[float, float], end: tuple[float, float] | None) -> None:
         """What the active tool does with a press at ``start`` released at ``end`` (None for a
-        click). The browser gestures call this; tests and scripts may too."""
+        click). The browser gestures call this; tests and scripts may too. Raises ValueError
+        (and changes nothing) for a point that is not finite or off the floor."""
+        start = self.check_point(start, "the press point")
+        end = self.check_point(end, "the release point") if end is not None else None
         tool = self.tool
         yaw = ov.heading(start, end, 0.0) if end is not None else None
         if tool == "Goal":

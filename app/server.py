@@ -4,9 +4,16 @@
     >>> wb = Workbench(Session(), port=0)   # port 0: any free port (tests)
     >>> wb.start(); print(wb.url)
     >>> wb.stop()
+
+Only the page itself may connect (its own Origin, see app.security), with a token in the
+URL when the server listens on more than this machine, and every message it sends is
+screened against what the page offered (app.message_gate).
 """
 
 from __future__ import annotations
+
+import socket
+from typing import Sequence
 
 import viser
 
@@ -14,9 +21,12 @@ from core.session import Session
 
 from app.bt_panel import BtPanel
 from app.drive_panel import DrivePanel
+from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
 from app.scene import SceneView
+from app.security import (WILDCARD_HOSTS, HandshakeGuard, is_loopback, new_token,
+                          normalize_origin, start_viser)
 from app.sim_loop import SimLoop
 from app.sim_panel import SimPanel, StatusLine
 from app.tf_panel import TfPanel
@@ -25,14 +35,30 @@ PANEL_WIDTH_PX = 470  # room for the TF table's four columns
 
 
 class Workbench:
-    """The page for ``session``: the 3D scene, the TF / Drive / Sim tabs and a status line."""
+    """The page for ``session``: the 3D scene, the TF / Drive / Sim tabs and a status line.
+
+    ``allow_origins``: more origins whose pages may connect (``navlab serve --allow-origin``).
+    ``require_token``: None (the default) requires one when ``host`` is not a loopback
+    address; the token is random unless given, and :attr:`url` carries it.
+    """
 
     def __init__(self, session: Session, host: str = "127.0.0.1", port: int = 8080, *,
-                 speed: float = 1.0, verbose: bool = False) -> None:
+                 speed: float = 1.0, verbose: bool = False, allow_origins: Sequence[str] = (),
+                 require_token: bool | None = None, token: str | None = None,
+                 limits: Limits = Limits()) -> None:
         self.session = session
         self.host = host
-        self.server = viser.ViserServer(host=host, port=port, label="navlab", verbose=verbose)
+        if require_token is None:
+            require_token = not is_loopback(host)
+        self.token = (token or new_token()) if require_token else None
+        self.guard = HandshakeGuard(host, tuple(normalize_origin(o) for o in allow_origins),
+                                    self.token)
+        self.gate = MessageGate(limits)
+        self.server = start_viser(self.guard, self.gate.wrap_handler, host=host, port=port,
+                                  label="navlab", verbose=verbose)
+        self.gate.bind(self.server)
         self.server.gui.configure_theme(control_width="large", dark_mode=False, show_logo=False,
+                                        show_share_button=False,  # no public tunnel
                                         brand_color=(30, 96, 160))
         self.server.gui.main_panel.dock_right()
         self.server.gui.main_panel.set_width(PANEL_WIDTH_PX)
@@ -75,7 +101,12 @@ class Workbench:
     @property
     def url(self) -> str:
         host = "localhost" if self.host in ("127.0.0.1", "::1") else self.host
-        return f"http://{host}:{self.port}/"
+        if self.host in WILDCARD_HOSTS:  # listening everywhere: the name others reach us by
+            host = socket.gethostname()
+        if ":" in host:
+            host = f"[{host}]"
+        query = f"?token={self.token}" if self.token else ""
+        return f"http://{host}:{self.port}/{query}"
 
     def start(self) -> None:
         """Start the session loop thread (the web server is already listening)."""
