@@ -11,12 +11,21 @@ derives:
 * ``wheel_separation``: distance between the two wheel joint origins, in ``base_link``;
 * ``laser_mount``: T_base_link←laser (4x4) through the fixed joints;
 * joint names, split into fixed and moving, as robot_state_publisher needs them.
+
+Before yourdfpy sees the file, it is checked as XML with line numbers: at most
+:data:`MAX_URDF_BYTES` bytes and :data:`MAX_ELEMENTS` links and joints; the links and joints
+form a tree (each link the child of one joint at most, no cycle: a cycle of fixed joints would
+send any tree walk round for ever); every number (origins, axes, geometry sizes, limits,
+inertia) is finite, and sizes are > 0. The derived wheel radius and separation must be at
+least :data:`MIN_WHEEL_RADIUS` and :data:`MIN_WHEEL_SEPARATION`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+
+import math
 
 import numpy as np
 import trimesh
@@ -33,6 +42,13 @@ from core.tf.transforms import matrix_to_transform
 # fixed, as kdl_parser turns them into fixed segments.
 MOVING_JOINT_TYPES = ("revolute", "continuous", "prismatic")
 _CIRCLE_POINTS = 32  # polygon resolution for cylinders and spheres in the footprint
+
+MAX_URDF_BYTES = 4 << 20  # the P3DX's is 9 KB; large generated robots stay under 1 MB
+MAX_ELEMENTS = 2000  # links + joints
+MAX_MESH_BYTES = 64 << 20  # one collision mesh file
+MAX_OFFSET = 1000.0  # m: an origin further out than this is a typo
+MIN_WHEEL_RADIUS = 1e-3  # m
+MIN_WHEEL_SEPARATION = 1e-2  # m: the odometry divides by it
 
 
 class RobotDescriptionError(ValueError):
@@ -79,6 +95,8 @@ def load_robot_description(path: str | Path, *, base_frame: str = "base_link",
     tree = _parse_xml(path)
     lines = _check_structure(path, tree, base_frame, laser_frame,
                              (left_wheel_joint, right_wheel_joint))
+    _check_tree(path, tree)
+    _check_numbers(path, tree)
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=True)
     except Exception as exc:  # yourdfpy raises assorted types on malformed elements
@@ -90,6 +108,12 @@ def load_robot_description(path: str | Path, *, base_frame: str = "base_link",
     left, right = joints[left_wheel_joint], joints[right_wheel_joint]
     left_pos = _pose(urdf, left.child, base_frame)[:3, 3]
     right_pos = _pose(urdf, right.child, base_frame)[:3, 3]
+    separation = float(np.linalg.norm((left_pos - right_pos)[:2]))
+    if not separation >= MIN_WHEEL_SEPARATION:
+        raise RobotDescriptionError(
+            f"{path}:{lines[f'joint:{left.name}']}: wheel joints '{left.name}' and '{right.name}' "
+            f"(line {lines[f'joint:{right.name}']}) are {separation:g} m apart in {base_frame}; "
+            f"expected a wheel separation of at least {MIN_WHEEL_SEPARATION:g} m")
     return RobotDescription(
         path=path,
         urdf=urdf,
@@ -99,7 +123,7 @@ def load_robot_description(path: str | Path, *, base_frame: str = "base_link",
         left_wheel_joint=left_wheel_joint,
         right_wheel_joint=right_wheel_joint,
         wheel_radius=_wheel_radius(path, lines, urdf, left.child),
-        wheel_separation=float(np.linalg.norm((left_pos - right_pos)[:2])),
+        wheel_separation=separation,
         footprint=_footprint(path, lines, urdf, base_frame),
         laser_mount=_pose(urdf, laser_frame, base_frame),
         joint_names=[j.name for j in urdf.robot.joints],
@@ -113,7 +137,15 @@ def load_robot_description(path: str | Path, *, base_frame: str = "base_link",
 
 def _parse_xml(path: Path) -> etree._ElementTree:
     try:
-        return etree.parse(str(path), safe_parser())
+        with path.open("rb") as f:
+            data = f.read(MAX_URDF_BYTES + 1)
+    except OSError as exc:
+        raise RobotDescriptionError(f"{path}: cannot read the URDF: {exc.strerror or exc}") from None
+    if len(data) > MAX_URDF_BYTES:
+        raise RobotDescriptionError(f"{path}: larger than {MAX_URDF_BYTES} bytes; a URDF may be "
+                                    f"at most {MAX_URDF_BYTES >> 20} MiB")
+    try:
+        return etree.ElementTree(etree.fromstring(data, safe_parser(), base_url=str(path)))
     except etree.XMLSyntaxError as exc:
         line = exc.lineno if exc.lineno else "?"
         raise RobotDescriptionError(
@@ -128,6 +160,10 @@ def _check_structure(path: Path, tree: etree._ElementTree, base_frame: str, lase
         raise RobotDescriptionError(
             f"{path}:{root.sourceline}: root element is <{root.tag}>; expected <robot>")
     lines: dict[str, int] = {}
+    count = sum(1 for _ in root.iterchildren("link", "joint"))
+    if count > MAX_ELEMENTS:
+        raise RobotDescriptionError(f"{path}: {count} links and joints; a URDF may have at most "
+                                    f"{MAX_ELEMENTS}")
     for el in root.iterchildren("link", "joint"):
         name = el.get("name")
         if not name:
@@ -166,6 +202,95 @@ def _check_structure(path: Path, tree: etree._ElementTree, base_frame: str, lase
     return lines
 
 
+def _check_tree(path: Path, tree: etree._ElementTree) -> None:
+    """Each link is the child of one joint at most, and no chain of joints comes back to a
+    link it started from (the links and joints form a tree, as URDF requires)."""
+    parent_joint: dict[str, etree._Element] = {}
+    for joint in tree.getroot().iterchildren("joint"):
+        child = joint.find("child").get("link")
+        if child in parent_joint:
+            first = parent_joint[child]
+            raise RobotDescriptionError(
+                f"{path}:{joint.sourceline}: joint '{joint.get('name')}' makes link '{child}' the "
+                f"child of a second joint (the first is '{first.get('name')}', line "
+                f"{first.sourceline}); expected a tree: each link has one parent joint at most")
+        parent_joint[child] = joint
+    done: set[str] = set()
+    for start in parent_joint:
+        chain: list[etree._Element] = []
+        link = start
+        while link in parent_joint and link not in done:
+            joint = parent_joint[link]
+            if joint in chain:
+                cycle = chain[chain.index(joint):]
+                names = " -> ".join(f"'{j.get('name')}' (line {j.sourceline})" for j in cycle)
+                raise RobotDescriptionError(
+                    f"{path}:{joint.sourceline}: joints {names} form a cycle (back to link "
+                    f"'{link}'); expected a tree of links and joints")
+            chain.append(joint)
+            link = joint.find("parent").get("link")
+        done.update(j.find("child").get("link") for j in chain)
+
+
+# (element, attribute) -> (count, what it must be): "any" finite, "positive", "offset" (metres)
+_NUMBERS = {
+    ("origin", "xyz"): (3, "offset"), ("origin", "rpy"): (3, "any"),
+    ("axis", "xyz"): (3, "any"), ("box", "size"): (3, "positive"),
+    ("cylinder", "radius"): (1, "positive"), ("cylinder", "length"): (1, "positive"),
+    ("sphere", "radius"): (1, "positive"), ("mesh", "scale"): (3, "any"),
+    ("mass", "value"): (1, "any"),
+    **{("inertia", k): (1, "any") for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")},
+    **{("limit", k): (1, "any") for k in ("lower", "upper", "effort", "velocity")},
+    **{("dynamics", k): (1, "any") for k in ("damping", "friction")},
+    **{("mimic", k): (1, "any") for k in ("multiplier", "offset")},
+}
+_REQUIRED = {"box": ("size",), "cylinder": ("radius", "length"), "sphere": ("radius",)}
+
+
+def _owner(el: etree._Element) -> str:
+    """``link 'name'`` or ``joint 'name'`` holding ``el``."""
+    node = el
+    while node is not None and node.tag not in ("link", "joint"):
+        node = node.getparent()
+    return f"{node.tag} '{node.get('name')}'" if node is not None else "robot"
+
+
+def _check_numbers(path: Path, tree: etree._ElementTree) -> None:
+    """Every numeric attribute URDF defines is finite (sizes > 0, offsets within
+    :data:`MAX_OFFSET`), with the file, line, link or joint and attribute in the error."""
+    for el in tree.getroot().iter("origin", "axis", "box", "cylinder", "sphere", "mesh", "mass",
+                                  "inertia", "limit", "dynamics", "mimic"):
+        for attr in _REQUIRED.get(el.tag, ()):
+            if el.get(attr) is None:
+                raise RobotDescriptionError(
+                    f"{path}:{el.sourceline}: {_owner(el)}: <{el.tag}> has no {attr}=\"...\"; "
+                    f"expected one")
+        for attr, text in el.attrib.items():
+            spec = _NUMBERS.get((el.tag, attr))
+            if spec is not None:
+                _check_value(path, el, attr, text, *spec)
+
+
+def _check_value(path: Path, el: etree._Element, attr: str, text: str, count: int,
+                 kind: str) -> None:
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    ok = len(values) == count and all(math.isfinite(v) for v in values)
+    if kind == "positive":
+        ok = ok and all(v > 0 for v in values)
+    if kind == "offset":
+        ok = ok and all(abs(v) <= MAX_OFFSET for v in values)
+    if not ok:
+        want = {"any": "finite", "positive": "finite and > 0",
+                "offset": f"finite, within ±{MAX_OFFSET:g} m"}[kind]
+        shown = text if len(text) <= 60 else text[:60] + "..."
+        raise RobotDescriptionError(
+            f"{path}:{el.sourceline}: {_owner(el)}: <{el.tag} {attr}=\"{shown}\">: expected "
+            f"{count} number{'s' if count > 1 else ''}, {want}")
+
+
 def _check_wheel_joint(path: Path, lines: dict[str, int], joint, urdf: yourdfpy.URDF,
                        base_frame: str) -> None:
     where = f"{path}:{lines[f'joint:{joint.name}']}"
@@ -197,14 +322,24 @@ def _wheel_radius(path: Path, lines: dict[str, int], urdf: yourdfpy.URDF, link_n
             f"{path}:{lines[f'link:{link_name}']}: wheel link '{link_name}' has no <cylinder> "
             "in its <collision> or <visual>; expected the tyre as a cylinder (its radius is the "
             "wheel radius)")
-    return float(max(radii))
+    radius = float(max(radii))
+    if radius < MIN_WHEEL_RADIUS:
+        raise RobotDescriptionError(
+            f"{path}:{lines[f'link:{link_name}']}: wheel link '{link_name}': the largest "
+            f"<cylinder> radius is {radius:g} m; expected a wheel radius of at least "
+            f"{MIN_WHEEL_RADIUS:g} m")
+    return radius
 
 
 def _rigid_links(urdf: yourdfpy.URDF, base_frame: str) -> list[str]:
-    """base_frame and every link attached to it through fixed joints only (downwards)."""
-    out, stack = [], [base_frame]
+    """base_frame and every link attached to it through fixed joints only (downwards; the
+    links form a tree, checked at load, but a link is visited once whatever the joints say)."""
+    out, stack, seen = [], [base_frame], set()
     while stack:
         link = stack.pop()
+        if link in seen:
+            continue
+        seen.add(link)
         out.append(link)
         stack += [j.child for j in urdf.robot.joints if j.parent == link and j.type == "fixed"]
     return out
@@ -244,6 +379,11 @@ def _geometry_points(path: Path, lines: dict[str, int], link: str, geometry) -> 
         return np.column_stack([r * np.cos(angles), r * np.sin(angles), np.zeros(len(angles))])
     if geometry.mesh is not None:
         fname = yourdfpy.filename_handler_magic(geometry.mesh.filename, dir=str(path.parent))
+        size = Path(fname).stat().st_size if Path(fname).is_file() else 0
+        if size > MAX_MESH_BYTES:
+            raise RobotDescriptionError(
+                f"{path}:{lines[f'link:{link}']}: collision mesh '{geometry.mesh.filename}' of "
+                f"link '{link}' is {size} bytes; a mesh may be at most {MAX_MESH_BYTES >> 20} MiB")
         try:
             mesh = trimesh.load(fname, force="mesh")
         except Exception as exc:
