@@ -38,7 +38,7 @@ from core.nav.bt_navigator import BtNavigator
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
 from core.robot_description import load_robot_description
-from core.scenario import Scenario, load_scenario
+from core.scenario import Scenario, load_scenario, start_pose_warnings
 from core.sim.battery import Battery
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
@@ -85,8 +85,11 @@ class Session(SimpleCommander):
                                    f"got {validate.shown(seed)}")
             scenario.seed = seed
         self.scenario = scenario
-        self.world = load_world(scenario.world)
-        self.map = load_map(scenario.map) if scenario.map is not None else None
+        self.file_warnings = list(scenario.warnings)  # file:line, from every file read
+        self.world = load_world(scenario.world, self.file_warnings)
+        self.map = (load_map(scenario.map, warnings=self.file_warnings)
+                    if scenario.map is not None else None)
+        self.file_warnings += start_pose_warnings(scenario, self.world, self.map)
         self.robot_description = load_robot_description(scenario.robot)
         self._commands: collections.deque[tuple[Callable[..., Any], tuple]] = collections.deque()
         self.paused = False
@@ -354,7 +357,7 @@ class Session(SimpleCommander):
     @property
     def warnings(self) -> list[str]:
         """What the session could not do as the user's files asked (and did instead)."""
-        return list(self.nav.warnings) if self.nav is not None else []
+        return self.file_warnings + (list(self.nav.warnings) if self.nav is not None else [])
 
     @property
     def time(self) -> float:

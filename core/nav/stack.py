@@ -29,7 +29,8 @@ class Nav2Stack:
     def __init__(self, params_file: str | Path, topics: TopicBus, tf: Buffer,
                  footprint: np.ndarray) -> None:
         self.params_file = Path(params_file)
-        self.sets = load_params(self.params_file)
+        file_warnings: list[str] = []  # duplicate keys, file:line
+        self.sets = load_params(self.params_file, file_warnings)
         self.topics, self.tf = topics, tf
 
         def section(node: str) -> dict:
@@ -49,7 +50,8 @@ class Nav2Stack:
         self.behavior_server = BehaviorServer(section("/behavior_server"), self.local_costmap, topics,
                                               tf, f"{where}: behavior_server")
         self.bt_navigator_params = section("/bt_navigator")
-        self.warnings = self.controller_server.warnings + self.behavior_server.warnings
+        self.warnings = (file_warnings + self.controller_server.warnings
+                         + self.behavior_server.warnings)
 
     def components(self) -> list[Component]:
         return [self.global_costmap, self.local_costmap, *self.planner_server.components(),
