@@ -296,19 +296,24 @@ HOSTILE = st.one_of(
     st.floats(min_value=-2.0, max_value=12.0),
     st.text(max_size=4), st.none(), st.booleans(),
 )
-SHORT = st.one_of(HOSTILE, st.floats(min_value=0.0, max_value=0.3))
-POSES = st.one_of(HOSTILE, st.lists(st.tuples(HOSTILE, HOSTILE, HOSTILE), max_size=3),
-                  st.lists(st.lists(HOSTILE, max_size=4), max_size=2))
+SANE = st.floats(min_value=-1.0, max_value=12.0)  # inside the lab: goals, poses, sizes
+# three values in four sane (one_of would weigh HOSTILE's seven branches against SANE's one),
+# so a good share of the calls succeed and the rest carry one bad value among good ones
+VALUE = st.integers(0, 3).flatmap(lambda k: HOSTILE if k == 0 else SANE)
+SHORT = st.one_of(VALUE, st.floats(min_value=0.0, max_value=0.3))
+POSES = st.sampled_from([HOSTILE, st.lists(st.lists(VALUE, max_size=4), max_size=2)]
+                        + [st.lists(st.tuples(VALUE, VALUE, VALUE), max_size=3)] * 3).flatmap(
+                            lambda strategy: strategy)
 COMMANDS = {
-    "go_to_pose": st.tuples(HOSTILE, HOSTILE, HOSTILE),
+    "go_to_pose": st.tuples(VALUE, VALUE, VALUE),
     "go_through_poses": st.tuples(POSES),
     "follow_waypoints": st.tuples(POSES),
-    "spin": st.tuples(HOSTILE, HOSTILE),
-    "backup": st.tuples(HOSTILE, HOSTILE, HOSTILE),
-    "set_robot_pose": st.tuples(HOSTILE, HOSTILE, HOSTILE),
-    "set_initial_pose": st.tuples(HOSTILE, HOSTILE, HOSTILE),
-    "send_cmd_vel": st.tuples(HOSTILE, HOSTILE),
-    "add_obstacle": st.tuples(HOSTILE, HOSTILE, HOSTILE, HOSTILE, HOSTILE),
+    "spin": st.tuples(VALUE, VALUE),
+    "backup": st.tuples(VALUE, VALUE, VALUE),
+    "set_robot_pose": st.tuples(VALUE, VALUE, VALUE),
+    "set_initial_pose": st.tuples(VALUE, VALUE, VALUE),
+    "send_cmd_vel": st.tuples(VALUE, VALUE),
+    "add_obstacle": st.tuples(VALUE, VALUE, VALUE, VALUE, VALUE),
     "step": st.tuples(SHORT),
     "run_until_complete": st.tuples(SHORT),
     "cancel_task": st.tuples(),
