@@ -267,10 +267,10 @@ class MessageGate:
             raise Refused("a text frame (the page sends binary messages)")
         if not peer.messages.take():
             raise Refused(f"too many messages from this page (over "
-                          f"{self.limits.messages_per_s:g} a second)")
-        if not peer.bytes.take(min(len(data), self.limits.byte_burst)):
+                          f"{peer.limits.messages_per_s:g} a second)")
+        if not peer.bytes.take(min(len(data), peer.limits.byte_burst)):
             raise Refused(f"too much data from this page (over "
-                          f"{megabytes(self.limits.bytes_per_s)} a second)")
+                          f"{megabytes(peer.limits.bytes_per_s)} a second)")
         head = self._head(data)
         if len(data) > self.limits.max_message_bytes:
             raise self._oversized(head, len(data))

@@ -64,7 +64,8 @@ def ray_floor_intersection(origin: Sequence[float], direction: Sequence[float],
     t = (z - o[2]) / d[2]
     if t < 0:
         return None
-    p = o + t * d
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge ray gives inf: callers check
+        p = o + t * d
     return float(p[0]), float(p[1])
 
 

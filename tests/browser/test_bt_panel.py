@@ -155,7 +155,7 @@ def test_upload_then_download_round_trip(page, workbench, square):
         files=[{"name": "my_tree.xml", "mimeType": "text/xml", "buffer": xml.encode()}])
     poll(lambda: (t := current_tree(workbench)) is not None and t.tree_id == "Uploaded")
     poll(lambda: shown_tree(page) == "Uploaded")
-    assert workbench.session.behavior_tree_source == "my_tree.xml"
+    assert workbench.session.behavior_tree_source == "<upload my_tree.xml>"  # a label, not a path
     with page.expect_download(timeout=10_000) as info:
         page.get_by_role("button", name="Download XML", exact=True).click()
     download = info.value
