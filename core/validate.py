@@ -6,7 +6,7 @@ was expected and what was got, and the running session is left exactly as it was
 
     >>> coordinate("go_to_pose", "x", float("nan"))
     Traceback (most recent call last):
-    CommandError: go_to_pose: x must be a finite number within ±1e6 m, got nan
+    core.validate.CommandError: go_to_pose: x must be a finite number within ±1e6 m, got nan
 
 The bounds are documented limits, not physics: they keep every later computation (grid cells,
 nanosecond durations, quaternions) finite.
