@@ -181,6 +181,11 @@ def _scalar(node: yaml.ScalarNode, loader: _Loader) -> Any:
     except yaml.MarkedYAMLError as exc:
         raise YamlFileError(f"{loader.where}:{_line(node)}: cannot read value "
                             f"{_excerpt(node.value)}: {_marked(exc)}") from None
+    except (ValueError, TypeError, IndexError, OverflowError) as exc:
+        # PyYAML's constructors raise these for explicitly tagged values they cannot read
+        # ("!!int a", "!!float ''")
+        raise YamlFileError(f"{loader.where}:{_line(node)}: cannot read value "
+                            f"{_excerpt(node.value)} as {node.tag}: {exc}") from None
 
 
 def _marked(exc: yaml.MarkedYAMLError) -> str:
