@@ -146,6 +146,14 @@ def test_duplicate_keys_warn_with_both_lines_and_the_last_wins(tmp_path: Path) -
         load_params(params)
 
 
+def test_many_wildcards_in_a_parameter_file_match_in_linear_time(tmp_path: Path) -> None:
+    key = "/" + "/".join(["**"] * 200) + "/nowhere"  # a recursive matcher tries C(206, 6) splits
+    params = write(tmp_path, "w.yaml", f"{key}:\n  ros__parameters:\n    x: 1\n")
+    scenario = write(tmp_path, "s.yaml", f"people: false\nnav2_params: {params}\n")
+    with bounded(seconds=5.0, traced_mb=80.0):
+        Session(scenario).step(0.01)
+
+
 def test_duplicate_keys_reach_session_warnings(tmp_path: Path) -> None:
     world = write(tmp_path, "world.yaml", LAB_WORLD.read_text() + "name: again\n")
     first = next(i for i, l in enumerate(LAB_WORLD.read_text().splitlines(), 1)
@@ -554,6 +562,7 @@ def pgm_bytes(draw: st.DrawFn) -> bytes:
     return head + draw(st.binary(max_size=2000))
 
 
+@pytest.mark.filterwarnings("ignore::PIL.Image.DecompressionBombWarning")  # refused by us anyway
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(data=pgm_bytes(), mode=st.sampled_from(["trinary", "scale", "raw"]))
 def test_fuzz_map_images(fuzz_dir: Path, data: bytes, mode: str) -> None:

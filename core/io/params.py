@@ -231,14 +231,20 @@ def load_params(path: str | Path, warnings: list[str] | None = None) -> dict[str
 
 
 def _match(pattern: list[str], name: list[str]) -> bool:
-    if not pattern:
-        return not name
-    head, rest = pattern[0], pattern[1:]
-    if head == "**":
-        return any(_match(rest, name[i:]) for i in range(len(name) + 1))
-    if not name:
-        return False
-    return (head == "*" or head == name[0]) and _match(rest, name[1:])
+    """Whether the name tokens match the pattern tokens; dynamic programming over (pattern
+    position, name position), so a key of many ``**`` stays linear in each (a recursive match
+    would try every way to split the name among them)."""
+    # can[j]: pattern[i:] matches name[j:], computed from the last pattern token back
+    can = [False] * len(name) + [True]
+    for head in reversed(pattern):
+        nxt = [False] * (len(name) + 1)
+        for j in range(len(name), -1, -1):
+            if head == "**":
+                nxt[j] = can[j] or (j < len(name) and nxt[j + 1])
+            else:
+                nxt[j] = j < len(name) and (head == "*" or head == name[j]) and can[j + 1]
+        can = nxt
+    return can[0]
 
 
 def node_matches(pattern: str, node: str) -> bool:
