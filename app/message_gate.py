@@ -202,11 +202,13 @@ class Refused(Exception):
     """A message was dropped; ``str(exc)`` says why (shown in the page).
 
     ``quiet`` refusals (the rest of an upload already refused) are dropped without a notice;
-    ``resync`` is the control whose value the page must be shown again."""
+    ``resync`` is the control whose value the page must be shown again; ``upload`` the
+    refused upload whose progress the page must stop showing."""
 
-    def __init__(self, text: str, *, quiet: bool = False, resync: Any = None) -> None:
+    def __init__(self, text: str, *, quiet: bool = False, resync: Any = None,
+                 upload: vm.FileTransferStartUpload | None = None) -> None:
         super().__init__(text)
-        self.quiet, self.resync = quiet, resync
+        self.quiet, self.resync, self.upload = quiet, resync, upload
 
 
 class MessageGate:
@@ -341,7 +343,7 @@ class MessageGate:
     @staticmethod
     def _refuse_upload(peer: Peer, message: vm.FileTransferStartUpload, text: str) -> None:
         peer.refused_uploads.append(message.transfer_uuid)
-        raise Refused(text)
+        raise Refused(text, upload=message)
 
     def _check_upload_part(self, peer: Peer, message: vm.FileTransferPart) -> None:
         upload = peer.uploads.get(message.transfer_uuid)
@@ -369,6 +371,8 @@ class MessageGate:
         self.refused_count += 1
         if refused.resync is not None:
             self._resync(refused.resync)
+        if refused.upload is not None:
+            self._end_upload(connection, refused.upload)
         if refused.quiet:
             return
         text = f"refused: {refused}"
@@ -387,6 +391,18 @@ class MessageGate:
         """Send the control's server value again, so the page stops showing the refused one."""
         if not isinstance(handle, (viser.GuiButtonHandle, viser.GuiUploadButtonHandle)):
             handle._queue_update("value", handle.value)
+
+    def _end_upload(self, connection: Any, start: vm.FileTransferStartUpload) -> None:
+        """Tell the page a refused upload is over: viser's client keeps its upload button
+        disabled and a spinner up until every byte is acknowledged."""
+        client = self._client_of(connection)
+        if client is None:
+            return
+        size = max(start.size_bytes, 0)
+        client._websock_connection.queue_message(vm.FileTransferPartAck(
+            start.source_component_uuid, start.transfer_uuid, size, size))
+        client._websock_connection.queue_message(
+            vm.RemoveNotificationMessage(f"upload-{start.transfer_uuid}"))  # the client's id
 
     def _notify(self, connection: Any, text: str) -> None:
         client = self._client_of(connection)
