@@ -27,7 +27,7 @@ from PIL import Image
 
 from core import paths
 from core.io.map_server import MAX_MAP_CELLS, MapError, load_map, read_map_yaml
-from core.io.params import ParamsError, load_params
+from core.io.params import ParamsError, load_params, parameters_for
 from core.io.yaml_files import (MAX_ALIAS_NODES, MAX_DEPTH, MAX_YAML_BYTES, YamlFileError,
                                 parse_yaml)
 from core.nav.costmap_2d import Costmap2D, CostmapSizeError
@@ -148,10 +148,12 @@ def test_duplicate_keys_warn_with_both_lines_and_the_last_wins(tmp_path: Path) -
 
 def test_many_wildcards_in_a_parameter_file_match_in_linear_time(tmp_path: Path) -> None:
     key = "/" + "/".join(["**"] * 200) + "/nowhere"  # a recursive matcher tries C(206, 6) splits
-    params = write(tmp_path, "w.yaml", f"{key}:\n  ros__parameters:\n    x: 1\n")
-    scenario = write(tmp_path, "s.yaml", f"people: false\nnav2_params: {params}\n")
-    with bounded(seconds=5.0, traced_mb=80.0):
-        Session(scenario).step(0.01)
+    params = write(tmp_path, "w.yaml", NAV2_PARAMS.read_text() + f"{key}:\n  ros__parameters:\n    x: 1\n")
+    with bounded(seconds=2.0, traced_mb=20.0):
+        sets = load_params(params)
+        for node in ("/local_costmap/local_costmap", "/controller_server", "/a/b/c/d/e/f/g"):
+            assert "x" not in parameters_for(sets, node)
+    assert parameters_for(sets, "/a/b/nowhere")["x"] == 1
 
 
 def test_duplicate_keys_reach_session_warnings(tmp_path: Path) -> None:
