@@ -167,10 +167,12 @@ def start_pose_warnings(scenario: Scenario, world: "World", grid: "OccupancyGrid
     may mean it, and the robot's collision is then visible."""
     if scenario.start is not None:
         x, y = scenario.start[0], scenario.start[1]
-        where = f"{scenario.source}:{scenario.lines.get('start', 1)}: field 'start'"
+        where = (f"{scenario.source}:{scenario.lines.get('start', 1)}: field 'start'"
+                 if scenario.source is not None else "scenario: field 'start'")
     else:
         x, y = world.start_pose.x, world.start_pose.y
-        where = f"{world.source}:{world.start_line}: start_pose"
+        line = f":{world.start_line}" if world.start_line else ""
+        where = f"{world.source}{line}: start_pose"
     out = []
     obstacle = world.obstacle_at(x, y)
     if obstacle is not None:
