@@ -1,0 +1,119 @@
+"""robot_localization's EKF (ekf.cpp) on filterpy's ExtendedKalmanFilter.
+
+* **predict**: x ← F(x)·x with the angles wrapped, P ← J P Jᵀ + Δ·Q (Q scaled by the time step,
+  not added per step); the control term first, when ``use_control`` is on.
+* **correct**: H selects the measured entries (NaN/Inf skipped); variances are clamped to
+  ≥ 1e-9; angle innovations are wrapped; the measurement is refused when the squared Mahalanobis
+  distance yᵀ S⁻¹ y reaches threshold²; else filterpy's update (K = P Hᵀ S⁻¹, x += K y, and the
+  Joseph form P = (I − KH) P (I − KH)ᵀ + K R Kᵀ), then the angles are wrapped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from filterpy.kalman import ExtendedKalmanFilter
+
+from core.estimation.robot_localization.filter_base import (FilterBase, measured_indices,
+                                                            measurement_noise)
+from core.estimation.robot_localization.motion_model import transfer_function, transfer_jacobian
+from core.estimation.robot_localization.state import (ANGLES, STATE_SIZE, Measurement,
+                                                      wrap_state_angles)
+
+_ANGLE_MASK = np.zeros(STATE_SIZE, dtype=bool)
+_ANGLE_MASK[list(ANGLES)] = True
+_TWO_PI = 2.0 * np.pi
+
+
+def wrap_angles(angles: np.ndarray) -> np.ndarray:
+    """Angles (any shape) wrapped to [-π, π)."""
+    return np.remainder(angles + np.pi, _TWO_PI) - np.pi
+
+
+def wrap_innovation(innovation: np.ndarray, is_angle: np.ndarray) -> np.ndarray:
+    """Wrap the angle entries of an innovation vector to [-π, π) (in place; returned)."""
+    if is_angle.any():
+        innovation[is_angle] = wrap_angles(innovation[is_angle])
+    return innovation
+
+
+class _ExtendedKalmanFilter(ExtendedKalmanFilter):
+    """filterpy's EKF, with an update for a measurement that selects state entries.
+
+    H is a selection matrix (robot_localization's state_to_measurement_mapping), so P Hᵀ and
+    H P Hᵀ are slices of P and I − KH is I with K subtracted from the measured columns; the
+    result is filterpy's update (K = P Hᵀ S⁻¹, x += K y, the Joseph form for P) without the
+    15×15 products by H. S is inverted with numpy: filterpy's ``scipy.linalg.inv`` costs about
+    1.4 ms for a 7×7 matrix here (scipy's OpenBLAS wakes its thread pool on every call)."""
+
+    def innovation(self, z: np.ndarray, indices: np.ndarray, r: np.ndarray,
+                   is_angle: np.ndarray) -> float:
+        """Set y, S, S⁻¹ for measuring ``indices``; return the squared Mahalanobis distance."""
+        self.y = wrap_innovation(z - self.x[indices], is_angle)
+        self.S = self.P[indices[:, None], indices] + r
+        self.SI = np.linalg.inv(self.S)
+        self.z = z
+        return float(self.y @ self.SI @ self.y)
+
+    def update_selected(self, indices: np.ndarray, r: np.ndarray) -> None:
+        """The update after ``innovation``: gain, state, Joseph-form covariance."""
+        self.K = self.P[:, indices] @ self.SI
+        self.x = self.x + self.K @ self.y
+        i_kh = self._I.copy()
+        i_kh[:, indices] -= self.K
+        self.P = i_kh @ self.P @ i_kh.T + self.K @ r @ self.K.T
+        self._log_likelihood = self._likelihood = self._mahalanobis = None
+
+
+class Ekf(FilterBase):
+    """The extended Kalman filter of robot_localization."""
+
+    def __init__(self) -> None:
+        self.kf = _ExtendedKalmanFilter(dim_x=STATE_SIZE, dim_z=STATE_SIZE)
+        self.kf.x = np.zeros(STATE_SIZE)
+        super().__init__()
+
+    def _set_state_storage(self, state: np.ndarray, covariance: np.ndarray) -> None:
+        self.kf.x, self.kf.P = state, covariance
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.kf.x
+
+    @state.setter
+    def state(self, value: np.ndarray) -> None:
+        self.kf.x = np.array(value, dtype=float)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        return self.kf.P
+
+    @covariance.setter
+    def covariance(self, value: np.ndarray) -> None:
+        self.kf.P = np.array(value, dtype=float)
+
+    def predict(self, reference_time: float, dt: float) -> None:
+        """Ekf::predict: control, x ← F x (angles wrapped), P ← J P Jᵀ + Δ·Q."""
+        self.apply_control(reference_time, dt)
+        kf = self.kf
+        f = transfer_function(kf.x, dt)
+        j = transfer_jacobian(kf.x, dt, f)
+        kf.F = j
+        kf.x = f @ kf.x
+        wrap_state_angles(kf.x)
+        kf.P = j @ kf.P @ j.T + dt * self.noise_for_prediction()
+
+    def correct(self, measurement: Measurement) -> bool:
+        """Ekf::correct; returns False when nothing was fused (no valid entry, or gated out)."""
+        indices = measured_indices(measurement)
+        if indices.size == 0:
+            return False
+        kf = self.kf
+        r = measurement_noise(measurement, indices)
+        squared = kf.innovation(measurement.values[indices], indices, r, _ANGLE_MASK[indices])
+        threshold = measurement.mahalanobis_threshold
+        if squared >= threshold * threshold:
+            self.rejected += 1
+            return False
+        kf.update_selected(indices, r)
+        wrap_state_angles(kf.x)
+        return True
