@@ -312,17 +312,19 @@ def png_header(tmp_path: Path, width: int, height: int, name: str = "m.png") -> 
     return write(tmp_path, name, b"\x89PNG\r\n\x1a\n" + body)
 
 
-@pytest.mark.parametrize("side", [9400, 20000])
-def test_huge_map_images_are_refused_from_the_header(tmp_path: Path, side: int) -> None:
-    pgm_header(tmp_path, side, side)
-    path = map_yaml(tmp_path)
-    pixels = str(side * side)
-    refused(MapError, lambda: load_map(path), f"{path}:1: field 'image': ", f"{pixels} pixels",
-            f"a map may have at most {MAX_MAP_CELLS} cells (2048 x 2048)", seconds=1.0, traced_mb=5.0)
-    png_header(tmp_path, side, side)
-    path = map_yaml(tmp_path, image="m.png")
-    refused(MapError, lambda: load_map(path), f"{path}:1: field 'image': ", f"{pixels} pixels",
-            f"at most {MAX_MAP_CELLS} cells", seconds=1.0, traced_mb=5.0)
+@pytest.mark.parametrize("make, name", [(pgm_header, "m.pgm"), (png_header, "m.png")])
+def test_huge_map_images_are_refused_from_the_header(tmp_path: Path, make, name: str) -> None:
+    image = make(tmp_path, 9400, 9400, name)
+    path = map_yaml(tmp_path, image=name)
+    message = refused(MapError, lambda: load_map(path), seconds=1.0, traced_mb=5.0)
+    assert message == (f"{path}:1: field 'image': {image} is 9400 x 9400 = 88360000 pixels; a map "
+                       f"may have at most {MAX_MAP_CELLS} cells (2048 x 2048)")
+    # past twice PIL's own limit, PIL refuses to open it: we say so, with its pixel count
+    image = make(tmp_path, 20000, 20000, name)
+    message = refused(MapError, lambda: load_map(path), seconds=1.0, traced_mb=5.0)
+    assert message.startswith(f"{path}:1: field 'image': {image} is far too large (Image size "
+                              f"(400000000 pixels) exceeds limit")
+    assert message.endswith(f"; a map may have at most {MAX_MAP_CELLS} cells (2048 x 2048)")
 
 
 def test_maps_at_the_limit_load_and_one_row_more_does_not(tmp_path: Path) -> None:
@@ -331,8 +333,10 @@ def test_maps_at_the_limit_load_and_one_row_more_does_not(tmp_path: Path) -> Non
         grid = load_map(map_yaml(tmp_path))
     assert (grid.info.width, grid.info.height) == (2048, 2048)
     Image.fromarray(np.full((2049, 2048), 254, np.uint8)).save(tmp_path / "m.pgm")
-    refused(MapError, lambda: load_map(map_yaml(tmp_path)), "2048 x 2049 = 4196352 pixels",
-            seconds=1.0, traced_mb=5.0)
+    path = map_yaml(tmp_path)
+    message = refused(MapError, lambda: load_map(path), seconds=1.0, traced_mb=5.0)
+    assert message == (f"{path}:1: field 'image': {tmp_path / 'm.pgm'} is 2048 x 2049 = 4196352 "
+                       f"pixels; a map may have at most 4194304 cells (2048 x 2048)")
 
 
 @pytest.mark.parametrize("resolution, x, line, message", [

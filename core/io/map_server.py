@@ -152,6 +152,8 @@ def _read_image(image_path: Path, yaml_path: Path, line: int = 0
             if img.mode == "1":
                 img = img.convert("L")
             arr = np.asarray(img, dtype=np.float64)
+    except MapError:
+        raise
     except Image.DecompressionBombError as exc:  # over twice PIL's own limit: no size given
         raise MapError(f"{where}: field 'image': {image_path} is far too large ({exc}); a map "
                        f"may have at most {MAX_MAP_CELLS} cells ({_SIDE} x {_SIDE})") from None
