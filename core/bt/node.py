@@ -274,7 +274,7 @@ class TreeNode:
             s = self._check_pre(pre)
         hook = self.__dict__.get("_pre_tick")
         if s is None and hook is not None:
-            hooked = hook(self)
+            hooked = self._call("the pre-tick function", hook, self)
             if hooked is not None and hooked is not IDLE:
                 s = hooked
         if s is None:
@@ -291,45 +291,61 @@ class TreeNode:
                 raise NodeExecutionError(f"{type(exc).__name__}: {exc}", self.full_path) from exc
         hook = self.__dict__.get("_post_tick")
         if hook is not None:
-            hooked = hook(self, s)
+            hooked = self._call("the post-tick function", hook, self, s)
             if hooked is not None and hooked is not IDLE:
                 s = hooked
         post = self._post
         if post is not None and (s is SUCCESS or s is FAILURE):
             script = post[0] if s is SUCCESS else post[1]
             if script is not None:
-                script.execute(self._env)
+                self._script("_onSuccess" if s is SUCCESS else "_onFailure", script.execute)
             if post[2] is not None:
-                post[2].execute(self._env)
+                self._script("_post", post[2].execute)
         if s is not SKIPPED:
             self._set_checked(s)
         return s
 
+    def _call(self, what: str, fn: Callable[..., Any], *args: Any) -> Any:
+        """``fn(*args)``; any error but the BTRuntimeError family becomes a
+        NodeExecutionError naming ``what`` and this node."""
+        try:
+            return fn(*args)
+        except BTRuntimeError:
+            raise
+        except Exception as exc:
+            raise NodeExecutionError(f"{what} failed: {type(exc).__name__}: {exc}",
+                                     self.full_path) from exc
+
+    def _script(self, attr: str, run: Callable[[Any], Any]) -> Any:
+        """Run a pre/post-condition script (``program.execute`` or ``.evaluate_bool``)."""
+        return self._call(f"the {attr} script", run, self._env)
+
     def _check_pre(self, pre) -> NodeStatus | None:
         failure_if, success_if, skip_if, while_ = pre
-        env = self._env
         st = self.status
         if st is IDLE:
-            if failure_if is not None and failure_if.evaluate_bool(env):
+            if failure_if is not None and self._script("_failureIf", failure_if.evaluate_bool):
                 return FAILURE
-            if success_if is not None and success_if.evaluate_bool(env):
+            if success_if is not None and self._script("_successIf", success_if.evaluate_bool):
                 return SUCCESS
-            if skip_if is not None and skip_if.evaluate_bool(env):
+            if skip_if is not None and self._script("_skipIf", skip_if.evaluate_bool):
                 return SKIPPED
-            if while_ is not None and not while_.evaluate_bool(env):
+            if while_ is not None and not self._script("_while", while_.evaluate_bool):
                 return SKIPPED
-        elif st is RUNNING and while_ is not None and not while_.evaluate_bool(env):
+        elif (st is RUNNING and while_ is not None
+              and not self._script("_while", while_.evaluate_bool)):
             self.halt_node()
             self.reset_status()
             return SKIPPED
         return None
 
     def halt_node(self) -> None:
-        """``halt()`` followed by the ``_onHalted`` script."""
+        """``halt()`` followed by the ``_onHalted`` script (whose failure raises a
+        NodeExecutionError after the node is halted)."""
         self.halt()
         post = self._post
         if post is not None and post[3] is not None:
-            post[3].execute(self._env)
+            self._script("_onHalted", post[3].execute)
 
     # --- misc -----------------------------------------------------------------------------
     def __repr__(self) -> str:

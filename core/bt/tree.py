@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterator
 
 from core.bt.blackboard import Blackboard
-from core.bt.errors import TickBudgetError
+from core.bt.errors import BTRuntimeError, TickBudgetError
 from core.bt.limits import tick_budget_for
 from core.bt.node import UNBOUNDED_VISITS, TreeContext, TreeNode
 from core.bt.status import FAILURE, IDLE, RUNNING, SUCCESS, NodeStatus
@@ -143,15 +143,23 @@ class Tree:
             n += 1
         return s
 
-    def halt_tree(self) -> None:
-        """Halt the root, then halt every node (idle ones too), then reset the root."""
-        self.root_node.halt_node()
-        for node in self.nodes:
-            node.halt_node()
-            if self.context.version < 4:
+    def halt_tree(self) -> list[BTRuntimeError]:
+        """Halt the root, then halt every node (idle ones too), then reset the root.
+
+        A halt always completes, so that Halt and Stop work whatever the tree holds: an
+        ``_onHalted`` script that fails (after its node was halted) does not stop the
+        others. Returns those failures."""
+        errors: list[BTRuntimeError] = []
+        for node in [self.root_node, *self.nodes]:
+            try:
+                node.halt_node()
+            except BTRuntimeError as exc:
+                errors.append(exc)
+            if self.context.version < 4 and node is not self.root_node:
                 node.reset_status()
         self.root_node.reset_status()
         self.last_status = IDLE
+        return errors
 
     # --- access ---------------------------------------------------------------------------
     def root_blackboard(self) -> Blackboard:

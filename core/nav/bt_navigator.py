@@ -23,7 +23,7 @@ import numpy as np
 from core import paths
 from core.bt import BehaviorTreeFactory, Blackboard, BTError, NodeStatus
 from core.bt.errors import BTRuntimeError
-from core.bt.errors import Diagnostic
+from core.bt.xml_doc import read_tree_text
 from core.bt.monitor import StatusChangeLog
 from core.bt.tree import Tree
 from core.component import Component
@@ -142,12 +142,9 @@ class TreeHost:
         return LoadedTree(tree, xml, source, StatusChangeLog(tree))
 
     def load_file(self, path: str | FilePath) -> LoadedTree:
+        """``load`` from a file: unreadable, non-UTF-8 or oversized files raise BTError."""
         path = FilePath(path)
-        try:
-            xml = path.read_text()
-        except OSError as exc:
-            raise BTError(Diagnostic(f"cannot read the tree file ({exc.strerror})", str(path))) from exc
-        return self.load(xml, str(path))
+        return self.load(read_tree_text(path), str(path))
 
     def seed(self, bb: Blackboard) -> None:
         p = self.params
