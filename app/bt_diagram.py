@@ -295,8 +295,8 @@ def diagram_svg(snapshot: dict, layout: str = "outline", limit: int = MAX_DIAGRA
     nodes = [_node_svg(by_uid[uid], box, compact, hidden.get(uid, 0))
              for uid, box in boxes.items()]
     note = _outline_note(total, len(boxes)) if total > len(boxes) else ""
-    return (f'<div class="bt-diagram" data-tree="{esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))}"'
-            f' data-nodes="{total}">{note}'
+    tree_id = esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))
+    return (f'<div class="bt-diagram" data-tree="{tree_id}" data-nodes="{total}">{note}'
             f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width:.0f} {height:.0f}" '
             f'width="100%" style="max-width:{width:.0f}px;font-family:sans-serif;font-size:11px">'
             + "".join(edges) + "".join(nodes) + "</svg></div>")

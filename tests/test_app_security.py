@@ -149,7 +149,8 @@ def test_the_token_is_required_in_the_query_or_the_cookie():
     guard.bind(8123)
     origin = "http://localhost:8123"
     cookie = f"{guard.cookie_name}=s3cret-token"
-    assert guard.refusal(request("/?token=s3cret-token", Upgrade="websocket", Origin=origin)) is None
+    with_token = request("/?token=s3cret-token", Upgrade="websocket", Origin=origin)
+    assert guard.refusal(with_token) is None
     assert guard.refusal(request("/", Upgrade="websocket", Origin=origin, Cookie=cookie)) is None
     assert guard.refusal(request("/", Cookie=f"other=1; {cookie}")) is None
     missing = ("navlab: this page needs its token: open the URL that `navlab serve` printed "
@@ -158,7 +159,8 @@ def test_the_token_is_required_in_the_query_or_the_cookie():
     assert guard.refusal(request("/index.html")) == missing
     assert guard.refusal(request("/", Cookie="navlab-token-9999=s3cret-token")) == missing
     wrong = "navlab: wrong token: open the URL that `navlab serve` printed"
-    assert guard.refusal(request("/?token=s3cret-tokeN", Upgrade="websocket", Origin=origin)) == wrong
+    near_miss = request("/?token=s3cret-tokeN", Upgrade="websocket", Origin=origin)
+    assert guard.refusal(near_miss) == wrong
     assert guard.refusal(request("/", Cookie=f"{guard.cookie_name}=guess")) == wrong
     # the right token does not excuse a foreign origin
     assert "refused a WebSocket from origin 'http://evil.example'" in guard.refusal(
@@ -231,14 +233,16 @@ def test_messages_the_page_never_sends_and_malformed_ones_are_refused(wb):
     gate = wb.gate
     assert refusal(gate, encode(vm.ShareUrlRequest())) == (
         "a ShareUrlRequest message: the navlab page does not use it")
-    assert refusal(gate, b"\x93\x01\x02") .startswith("a malformed message: ")
+    assert refusal(gate, b"\x93\x01\x02") == (
+        "a malformed message: Expected `object`, got `array`")
     bad_camera = camera(position="here")
     assert refusal(gate, bad_camera) == ("a malformed ViewerCameraMessage: Expected `array`, "
                                          "got `str` - at `$.position`")
     assert refusal(gate, "text") == "a text frame (the page sends binary messages)"
     deep = msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": "x",
                                    "updates": {"value": 0}})[:-1] + b"\x91" * 50_000 + b"\x00"
-    assert refusal(gate, deep).startswith("a malformed")
+    assert refusal(gate, deep) == ("a malformed message: maximum recursion depth exceeded "
+                                   "while deserializing an object")
 
 
 def camera(**override) -> bytes:
@@ -403,7 +407,8 @@ def test_an_upload_is_a_label_and_its_includes_stay_inside_trees(wb, tmp_path):
     assert upload_label("<b>.xml") == "<upload _b_.xml>"
     assert len(upload_label("a" * 10_000)) < 80
     assert download_name("<upload my_tree.xml>") == "my_tree.xml"
-    assert download_name(str(TREES / "x.xml")) == "x.xml" and download_name("<editor>") == "tree.xml"
+    assert download_name(str(TREES / "x.xml")) == "x.xml"
+    assert download_name("<editor>") == "tree.xml"
     secret = tmp_path / "secret.xml"
     secret.write_text('<root BTCPP_format="4"><BehaviorTree ID="Secret"><AlwaysSuccess/>'
                       "</BehaviorTree></root>")
