@@ -36,7 +36,7 @@ class FilterBase:
         self.use_dynamic_process_noise = False
         self.control: ControlModel | None = None
         self.initialized = False
-        self.last_measurement_time = 0.0  # seconds, as a double like robot_localization
+        self.last_measurement_ns = 0  # integer nanoseconds, like rclcpp::Time
         self.predicted_state = np.zeros(STATE_SIZE)
         self.rejected = 0  # measurements refused by the Mahalanobis gate
         self._set_state_storage(np.zeros(STATE_SIZE), self.initial_covariance.copy())
@@ -64,27 +64,31 @@ class FilterBase:
 
     # --- FilterBase ---------------------------------------------------------------------------
 
+    @property
+    def last_measurement_time(self) -> float:
+        """The stamp of the last measurement fused (or predicted to), in seconds."""
+        return self.last_measurement_ns * 1e-9
+
     def reset(self) -> None:
         """Back to uninitialised: zero state, P = initial_estimate_covariance."""
         self._set_state_storage(np.zeros(STATE_SIZE), self.initial_covariance.copy())
         self.initialized = False
-        self.last_measurement_time = 0.0
+        self.last_measurement_ns = 0
         self.rejected = 0
 
     def process_measurement(self, measurement: Measurement) -> None:
         """Initialise from, or predict to and correct with, one measurement."""
-        delta = 0.0
+        delta_ns = 0
         if self.initialized:
-            delta = measurement.time - self.last_measurement_time
-            if delta > 0.0:
-                delta = validate_delta(delta)
-                self.predict(measurement.time, delta)
+            delta_ns = measurement.time_ns - self.last_measurement_ns
+            if delta_ns > 0:
+                self.predict(measurement.time, validate_delta(delta_ns * 1e-9))
                 self.predicted_state = self.state.copy()
             self.correct(measurement)
         else:
             self._initialise(measurement)
-        if delta >= 0.0:
-            self.last_measurement_time = measurement.time
+        if delta_ns >= 0:
+            self.last_measurement_ns = measurement.time_ns
 
     def _initialise(self, measurement: Measurement) -> None:
         mask = measurement.update_vector
@@ -95,13 +99,13 @@ class FilterBase:
         self._set_state_storage(state, covariance)
         self.initialized = True
 
-    def predict_to(self, time: float) -> None:
-        """Predict up to ``time`` (seconds) and make it the last measurement time (the sensor
-        timeout and ``predict_to_current_time`` paths of RosFilter::integrateMeasurements)."""
-        delta = time - self.last_measurement_time
-        if delta > 0.0:
-            self.predict(time, validate_delta(delta))
-        self.last_measurement_time = time
+    def predict_to(self, time_ns: int) -> None:
+        """Predict up to ``time_ns`` and make it the last measurement time (the sensor timeout
+        and ``predict_to_current_time`` paths of RosFilter::integrateMeasurements)."""
+        delta_ns = time_ns - self.last_measurement_ns
+        if delta_ns > 0:
+            self.predict(time_ns * 1e-9, validate_delta(delta_ns * 1e-9))
+        self.last_measurement_ns = time_ns
 
     def noise_for_prediction(self) -> np.ndarray:
         """Q, or with ``dynamic_process_noise_covariance`` its pose block scaled by ‖twist‖²."""

@@ -149,25 +149,3 @@ class ControlModel:
             if self.update_vector[3 + i]:
                 state[VROLL + i] += accel[3 + i] * dt
 
-
-def propagate_batch(states: np.ndarray, dt: float) -> np.ndarray:
-    """``propagate`` for each row of ``states`` (N×15) at once: the UKF's sigma points."""
-    roll, pitch, yaw = states[:, ROLL], states[:, PITCH], states[:, YAW]
-    sr, cr, sp, cp = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
-    sy, cy = np.sin(yaw), np.cos(yaw)
-    u = states[:, 6:9] * dt + states[:, 12:15] * (0.5 * dt * dt)
-    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
-    out = states.copy()
-    out[:, 0] += cy * cp * ux + (cy * sp * sr - sy * cr) * uy + (cy * sp * cr + sy * sr) * uz
-    out[:, 1] += sy * cp * ux + (sy * sp * sr + cy * cr) * uy + (sy * sp * cr - cy * sr) * uz
-    out[:, 2] += -sp * ux + cp * sr * uy + cp * cr * uz
-    vr, vp, vy = states[:, VROLL], states[:, VPITCH], states[:, VYAW]
-    tp = sp / cp
-    out[:, ROLL] += (vr + sr * tp * vp + cr * tp * vy) * dt
-    out[:, PITCH] += (cr * vp - sr * vy) * dt
-    out[:, YAW] += (sr / cp * vp + cr / cp * vy) * dt
-    out[:, 6:9] += states[:, 12:15] * dt
-    angles = out[:, ROLL:YAW + 1]
-    out[:, ROLL:YAW + 1] = np.where(np.abs(angles) <= math.pi, angles,
-                                    np.remainder(angles + math.pi, 2 * math.pi) - math.pi)
-    return out

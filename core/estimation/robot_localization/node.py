@@ -75,8 +75,9 @@ class RosFilterNode(Component):
         where = where or getattr(block, "where", None)
         self.parameters = NodeParameters(self.name)
         self._declare(block, where)
+        given = set(block.names() if hasattr(block, "names") else block)
         self.config = build_config(self.parameters.values(), self.parameters.node_name, where,
-                                   ukf=self._is_ukf)
+                                   ukf=self._is_ukf, given=given)
         self.warnings: list[str] = list(self.config.warnings) + self._undeclared(block)
         self.diagnostics = Diagnostics()
         self.filter = self._make_filter()
@@ -249,7 +250,7 @@ class RosFilterNode(Component):
         elif f.initialized and now - f.last_measurement_time >= config.sensor_timeout:
             predict_now = True
         if f.initialized and predict_now:
-            f.predict_to(now)
+            f.predict_to(now_ns)
         self.update_seconds += _time.perf_counter() - start
         self._publish()
 
@@ -259,7 +260,7 @@ class RosFilterNode(Component):
         f, config = self.filter, self.config
         if not f.initialized:
             return
-        stamp_ns = int(round(f.last_measurement_time * 1e9))
+        stamp_ns = f.last_measurement_ns
         if (not config.permit_corrected_publication and self._last_published_ns is not None
                 and stamp_ns <= self._last_published_ns):
             return
@@ -280,7 +281,7 @@ class RosFilterNode(Component):
         """The filter's estimate as nav_msgs/Odometry (stamp: the last measurement time)."""
         x, p = self.filter.state, self.filter.covariance
         if stamp is None:
-            stamp = Time.from_nanoseconds(int(round(self.filter.last_measurement_time * 1e9)))
+            stamp = Time.from_nanoseconds(self.filter.last_measurement_ns)
         odom = Odometry(header=Header(stamp=stamp, frame_id=self.config.world_frame),
                         child_frame_id=self.config.base_link_frame_output)
         odom.pose.pose = Pose(position=Point(*map(float, x[0:3])),
@@ -343,7 +344,7 @@ class RosFilterNode(Component):
             return
         state, covariance = result
         self.filter.state, self.filter.covariance = state, covariance
-        self.filter.last_measurement_time = self._now_ns() * 1e-9
+        self.filter.last_measurement_ns = self._now_ns()
 
     def enable(self) -> None:
         """The ``enable`` service."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import re
 import sys
 from dataclasses import dataclass, field
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Collection, Mapping
 
 import numpy as np
 
@@ -190,8 +190,12 @@ Where = Callable[[str], str]
 class _Checker:
     """Builds the refusals: ``file:line: node '/x': parameter 'p': expected …, got …``."""
 
-    def __init__(self, node: str, where: Where | None) -> None:
-        self.node, self.where = node, where
+    def __init__(self, node: str, where: Where | None, given: Collection[str] = ()) -> None:
+        self.node, self.where, self.given = node, where, set(given)
+
+    def pick(self, names: list[str]) -> str:
+        """Of parameters that clash, the one the file set (else the last)."""
+        return next((n for n in names if n in self.given), names[-1])
 
     def fail(self, name: str, expected: str, got: Any) -> ParameterError:
         place = self.where(name) if self.where else ""
@@ -226,9 +230,10 @@ def topic_name(value: Any) -> str | None:
 
 
 def build_config(values: Mapping[str, Any], node: str, where: Where | None = None,
-                 ukf: bool = False) -> FilterConfig:
-    """Check ``values`` (every declared parameter by name) and build the FilterConfig."""
-    check = _Checker(node, where)
+                 ukf: bool = False, given: Collection[str] = ()) -> FilterConfig:
+    """Check ``values`` (every declared parameter by name) and build the FilterConfig;
+    ``given`` are the names the file set (an error names one of those when it can)."""
+    check = _Checker(node, where, given)
     frames = _frames(values, check)
     noise = _matrix(values, "process_noise_covariance", check)
     initial = _matrix(values, "initial_estimate_covariance", check)
@@ -263,9 +268,11 @@ def _frames(values: Mapping[str, Any], check: _Checker) -> dict[str, str]:
         if not frame or frame.startswith("/") or not re.match(r"^[A-Za-z0-9_./-]+$", frame):
             raise check.fail(name, "a tf frame name (letters, digits, _ . / -; no leading '/')",
                              frame)
-    core = [values["map_frame"], values["odom_frame"], values["base_link_frame"]]
+    trio = ("map_frame", "odom_frame", "base_link_frame")
+    core = [values[n] for n in trio]
     if len(set(core)) != 3:
-        raise check.fail("base_link_frame", "map_frame, odom_frame and base_link_frame to be "
+        clash = [n for n in trio if core.count(values[n]) > 1]
+        raise check.fail(check.pick(clash), "map_frame, odom_frame and base_link_frame to be "
                          "three different frames", core)
     if values["world_frame"] not in (values["map_frame"], values["odom_frame"]):
         raise check.fail("world_frame", f"map_frame ('{values['map_frame']}') or odom_frame "

@@ -2,17 +2,19 @@
 
 Sigma points are van der Merwe's scaled points with robot_localization's ``alpha``, ``kappa``
 and ``beta`` (defaults 0.001, 0, 2): λ = α²(n + κ) − n, W₀ᵐ = λ/(n + λ),
-W₀ᶜ = W₀ᵐ + 1 − α² + β, Wᵢ = 1/(2(n + λ)), n = 15.
+W₀ᶜ = W₀ᵐ + 1 − α² + β, Wᵢ = 1/(2(n + λ)), n = 15 — filterpy's MerweScaledSigmaPoints.
 
-* **predict**: the control term on the state, then every sigma point through the motion model,
-  x = the weighted mean (angles averaged on the circle), P = Σ Wᶜ (χ − x)(χ − x)ᵀ + Δ·Q.
-* **correct**: fresh sigma points from (x, P), projected by the selection H; S = P_zz + R,
-  K = P_xz S⁻¹, angle differences wrapped, refused when yᵀ S⁻¹ y ≥ threshold², else x += K y,
-  P −= K S Kᵀ, angles wrapped.
+robot_localization's two departures from the textbook UKF are kept, on purpose:
 
-Where robot_localization projects every sigma point with the transfer matrix F of the *mean*
-state, we pass each point through the nonlinear model itself (the unscented transform as
-filterpy does it); for planar motion at 30 Hz the two agree to well below the noise.
+* **predict** moves every sigma point with the transfer matrix F of the *mean* state
+  (χᵢ ← F(x̂)·χᵢ), so the prediction is the linear one, x = F x̂ and P = F P Fᵀ, plus Δ·Q
+  ("not strictly in the theoretical UKF formulation", ukf.cpp). The control term is applied to
+  the state first.
+* **correct** reuses the predicted sigma points when no correction happened since the
+  prediction (``uncorrected_``), so S and P_xz do not see the Δ·Q just added; after a
+  correction fresh points are drawn from (x, P). Then S = Σ Wᶜ Δz Δzᵀ + R, K = P_xz S⁻¹, the
+  angle differences are wrapped, the measurement is refused when yᵀ S⁻¹ y ≥ threshold², else
+  x += K y, P −= K S Kᵀ and the angles are wrapped.
 """
 
 from __future__ import annotations
@@ -22,15 +24,17 @@ from filterpy.kalman import MerweScaledSigmaPoints, UnscentedKalmanFilter
 
 from core.estimation.robot_localization.ekf import _ANGLE_MASK, wrap_angles
 from core.estimation.robot_localization.filter_base import (FilterBase, measured_indices,
-                                                            measurement_noise, passes_gate)
-from core.estimation.robot_localization.motion_model import propagate, propagate_batch
+                                                            measurement_noise)
+from core.estimation.robot_localization.motion_model import transfer_function
 from core.estimation.robot_localization.state import STATE_SIZE, Measurement, wrap_state_angles
 
 DEFAULT_ALPHA, DEFAULT_KAPPA, DEFAULT_BETA = 0.001, 0.0, 2.0
 
 
 def matrix_sqrt(m: np.ndarray) -> np.ndarray:
-    """U with Uᵀ U = m (Cholesky; an eigen-decomposition when rounding made m indefinite)."""
+    """U with Uᵀ U = m (Cholesky; an eigen-decomposition when rounding made m indefinite).
+
+    numpy's LAPACK, not scipy's: scipy's OpenBLAS wakes its thread pool on every small call."""
     try:
         return np.linalg.cholesky(m).T
     except np.linalg.LinAlgError:
@@ -45,35 +49,8 @@ def unscented_transform(sigmas: np.ndarray, wm: np.ndarray, wc: np.ndarray,
     y = residual_fn(sigmas, x) if residual_fn is not None else sigmas - x
     p = (y.T * wc) @ y
     if noise_cov is not None:
-        p += noise_cov
+        p = p + noise_cov
     return x, p
-
-
-class _UnscentedKalmanFilter(UnscentedKalmanFilter):
-    """filterpy's UKF with its per-sigma-point Python loops done on whole arrays."""
-
-    def compute_process_sigmas(self, dt, fx=None, **fx_args):
-        sigmas = self.points_fn.sigma_points(self.x, self.P)
-        self.sigmas_f = propagate_batch(sigmas, dt)
-
-    def cross_variance(self, x, z, sigmas_f, sigmas_h):
-        dx = self.residual_x(sigmas_f, x)
-        dz = self.residual_z(sigmas_h, z)
-        return (dx.T * self.Wc) @ dz
-
-
-def _mean(is_angle: np.ndarray):
-    """A weighted mean of sigma points that averages the ``is_angle`` columns on the circle."""
-
-    def mean(sigmas: np.ndarray, weights: np.ndarray) -> np.ndarray:
-        out = weights @ sigmas
-        if is_angle.any():
-            ref = sigmas[0, is_angle]
-            diff = wrap_angles(sigmas[:, is_angle] - ref)
-            out[is_angle] = wrap_angles(ref + weights @ diff)
-        return out
-
-    return mean
 
 
 def _residual(is_angle: np.ndarray):
@@ -88,15 +65,34 @@ def _residual(is_angle: np.ndarray):
     return residual
 
 
+class _UnscentedKalmanFilter(UnscentedKalmanFilter):
+    """filterpy's UKF with robot_localization's prediction and vectorised loops."""
+
+    uncorrected = False
+
+    def predict_with_transfer(self, dt: float) -> None:
+        """Sigma points from (x, P), each moved by F(x̂); mean and covariance; + Q (= Δ·Q)."""
+        sigmas = self.points_fn.sigma_points(self.x, self.P)
+        f = transfer_function(self.x, dt)
+        self.sigmas_f = sigmas @ f.T
+        self.x, self.P = unscented_transform(self.sigmas_f, self.Wm, self.Wc, self.Q)
+        self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
+        self.uncorrected = True
+
+    def cross_variance(self, x, z, sigmas_f, sigmas_h):
+        dx = self.residual_x(sigmas_f, x)
+        dz = self.residual_z(sigmas_h, z)
+        return (dx.T * self.Wc) @ dz
+
+
 class Ukf(FilterBase):
     """The unscented Kalman filter of robot_localization."""
 
     def __init__(self, alpha: float = DEFAULT_ALPHA, kappa: float = DEFAULT_KAPPA,
                  beta: float = DEFAULT_BETA) -> None:
         self.ukf = _UnscentedKalmanFilter(
-            dim_x=STATE_SIZE, dim_z=STATE_SIZE, dt=1.0 / 30.0, hx=lambda x: x, fx=propagate,
-            points=self._points(alpha, kappa, beta), x_mean_fn=_mean(_ANGLE_MASK),
-            residual_x=_residual(_ANGLE_MASK))
+            dim_x=STATE_SIZE, dim_z=STATE_SIZE, dt=1.0 / 30.0, hx=lambda x: x, fx=None,
+            points=self._points(alpha, kappa, beta), residual_x=_residual(_ANGLE_MASK))
         super().__init__()
 
     @staticmethod
@@ -109,6 +105,7 @@ class Ukf(FilterBase):
         points = self._points(alpha, kappa, beta)
         self.ukf.points_fn = points
         self.ukf.Wm, self.ukf.Wc = points.Wm, points.Wc
+        self.ukf.uncorrected = False
 
     @property
     def weights(self) -> tuple[np.ndarray, np.ndarray]:
@@ -116,6 +113,7 @@ class Ukf(FilterBase):
 
     def _set_state_storage(self, state: np.ndarray, covariance: np.ndarray) -> None:
         self.ukf.x, self.ukf.P = state, covariance
+        self.ukf.uncorrected = False
 
     @property
     def state(self) -> np.ndarray:
@@ -123,7 +121,7 @@ class Ukf(FilterBase):
 
     @state.setter
     def state(self, value: np.ndarray) -> None:
-        self.ukf.x = np.array(value, dtype=float)
+        self._set_state_storage(np.array(value, dtype=float), self.ukf.P)
 
     @property
     def covariance(self) -> np.ndarray:
@@ -131,15 +129,14 @@ class Ukf(FilterBase):
 
     @covariance.setter
     def covariance(self, value: np.ndarray) -> None:
-        self.ukf.P = np.array(value, dtype=float)
+        self._set_state_storage(self.ukf.x, np.array(value, dtype=float))
 
     def predict(self, reference_time: float, dt: float) -> None:
-        """Ukf::predict: control, sigma points through the model, mean and P + Δ·Q."""
+        """Ukf::predict: control, sigma points moved by F(x̂), mean, covariance + Δ·Q."""
         self.apply_control(reference_time, dt)
         ukf = self.ukf
-        ukf.P = 0.5 * (ukf.P + ukf.P.T)
         ukf.Q = dt * self.noise_for_prediction()
-        ukf.predict(dt=dt, UT=unscented_transform)
+        ukf.predict_with_transfer(dt)
         wrap_state_angles(ukf.x)
 
     def correct(self, measurement: Measurement) -> bool:
@@ -148,17 +145,18 @@ class Ukf(FilterBase):
         if indices.size == 0:
             return False
         ukf = self.ukf
-        is_angle = _ANGLE_MASK[indices]
+        if not ukf.uncorrected:
+            ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
         r = measurement_noise(measurement, indices)
         z = measurement.values[indices]
-        before = ukf.x.copy(), ukf.P.copy()
-        ukf.sigmas_f = ukf.points_fn.sigma_points(ukf.x, ukf.P)
-        ukf.z_mean = _mean(is_angle)
-        ukf.residual_z = _residual(is_angle)
+        before = ukf.x.copy(), ukf.P.copy(), ukf.sigmas_f
+        ukf.residual_z = _residual(_ANGLE_MASK[indices])
         ukf.update(z, R=r, UT=unscented_transform, hx=lambda x: x[indices])
-        if not passes_gate(ukf.y, ukf.S, measurement.mahalanobis_threshold):
-            ukf.x, ukf.P = before
+        threshold = measurement.mahalanobis_threshold
+        if float(ukf.y @ ukf.SI @ ukf.y) >= threshold * threshold:
+            ukf.x, ukf.P, ukf.sigmas_f = before
             self.rejected += 1
             return False
         wrap_state_angles(ukf.x)
+        ukf.uncorrected = False
         return True

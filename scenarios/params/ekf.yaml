@@ -1,0 +1,41 @@
+# navlab's odometry stack, as in the seed report: robot_localization's ekf_filter_node fusing
+# the P3DX's wheel odometry (RosAria, /RosAria/pose) and the lidar odometry of the laser scan
+# matcher (kiss-icp, /laser_odom). ROS 2 parameter file; robot_localization reads it unmodified.
+ekf_filter_node:
+  ros__parameters:
+    frequency: 30.0
+    sensor_timeout: 0.1
+    two_d_mode: true              # the P3DX drives on a flat floor
+    publish_tf: true              # odom → base_footprint (turn off wheel odometry's own TF)
+    publish_acceleration: true    # /accel/filtered
+    map_frame: map
+    odom_frame: odom
+    base_link_frame: base_footprint   # the frame RosAria's odometry and Nav2 use
+    world_frame: odom
+
+    # The 15 booleans: x, y, z, roll, pitch, yaw, vx, vy, vz, vroll, vpitch, vyaw, ax, ay, az.
+    # Both inputs report an absolute pose that drifts on its own, so their poses are fused as
+    # differences (robot_localization's advice for two absolute sources): x, y, z become
+    # body velocities, vyaw is taken from the twist.
+    odom0: /RosAria/pose
+    odom0_config: [true,  true,  true,
+                   false, false, false,
+                   false, false, false,
+                   false, false, true,
+                   false, false, false]
+    odom0_differential: true
+    odom0_queue_size: 10
+
+    odom1: /laser_odom
+    odom1_config: [true,  true,  true,
+                   false, false, false,
+                   false, false, false,
+                   false, false, true,
+                   false, false, false]
+    odom1_differential: true
+    odom1_queue_size: 10
+
+    process_noise_covariance: [0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.025, 0.04,
+                               0.01, 0.01, 0.02, 0.01, 0.01, 0.015]
+    initial_estimate_covariance: [1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9,
+                                  1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9]
