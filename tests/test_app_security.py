@@ -603,3 +603,33 @@ def test_cli_reports_an_unreadable_file_as_a_bad_file(monkeypatch, capsys, tmp_p
     assert main(["serve", "--port", "0"]) == EXIT_BAD_INPUT
     assert capsys.readouterr().err == (f"navlab serve: cannot read {tmp_path / 'map.pgm'}: "
                                        "Permission denied\n")
+
+
+def test_start_viser_fails_closed_when_viser_no_longer_calls_serve(monkeypatch):
+    import websockets.asyncio.server
+
+    from app import security
+
+    stopped = []
+
+    class ViserWithoutServe:  # as if an upgrade opened its socket some other way
+        def __init__(self, **kwargs) -> None:
+            pass
+
+        def stop(self) -> None:
+            stopped.append(True)
+
+    real_serve = websockets.asyncio.server.serve
+    monkeypatch.setattr(security.viser, "ViserServer", ViserWithoutServe)
+    with pytest.raises(RuntimeError, match="the page's Origin and token checks could not be "
+                                           "installed"):
+        security.start_viser(HandshakeGuard("127.0.0.1"), lambda handler: handler)
+    assert stopped == [True]
+    assert websockets.asyncio.server.serve is real_serve  # the hook is gone again
+
+
+def test_the_hook_wraps_only_viser_and_is_gone_after_construction(wb):
+    import websockets.asyncio.server
+
+    assert wb.guard.installed and wb.guard.port == wb.port
+    assert websockets.asyncio.server.serve.__module__ == "websockets.asyncio.server"
