@@ -361,6 +361,25 @@ def test_just_over_the_node_bound_is_refused_with_the_exact_count():
         f"tree would have {MAX_TREE_NODES + 1} nodes after SubTree expansion")
 
 
+def test_unused_trees_count_toward_the_node_bound_they_are_built_to_be_checked():
+    """Each unused tree of a text is built to check it: 30 of them calling one 65 533-node
+    subtree (and that subtree's 15 levels, unused too) would build two million nodes."""
+    big = doubling(14).replace('main_tree_to_execute="L0"', 'main_tree_to_execute="Main"')
+    unused = "".join(f'\n<BehaviorTree ID="U{i}"><SubTree ID="L0"/></BehaviorTree>'
+                     for i in range(30))
+    xml = big.replace("</root>", '\n<BehaviorTree ID="Main"><AlwaysSuccess/></BehaviorTree>'
+                      + unused + "</root>")
+    err = refused(lambda: BehaviorTreeFactory().create_tree_from_text(xml), megabytes=5)
+    d = err.value.first
+    levels = sum(2 ** (k + 2) - 3 for k in range(15))  # L0 (2**16 - 3 nodes) ... L14
+    total = 1 + 30 * (1 + 2 ** 16 - 3) + levels
+    assert d.node == "Main"
+    assert d.message == (f"the trees of this text would have {total} nodes after "
+                         f"SubTree expansion (1 in the main tree, the rest in 45 trees it does "
+                         f"not use, which are built to be checked); the limit is "
+                         f"{MAX_TREE_NODES} (core.bt.limits.MAX_TREE_NODES)")
+
+
 def chain(levels: int, body: str = "<AlwaysSuccess/>") -> str:
     """A chain of SubTrees, each a ForceSuccess around the next: 2 nodes deeper per level."""
     parts = [f'<root BTCPP_format="4" main_tree_to_execute="C0">']

@@ -16,7 +16,7 @@ from typing import Any, Callable
 from core.bt import actions, controls, decorators
 from core.bt.blackboard import Blackboard
 from core.bt.errors import BTError, Diagnostic, shorten, window
-from core.bt.expansion import SUBTREE_TAGS, big_number, tree_shape
+from core.bt.expansion import SUBTREE_TAGS, TreeShapes, big_number
 from core.bt.limits import MAX_DIAGNOSTICS, MAX_TREE_DEPTH, MAX_TREE_NODES
 from core.bt.node import (ConditionNode, ControlNode, DecoratorNode, NodeConfig,
                           SimpleActionNode, SimpleConditionNode, TreeContext, TreeNode)
@@ -343,13 +343,45 @@ class BehaviorTreeFactory:
                            root_el.get("main_tree_to_execute") else None) if first else \
                 Diagnostic(f"tree \"{tree_id}\" not found{hint}")
             raise BTError(d)
+        shapes = TreeShapes(docs)
+        unused = []  # trees of the text that the main tree does not use: built to be checked
+        if validate_all is not None:
+            used = shapes.reachable(tree_id)
+            unused = [tid for tid in validate_all.trees if tid not in used]
+        _check_sizes(docs, shapes, tree_id, unused)
         builder = _TreeBuilder(self, docs)
         tree = builder.build(tree_id, blackboard)
-        if validate_all is not None:  # problems in trees of the text that are not used
-            for tid in validate_all.trees:
-                if tid not in builder.built_ids:
-                    _TreeBuilder(self, docs).check_only(tid)
+        for tid in unused:
+            if tid not in builder.built_ids:
+                _TreeBuilder(self, docs).check_only(tid)
         return tree
+
+
+def _check_sizes(docs: DocumentSet, shapes: TreeShapes, main: str, unused: list[str]) -> None:
+    """Refuse, before building anything, a tree whose SubTree expansion is too big or too
+    deep, and a text whose trees together (the unused ones are built to be checked) would
+    make more than MAX_TREE_NODES nodes."""
+    total = 0
+    for tid in [main, *unused]:
+        td = docs.trees[tid]
+        nodes, depth = shapes.shape(tid)
+        if nodes > MAX_TREE_NODES:
+            raise BTError(td.doc.diag(
+                f"tree would have {big_number(nodes)} nodes after SubTree expansion; the limit "
+                f"is {MAX_TREE_NODES} (core.bt.limits.MAX_TREE_NODES)", td.element, node=tid))
+        if depth > MAX_TREE_DEPTH:
+            raise BTError(td.doc.diag(
+                f"tree would be {big_number(depth)} nodes deep after SubTree expansion; the "
+                f"limit is {MAX_TREE_DEPTH} (core.bt.limits.MAX_TREE_DEPTH)", td.element,
+                node=tid))
+        total += nodes
+    if total > MAX_TREE_NODES:
+        td = docs.trees[main]
+        raise BTError(td.doc.diag(
+            f"the trees of this text would have {big_number(total)} nodes after SubTree "
+            f"expansion ({shapes.shape(main)[0]} in the main tree, the rest in {len(unused)} "
+            f"trees it does not use, which are built to be checked); the limit is "
+            f"{MAX_TREE_NODES} (core.bt.limits.MAX_TREE_NODES)", td.element, node=main))
 
 
 @dataclass
@@ -378,7 +410,6 @@ class _TreeBuilder:
 
     def build(self, tree_id: str, blackboard: Blackboard | None) -> Tree:
         td = self.docs.trees[tree_id]
-        self._check_shape(td)
         bb = blackboard if blackboard is not None else Blackboard(name=tree_id)
         if bb.clock is None:
             bb.clock = self.f.clock
@@ -394,19 +425,6 @@ class _TreeBuilder:
 
     def check_only(self, tree_id: str) -> None:
         self.build(tree_id, None)
-
-    def _check_shape(self, td) -> None:
-        """Refuse, before building anything, a tree whose SubTree expansion is too big."""
-        nodes, depth = tree_shape(self.docs, td.id)
-        if nodes > MAX_TREE_NODES:
-            raise BTError(td.doc.diag(
-                f"tree would have {big_number(nodes)} nodes after SubTree expansion; the limit "
-                f"is {MAX_TREE_NODES} (core.bt.limits.MAX_TREE_NODES)", td.element, node=td.id))
-        if depth > MAX_TREE_DEPTH:
-            raise BTError(td.doc.diag(
-                f"tree would be {big_number(depth)} nodes deep after SubTree expansion; the "
-                f"limit is {MAX_TREE_DEPTH} (core.bt.limits.MAX_TREE_DEPTH)", td.element,
-                node=td.id))
 
     # --- helpers --------------------------------------------------------------------------
     @property

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 # --- loading --------------------------------------------------------------------------------
 #: Largest tree XML accepted, in characters (the text of one file or editor buffer). Nav2's
-#: biggest default tree is 4 KB; navlab's trees are under 6 KB.
+#: biggest default tree is 6 KB, its whole node model (nav2_tree_nodes.xml) 58 KB.
 MAX_XML_CHARS = 2_000_000
 
 #: A tree refused for many problems reports the first this many in full, then "and K more".
@@ -28,12 +28,12 @@ MAX_QUOTED_CHARS = 80
 
 # --- building -------------------------------------------------------------------------------
 #: Most nodes a tree may have after SubTree expansion; counted from the XML before building.
-#: Nav2's trees have 20-40 nodes, navlab's up to ~60.
+#: Nav2's default trees and navlab's trees/*.xml have at most 49 nodes.
 MAX_TREE_NODES = 100_000
 
 #: Deepest nesting of nodes after SubTree expansion (the root is at depth 1). Ticking and
 #: halting recurse through Python frames (about 4 per level); 100 levels keep a tick far from
-#: Python's recursion limit. Nav2's trees are 8-10 levels deep.
+#: Python's recursion limit. Nav2's trees and navlab's are at most 9 levels deep.
 MAX_TREE_DEPTH = 100
 
 # --- scripts --------------------------------------------------------------------------------
@@ -47,8 +47,11 @@ MAX_SCRIPT_DEPTH = 64
 # --- ticking --------------------------------------------------------------------------------
 #: Node visits (one ``execute_tick`` of one node) one tick of the tree may make, including the
 #: immediate re-ticks of ``Tree.tick_once``. A tree larger than ``TICK_VISIT_BUDGET /
-#: TICK_VISITS_PER_NODE`` nodes gets ``TICK_VISITS_PER_NODE`` visits per node instead. Nav2's
-#: trees and navlab's use at most a few dozen visits per tick (see tests/test_bt_hostile.py).
+#: TICK_VISITS_PER_NODE`` nodes gets ``TICK_VISITS_PER_NODE`` visits per node instead.
+#: Measured over whole navigations in the lab (free and with a blocked door, recoveries
+#: running), Nav2's humble/jazzy/main trees and navlab's trees/*.xml use at most 36 visits
+#: in one tick (main's navigate_to_pose_w_replanning_and_recovery.xml, blocked), 3 to 10 on
+#: average.
 TICK_VISIT_BUDGET = 10_000
 TICK_VISITS_PER_NODE = 10
 
