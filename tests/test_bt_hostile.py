@@ -469,6 +469,23 @@ def test_a_script_at_the_depth_bound_runs():
     assert tree.root_blackboard().get("x") == 2
 
 
+def test_a_script_doubling_a_string_is_stopped_at_the_string_bound():
+    body = ('<Sequence><Script code="s := \'ab\'"/><Repeat num_cycles="40">'
+            '<Script name="double" code="s := s .. s"/></Repeat></Sequence>')
+    tree = BehaviorTreeFactory().create_tree_from_text(tree_xml(body))
+    tracemalloc.start()
+    try:
+        with bounded(), pytest.raises(BTRuntimeError) as err:
+            tree.tick_once()
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert str(err.value) == ("[double] ScriptRuntimeError: column 8: the string would be "
+                              "131072 characters long; the limit is 100000 "
+                              "(core.bt.limits.MAX_SCRIPT_STRING)")
+    assert peak < 5e6
+
+
 def test_tree_files_over_the_size_bound_or_not_utf8_are_refused_unread(tmp_path):
     big = tmp_path / "big.xml"
     big.write_text(tree_xml("<AlwaysSuccess/>") + " " * (4 * MAX_XML_CHARS))

@@ -44,6 +44,10 @@ MAX_SCRIPT_CHARS = 10_000
 #: parser, compiler and evaluator recurse once or twice per level.
 MAX_SCRIPT_DEPTH = 64
 
+#: Longest string a script may build with ``+``, ``..`` or ``+=`` (a script doubling a
+#: string on every tick would otherwise exhaust memory within a second of simulated time).
+MAX_SCRIPT_STRING = 100_000
+
 # --- ticking --------------------------------------------------------------------------------
 #: Node visits (one ``execute_tick`` of one node) one tick of the tree may make, including the
 #: immediate re-ticks of ``Tree.tick_once``. A tree larger than ``TICK_VISIT_BUDGET /

@@ -53,7 +53,8 @@ character).
 
 Bounds (core.bt.limits): a script has at most ``MAX_SCRIPT_CHARS`` characters and its
 expressions nest at most ``MAX_SCRIPT_DEPTH`` levels (operators, parentheses, prefix operators),
-so parsing, compiling and running never come near Python's recursion limit.
+so parsing, compiling and running never come near Python's recursion limit; a string a
+script builds has at most ``MAX_SCRIPT_STRING`` characters.
 """
 
 from __future__ import annotations
@@ -66,7 +67,7 @@ from typing import Any, Callable, Protocol
 
 import numpy as np
 
-from core.bt.limits import MAX_SCRIPT_CHARS, MAX_SCRIPT_DEPTH
+from core.bt.limits import MAX_SCRIPT_CHARS, MAX_SCRIPT_DEPTH, MAX_SCRIPT_STRING
 
 __all__ = [
     "ScriptEnv",
@@ -576,6 +577,16 @@ _ARITH = {
 _BITWISE = {"&": lambda a, b: a & b, "|": lambda a, b: a | b, "^": lambda a, b: a ^ b}
 
 
+def _joined(lhs: str, rhs: str, col: int) -> str:
+    """``lhs + rhs``, refused beyond MAX_SCRIPT_STRING characters (``s := s .. s`` on every
+    tick doubles a string: 40 ticks would need a terabyte)."""
+    n = len(lhs) + len(rhs)
+    if n > MAX_SCRIPT_STRING:
+        raise ScriptRuntimeError(f"the string would be {n} characters long; the limit is "
+                                 f"{MAX_SCRIPT_STRING} (core.bt.limits.MAX_SCRIPT_STRING)", col)
+    return lhs + rhs
+
+
 def _binary_slow(op: str, lhs: object, rhs: object, col: int) -> object:
     kl, kr = _kind(lhs), _kind(rhs)
     if kl == "e":
@@ -605,9 +616,9 @@ def _binary_slow(op: str, lhs: object, rhs: object, col: int) -> object:
                 )
             return 1.0 if (lb and rb if op == "&&" else lb or rb) else 0.0
     elif kl == "s" and kr == "s" and op == "+":
-        return str(lhs) + str(rhs)
+        return _joined(str(lhs), str(rhs), col)
     elif op == ".." and (kl == "s" or kr == "s") and (numeric_l or kl == "s") and (numeric_r or kr == "s"):
-        return _to_text(lhs) + _to_text(rhs)
+        return _joined(_to_text(lhs), _to_text(rhs), col)
     if op == "..":
         raise ScriptRuntimeError(
             f"Operation not permitted: [..] needs a string operand, got [{_type_name(lhs)}] "
@@ -840,7 +851,7 @@ def _compound(op: str, key: str, old: object, value: object, env: Any, col: int)
             raise ScriptRuntimeError(f"The operator [{op}] is not supported for strings", col)
         if ko != "s":
             raise _assign_error(key, old, "Only a string entry can have a string appended.", col)
-        return str(old) + str(value)
+        return _joined(str(old), str(value), col)
     raise ScriptRuntimeError(
         f"The operator [{op}] is not supported for a right operand of type [{_type_name(value)}]",
         col,
