@@ -35,12 +35,11 @@ def window(text: str, column: int, width: int = EXCERPT_WIDTH) -> tuple[str, int
     start = min(max(col - 1 - width // 2, 0), max(len(text) - width, 0))
     end = start + width
     piece = text[start:end]
-    pos = col - start
     if start > 0:
-        piece, pos = "…" + piece[1:], pos
+        piece = "…" + piece[1:]
     if end < len(text):
         piece = piece[:-1] + "…"
-    return piece, pos
+    return piece, col - start
 
 
 def _line_bounds(text: str, line: int) -> tuple[int, int] | None:

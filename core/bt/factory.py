@@ -30,7 +30,6 @@ PRE_CONDITIONS = ("_failureIf", "_successIf", "_skipIf", "_while")
 POST_CONDITIONS = ("_onSuccess", "_onFailure", "_post", "_onHalted")
 _EXPLICIT = {"Action": NodeType.ACTION, "Condition": NodeType.CONDITION,
              "Control": NodeType.CONTROL, "Decorator": NodeType.DECORATOR}
-_SUBTREE_TAGS = SUBTREE_TAGS
 _ASYNC_TAGS = {"ThreadedAction", "StatefulActionNode", "CoroActionNode", "AsyncSequence"}
 _HINTS = {
     "SequenceStar": "SequenceStar is the v3 name of SequenceWithMemory (v4 files, with "
@@ -468,7 +467,7 @@ class _TreeBuilder:
     # --- nodes ----------------------------------------------------------------------------
     def _node(self, el, fr: _Frame) -> TreeNode | None:
         tag = el.tag
-        if tag in _SUBTREE_TAGS:
+        if tag in SUBTREE_TAGS:
             return self._subtree(el, fr)
         explicit = _EXPLICIT.get(tag)
         if explicit is not None:
