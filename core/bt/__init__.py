@@ -12,7 +12,7 @@ Quick start::
 
 from core.bt.blackboard import Blackboard, BlackboardEnv
 from core.bt.errors import (BTError, BTRuntimeError, Diagnostic, LogicError, NodeExecutionError,
-                            PortError, TreeValidationError)
+                            PortError, TickBudgetError, TreeValidationError)
 from core.bt.factory import BehaviorTreeFactory, NodeManifest
 from core.bt.node import (ActionNodeBase, ConditionNode, ControlNode, DecoratorNode, NodeConfig,
                           StatefulActionNode, SyncActionNode, TreeNode)
@@ -26,6 +26,6 @@ __all__ = [
     "BlackboardEnv", "ConditionNode", "ControlNode", "DecoratorNode", "Diagnostic", "LogicError",
     "ManualClock", "NodeConfig", "NodeExecutionError", "NodeManifest", "NodeStatus", "NodeType",
     "PortDirection", "PortError", "PortInfo", "StatefulActionNode", "SubtreeInfo",
-    "SyncActionNode", "Tree", "TreeNode", "TreeValidationError", "bidirectional_port",
-    "input_port", "output_port", "register_converter",
+    "SyncActionNode", "TickBudgetError", "Tree", "TreeNode", "TreeValidationError",
+    "bidirectional_port", "input_port", "output_port", "register_converter",
 ]
