@@ -1,0 +1,226 @@
+"""Localization benchmark: nav2_amcl on the lab map, against the simulator's ground truth.
+
+    python bench/localization.py [--seeds 20] [--profile lab|nav2] [--set name=value ...]
+                                 [--only tracking,global,kidnap,timing] [--cprofile]
+
+For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
+wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
+the ground-truth localization keeps driving nothing else):
+
+1. tracking: start 0.5 m / 20° off (covariance 0.5², 0.5², (π/12)²), drive 90 s; convergence
+   time (error < 0.15 m and < 5° for 3 s) and RMS position / yaw error after convergence, of
+   the estimate the robot uses: map → odom (AMCL) · odom → base (now), every 0.1 s;
+2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
+   error stays < 0.3 m and < 10° for 5 s;
+3. kidnap: start at the true pose, drive 20 s, teleport the robot (odometry does not notice),
+   drive 60 s; recovery time as in 2;
+4. timing: one filter update (motion model, likelihood field, KLD resample, clusters, outputs) at
+   a fixed 500 and 2000 particles (min = max), median of 200 updates on a real lab scan.
+
+``--profile lab`` (the default) is nav2's parameters with :data:`LAB_PROFILE` over them
+(odometry noise of the P3DX's encoders, filter updates every 0.1 m / 0.1 rad, recovery on,
+more particles for global localization); ``--profile nav2`` is Nav2's defaults unmodified.
+Targets (issue 11): ≤ 5 cm / 2° RMS, global localization in ≥ 18/20 seeds within 60 s,
+update ≤ 5 ms at 2000 particles.
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import json
+import math
+import pstats
+import statistics
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from core.estimation.amcl import AmclNode  # noqa: E402
+from core.estimation.amcl.params import LAB_PROFILE  # noqa: E402
+from core.geometry import Pose2D, normalize_angle  # noqa: E402
+from core.messages import Header, PoseWithCovarianceStamped  # noqa: E402
+from core.scenario import Scenario  # noqa: E402
+from core.session import Session  # noqa: E402
+from sim import close_outer_doors, wander  # noqa: E402
+
+KIDNAP_TO = (10.0, 1.2, 2.0)
+
+
+@dataclass
+class Run:
+    session: Session
+    node: AmclNode
+    driver: np.random.Generator
+
+    def error(self) -> tuple[float, float] | None:
+        """Position (m) and |yaw| (rad) error of map → odom (AMCL) · odom → base (now)."""
+        if self.node.map_to_odom is None:
+            return None
+        odom = self.session.tf.lookup_transform("odom", "base_footprint")
+        est = self.node.map_to_odom.compose(Pose2D.from_transform(odom.transform))
+        gt = self.session.ground_truth_pose()
+        return math.hypot(est.x - gt.x, est.y - gt.y), abs(normalize_angle(est.yaw - gt.yaw))
+
+    def drive(self, seconds: float):
+        """Drive for ``seconds``, yielding (time, error) every 0.1 s."""
+        for _ in range(int(round(seconds * 10))):
+            wander(self.session, self.driver)
+            self.session.step(0.1)
+            yield self.session.time, self.error()
+
+
+def start(seed: int, params: dict) -> Run:
+    session = Session(Scenario(navigation=False, seed=seed))
+    close_outer_doors(session)
+    node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
+    return Run(session, node, np.random.default_rng(1000 + seed))
+
+
+def initial_pose(run: Run, dx: float, dy: float, dyaw: float, cov: tuple[float, float, float]) -> None:
+    gt = run.session.ground_truth_pose()
+    msg = PoseWithCovarianceStamped(header=Header(frame_id="map"))
+    msg.pose.pose = Pose2D(gt.x + dx, gt.y + dy, gt.yaw + dyaw).to_pose()
+    msg.pose.covariance[0], msg.pose.covariance[7], msg.pose.covariance[35] = cov
+    run.session.topics.publish("/initialpose", msg, "bench")
+
+
+def settle_time(samples, pos: float, yaw: float, hold: float) -> float | None:
+    """The first time from which the error stayed below (pos, yaw) for ``hold`` seconds."""
+    since = None
+    for t, e in samples:
+        good = e is not None and e[0] < pos and e[1] < yaw
+        since = (since if since is not None else t) if good else None
+        if since is not None and t - since >= hold:
+            return since
+    return None
+
+
+def bench_tracking(seed: int, params: dict) -> tuple[float | None, float, float]:
+    run = start(seed, params)
+    initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
+                 (0.25, 0.25, (math.pi / 12) ** 2))
+    t0 = run.session.time
+    samples = list(run.drive(90.0))
+    conv = settle_time(samples, 0.15, math.radians(5), 3.0)
+    after = [e for t, e in samples if conv is not None and t >= conv]
+    if not after:
+        return None, math.nan, math.nan
+    pos = math.sqrt(sum(e[0] ** 2 for e in after) / len(after))
+    yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
+    return conv - t0, pos, yaw
+
+
+def bench_global(seed: int, params: dict, seconds: float = 60.0) -> float | None:
+    run = start(seed, params)
+    run.session.step(0.1)
+    run.node.reinitialize_global_localization()
+    t0 = run.session.time
+    conv = settle_time(run.drive(seconds + 5.0), 0.3, math.radians(10), 5.0)
+    return None if conv is None or conv - t0 > seconds else conv - t0
+
+
+def bench_kidnap(seed: int, params: dict, seconds: float = 60.0) -> float | None:
+    run = start(seed, params)
+    initial_pose(run, 0.0, 0.0, 0.0, (0.01, 0.01, 0.01))
+    for _ in run.drive(20.0):
+        pass
+    run.session.set_robot_pose(*KIDNAP_TO)
+    t0 = run.session.time
+    conv = settle_time(run.drive(seconds + 5.0), 0.3, math.radians(10), 5.0)
+    return None if conv is None or conv - t0 > seconds else conv - t0
+
+
+def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
+    """Median wall time of one filter update with ``particles`` particles (min = max)."""
+    run = start(0, {**params, "min_particles": particles, "max_particles": particles})
+    run.session.step(0.2)
+    initial_pose(run, 0.0, 0.0, 0.0, (0.25, 0.25, 0.07))
+    scan = run.session.latest("/scan")
+    node = run.node
+    odom = node._odom_pose(scan.header.stamp)
+
+    def update() -> None:
+        node.request_nomotion_update()
+        node.laser_received(scan, odom)
+
+    for _ in range(20):
+        update()
+    times = []
+    for _ in range(200):
+        t = time.perf_counter()
+        update()
+        times.append(time.perf_counter() - t)
+    if profile:
+        prof = cProfile.Profile()
+        prof.runcall(lambda: [update() for _ in range(100)])
+        pstats.Stats(prof).sort_stats("tottime").print_stats(12)
+    return statistics.median(times)
+
+
+def parse_sets(items: list[str]) -> dict:
+    out = {}
+    for item in items:
+        name, _, value = item.partition("=")
+        out[name] = json.loads(value) if value not in ("", None) else value
+    return out
+
+
+def fmt(v: float | None, unit: str = "s") -> str:
+    return "—" if v is None else f"{v:.1f} {unit}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--profile", choices=("lab", "nav2"), default="lab")
+    parser.add_argument("--set", nargs="*", default=[], help="name=value overrides (JSON values)")
+    parser.add_argument("--only", default="tracking,global,kidnap,timing")
+    parser.add_argument("--cprofile", action="store_true", help="cProfile the 2000-particle update")
+    args = parser.parse_args()
+    params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
+    parts = set(args.only.split(","))
+    print(f"[amcl] profile {args.profile}: {json.dumps(params)}")
+    seeds = range(args.seeds)
+    if "tracking" in parts:
+        rows = [bench_tracking(s, params) for s in seeds]
+        ok = [r for r in rows if r[0] is not None]
+        for s, r in zip(seeds, rows):
+            print(f"[tracking] seed {s:2d}: converged {fmt(r[0])}, RMS {r[1] * 100:.1f} cm / "
+                  f"{math.degrees(r[2]):.2f}°")
+        if ok:
+            pos = math.sqrt(statistics.mean(r[1] ** 2 for r in ok))
+            yaw = math.degrees(math.sqrt(statistics.mean(r[2] ** 2 for r in ok)))
+            print(f"[tracking] from 0.5 m / 20°: {len(ok)}/{len(rows)} converged, median "
+                  f"{statistics.median(r[0] for r in ok):.1f} s, max {max(r[0] for r in ok):.1f} s; "
+                  f"RMS after convergence {pos * 100:.1f} cm / {yaw:.2f}° (target <= 5 cm / 2°)")
+    if "global" in parts:
+        times = [bench_global(s, params) for s in seeds]
+        for s, t in zip(seeds, times):
+            print(f"[global] seed {s:2d}: {fmt(t)}")
+        ok = [t for t in times if t is not None]
+        med = f", median {statistics.median(ok):.1f} s" if ok else ""
+        print(f"[global] converged in {len(ok)}/{len(times)} seeds within 60 s of driving{med} "
+              f"(target >= {math.ceil(0.9 * len(times))}/{len(times)})")
+    if "kidnap" in parts:
+        times = [bench_kidnap(s, params) for s in seeds]
+        for s, t in zip(seeds, times):
+            print(f"[kidnap] seed {s:2d}: {fmt(t)}")
+        ok = [t for t in times if t is not None]
+        med = f", median {statistics.median(ok):.1f} s" if ok else ""
+        print(f"[kidnap] recovered in {len(ok)}/{len(times)} seeds within 60 s{med}")
+    if "timing" in parts:
+        for n in (500, 2000):
+            ms = bench_timing(n, params, profile=args.cprofile and n == 2000) * 1e3
+            print(f"[timing] {n} particles: {ms:.2f} ms per filter update (median of 200)"
+                  + (" (target <= 5 ms)" if n == 2000 else ""))
+
+
+if __name__ == "__main__":
+    main()

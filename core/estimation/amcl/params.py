@@ -1,0 +1,169 @@
+"""The parameters of the ``amcl`` node: nav2_amcl's names and code defaults (reference §2.1).
+
+Declared through core/parameters, so they are typed, ranged, described, listed, dumped and set
+live like any navlab node's. Nav2's parameter files load unmodified (humble, jazzy, main).
+
+At start (values from a file) nav2_amcl's semantic checks apply, with a warning naming file and
+line, as ``initParameters`` does: a negative ``min_particles`` / ``max_particles`` /
+``laser_likelihood_max_dist`` takes the default, ``min_particles > max_particles`` makes
+``max_particles := min_particles``, ``resample_interval <= 0`` becomes 1, and an unknown
+``laser_model_type`` falls back to likelihood_field. Live sets are validated as nav2's
+parameter callback does, and refused instead: negative doubles, ``resample_interval <= 0``,
+``max_particles < min_particles``; plus navlab's own checks (NaN, types, ranges, unknown model
+names). A refused set changes nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from core.estimation.amcl.motion_model import MOTION_MODEL_NAMES, DIFFERENTIAL
+from core.estimation.amcl.sensor_model import LASER_MODEL_TYPES, LIKELIHOOD_FIELD
+from core.parameters import param
+
+MAX_PARTICLES_LIMIT = 1_000_000  # navlab's bound (memory): nav2 has none
+INITIAL_POSE_PREFIX = "initial_pose."
+# doubles nav2's callback does not refuse when negative (≤ 0 means "the scan's own limit")
+NEGATIVE_OK = ("laser_min_range", "laser_max_range")
+
+
+@dataclass
+class AmclParams:
+    """nav2_amcl's parameters (amcl_node.cpp declareParameters), main branch."""
+
+    alpha1: float = param(0.2, "Expected process noise in odometry's rotation estimate from rotation",
+                          range=(0.0, 100.0))
+    alpha2: float = param(0.2, "Expected process noise in odometry's rotation estimate from translation",
+                          range=(0.0, 100.0))
+    alpha3: float = param(0.2, "Expected process noise in odometry's translation estimate from translation",
+                          range=(0.0, 100.0))
+    alpha4: float = param(0.2, "Expected process noise in odometry's translation estimate from rotation",
+                          range=(0.0, 100.0))
+    alpha5: float = param(0.2, "For Omni models only: translation noise", range=(0.0, 100.0))
+    base_frame_id: str = param("base_footprint", "Robot base frame", read_only=True)
+    beam_skip_distance: float = param(0.5, "Ignore beams that most particles disagree with in "
+                                      "likelihood_field_prob (m)", range=(0.0, 100.0))
+    beam_skip_error_threshold: float = param(0.9, "Share of beams skipped after which the filter "
+                                             "is deemed wrong and integrates all beams",
+                                             range=(0.0, 1.0))
+    beam_skip_threshold: float = param(0.3, "Share of particles that must agree with a beam for "
+                                       "it to be integrated", range=(0.0, 1.0))
+    do_beamskip: bool = param(False, "Beam skipping in likelihood_field_prob")
+    global_frame_id: str = param("map", "The name of the coordinate frame published by the "
+                                 "localization system", read_only=True)
+    lambda_short: float = param(0.1, "Exponential decay parameter for z_short part of model",
+                                range=(0.0, 100.0))
+    laser_likelihood_max_dist: float = param(2.0, "Maximum distance to do obstacle inflation on "
+                                             "map, for use in likelihood_field model (m)")
+    laser_max_range: float = param(100.0, "Maximum scan range to be considered, -1.0 will cause "
+                                   "the laser's reported maximum range to be used (m)")
+    laser_min_range: float = param(-1.0, "Minimum scan range to be considered, -1.0 will cause "
+                                   "the laser's reported minimum range to be used (m)")
+    laser_model_type: str = param(LIKELIHOOD_FIELD, "Which model to use, either beam, "
+                                  "likelihood_field, or likelihood_field_prob")
+    set_initial_pose: bool = param(False, "Causes AMCL to set initial pose from the initial_pose* "
+                                   "parameters instead of waiting for the initial_pose message")
+    max_beams: int = param(60, "How many evenly-spaced beams in each scan to be used when "
+                           "updating the filter")
+    max_particles: int = param(2000, "Maximum allowed number of particles")
+    min_particles: int = param(500, "Minimum allowed number of particles")
+    odom_frame_id: str = param("odom", "Which frame to use for odometry", read_only=True)
+    pf_err: float = param(0.05, "Particle filter population error (KLD epsilon)",
+                          range=(0.0001, 1.0))
+    pf_z: float = param(0.99, "Particle filter population density (used directly as the KLD "
+                        "z, as nav2 does)", range=(0.0, 10.0))
+    recovery_alpha_fast: float = param(0.0, "Exponential decay rate for the fast average weight "
+                                       "filter, used in deciding when to recover by adding random "
+                                       "poses. A good value might be 0.1", range=(0.0, 1.0))
+    recovery_alpha_slow: float = param(0.0, "Exponential decay rate for the slow average weight "
+                                       "filter, used in deciding when to recover by adding random "
+                                       "poses. A good value might be 0.001", range=(0.0, 1.0))
+    resample_interval: int = param(1, "Number of filter updates required before resampling")
+    robot_model_type: str = param(DIFFERENTIAL, "nav2_amcl::DifferentialMotionModel or "
+                                  "nav2_amcl::OmniMotionModel")
+    save_pose_rate: float = param(0.5, "Maximum rate (Hz) at which to store the last estimated "
+                                  "pose and covariance (-1.0 to disable)")
+    sigma_hit: float = param(0.2, "Standard deviation for Gaussian model used in z_hit part of "
+                             "the model (m)", range=(0.001, 100.0))
+    tf_broadcast: bool = param(True, "Set this to false to prevent amcl from publishing the "
+                               "transform between the global frame and the odometry frame")
+    transform_tolerance: float = param(1.0, "Time with which to post-date the transform that is "
+                                       "published (s)", range=(0.0, 100.0))
+    update_min_a: float = param(0.2, "Rotational movement required before performing a filter "
+                                "update (rad)", range=(0.0, 100.0))
+    update_min_d: float = param(0.25, "Translational movement required before performing a "
+                                "filter update (m)", range=(0.0, 1000.0))
+    z_hit: float = param(0.5, "Mixture weight for z_hit part of model", range=(0.0, 1.0))
+    z_max: float = param(0.05, "Mixture weight for z_max part of model", range=(0.0, 1.0))
+    z_rand: float = param(0.5, "Mixture weight for z_rand part of model", range=(0.0, 1.0))
+    z_short: float = param(0.05, "Mixture weight for z_short part of model", range=(0.0, 1.0))
+    always_reset_initial_pose: bool = param(False, "Requires that AMCL is provided an initial "
+                                            "pose either via topic or initial_pose* parameter "
+                                            "when reset. Otherwise, by default AMCL will use the "
+                                            "last known pose to initialize")
+    scan_topic: str = param("scan", "Topic to subscribe to in order to receive the laser scan",
+                            read_only=True)
+    map_topic: str = param("map", "Topic to subscribe to in order to receive the map",
+                           read_only=True)
+    first_map_only: bool = param(False, "Set this to true, when you want to load a new map "
+                                 "published from the map_server only once")
+    freespace_downsampling: bool = param(False, "Downsample the free space used by the uniform "
+                                         "pose generator (every 2nd cell); applies to the next map")
+    initialize_at_saved_pose: bool = param(False, "Nav2 main: start from the pose saved in "
+                                           "saved_pose_filepath (navlab: not supported, warned)")
+    saved_pose_filepath: str = param("/tmp/amcl_saved_pose", "Nav2 main: the pose file "
+                                     "(navlab never writes it)", read_only=True)
+    random_seed: int = param(-1, "Nav2 main: seed of drand48, -1 = time. navlab always draws "
+                             "from the session's seeded generator, so runs are reproducible")
+    introspection_mode: str = param("disabled", "Nav2 main: service introspection (no effect)")
+    use_sim_time: bool = param(False, "rclcpp's own parameter (navlab always runs on the "
+                               "simulated clock)")
+
+
+@dataclass
+class InitialPose:
+    """``initial_pose.{x, y, z, yaw}``."""
+
+    x: float = param(0.0, "X coordinate of the initial robot pose in the map frame (m)")
+    y: float = param(0.0, "Y coordinate of the initial robot pose in the map frame (m)")
+    z: float = param(0.0, "Z coordinate of the initial robot pose in the map frame (m)")
+    yaw: float = param(0.0, "Yaw of the initial robot pose in the map frame (rad)")
+
+
+def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
+    """Why nav2's parameter callback (plus navlab's checks) refuses ``name = value``, or ""."""
+    if "." in name:
+        return ""
+    if isinstance(value, float) and value < 0.0 and name not in NEGATIVE_OK and name != "save_pose_rate":
+        return (f"parameter '{name}': expected a value >= 0, got {value} "
+                f"(nav2_amcl refuses negative doubles)")
+    if name == "resample_interval" and value <= 0:
+        return f"parameter 'resample_interval': expected an integer >= 1, got {value}"
+    if name in ("min_particles", "max_particles"):
+        if value < 0:
+            return f"parameter '{name}': expected an integer >= 0, got {value}"
+        if value > MAX_PARTICLES_LIMIT:
+            return f"parameter '{name}': expected at most {MAX_PARTICLES_LIMIT}, got {value}"
+        lo = changes.get("min_particles", current.min_particles)
+        hi = changes.get("max_particles", current.max_particles)
+        if hi < lo:
+            return (f"parameter 'max_particles' ({hi}) must be >= 'min_particles' ({lo})")
+    if name == "max_beams" and value < 0:
+        return f"parameter 'max_beams': expected an integer >= 0, got {value}"
+    if name == "robot_model_type" and value not in MOTION_MODEL_NAMES:
+        return (f"parameter 'robot_model_type': expected one of {', '.join(MOTION_MODEL_NAMES)}, "
+                f"got {value!r}")
+    if name == "laser_model_type" and value not in LASER_MODEL_TYPES:
+        return (f"parameter 'laser_model_type': expected one of {', '.join(LASER_MODEL_TYPES)}, "
+                f"got {value!r}")
+    return ""
+
+
+# Overrides of Nav2's defaults for navlab's lab and P3DX (bench/localization.py, issue 11):
+# the simulated encoders drift ~0.2° per 0.25 m, far below what alpha 0.2 (≈45 % of the
+# translation as one standard deviation) assumes; updates every 0.1 m / 0.1 rad; recovery on.
+LAB_PROFILE: dict = {
+    "alpha1": 0.005, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
+    "update_min_d": 0.1, "update_min_a": 0.1,
+    "recovery_alpha_slow": 0.001, "recovery_alpha_fast": 0.1,
+}

@@ -1,0 +1,289 @@
+"""nav2_amcl's particle filter (``pf.c``, ``pf_kdtree.c``), vectorised over the sample set.
+
+* ``init_gaussian`` / ``init_model``: max_samples particles from a Gaussian (pf_init) or from
+  the uniform free-space generator (pf_init_model); weights 1/n; w_slow = w_fast = 0.
+* ``update_sensor``: weights *= the laser model's factor; w_avg = mean of the unnormalised
+  weights; w_slow += α_slow(w_avg − w_slow), w_fast += α_fast(w_avg − w_fast), each set to
+  w_avg when it is 0; then normalise (a zero total gives uniform weights).
+* ``resample``: a naive inverse-CDF multinomial draw (not low-variance); with probability
+  max(0, 1 − w_fast/w_slow) a sample is a random free-space pose instead, and if that
+  probability was > 0 both averages are reset to 0. KLD-adaptive: samples go into a histogram
+  of 0.5 m × 0.5 m × 10° bins, and drawing stops once the count **exceeds** n(k) for k non-empty
+  bins, n = ceil((k−1)/(2ε)·(1 − 2/(9(k−1)) + √(2/(9(k−1)))·z)³) clamped to [min, max], k ≤ 1
+  → max, with **pf_z used directly as z** (not the normal quantile). So a converged set
+  usually holds min + 1 particles (501, not 500).
+* clusters are the connected components of the occupied bins (26-neighbourhood, θ bins not
+  wrapped, as the kd-tree); each has weight, mean (yaw = atan2(Σw sin, Σw cos)) and
+  covariance (xy block, and −2 ln R̄ for yaw); the set has the same statistics overall.
+* converged: every particle within 0.5 m (per axis) of the unweighted mean.
+
+The sequential loops of pf.c become array operations: all max_samples candidates of a resample
+are drawn at once and the KLD stop is found on the running count of distinct bins.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy import ndimage
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+KD_BIN_SIZE = (0.5, 0.5, math.radians(10.0))
+DIST_THRESHOLD = 0.5  # pf->dist_threshold (convergence)
+_DENSE_LIMIT = 2_000_000  # bins in the bounding box below which clusters are labelled densely
+
+RandomPoseFn = Callable[[int], np.ndarray]  # n → (n, 3) poses
+_NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
+                        if (a, b, c) != (0, 0, 0)])
+
+
+@dataclass
+class Cluster:
+    """pf_cluster_t's statistics: a hypothesis."""
+
+    count: int
+    weight: float
+    mean: np.ndarray  # x, y, yaw
+    cov: np.ndarray  # 3 × 3
+
+
+@dataclass
+class SetStats:
+    mean: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
+
+
+def resample_limit(k: np.ndarray | int, min_samples: int, max_samples: int, pop_err: float,
+                   pop_z: float) -> np.ndarray:
+    """pf_resample_limit for each k (the number of non-empty histogram bins)."""
+    k = np.asarray(k, dtype=np.int64)
+    km1 = np.maximum(k - 1, 1).astype(float)
+    b = 2.0 / (9.0 * km1)
+    x = 1.0 - b + np.sqrt(b) * pop_z
+    n = np.ceil(km1 / (2.0 * pop_err) * x * x * x)
+    n = np.clip(n, min_samples, max_samples).astype(np.int64)
+    return np.where((k <= 1) | (k > max_samples), max_samples, n)
+
+
+def bin_keys(poses: np.ndarray) -> np.ndarray:
+    """The kd-tree key (floor of x/0.5, y/0.5, θ/10°) of each pose, (n, 3) int64."""
+    return np.floor(poses / np.asarray(KD_BIN_SIZE)).astype(np.int64)
+
+
+def _codes(keys: np.ndarray, lo: np.ndarray, span: np.ndarray) -> np.ndarray:
+    k = keys - lo
+    return (k[..., 0] * span[1] + k[..., 1]) * span[2] + k[..., 2]
+
+
+def cluster_labels(keys: np.ndarray) -> np.ndarray:
+    """The cluster of each sample: connected components of its occupied bins (26-neighbourhood),
+    numbered by the first sample of each (pf_kdtree_cluster)."""
+    lo = keys.min(axis=0)
+    span = keys.max(axis=0) - lo + 1
+    if int(np.prod(span)) <= _DENSE_LIMIT:
+        volume = np.zeros(tuple(span), dtype=bool)
+        k = keys - lo
+        volume[k[:, 0], k[:, 1], k[:, 2]] = True
+        grid, _ = ndimage.label(volume, structure=np.ones((3, 3, 3), dtype=bool))
+        comp = grid[k[:, 0], k[:, 1], k[:, 2]]
+    else:
+        comp = _sparse_components(keys)
+    first = np.unique(comp, return_index=True)[1]
+    renumber = np.empty(int(comp.max()) + 1, dtype=np.int64)
+    renumber[comp[np.sort(first)]] = np.arange(len(first))
+    return renumber[comp]
+
+
+def _sparse_components(keys: np.ndarray) -> np.ndarray:
+    """Connected components of the occupied bins for widely spread sets (a sparse graph)."""
+    lo = keys.min(axis=0) - 1
+    span = keys.max(axis=0) - lo + 2
+    codes = _codes(keys, lo, span)
+    uniq, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
+    cells = keys[first]
+    rows, cols = [], []
+    for offset in _NEIGHBOURS:
+        neighbour = _codes(cells + offset, lo, span)
+        pos = np.minimum(np.searchsorted(uniq, neighbour), len(uniq) - 1)
+        hit = uniq[pos] == neighbour
+        rows.append(np.nonzero(hit)[0])
+        cols.append(pos[hit])
+    r, c = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(len(uniq), len(uniq)))
+    _, comp = connected_components(graph, directed=False)
+    return comp[inverse.reshape(-1)]
+
+
+def weighted_stats(poses: np.ndarray, weights: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """(Σw, mean, cov) as pf_cluster_stats computes them."""
+    w = weights.sum()
+    m = np.array([weights @ poses[:, 0], weights @ poses[:, 1],
+                  weights @ np.cos(poses[:, 2]), weights @ np.sin(poses[:, 2])])
+    mean = np.array([m[0] / w, m[1] / w, math.atan2(m[3], m[2])])
+    cov = np.zeros((3, 3))
+    xy = poses[:, :2]
+    cov[:2, :2] = (xy * weights[:, None]).T @ xy / w - np.outer(mean[:2], mean[:2])
+    cov[2, 2] = -2.0 * math.log(max(math.hypot(m[2], m[3]) / w, 1e-300))
+    return float(w), mean, cov
+
+
+def cluster_statistics(poses: np.ndarray, weights: np.ndarray, labels: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per cluster: counts, weights, means (c, 3) and covariances (c, 3, 3), as
+    pf_cluster_stats (weighted, yaw by circular mean and −2 ln R̄)."""
+    n = int(labels.max()) + 1
+    sums = lambda v: np.bincount(labels, weights=v, minlength=n)
+    w = sums(weights)
+    x, y, c, s = poses[:, 0], poses[:, 1], np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    mx, my, mc, ms = sums(weights * x), sums(weights * y), sums(weights * c), sums(weights * s)
+    safe = np.where(w > 0, w, 1.0)
+    means = np.stack([mx / safe, my / safe, np.arctan2(ms, mc)], axis=1)
+    covs = np.zeros((n, 3, 3))
+    covs[:, 0, 0] = sums(weights * x * x) / safe - means[:, 0] ** 2
+    covs[:, 0, 1] = covs[:, 1, 0] = sums(weights * x * y) / safe - means[:, 0] * means[:, 1]
+    covs[:, 1, 1] = sums(weights * y * y) / safe - means[:, 1] ** 2
+    covs[:, 2, 2] = -2.0 * np.log(np.maximum(np.hypot(mc, ms) / safe, 1e-300))
+    return np.bincount(labels, minlength=n), w, means, covs
+
+
+class ParticleFilter:
+    """pf_t: one current sample set (poses (n, 3), weights (n,)) and its statistics."""
+
+    def __init__(self, min_samples: int, max_samples: int, alpha_slow: float, alpha_fast: float,
+                 random_pose_fn: RandomPoseFn, rng: np.random.Generator, pop_err: float = 0.05,
+                 pop_z: float = 0.99) -> None:
+        self.min_samples, self.max_samples = int(min_samples), int(max_samples)
+        self.alpha_slow, self.alpha_fast = float(alpha_slow), float(alpha_fast)
+        self.pop_err, self.pop_z = float(pop_err), float(pop_z)
+        self.random_pose_fn = random_pose_fn
+        self.rng = rng
+        self.w_slow = self.w_fast = 0.0
+        self.poses = np.zeros((self.max_samples, 3))
+        self.weights = np.full(self.max_samples, 1.0 / self.max_samples)
+        self.stats = SetStats()
+        self.converged = False
+        self.last_injected = 0  # random samples in the last resample
+        self._set_statistics()
+
+    # --- initialisation --------------------------------------------------------------------
+
+    def init_gaussian(self, mean: np.ndarray, cov: np.ndarray) -> None:
+        """pf_init: max_samples from N(mean, cov) (eigen-decomposed as pf_pdf_gaussian)."""
+        cov = np.asarray(cov, dtype=float)
+        values, vectors = np.linalg.eigh((cov + cov.T) / 2.0)
+        std = np.sqrt(np.maximum(values, 0.0))
+        e = self.rng.standard_normal((self.max_samples, 3)) * std
+        self.poses = np.asarray(mean, dtype=float)[None, :] + e @ vectors.T
+        self._reset_set()
+
+    def init_model(self) -> None:
+        """pf_init_model: max_samples from the random pose generator (global localization)."""
+        self.poses = np.array(self.random_pose_fn(self.max_samples), dtype=float)
+        self._reset_set()
+
+    def _reset_set(self) -> None:
+        n = len(self.poses)
+        self.weights = np.full(n, 1.0 / n)
+        self.w_slow = self.w_fast = 0.0
+        self._set_statistics()
+        self.converged = False
+
+    # --- updates ---------------------------------------------------------------------------
+
+    def update_sensor(self, factors: np.ndarray) -> float:
+        """pf_update_sensor: multiply the weights by ``factors``; returns the total weight."""
+        self.weights = self.weights * factors
+        total = float(self.weights.sum())
+        if total > 0.0 and math.isfinite(total):
+            w_avg = total / len(self.weights)
+            self.w_slow = w_avg if self.w_slow == 0.0 else self.w_slow + self.alpha_slow * (w_avg - self.w_slow)
+            self.w_fast = w_avg if self.w_fast == 0.0 else self.w_fast + self.alpha_fast * (w_avg - self.w_fast)
+            self.weights /= total
+        else:
+            self.weights = np.full(len(self.weights), 1.0 / len(self.weights))
+        return total
+
+    def injection_probability(self) -> float:
+        """max(0, 1 − w_fast / w_slow): the chance that a resampled particle is random."""
+        if self.w_slow <= 0.0:
+            return 0.0  # 1 − 0/0 is NaN in pf.c, and NaN never beats drand48()
+        return max(0.0, 1.0 - self.w_fast / self.w_slow)
+
+    def resample(self) -> None:
+        """pf_update_resample: multinomial draw with random injection, KLD-limited."""
+        w_diff = self.injection_probability()
+        m = self.max_samples
+        cdf = np.concatenate([[0.0], np.cumsum(self.weights)])
+        picks = np.searchsorted(cdf, self.rng.random(m), side="right") - 1
+        candidates = self.poses[np.clip(picks, 0, len(self.poses) - 1)]
+        inject = self.rng.random(m) < w_diff
+        if inject.any():
+            candidates[inject] = self.random_pose_fn(int(inject.sum()))
+        count = self._kld_count(bin_keys(candidates))
+        self.poses = candidates[:count].copy()
+        self.last_injected = int(inject[:count].sum())
+        self.weights = np.full(count, 1.0 / count)
+        if w_diff > 0.0:
+            self.w_slow = self.w_fast = 0.0
+        self._set_statistics()
+
+    def _kld_count(self, keys: np.ndarray) -> int:
+        """How many of the candidates pf.c keeps: the first n with n > limit(bins so far)."""
+        lo = keys.min(axis=0)
+        codes = _codes(keys, lo, keys.max(axis=0) - lo + 1)
+        first = np.zeros(len(codes), dtype=bool)
+        first[np.unique(codes, return_index=True)[1]] = True
+        k = np.cumsum(first)
+        n = np.arange(1, len(codes) + 1)
+        stop = np.nonzero(n > resample_limit(k, self.min_samples, self.max_samples,
+                                             self.pop_err, self.pop_z))[0]
+        return int(stop[0]) + 1 if stop.size else len(codes)
+
+    def limit(self, k: int) -> int:
+        """pf_resample_limit(k)."""
+        return int(resample_limit(k, self.min_samples, self.max_samples, self.pop_err, self.pop_z))
+
+    # --- statistics ------------------------------------------------------------------------
+
+    def _set_statistics(self) -> None:
+        """pf_cluster_stats + pf_update_converged."""
+        labels = cluster_labels(bin_keys(self.poses))
+        self._cluster_arrays = cluster_statistics(self.poses, self.weights, labels)
+        self._clusters: list[Cluster] | None = None
+        _, mean, cov = weighted_stats(self.poses, self.weights)
+        self.stats = SetStats(mean, cov)
+        centre = self.poses[:, :2].mean(axis=0)
+        self.converged = bool((np.abs(self.poses[:, :2] - centre) <= DIST_THRESHOLD).all())
+
+    @property
+    def clusters(self) -> list[Cluster]:
+        """The hypotheses, numbered as pf_kdtree_cluster numbers them."""
+        if self._clusters is None:
+            counts, weights, means, covs = self._cluster_arrays
+            self._clusters = [Cluster(int(counts[c]), float(weights[c]), means[c], covs[c])
+                              for c in range(len(counts))]
+        return self._clusters
+
+    @property
+    def cluster_count(self) -> int:
+        return len(self._cluster_arrays[0])
+
+    def best_cluster(self) -> Cluster | None:
+        """getMaxWeightHyp: the first cluster with the highest weight (None if all are 0)."""
+        counts, weights, means, covs = self._cluster_arrays
+        if not len(weights) or weights.max() <= 0.0:
+            return None
+        c = int(np.argmax(weights))  # the first maximum, as the `>` loop of nav2
+        return Cluster(int(counts[c]), float(weights[c]), means[c], covs[c])
+
+    def effective_sample_size(self) -> float:
+        """1 / Σw² of the normalised weights (not in nav2; for the plots)."""
+        return float(1.0 / np.sum(self.weights ** 2))
+
+    @property
+    def sample_count(self) -> int:
+        return len(self.poses)

@@ -1,0 +1,260 @@
+"""nav2_amcl's laser models: likelihood_field, likelihood_field_prob (beam skipping) and beam.
+
+Each model scores every particle against one scan at once (particles × beams in numpy) and
+returns the factor each particle's weight is multiplied by (reference §2.4):
+
+* ``likelihood_field``: for each used beam with range < range_max (NaN skipped), the end point's
+  distance z to the nearest obstacle (off-map: the cap), pz = z_hit·exp(−z²/2σ²) + z_rand/range_max
+  (no 1/(√(2π)σ)), and the particle's factor is the ad-hoc cube sum 1 + Σ pz³;
+  beams are every ``(n − 1) // (max_beams − 1)``-th (at least 1);
+* ``likelihood_field_prob``: the same pz (off-map: z_hit·exp(−cap²/2σ²)), combined as a product
+  exp(Σ log pz); beams every ``ceil(n / max_beams)``-th. With ``do_beamskip`` and a converged
+  set, beams for which at most ``beam_skip_threshold`` of the particles see an obstacle within
+  ``beam_skip_distance`` are skipped, unless ``beam_skip_error_threshold`` of all max_beams
+  slots are skipped (then every beam is integrated: "pf may have converged to wrong pose");
+* ``beam``: the map range is ray-cast with nav2's Bresenham ``map_calc_range`` (stopping at any
+  cell that is not free, or at the map edge), pz = z_hit·exp(−(obs−map)²/2σ²)
+  + [obs < map]·z_short·λ·e^(−λ·obs) + [obs = max]·z_max + [obs < max]·z_rand/max, cube sum.
+
+Particles carry the laser's pose in the base frame as (x, y, 0): the mounting yaw is already
+in the bearings (nav2 converts angle_min and angle_increment into the base frame).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.estimation.amcl.amcl_map import FREE, AmclMap
+
+LIKELIHOOD_FIELD = "likelihood_field"
+LIKELIHOOD_FIELD_PROB = "likelihood_field_prob"
+BEAM = "beam"
+LASER_MODEL_TYPES = (LIKELIHOOD_FIELD, BEAM, LIKELIHOOD_FIELD_PROB)
+
+
+@dataclass
+class LaserModelParams:
+    z_hit: float = 0.5
+    z_short: float = 0.05
+    z_max: float = 0.05
+    z_rand: float = 0.5
+    sigma_hit: float = 0.2
+    lambda_short: float = 0.1
+    max_beams: int = 60
+    do_beamskip: bool = False
+    beam_skip_distance: float = 0.5
+    beam_skip_threshold: float = 0.3
+    beam_skip_error_threshold: float = 0.9
+
+
+@dataclass
+class LaserData:
+    """nav2_amcl::LaserData: ranges (short readings already mapped to range_max) and bearings
+    in the base frame."""
+
+    ranges: np.ndarray
+    bearings: np.ndarray
+    range_max: float
+
+
+def laser_poses(poses: np.ndarray, laser_pose: tuple[float, float]) -> tuple[np.ndarray, ...]:
+    """pf_vector_coord_add(laser_pose, pose): x, y, cos θ, sin θ of the laser per particle."""
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    lx, ly = laser_pose
+    return poses[:, 0] + lx * c - ly * s, poses[:, 1] + lx * s + ly * c, c, s
+
+
+class LaserModel:
+    """Common part: the map, the laser pose in the base frame, the parameters."""
+
+    type_name = ""
+
+    def __init__(self, params: LaserModelParams, amcl_map: AmclMap,
+                 laser_pose: tuple[float, float] = (0.0, 0.0)) -> None:
+        self.params = params
+        self.map = amcl_map
+        self.laser_pose = laser_pose
+        self.last_skipped_beams = 0  # likelihood_field_prob with beam skipping
+        self.last_skip_error = False
+
+    def beam_step(self, count: int) -> int:
+        p = self.params
+        return max(1, (count - 1) // (p.max_beams - 1))
+
+    def used_beams(self, data: LaserData) -> np.ndarray:
+        return np.arange(0, len(data.ranges), self.beam_step(len(data.ranges)))
+
+    def weights(self, poses: np.ndarray, data: LaserData, converged: bool = False) -> np.ndarray:
+        """The factor each particle's weight is multiplied by."""
+        raise NotImplementedError
+
+    def end_point_cells(self, poses: np.ndarray, ranges: np.ndarray,
+                        bearings: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grid cells (i, j), each (particles, beams), of the beams' end points."""
+        x, y, c, s = laser_poses(poses, self.laser_pose)
+        rc, rs = ranges * np.cos(bearings), ranges * np.sin(bearings)
+        hx = x[:, None] + c[:, None] * rc - s[:, None] * rs
+        hy = y[:, None] + s[:, None] * rc + c[:, None] * rs
+        return self.map.world_to_grid(hx, hy)
+
+    def end_point_indices(self, poses: np.ndarray, ranges: np.ndarray,
+                          bearings: np.ndarray) -> np.ndarray:
+        """Flat indices into the map's padded fields of the beams' end points, (particles,
+        beams); off-map end points land on the border. The same cells as
+        :meth:`end_point_cells`, computed in grid units and float32 (exact for the integer
+        arithmetic; a floor can differ from float64 only within a micrometre of a cell edge)."""
+        m = self.map
+        x, y, c, s = laser_poses(poses, self.laser_pose)
+        gx0 = ((x - m.origin_x) / m.resolution + 0.5).astype(np.float32)
+        gy0 = ((y - m.origin_y) / m.resolution + 0.5).astype(np.float32)
+        c, s = c.astype(np.float32), s.astype(np.float32)
+        rc = (ranges * np.cos(bearings) / m.resolution).astype(np.float32)
+        rs = (ranges * np.sin(bearings) / m.resolution).astype(np.float32)
+        gx = np.multiply.outer(c, rc)
+        gx -= np.multiply.outer(s, rs)
+        gx += gx0[:, None]
+        gy = np.multiply.outer(s, rc)
+        gy += np.multiply.outer(c, rs)
+        gy += gy0[:, None]
+        np.floor(gx, out=gx)
+        np.floor(gy, out=gy)
+        np.clip(gx, -1, m.size_x, out=gx)
+        np.clip(gy, -1, m.size_y, out=gy)
+        gy += 1
+        gy *= m.size_x + 2
+        gy += gx
+        gy += 1
+        return gy.astype(np.intp)
+
+
+class LikelihoodFieldModel(LaserModel):
+    """nav2_amcl::LikelihoodFieldModel (the default)."""
+
+    type_name = LIKELIHOOD_FIELD
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._cube_cache: tuple[float, np.ndarray] | None = None
+
+    def pz_cubed_field(self, range_max: float) -> np.ndarray:
+        """pz³ of every cell (padded: off-map cells get the cap's value), cached per range_max."""
+        if self._cube_cache is None or self._cube_cache[0] != range_max:
+            p, m = self.params, self.map
+            pz = lambda z: p.z_hit * np.exp(-(z * z) / (2 * p.sigma_hit ** 2)) + p.z_rand / range_max
+            self._cube_cache = (range_max, m.padded(pz(m.occ_dist) ** 3, float(pz(m.max_occ_dist)) ** 3))
+        return self._cube_cache[1]
+
+    def weights(self, poses: np.ndarray, data: LaserData, converged: bool = False) -> np.ndarray:
+        idx = self.used_beams(data)
+        r = data.ranges[idx]
+        keep = (r < data.range_max) & ~np.isnan(r)  # max-range readings and NaN are ignored
+        r, b = r[keep], data.bearings[idx][keep]
+        field = self.pz_cubed_field(data.range_max)
+        return 1.0 + field.take(self.end_point_indices(poses, r, b)).sum(axis=1)
+
+
+class LikelihoodFieldProbModel(LaserModel):
+    """nav2_amcl::LikelihoodFieldModelProb: a product of pz, with optional beam skipping."""
+
+    type_name = LIKELIHOOD_FIELD_PROB
+
+    def beam_step(self, count: int) -> int:
+        return max(1, math.ceil(count / self.params.max_beams))
+
+    def weights(self, poses: np.ndarray, data: LaserData, converged: bool = False) -> np.ndarray:
+        p, m = self.params, self.map
+        idx = self.used_beams(data)
+        r, b = data.ranges[idx], data.bearings[idx]
+        keep = (r < data.range_max) & ~np.isnan(r)
+        i, j = self.end_point_cells(poses, np.where(keep, r, 0.0), b)
+        on_map = m.valid(i, j)
+        z = m.padded(m.occ_dist, m.max_occ_dist)[m.padded_index(i, j)]
+        pz = p.z_hit * np.exp(-(z * z) / (2 * p.sigma_hit ** 2)) + p.z_rand / data.range_max
+        log_pz = np.where(keep[None, :], np.log(pz), 0.0)
+        self.last_skipped_beams, self.last_skip_error = 0, False
+        if not (p.do_beamskip and converged):  # beam skipping only once the set has converged
+            return np.exp(log_pz.sum(axis=1))
+        agree = (on_map & (z < p.beam_skip_distance) & keep[None, :]).sum(axis=0)
+        integrate = agree / len(poses) > p.beam_skip_threshold
+        # slots max_beams .. used count are never filled, and count as skipped (as in nav2)
+        skipped = p.max_beams - int(integrate.sum())
+        self.last_skipped_beams = skipped
+        if skipped >= p.max_beams * p.beam_skip_error_threshold:
+            self.last_skip_error = True  # probably converged to a wrong pose: integrate all
+            return np.exp(log_pz.sum(axis=1))
+        return np.exp(log_pz[:, integrate].sum(axis=1))
+
+
+class BeamModel(LaserModel):
+    """nav2_amcl::BeamModel: ray-cast expected ranges (Bresenham, as map_calc_range)."""
+
+    type_name = BEAM
+
+    def weights(self, poses: np.ndarray, data: LaserData, converged: bool = False) -> np.ndarray:
+        p = self.params
+        idx = self.used_beams(data)
+        obs, b = data.ranges[idx], data.bearings[idx]
+        x, y, c, s = laser_poses(poses, self.laser_pose)
+        yaw = np.arctan2(s, c)
+        expected = map_calc_range(self.map, x, y, yaw[:, None] + b[None, :], data.range_max)
+        z = obs[None, :] - expected
+        pz = p.z_hit * np.exp(-(z * z) / (2 * p.sigma_hit ** 2))
+        pz += np.where(z < 0, p.z_short * p.lambda_short * np.exp(-p.lambda_short * obs), 0.0)
+        pz += np.where(obs == data.range_max, p.z_max, 0.0)
+        pz += np.where(obs < data.range_max, p.z_rand / data.range_max, 0.0)
+        return 1.0 + (pz ** 3).sum(axis=1)
+
+
+def map_calc_range(amcl_map: AmclMap, ox: np.ndarray, oy: np.ndarray, angles: np.ndarray,
+                   max_range: float, chunk: int = 16) -> np.ndarray:
+    """nav2's ``map_calc_range`` for rays from (ox[k], oy[k]) at ``angles[k, :]``.
+
+    Bresenham from the start cell (rounded, the map quirk) towards the cell of the point at
+    ``max_range``; the range is the cell distance × resolution of the first cell that is not
+    free or off the map, or ``max_range`` if the line ends in free space. The k-th step of a
+    Bresenham line with error 0 and test 2·err ≥ dx moves the minor axis
+    ``floor((2·k·dy + dx) / (2·dx))`` cells, so rays march ``chunk`` cells at a time, dropping
+    the finished ones."""
+    m = amcl_map
+    ox = np.broadcast_to(np.asarray(ox, dtype=float)[:, None], angles.shape).reshape(-1)
+    oy = np.broadcast_to(np.asarray(oy, dtype=float)[:, None], angles.shape).reshape(-1)
+    a = angles.reshape(-1)
+    x0, y0 = m.world_to_grid(ox, oy)
+    x1, y1 = m.world_to_grid(ox + max_range * np.cos(a), oy + max_range * np.sin(a))
+    steep = np.abs(y1 - y0) > np.abs(x1 - x0)
+    a0, b0 = np.where(steep, y0, x0), np.where(steep, x0, y0)  # major, minor axis
+    a1, b1 = np.where(steep, y1, x1), np.where(steep, x1, y1)
+    dx, dy = np.abs(a1 - a0), np.abs(b1 - b0)
+    astep, bstep = np.where(a0 < a1, 1, -1), np.where(b0 < b1, 1, -1)
+    out = np.full(a.shape, float(max_range))
+    blocked = m.padded(m.occ_state != FREE, 1.0) > 0.5  # off-map (the border) stops a ray too
+    active = np.arange(a.size)
+    start = 0
+    while active.size:
+        k = np.arange(start, start + chunk)[None, :]  # steps k (0 = the start cell)
+        aa = a0[active, None] + k * astep[active, None]
+        ddx, ddy = dx[active, None], dy[active, None]
+        minor = np.where(ddx > 0, (2 * k * ddy + ddx) // np.maximum(2 * ddx, 1), k)
+        bb = b0[active, None] + minor * bstep[active, None]
+        st = steep[active, None]
+        i, j = np.where(st, bb, aa), np.where(st, aa, bb)
+        hit = blocked[m.padded_index(i, j)] & (k <= ddx + 1)
+        first = hit.argmax(axis=1)
+        found = hit[np.arange(len(active)), first]
+        ka = first[found] + start
+        out[active[found]] = np.hypot(ka, minor[found, first[found]]) * m.resolution
+        start += chunk
+        active = active[~found & (start <= dx[active] + 1)]
+    return out.reshape(angles.shape)
+
+
+def create_laser_model(type_name: str, params: LaserModelParams, amcl_map: AmclMap,
+                       laser_pose: tuple[float, float] = (0.0, 0.0)) -> LaserModel:
+    """The model for ``laser_model_type``; any other string falls back to likelihood_field,
+    as nav2_amcl's createLaserObject does."""
+    cls = {BEAM: BeamModel, LIKELIHOOD_FIELD_PROB: LikelihoodFieldProbModel}.get(
+        type_name, LikelihoodFieldModel)
+    return cls(params, amcl_map, laser_pose)
