@@ -14,9 +14,10 @@ ekf_filter_node:
     world_frame: odom
 
     # The 15 booleans: x, y, z, roll, pitch, yaw, vx, vy, vz, vroll, vpitch, vyaw, ax, ay, az.
-    # Both inputs report an absolute pose that drifts on its own, so their poses are fused as
-    # differences (robot_localization's advice for two absolute sources): x, y, z become
-    # body velocities, vyaw is taken from the twist.
+    # Both inputs fuse x, y, z and vyaw, as in the seed report. Two absolute poses that drift
+    # apart would pull the estimate to and fro, so the wheel odometry's pose is fused as a
+    # difference (robot_localization's advice): its x, y, z become body velocities; the
+    # scan matcher's pose, which hardly drifts, is fused as it is (bench/odometry.py compares).
     odom0: /RosAria/pose
     odom0_config: [true,  true,  true,
                    false, false, false,
@@ -32,10 +33,19 @@ ekf_filter_node:
                    false, false, false,
                    false, false, true,
                    false, false, false]
-    odom1_differential: true
+    odom1_differential: false
     odom1_queue_size: 10
 
     process_noise_covariance: [0.05, 0.05, 0.06, 0.03, 0.03, 0.06, 0.025, 0.025, 0.04,
                                0.01, 0.01, 0.02, 0.01, 0.01, 0.015]
     initial_estimate_covariance: [1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9,
                                   1e-9, 1e-9, 1e-9, 1e-9, 1e-9, 1e-9]
+
+# The lidar odometry feeding odom1 (ros2_laser_scan_matcher's parameters; KISS-ICP inside).
+laser_scan_matcher:
+  ros__parameters:
+    base_frame: base_footprint
+    odom_frame: odom
+    laser_frame: laser
+    publish_odom: /laser_odom
+    publish_tf: false             # the EKF publishes odom → base_footprint

@@ -48,15 +48,15 @@ class _ExtendedKalmanFilter(ExtendedKalmanFilter):
     def innovation(self, z: np.ndarray, indices: np.ndarray, r: np.ndarray,
                    is_angle: np.ndarray) -> float:
         """Set y, S, S⁻¹ for measuring ``indices``; return the squared Mahalanobis distance."""
-        self.y = wrap_innovation(z - self.x[indices], is_angle)
-        self.S = self.P[indices[:, None], indices] + r
+        self.y = wrap_innovation(z - self.x.take(indices), is_angle)
+        self.S = self.P.take(indices, 0).take(indices, 1) + r
         self.SI = np.linalg.inv(self.S)
         self.z = z
         return float(self.y @ self.SI @ self.y)
 
     def update_selected(self, indices: np.ndarray, r: np.ndarray) -> None:
         """The update after ``innovation``: gain, state, Joseph-form covariance."""
-        self.K = self.P[:, indices] @ self.SI
+        self.K = self.P.take(indices, 1) @ self.SI
         self.x = self.x + self.K @ self.y
         i_kh = self._I.copy()
         i_kh[:, indices] -= self.K

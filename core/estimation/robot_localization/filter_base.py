@@ -139,7 +139,7 @@ def measured_indices(measurement: Measurement) -> np.ndarray:
 
 def measurement_noise(measurement: Measurement, indices: np.ndarray) -> np.ndarray:
     """R for ``indices``: negative variances made positive, tiny ones raised to 1e-9."""
-    r = measurement.covariance[indices[:, None], indices]
+    r = measurement.covariance.take(indices, 0).take(indices, 1)
     diag = r.diagonal()
     if (diag < MIN_VARIANCE).any():
         k = np.arange(indices.size)

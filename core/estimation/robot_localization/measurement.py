@@ -115,6 +115,13 @@ def _pose_matrix(pose: Pose) -> np.ndarray | None:
     return m
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (np.cross costs ~50 µs of argument handling per call)."""
+    ax, ay, az = a.tolist()
+    bx, by, bz = b.tolist()
+    return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
+
+
 def _vec(v) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=float)
 
@@ -338,7 +345,7 @@ class MeasurementQueue:
         rotation, offset = to_base[:3, :3], to_base[:3, 3]
         state_rates = self._state()[9:12]
         out = _empty()
-        out.values[6:9] = rotation @ _vec(twist.linear) + np.cross(offset, state_rates)
+        out.values[6:9] = rotation @ _vec(twist.linear) + _cross(offset, state_rates)
         out.values[9:12] = rotation @ _vec(twist.angular)
         r6 = block_rotation(rotation)
         out.covariance[6:12, 6:12] = r6 @ cov @ r6.T
@@ -397,8 +404,8 @@ class MeasurementQueue:
             accel = accel - imu_in_world.T @ np.array([0.0, 0.0, self.frames.gravity])
         rates = self._state()[9:12]
         # a_base = R·a − α × t − ω × (ω × t): the lever arm of an IMU away from base_link.
-        accel = (rotation @ accel - np.cross(self._angular_acceleration(), offset)
-                 - np.cross(rates, np.cross(rates, offset)))
+        accel = (rotation @ accel - _cross(self._angular_acceleration(), offset)
+                 - _cross(rates, _cross(rates, offset)))
         out = _empty()
         out.values[12:15] = accel
         out.covariance[12:15, 12:15] = rotation @ _cov3(msg.linear_acceleration_covariance) @ rotation.T

@@ -24,29 +24,30 @@ from core.estimation.robot_localization.state import (AX, AY, AZ, CONTROL_SIZE, 
                                                       VZ, YAW, wrap_state_angles)
 
 _IDENTITY = np.eye(STATE_SIZE)
-_I3 = np.eye(3)
 
 
 def _trig(state: np.ndarray) -> tuple[float, float, float, float, float, float]:
-    roll, pitch, yaw = float(state[ROLL]), float(state[PITCH]), float(state[YAW])
+    roll, pitch, yaw = state[ROLL:YAW + 1].tolist()
     return (math.sin(roll), math.cos(roll), math.sin(pitch), math.cos(pitch),
             math.sin(yaw), math.cos(yaw))
 
 
-def rotation(sr: float, cr: float, sp: float, cp: float, sy: float, cy: float) -> np.ndarray:
-    """R = Rz(yaw)·Ry(pitch)·Rx(roll): body frame → world frame."""
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
-
-
 def transfer_function(state: np.ndarray, dt: float) -> np.ndarray:
-    """F(x, Δ): the 15×15 transfer matrix of ekf.cpp at the state's orientation."""
+    """F(x, Δ): the 15×15 transfer matrix of ekf.cpp at the state's orientation.
+
+    Filled entry by entry from Python floats: for a 15×15 matrix that is several times faster
+    than assembling blocks with numpy (the EKF builds one per prediction)."""
     sr, cr, sp, cp, sy, cy = _trig(state)
-    r = rotation(sr, cr, sp, cp, sy, cy)
+    r = (cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr,
+         sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr,
+         -sp, cp * sr, cp * cr)
     f = _IDENTITY.copy()
-    f[0:3, 6:9] = r * dt
-    f[0:3, 12:15] = r * (0.5 * dt * dt)
+    half = 0.5 * dt * dt
+    for row in range(3):
+        for col in range(3):
+            coefficient = r[3 * row + col]
+            f[row, 6 + col] = coefficient * dt
+            f[row, 12 + col] = coefficient * half
     tp = sp / cp
     f[ROLL, VROLL] = dt
     f[ROLL, VPITCH] = sr * tp * dt
@@ -65,20 +66,28 @@ def transfer_jacobian(state: np.ndarray, dt: float, f: np.ndarray | None = None)
         f = transfer_function(state, dt)
     sr, cr, sp, cp, sy, cy = _trig(state)
     j = f.copy()
-    u = state[6:9] * dt + state[12:15] * (0.5 * dt * dt)  # body-frame displacement
-    ux, uy, uz = float(u[0]), float(u[1]), float(u[2])
-    r = f[0:3, 6:9] / dt if dt != 0.0 else rotation(sr, cr, sp, cp, sy, cy)
-    # ∂R/∂roll·u = R·(e_x × u)
-    j[0:3, ROLL] = r @ np.array([0.0, -uz, uy])
-    # ∂R/∂pitch·u = Rz·Ry·(e_y × Rx·u)
-    wy, wz = cr * uy - sr * uz, sr * uy + cr * uz  # Rx·u (x unchanged)
-    a, c = wz, -ux  # e_y × (ux, wy, wz) = (wz, 0, -ux)
-    ry_x, ry_z = cp * a + sp * c, -sp * a + cp * c  # Ry·(a, 0, c)
-    j[0:3, PITCH] = (cy * ry_x, sy * ry_x, ry_z)
-    # ∂R/∂yaw·u = e_z × (R·u)
-    ru = r @ u
-    j[0:3, YAW] = (-ru[1], ru[0], 0.0)
-    vp, vy = float(state[VPITCH]), float(state[VYAW])
+    v = state.tolist()
+    half = 0.5 * dt * dt
+    ux, uy, uz = (v[VX] * dt + v[AX] * half, v[VY] * dt + v[AY] * half,
+                  v[VZ] * dt + v[AZ] * half)  # the body-frame displacement u
+    # ∂(R·u)/∂roll = R·(e_x × u) = R·(0, −uz, uy)
+    a, b = -uz, uy
+    j[0, ROLL] = (cy * sp * sr - sy * cr) * a + (cy * sp * cr + sy * sr) * b
+    j[1, ROLL] = (sy * sp * sr + cy * cr) * a + (sy * sp * cr - cy * sr) * b
+    j[2, ROLL] = cp * sr * a + cp * cr * b
+    # ∂(R·u)/∂pitch = Rz·Ry·(e_y × Rx·u); Rx·u = (ux, wy, wz)
+    wz = sr * uy + cr * uz
+    px, pz = cp * wz - sp * ux, -sp * wz - cp * ux  # Ry·(wz, 0, −ux)
+    j[0, PITCH] = cy * px
+    j[1, PITCH] = sy * px
+    j[2, PITCH] = pz
+    # ∂(R·u)/∂yaw = e_z × (R·u)
+    rux = cy * cp * ux + (cy * sp * sr - sy * cr) * uy + (cy * sp * cr + sy * sr) * uz
+    ruy = sy * cp * ux + (sy * sp * sr + cy * cr) * uy + (sy * sp * cr - cy * sr) * uz
+    j[0, YAW] = -ruy
+    j[1, YAW] = rux
+    j[2, YAW] = 0.0
+    vp, vy = v[VPITCH], v[VYAW]
     tp, cp2 = sp / cp, cp * cp
     j[ROLL, ROLL] = 1.0 + (cr * tp * vp - sr * tp * vy) * dt
     j[ROLL, PITCH] = (sr * vp + cr * vy) / cp2 * dt

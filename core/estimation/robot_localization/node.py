@@ -65,11 +65,15 @@ class RosFilterNode(Component):
 
     def __init__(self, topics: TopicBus, tf: Buffer, parameters: Mapping[str, Any] | None = None,
                  *, now_ns: Callable[[], int], name: str | None = None,
-                 where: Callable[[str], str] | None = None) -> None:
+                 where: Callable[[str], str] | None = None,
+                 remappings: Mapping[str, str] | None = None) -> None:
         """``parameters``: the node's block of a parameter file (a core.io.params
         ParameterSet, whose ``where`` names file and line in errors) or a plain dict.
+        ``remappings`` renames topics as ``ros2 run … --ros-args -r from:=to`` does
+        (``{"/odometry/filtered": "/odometry/ukf"}``), inputs and outputs alike.
         Raises core.parameters.ParameterError for a bad value, before subscribing anything."""
         self.name = name or self.default_name
+        self._remap = dict(remappings or {})
         self.topics, self.tf, self._now_ns = topics, tf, now_ns
         block = parameters if parameters is not None else {}
         where = where or getattr(block, "where", None)
@@ -90,8 +94,9 @@ class RosFilterNode(Component):
         self._last_published_ns: int | None = None
         self._last_rates: tuple[np.ndarray, float] | None = None
         self._angular_acceleration = np.zeros(3)
-        self.update_seconds = 0.0  # wall time spent fusing (for benchmarks)
-        self.updates = 0
+        self.update_seconds = 0.0  # wall time of the timer callbacks (for benchmarks)
+        self.fuse_seconds = 0.0  # wall time of predict + correct per measurement, summed
+        self.updates = 0  # measurements fused
         self._apply(self.config, first=True)
         self._subscribe()
         self.parameters.add_on_set_parameters_callback(self._on_set)
@@ -198,11 +203,16 @@ class RosFilterNode(Component):
 
     # --- subscriptions --------------------------------------------------------------------------
 
+    def topic(self, name: str) -> str:
+        """The topic ``name`` after the node's remappings."""
+        return self._remap.get(name, name)
+
     def _subscribe(self) -> None:
         for c in self.config.inputs:
-            self.topics.subscribe(c.topic, lambda msg, name=c.name: self._receive(name, msg))
-        self.topics.subscribe(SET_POSE_TOPIC, self.set_pose)
-        self.topics.subscribe(CMD_VEL_TOPIC, self._on_cmd_vel)
+            self.topics.subscribe(self.topic(c.topic),
+                                  lambda msg, name=c.name: self._receive(name, msg))
+        self.topics.subscribe(self.topic(SET_POSE_TOPIC), self.set_pose)
+        self.topics.subscribe(self.topic(CMD_VEL_TOPIC), self._on_cmd_vel)
 
     def _receive(self, name: str, msg: Any) -> None:
         if not self.enabled:
@@ -245,7 +255,9 @@ class RosFilterNode(Component):
         predict_now = config.predict_to_current_time
         if self.queue.queue:
             for measurement in self.queue.pop_until(now_ns):
+                t0 = _time.perf_counter()
                 f.process_measurement(measurement)
+                self.fuse_seconds += _time.perf_counter() - t0
                 self.updates += 1
         elif f.initialized and now - f.last_measurement_time >= config.sensor_timeout:
             predict_now = True
@@ -273,9 +285,10 @@ class RosFilterNode(Component):
         odom = self.odometry_message(stamp)
         if config.publish_tf:
             self._publish_tf(odom, stamp_ns)
-        self.topics.publish(ODOMETRY_TOPIC, odom, self.name)
+        self.topics.publish(self.topic(ODOMETRY_TOPIC), odom, self.name)
         if config.publish_acceleration:
-            self.topics.publish(ACCEL_TOPIC, self._accel_message(stamp, stamp_ns), self.name)
+            self.topics.publish(self.topic(ACCEL_TOPIC), self._accel_message(stamp, stamp_ns),
+                                self.name)
 
     def odometry_message(self, stamp: Time | None = None) -> Odometry:
         """The filter's estimate as nav_msgs/Odometry (stamp: the last measurement time)."""
@@ -313,7 +326,7 @@ class RosFilterNode(Component):
         ts = TransformStamped(header=Header(stamp=tf_stamp, frame_id=parent), child_frame_id=child,
                               transform=Transform(translation=Vector3(*map(float, transform[:3, 3])),
                                                   rotation=matrix_to_quaternion(transform)))
-        self.topics.publish("/tf", TFMessage(transforms=[ts]), self.name)
+        self.topics.publish(self.topic("/tf"), TFMessage(transforms=[ts]), self.name)
 
     def _accel_message(self, stamp: Time, stamp_ns: int) -> AccelWithCovarianceStamped:
         x, p = self.filter.state, self.filter.covariance

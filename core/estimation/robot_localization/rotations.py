@@ -56,5 +56,5 @@ def block_rotation(r: np.ndarray) -> np.ndarray:
 def rotate_mask(r: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """robot_localization's mask rotation: the rows of R·diag(mask) with a norm ≥ 1e-6 are
     measured, so an x-only measurement in a rotated frame can switch on both x and y."""
-    rotated = r * mask.astype(float)[None, :]
-    return np.linalg.norm(rotated, axis=1) >= 1e-6
+    rotated = r * mask
+    return np.sqrt((rotated * rotated).sum(axis=1)) >= 1e-6

@@ -1,0 +1,443 @@
+"""laser_scan_matcher: lidar odometry from ``/scan``, as ros2_laser_scan_matcher, on KISS-ICP.
+
+ros2_laser_scan_matcher (AlexKaravaev) matches each scan against a keyframe with Censi's PL-ICP
+and publishes odom → base and, optionally, nav_msgs/Odometry without covariance
+(../shared/reference/localization.md §5.1). navlab keeps its interface — ``base_frame``,
+``odom_frame``, ``laser_frame``, ``publish_odom`` (the topic, "" = none), ``publish_tf`` — and
+registers with KISS-ICP (§5.2) instead: each scan's valid beams become 3D points with z = 0 in
+the laser frame, and ``KissICP.register_frame`` aligns them to its voxel-hash local map (with all
+z = 0 the solve stays planar). The laser pose it tracks is turned into the base frame pose
+B = L·T·L⁻¹ with L = base←laser from TF.
+
+The published Odometry carries a covariance that means something (:class:`PlanarIcpOdometry`):
+per scan, σ²·H⁻¹ with H = Σ JᵀJ the point-to-line information of the points KISS-ICP registered
+(J = [n_x, n_y, p × n], n the surface normal from neighbouring beams) and σ the residual against
+the previous scan, plus a floor (KISS-ICP's step-to-step jitter and a share of the motion),
+calibrated on the simulator so that the normalised error eᵀΣ⁻¹e averages about 3 per scan;
+then inflated where scan matching is known to fail:
+
+* **long featureless walls**: a small eigenvalue of the translation block of H (the normals all
+  point one way) adds ``degenerate_variance`` along that direction;
+* **rotation in place**: KISS-ICP's weak case; the rotation and translation terms take the
+  ``spin_*_noise`` factors;
+* **people (dynamic points)**: the share of points that moved against the previous scan (a
+  point-to-line residual beyond ``dynamic_distance``) scales the whole covariance up.
+
+The pose covariance is the per-scan covariance compounded along the path (conservative: KISS-ICP
+registers to a local map, so its errors do not add up as a random walk); the twist covariance is
+the per-scan one over dt².
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Mapping
+
+import numpy as np
+from kiss_icp.config import KISSConfig
+from kiss_icp.config.config import (AdaptiveThresholdConfig, DataConfig, MappingConfig,
+                                    RegistrationConfig)
+from kiss_icp.kiss_icp import KissICP
+from scipy.spatial import cKDTree
+
+from core.geometry import Pose2D, normalize_angle
+from core.messages import Header, LaserScan, Odometry, TFMessage, Time, Twist, Vector3
+from core.parameters import NodeParameters, ParameterError, declare_dataclass, param, undeclared_in
+from core.parameters.rcl_interfaces import SetParametersResult
+from core.tf import Buffer, TransformException
+from core.topics import TopicBus
+
+_PLANAR_VARIANCE = 1e-6  # z, roll, pitch: exactly 0 by construction, reported as near-certain
+
+
+@dataclass
+class LaserScanMatcherParameters:
+    """ros2_laser_scan_matcher's frame parameters, and KISS-ICP's configuration for planar
+    indoor scans (voxels of 20 cm, one thread so a run is repeatable, no deskew: a simulated
+    scan is taken from one pose)."""
+
+    base_frame: str = param("base_link", "The robot frame the odometry is of", read_only=True)
+    odom_frame: str = param("odom", "The odometry frame (the first scan's base pose)",
+                            read_only=True)
+    laser_frame: str = param("laser", "The scanner's frame, used when a scan names none",
+                             read_only=True)
+    publish_odom: str = param("", "Topic for nav_msgs/Odometry ('' = none)", read_only=True)
+    publish_tf: bool = param(False, "Publish odom_frame → base_frame on /tf")
+    max_range: float = param(0.0, "Farthest range used (m); 0 = the scan's range_max",
+                             range=(0.0, 1000.0), read_only=True)
+    min_range: float = param(0.0, "Nearest range used (m); 0 = the scan's range_min",
+                             range=(0.0, 1000.0), read_only=True)
+    voxel_size: float = param(0.2, "KISS-ICP map voxel (m): the map keeps 0.5×, the scan 1.5×",
+                              range=(0.01, 5.0), read_only=True)
+    max_points_per_voxel: int = param(20, "KISS-ICP points per map voxel", range=(1, 1000),
+                                      read_only=True)
+    initial_threshold: float = param(2.0, "KISS-ICP adaptive threshold at start (m)",
+                                     range=(0.01, 100.0), read_only=True)
+    min_motion_th: float = param(0.1, "KISS-ICP: motion below this does not adapt the threshold",
+                                 range=(0.0, 100.0), read_only=True)
+    fixed_threshold: float = param(0.0, "KISS-ICP fixed correspondence threshold (m); 0 = adaptive",
+                                   range=(0.0, 100.0), read_only=True)
+    max_num_iterations: int = param(500, "KISS-ICP ICP iterations", range=(1, 10000), read_only=True)
+    convergence_criterion: float = param(1e-4, "KISS-ICP convergence", range=(1e-12, 1.0),
+                                         read_only=True)
+    max_num_threads: int = param(1, "KISS-ICP threads (1: repeatable runs)", range=(0, 64),
+                                 read_only=True)
+    deskew: bool = param(False, "Deskew with a constant-velocity model (per-beam time_increment)",
+                         read_only=True)
+    range_sigma: float = param(0.01, "Range noise floor for the ICP information term (m)",
+                               range=(1e-4, 1.0))
+    translation_jitter: float = param(0.004, "σ of every scan's translation, moving or not (m): "
+                                      "KISS-ICP's step-to-step jitter on its voxel map",
+                                      range=(0.0, 1.0))
+    rotation_jitter: float = param(0.001, "σ of every scan's rotation (rad)", range=(0.0, 1.0))
+    translation_noise: float = param(0.005, "σ per metre driven (m/m)", range=(0.0, 1.0))
+    rotation_noise: float = param(0.01, "σ per radian turned (rad/rad)", range=(0.0, 1.0))
+    degenerate_ratio: float = param(0.1, "Translation information ratio λmin/λmax below which "
+                                    "a direction counts as unobserved", range=(0.0, 1.0))
+    degenerate_variance: float = param(0.25, "Variance added along an unobserved direction per "
+                                       "scan (m²): 0.5 m per scan, no information at all",
+                                       range=(0.0, 100.0))
+    spin_min_rotation: float = param(0.02, "Rotation per scan above which, with little "
+                                     "translation, the scan counts as a spin in place (rad)",
+                                     range=(0.0, 3.2))
+    spin_max_translation: float = param(0.01, "Translation per scan below which a rotation "
+                                        "counts as in place (m)", range=(0.0, 10.0))
+    spin_rotation_noise: float = param(0.05, "σ per radian while spinning in place (rad/rad)",
+                                       range=(0.0, 10.0))
+    spin_translation_noise: float = param(0.1, "Translation σ per radian while spinning in "
+                                          "place (m/rad)", range=(0.0, 10.0))
+    dynamic_distance: float = param(0.05, "Point-to-line distance to the previous scan beyond "
+                                    "which a point counts as moved (m)", range=(0.001, 10.0))
+    dynamic_ratio: float = param(0.03, "Share of moved points that doubles the covariance",
+                                 range=(1e-4, 1.0))
+
+
+@dataclass
+class MatchQuality:
+    """How well one scan registered, and why its covariance was inflated."""
+
+    points: int = 0
+    residual_rms: float = 0.0
+    translation_ratio: float = 1.0  # λmin/λmax of the translation information
+    weak_direction: tuple[float, float] | None = None  # base frame, when degenerate
+    dynamic_ratio: float = 0.0
+    spinning: bool = False
+    flags: tuple[str, ...] = ()
+    covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # x, y, yaw
+    seconds: float = 0.0  # wall time of this scan (register + analysis)
+
+
+def scan_points(scan: LaserScan, min_range: float, max_range: float) -> np.ndarray:
+    """The valid beams of ``scan`` as (N, 2) points in the laser frame, in beam order."""
+    ranges = np.asarray(scan.ranges, dtype=float)
+    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+    lo = max(scan.range_min, min_range)
+    hi = min(scan.range_max, max_range) if max_range > 0 else scan.range_max
+    ok = np.isfinite(ranges) & (ranges > lo) & (ranges < hi)
+    r, a = ranges[ok], angles[ok]
+    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+
+def scan_normals(points: np.ndarray, half_window: int = 3,
+                 max_gap: float = 0.15) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals of beam-ordered points, from the chord between the neighbours
+    ``half_window`` beams away on each side; valid where no gap between neighbours exceeds
+    ``max_gap`` (a surface, not a jump between two)."""
+    n, k = len(points), half_window
+    if n < 2 * k + 1:
+        return np.zeros_like(points), np.zeros(n, dtype=bool)
+    step = np.linalg.norm(np.diff(points, axis=0), axis=1)  # gap between beam i and i + 1
+    jumps = np.concatenate([[0], np.cumsum(step > max_gap)])  # jumps before each beam
+    valid = np.zeros(n, dtype=bool)
+    valid[k:n - k] = jumps[2 * k:] == jumps[:n - 2 * k]
+    tangent = np.zeros_like(points)
+    tangent[k:n - k] = points[2 * k:] - points[:n - 2 * k]
+    length = np.linalg.norm(tangent, axis=1)
+    valid &= length > 1e-6
+    normals = np.stack([-tangent[:, 1], tangent[:, 0]], axis=1) / np.maximum(length, 1e-12)[:, None]
+    return normals, valid
+
+
+def information_matrix(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
+    """Point-to-line ICP information Σ JᵀJ for (x, y, yaw), J = [n_x, n_y, p × n]."""
+    cross = points[:, 0] * normals[:, 1] - points[:, 1] * normals[:, 0]
+    j = np.column_stack([normals, cross])
+    return j.T @ j
+
+
+def _se2(m: np.ndarray) -> Pose2D:
+    return Pose2D(float(m[0, 3]), float(m[1, 3]), math.atan2(float(m[1, 0]), float(m[0, 0])))
+
+
+def _matrix(p: Pose2D, z: float = 0.0) -> np.ndarray:
+    c, s = math.cos(p.yaw), math.sin(p.yaw)
+    m = np.eye(4)
+    m[:2, :2] = ((c, -s), (s, c))
+    m[:3, 3] = (p.x, p.y, z)
+    return m
+
+
+def compound_covariance(pose: Pose2D, step: Pose2D, pose_cov: np.ndarray,
+                        step_cov: np.ndarray) -> np.ndarray:
+    """Covariance of pose ⊕ step (x, y, yaw), first order."""
+    c, s = math.cos(pose.yaw), math.sin(pose.yaw)
+    a = np.array([[1.0, 0.0, -s * step.x - c * step.y],
+                  [0.0, 1.0, c * step.x - s * step.y],
+                  [0.0, 0.0, 1.0]])
+    b = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return a @ pose_cov @ a.T + b @ step_cov @ b.T
+
+
+class PlanarIcpOdometry:
+    """KISS-ICP on planar scans, with a covariance per scan (no clock, no topics)."""
+
+    def __init__(self, params: LaserScanMatcherParameters, max_range: float,
+                 min_range: float = 0.0) -> None:
+        self.params = params
+        self.max_range = max_range
+        self.icp = KissICP(self._kiss_config(params, max_range, min_range))
+        self.pose = Pose2D()  # the base in odom
+        self.pose_covariance = np.zeros((3, 3))
+        self.laser_offset = Pose2D()  # base ← laser
+        self._previous: tuple[np.ndarray, np.ndarray] | None = None  # base-frame points, normals
+        self.frames = 0
+
+    @staticmethod
+    def _kiss_config(p: LaserScanMatcherParameters, max_range: float, min_range: float) -> KISSConfig:
+        return KISSConfig(
+            data=DataConfig(max_range=max_range, min_range=min_range, deskew=p.deskew),
+            mapping=MappingConfig(voxel_size=p.voxel_size, max_points_per_voxel=p.max_points_per_voxel),
+            registration=RegistrationConfig(max_num_iterations=p.max_num_iterations,
+                                            convergence_criterion=p.convergence_criterion,
+                                            max_num_threads=p.max_num_threads),
+            adaptive_threshold=AdaptiveThresholdConfig(
+                fixed_threshold=p.fixed_threshold or None, initial_threshold=p.initial_threshold,
+                min_motion_th=p.min_motion_th))
+
+    def register(self, points: np.ndarray, timestamps: np.ndarray | None = None) -> tuple[Pose2D, MatchQuality]:
+        """Register one scan ((N, 2) laser-frame points); returns the base-frame step since the
+        previous scan and its quality (covariance of the step in ``quality.covariance``)."""
+        start = _time.perf_counter()
+        cloud = np.column_stack([points, np.zeros(len(points))])
+        stamps = np.array([]) if timestamps is None or not self.params.deskew else timestamps
+        before = self.icp.last_pose.copy()
+        _, source = self.icp.register_frame(cloud, stamps)
+        lo = _matrix(self.laser_offset)
+        delta = lo @ np.linalg.inv(before) @ self.icp.last_pose @ np.linalg.inv(lo)
+        step = _se2(delta)
+        quality = self._quality(self._to_base(points), np.asarray(source)[:, :2], step)
+        self.frames += 1
+        if self.frames > 1:
+            self.pose_covariance = compound_covariance(self.pose, step, self.pose_covariance,
+                                                       quality.covariance)
+        moved = self.pose.compose(step)
+        self.pose = Pose2D(moved.x, moved.y, normalize_angle(moved.yaw))
+        quality.seconds = _time.perf_counter() - start
+        return step, quality
+
+    def _to_base(self, points: np.ndarray) -> np.ndarray:
+        o = self.laser_offset
+        c, s = math.cos(o.yaw), math.sin(o.yaw)
+        return points @ np.array([[c, -s], [s, c]]).T + (o.x, o.y)
+
+    def _quality(self, points: np.ndarray, source: np.ndarray, step: Pose2D) -> MatchQuality:
+        """``points``: the whole scan in the base frame, beam order; ``source``: the points
+        KISS-ICP registered (its voxel-downsampled scan, laser frame)."""
+        p = self.params
+        normals, valid = scan_normals(points)
+        pts, nrm = points[valid], normals[valid]
+        residual, dynamic = self._against_previous(pts, nrm, step)
+        self._previous = (pts, nrm)
+        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
+        info = np.zeros((3, 3))
+        if len(pts) >= 3 and len(source):
+            # the information of what ICP used: each registered point with its surface normal
+            _, nearest = cKDTree(pts).query(self._to_base(source))
+            info = information_matrix(pts[nearest], nrm[nearest])
+            q.points = len(source)
+        sigma2 = max(p.range_sigma, residual) ** 2
+        cov = sigma2 * np.linalg.pinv(info + np.eye(3) * 1e-9)
+        q.covariance, flags = self._inflate(cov, info, step, q), []
+        if q.weak_direction is not None:
+            flags.append("degenerate")
+        if q.spinning:
+            flags.append("rotation")
+        if q.dynamic_ratio > p.dynamic_ratio:
+            flags.append("dynamic")
+        q.flags = tuple(flags)
+        return q
+
+    def _against_previous(self, pts: np.ndarray, nrm: np.ndarray, step: Pose2D) -> tuple[float, float]:
+        """RMS point-to-line residual to the previous scan, and the share of moved points."""
+        if self._previous is None or len(pts) == 0 or len(self._previous[0]) == 0:
+            return 0.0, 0.0
+        prev_pts, prev_nrm = self._previous
+        c, s = math.cos(step.yaw), math.sin(step.yaw)
+        rot = np.array([[c, -s], [s, c]])
+        current = pts @ rot.T + (step.x, step.y)  # into the previous base frame
+        distance, index = cKDTree(prev_pts).query(current, distance_upper_bound=0.5)
+        matched = np.isfinite(distance)
+        if not matched.any():
+            return 0.0, 0.0
+        along = np.abs(np.einsum("ij,ij->i", current[matched] - prev_pts[index[matched]],
+                                 prev_nrm[index[matched]]))
+        moved = along > self.params.dynamic_distance
+        still = along[~moved]
+        rms = float(np.sqrt(np.mean(still * still))) if still.size else 0.0
+        return rms, float(moved.mean())
+
+    def _inflate(self, cov: np.ndarray, info: np.ndarray, step: Pose2D, q: MatchQuality) -> np.ndarray:
+        p = self.params
+        distance, turn = math.hypot(step.x, step.y), abs(step.yaw)
+        cov = cov.copy()
+        w, v = np.linalg.eigh(info[:2, :2])
+        q.translation_ratio = float(w[0] / w[1]) if w[1] > 0 else 0.0
+        if q.translation_ratio < p.degenerate_ratio:
+            weak = v[:, 0]
+            q.weak_direction = (float(weak[0]), float(weak[1]))
+            cov[:2, :2] += p.degenerate_variance * np.outer(weak, weak)
+        q.spinning = turn > p.spin_min_rotation and distance < p.spin_max_translation
+        k_rot = p.spin_rotation_noise if q.spinning else p.rotation_noise
+        k_shift = p.spin_translation_noise if q.spinning else 0.0
+        translation = p.translation_jitter ** 2 + (p.translation_noise * distance) ** 2 \
+            + (k_shift * turn) ** 2
+        cov += np.diag([translation, translation, p.rotation_jitter ** 2 + (k_rot * turn) ** 2])
+        cov *= 1.0 + (q.dynamic_ratio / p.dynamic_ratio) ** 2
+        return cov
+
+
+class LaserScanMatcher:
+    """The ``laser_scan_matcher`` node: ``/scan`` in, Odometry (``publish_odom``) and TF out.
+
+    Event-driven: it matches each scan as it arrives (10 Hz for the lab's RPLIDAR), so it has
+    no rate of its own. Raises core.parameters.ParameterError for a bad parameter before
+    subscribing anything."""
+
+    name = "laser_scan_matcher"
+
+    def __init__(self, topics: TopicBus, tf: Buffer, parameters: Mapping[str, Any] | None = None,
+                 *, scan_topic: str = "/scan", name: str = "laser_scan_matcher",
+                 where: Callable[[str], str] | None = None) -> None:
+        self.name = name
+        self.topics, self.tf = topics, tf
+        block = parameters if parameters is not None else {}
+        where = where or getattr(block, "where", None)
+        self.parameters = NodeParameters(name)
+        self.params: LaserScanMatcherParameters = declare_dataclass(
+            self.parameters, LaserScanMatcherParameters, block, where=where)
+        self._check(self.params, where)
+        self.warnings = (undeclared_in(self.parameters, block) if hasattr(block, "names") else [])
+        self.odometry: PlanarIcpOdometry | None = None
+        self.quality = MatchQuality()
+        self._last_stamp_ns: int | None = None
+        self.scans = 0
+        self.seconds = 0.0  # wall time spent matching
+        self.flag_counts: dict[str, int] = {}  # scans flagged degenerate / rotation / dynamic
+        self.parameters.add_on_set_parameters_callback(self._on_set)
+        self.parameters.add_post_set_parameters_callback(self._post_set)
+        topics.subscribe(scan_topic, self._on_scan)
+
+    def _check(self, p: LaserScanMatcherParameters, where) -> None:
+        frames = ("base_frame", "odom_frame", "laser_frame")
+        for name in frames:
+            value = getattr(p, name)
+            if not value or value.startswith("/"):
+                raise self._fail(name, "a tf frame name without a leading '/'", value, where)
+        if len({p.base_frame, p.odom_frame, p.laser_frame}) != 3:
+            raise self._fail("odom_frame", "base_frame, odom_frame and laser_frame to differ",
+                             [getattr(p, n) for n in frames], where)
+        if p.publish_odom and (not p.publish_odom.startswith("/") or " " in p.publish_odom):
+            raise self._fail("publish_odom", "'' or an absolute topic name such as /laser_odom",
+                             p.publish_odom, where)
+        if 0 < p.max_range <= p.min_range:
+            raise self._fail("max_range", f"more than min_range ({p.min_range})", p.max_range, where)
+
+    def _fail(self, name: str, expected: str, got: Any, where) -> ParameterError:
+        place = where(name) if callable(where) else ""
+        prefix = f"{place}: " if place else ""
+        return ParameterError(f"{prefix}node '{self.parameters.node_name}': parameter '{name}': "
+                              f"expected {expected}, got {got!r}")
+
+    def _on_set(self, changes: dict[str, Any]) -> SetParametersResult:
+        candidate = LaserScanMatcherParameters(**{**vars(self.params), **changes})
+        try:
+            self._check(candidate, None)
+        except ParameterError as exc:
+            return SetParametersResult(False, str(exc))
+        return SetParametersResult(True)
+
+    def _post_set(self, changes: dict[str, Any]) -> None:
+        self.params = LaserScanMatcherParameters(**{**vars(self.params), **changes})
+        if self.odometry is not None:
+            self.odometry.params = self.params
+
+    # --- scans --------------------------------------------------------------------------------
+
+    def _laser_offset(self, frame: str) -> Pose2D | None:
+        try:
+            ts = self.tf.lookup_transform(self.params.base_frame, frame, Time())
+        except TransformException:
+            return None
+        return Pose2D.from_transform(ts.transform)
+
+    def _on_scan(self, scan: LaserScan) -> None:
+        p = self.params
+        stamp_ns = scan.header.stamp.nanoseconds()
+        if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
+            return  # out of order or repeated
+        frame = scan.header.frame_id or p.laser_frame
+        offset = self._laser_offset(frame)
+        if offset is None:
+            return  # no base ← laser yet: nothing to report in the base frame
+        if self.odometry is None:
+            self.odometry = PlanarIcpOdometry(p, p.max_range or scan.range_max,
+                                              p.min_range or scan.range_min)
+        self.odometry.laser_offset = offset
+        points = scan_points(scan, p.min_range, p.max_range)
+        if len(points) < 10:
+            return  # nothing to match against
+        step, self.quality = self.odometry.register(points, self._beam_times(scan, points))
+        self.scans += 1
+        self.seconds += self.quality.seconds
+        for flag in self.quality.flags:
+            self.flag_counts[flag] = self.flag_counts.get(flag, 0) + 1
+        dt = (stamp_ns - self._last_stamp_ns) * 1e-9 if self._last_stamp_ns is not None else 0.0
+        self._last_stamp_ns = stamp_ns
+        self._publish(scan.header.stamp, step, dt)
+
+    def _beam_times(self, scan: LaserScan, points: np.ndarray) -> np.ndarray | None:
+        if not self.params.deskew or scan.scan_time <= 0:
+            return None
+        return np.linspace(0.0, 1.0, len(points))
+
+    def odometry_message(self, stamp: Time, step: Pose2D, dt: float) -> Odometry:
+        """The current estimate as nav_msgs/Odometry (REP 105: odom_frame → base_frame)."""
+        p, odo = self.params, self.odometry
+        msg = Odometry(header=Header(stamp=stamp, frame_id=p.odom_frame), child_frame_id=p.base_frame)
+        msg.pose.pose = odo.pose.to_pose()
+        msg.pose.covariance = _six(odo.pose_covariance)
+        if dt > 0:
+            msg.twist.twist = Twist(linear=Vector3(step.x / dt, step.y / dt, 0.0),
+                                    angular=Vector3(0.0, 0.0, step.yaw / dt))
+            msg.twist.covariance = _six(self.quality.covariance / (dt * dt))
+        else:
+            msg.twist.covariance = _six(np.eye(3))
+        return msg
+
+    def _publish(self, stamp: Time, step: Pose2D, dt: float) -> None:
+        p = self.params
+        if p.publish_odom:
+            self.topics.publish(p.publish_odom, self.odometry_message(stamp, step, dt), self.name)
+        if p.publish_tf:
+            ts = self.odometry.pose.to_transform_stamped(p.odom_frame, p.base_frame, stamp)
+            self.topics.publish("/tf", TFMessage(transforms=[ts]), self.name)
+
+
+def _six(cov3: np.ndarray) -> list[float]:
+    """A ROS 6×6 covariance (x, y, z, roll, pitch, yaw) from an (x, y, yaw) one."""
+    out = np.diag([0.0, 0.0, _PLANAR_VARIANCE, _PLANAR_VARIANCE, _PLANAR_VARIANCE, 0.0])
+    idx = [0, 1, 5]
+    out[np.ix_(idx, idx)] = cov3
+    return [float(v) for v in out.ravel()]
