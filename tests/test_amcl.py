@@ -441,3 +441,253 @@ def test_zero_covariance_collapses_the_set_onto_one_pose():
     assert pf.sample_count == 2000 and (pf.poses == [1.0, 2.0, 0.5]).all()
     assert pf.cluster_count == 1
     assert not pf.converged  # pf_init clears the flag; only a resample sets it
+
+
+# --- parameters -----------------------------------------------------------------------------
+
+SECTION_2_1 = ["alpha1", "alpha2", "alpha3", "alpha4", "alpha5", "base_frame_id", "beam_skip_distance",
+               "beam_skip_error_threshold", "beam_skip_threshold", "do_beamskip", "global_frame_id",
+               "lambda_short", "laser_likelihood_max_dist", "laser_max_range", "laser_min_range",
+               "laser_model_type", "set_initial_pose", "max_beams", "max_particles", "min_particles",
+               "odom_frame_id", "pf_err", "pf_z", "recovery_alpha_fast", "recovery_alpha_slow",
+               "resample_interval", "robot_model_type", "save_pose_rate", "sigma_hit", "tf_broadcast",
+               "transform_tolerance", "update_min_a", "update_min_d", "z_hit", "z_max", "z_rand",
+               "z_short", "always_reset_initial_pose", "scan_topic", "map_topic", "first_map_only",
+               "freespace_downsampling", "initialize_at_saved_pose", "saved_pose_filepath",
+               "random_seed", "initial_pose.x", "initial_pose.y", "initial_pose.z", "initial_pose.yaw"]
+
+
+@pytest.mark.parametrize("path", NAV2_FILES, ids=lambda p: p.stem.rsplit("__", 1)[-1])
+def test_nav2_amcl_blocks_load_unmodified(path):
+    block = parameters_for(load_params(path), "amcl")
+    session, node = lab(0, block)
+    assert node.warnings == []
+    for name in block.names():
+        assert node.parameters.get_parameter(name) == block[name], name
+    assert set(SECTION_2_1) <= set(node.parameters.list_parameters())
+    assert node.params == AmclParams(**{**AmclParams().__dict__, "scan_topic": "scan",
+                                        "use_sim_time": block.get("use_sim_time", False)})
+    assert node.scan_topic == "/scan" and node.map_topic == "/map"
+    d = node.parameters.describe_parameter("alpha1")
+    assert d.floating_point_range and d.description
+
+
+def write(tmp_path: Path, body: str) -> Path:
+    f = tmp_path / "amcl.yaml"
+    f.write_text("amcl:\n  ros__parameters:\n" + "".join(f"    {line}\n" for line in body.splitlines()))
+    return f
+
+
+@pytest.mark.parametrize("body, line, words", [
+    ("alpha1: 0.2\nalpha2: -0.5", 4, ["'alpha2'", "doesn't comply with floating point range",
+                                      "expected 0.0 to 100.0, got -0.5"]),
+    ("min_particles: many", 3, ["'min_particles'", "Wrong parameter type", "integer"]),
+    ("robot_model_type: differential_drive", 3, ["'robot_model_type'", "expected one of",
+                                                 "nav2_amcl::DifferentialMotionModel"]),
+    ("sigma_hit: .nan", 3, ["'sigma_hit'", "expected a number, got nan"]),
+    ("max_particles: 5000000", 3, ["'max_particles'", "expected at most 1000000"]),
+])
+def test_bad_parameter_files_name_file_line_parameter_and_expectation(tmp_path, body, line, words):
+    f = write(tmp_path, body)
+    block = parameters_for(load_params(f), "amcl")
+    session = Session(Scenario(navigation=False))
+    subscribers = {name: len(session.topics._topic(name).subscribers) for name in ("/scan", "/map")}
+    with pytest.raises(ParameterError) as err:
+        AmclNode(session.topics, session.tf, session.rng, block)
+    text = str(err.value)
+    assert f"{f}:{line}" in text
+    for w in words:
+        assert w in text
+    assert {n: len(session.topics._topic(n).subscribers) for n in subscribers} == subscribers
+
+
+def test_nav2_startup_quirks_fix_values_with_a_warning(tmp_path):
+    f = write(tmp_path, "min_particles: -3\nmax_particles: 100\nresample_interval: 0\n"
+                        "laser_likelihood_max_dist: -1.0\nlaser_model_type: likelihood_feild")
+    session, node = lab(0, parameters_for(load_params(f), "amcl"))
+    p = node.parameters
+    # negative min → 500, then min > max → max := min; resample_interval 0 → 1; negative cap → 2.0
+    assert (p.get_parameter("min_particles"), p.get_parameter("max_particles")) == (500, 500)
+    assert p.get_parameter("resample_interval") == 1
+    assert p.get_parameter("laser_likelihood_max_dist") == 2.0 and node.map.max_occ_dist == 2.0
+    assert type(node.laser_model) is LikelihoodFieldModel  # an unknown model falls back (nav2)
+    assert len(node.warnings) == 5 and all(str(f) in w for w in node.warnings)
+    assert any(f"{f}:3: You've set min_particles" in w and "default value 500" in w for w in node.warnings)
+
+
+def test_live_sets_are_validated_and_refusals_change_nothing():
+    session, node = lab(0)
+    p = node.parameters
+    before = p.values()
+    for changes, words in [({"alpha1": -1.0}, "expected 0.0 to 100.0"),
+                           ({"update_min_d": -0.1}, "doesn't comply"),
+                           ({"max_particles": 100}, "must be >= 'min_particles'"),
+                           ({"min_particles": 3000}, "must be >= 'min_particles'"),
+                           ({"resample_interval": 0}, "expected an integer >= 1"),
+                           ({"sigma_hit": float("nan")}, "expected a number, got nan"),
+                           ({"laser_model_type": "raycast"}, "expected one of likelihood_field"),
+                           ({"robot_model_type": "tricycle"}, "expected one of"),
+                           ({"alpha1": 0.1, "pf_z": "high"}, "Wrong parameter type"),
+                           ({"base_frame_id": "base_link"}, "read-only")]:
+        result = p.set_parameters_atomically(changes)
+        assert not result.successful and words in result.reason, (changes, result.reason)
+    assert p.values() == before and node.noise.alpha1 == 0.2
+    model = node.laser_model
+    assert p.set_parameters_atomically({"alpha1": 0.1, "laser_model_type": "beam",
+                                        "laser_likelihood_max_dist": 1.0,
+                                        "max_particles": 3000, "min_particles": 1000}).successful
+    assert node.noise.alpha1 == 0.1 and isinstance(node.laser_model, BeamModel) and node.laser_model is not model
+    assert node.map.occ_dist.max() == 1.0 and (node.pf.min_samples, node.pf.max_samples) == (1000, 3000)
+    assert p.set_parameters_atomically({"laser_min_range": -1.0}).successful  # ≤ 0: the scan's own
+    assert p.set_parameters_atomically({"robot_model_type": OMNI}).successful
+    assert isinstance(node.motion_model, OmniMotionModel)
+
+
+# --- the node's pipeline --------------------------------------------------------------------
+
+
+def recorder(session: Session, topic: str) -> list:
+    out: list = []
+    session.topics.subscribe(topic, out.append)
+    return out
+
+
+def test_update_min_d_and_update_min_a_gate_updates_per_axis():
+    session, node = lab(0)
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x, gt.y, gt.yaw, (0.01, 0.01, 0.01))
+    session.step(0.3)
+    tfs = recorder(session, "/amcl/tf")
+    scan = session.latest("/scan")
+    base = node._pf_odom_pose.copy()
+    updates = node.filter_updates
+
+    def at(dx: float, dy: float, dyaw: float) -> int:
+        node.laser_received(scan, base + [dx, dy, dyaw])
+        return node.filter_updates - updates
+
+    assert at(0.2, 0.0, 0.0) == 0  # 0.2 m < update_min_d 0.25
+    assert at(0.2, 0.2, 0.0) == 0  # 0.28 m diagonally: the test is per axis (|dx|, |dy|), a quirk
+    assert at(0.0, 0.0, 0.15) == 0  # 0.15 rad < update_min_a 0.2
+    assert len(tfs) == 3  # no update, but map → odom is re-sent each scan with a new stamp
+    assert at(0.26, 0.0, 0.0) == 1
+    base = node._pf_odom_pose.copy()
+    updates = node.filter_updates
+    assert at(0.0, 0.0, 0.21) == 1
+    base, updates = node._pf_odom_pose.copy(), node.filter_updates
+    assert at(0.0, 0.0, 0.0) == 0
+    node.request_nomotion_update()
+    assert at(0.0, 0.0, 0.0) == 1  # the no-motion update: sensor update and resample in place
+    assert at(0.0, 0.0, 0.0) == 1  # ... once
+
+
+def test_outputs_pose_covariance_cloud_and_future_dated_map_to_odom():
+    session, node = lab(1)
+    poses, clouds, tfs = (recorder(session, t) for t in ("/amcl_pose", "/particle_cloud", "/amcl/tf"))
+    session.step(1.0)
+    assert poses == [] and tfs == []  # nothing before the initial pose is known
+    assert len(clouds) >= 1  # the filter runs all the same
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x, gt.y, gt.yaw, (0.04, 0.04, 0.01))
+    driver = Wanderer(1)
+    for _ in drive(session, 4.0, driver):
+        pass
+    msg = poses[-1]
+    assert msg.header.frame_id == "map"
+    cov = node.pf.stats.cov
+    c = msg.pose.covariance
+    assert (c[0], c[1], c[6], c[7], c[35]) == pytest.approx((cov[0, 0], cov[0, 1], cov[1, 0], cov[1, 1], cov[2, 2]))
+    assert c[14] == c[21] == c[28] == 0.0  # z, roll, pitch: zero, as nav2
+    ts = tfs[-1].transforms[0]
+    assert (ts.header.frame_id, ts.child_frame_id) == ("map", "odom")
+    last_scan = session.latest("/scan").header.stamp.nanoseconds()
+    assert ts.header.stamp.nanoseconds() == last_scan + 1_000_000_000  # transform_tolerance
+    # map → odom · odom → base at the pose's scan = the published pose (REP 105)
+    odom = session.tf.lookup_transform("odom", "base_footprint", msg.header.stamp)
+    composed = Pose2D.from_transform(ts.transform).compose(Pose2D.from_transform(odom.transform))
+    published = Pose2D.from_pose(msg.pose.pose)
+    assert (composed.x, composed.y, composed.yaw) == pytest.approx((published.x, published.y, published.yaw), abs=1e-9)
+    cloud: ParticleCloud = clouds[-1]
+    assert cloud.header.frame_id == "map" and len(cloud.particles) == node.pf.sample_count
+    assert sum(p.weight for p in cloud.particles[:]) == pytest.approx(1.0)
+    assert cloud.particles[3].pose.position.x == node.pf.poses[3, 0]
+    assert estimate_error(session, node)[0] < 0.15
+
+
+def test_tf_broadcast_false_publishes_no_transform():
+    session, node = lab(0, {"tf_broadcast": False})
+    tfs, poses = recorder(session, "/amcl/tf"), recorder(session, "/amcl_pose")
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x, gt.y, gt.yaw)
+    session.step(0.5)
+    assert tfs == [] and len(poses) >= 1
+
+
+def test_set_initial_pose_collapses_all_particles_with_zero_covariance():
+    session, node = lab(0, {"set_initial_pose": True, "initial_pose.x": 1.45, "initial_pose.y": 1.0,
+                            "initial_pose.yaw": 1.57})
+    assert node.initial_pose_known
+    assert (node.pf.poses == [1.45, 1.0, 1.57]).all() and node.pf.sample_count == 2000
+    poses = recorder(session, "/amcl_pose")
+    session.step(0.3)
+    assert len(poses) == 1  # the first scan after initialisation forces a publication
+    assert estimate_error(session, node)[0] < 0.1
+
+
+def test_initial_pose_checks_frame_values_and_the_cells_quirk():
+    session, node = lab(0)
+    msg = initial_pose(session, 1.0, 1.0, 0.0, frame="odom")
+    assert not node.initial_pose_known and "global frame" in node.warnings[-1]
+    assert "empty frame_id" in node.handle_initial_pose(PoseWithCovarianceStamped())
+    bad = initial_pose(session, 1.0, 1.0, 0.0)
+    bad.pose.pose.position.x = math.nan
+    assert "NaN" in node.handle_initial_pose(bad)
+    # nav2 compares the position in metres with the map size in cells (254 × 174 here)
+    assert "out of the size of map" in node.handle_initial_pose(_far(300.0))
+    assert node.handle_initial_pose(_far(200.0)) == ""  # 200 m off a 12.7 m map: accepted
+    assert node.pf.poses[:, 0].mean() == pytest.approx(200.0, abs=0.1)
+
+
+def _far(x: float) -> PoseWithCovarianceStamped:
+    msg = PoseWithCovarianceStamped(header=Header(frame_id="map"))
+    msg.pose.pose = Pose2D(x, 1.0, 0.0).to_pose()
+    return msg
+
+
+def test_initial_pose_from_the_past_is_moved_by_the_odometry_since():
+    session, node = lab(2)
+    session.step(0.3)
+    then, stamp = session.ground_truth_pose(), session.clock.now()
+    driver = Wanderer(2)
+    for _ in drive(session, 2.0, driver):
+        pass
+    msg = PoseWithCovarianceStamped(header=Header(stamp=stamp, frame_id="map"))
+    msg.pose.pose = then.to_pose()
+    assert node.handle_initial_pose(msg) == ""
+    now = session.ground_truth_pose()
+    assert math.hypot(now.x - then.x, now.y - then.y) > 0.5
+    mean = node.pf.poses.mean(axis=0)
+    assert math.hypot(mean[0] - now.x, mean[1] - now.y) < 0.02
+
+
+def test_a_new_map_reinitialises_the_filter_and_first_map_only_ignores_it():
+    session, node = lab(0)
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x, gt.y, gt.yaw, (0.01, 0.01, 0.01))
+    session.step(3.0)
+    old_map = node.map
+    bad = grid(np.zeros((3, 3), dtype=np.int8))
+    bad.data = bad.data[:5]
+    session.topics.publish("/map", bad, "map_server")
+    assert node.map is old_map and "malformed" in node.warnings[-1]
+    session.topics.publish("/map", session.map, "map_server")  # the map server swaps the map
+    assert node.map is not old_map and node._lasers == {} and not node._pf_init
+    spread = node.pf.poses[:, :2].std(axis=0)
+    assert node.pf.sample_count == 2000 and (spread > 0.0).all()  # re-drawn round the saved pose
+    assert math.hypot(*(node.pf.poses[:, :2].mean(axis=0) - [gt.x, gt.y])) < 0.3
+    session.step(0.5)
+    assert estimate_error(session, node)[0] < 0.2
+    session2, only_first = lab(0, {"first_map_only": True})
+    first = only_first.map
+    session2.topics.publish("/map", session2.map, "map_server")
+    assert only_first.map is first
