@@ -118,7 +118,26 @@ def build(seed: int, noise: str, variant: str) -> tuple[Session, dict]:
                                     "/accel/filtered": "/accel/ukf"})
     s.scheduler.add(ekf)
     s.scheduler.add(ukf)
-    return s, {"lsm": lsm, "ekf": ekf, "ukf": ukf}
+    fused: list = []  # every measurement the EKF fuses, for the replay timing
+    process = ekf.filter.process_measurement
+    ekf.filter.process_measurement = lambda m: (fused.append(m), process(m))
+    return s, {"lsm": lsm, "ekf": ekf, "ukf": ukf, "fused": fused}
+
+
+def replay_us(node, measurements: list, repeats: int = 3) -> float:
+    """µs per measurement (predict + correct) re-fusing the run's measurements in a fresh filter
+    of the same configuration: the filter alone, best of ``repeats`` (the loop's own figure
+    also carries the cache misses of the simulation and KISS-ICP running between)."""
+    best = math.inf
+    for _ in range(repeats):
+        f = type(node.filter)()
+        f.process_noise, f.initial_covariance = node.filter.process_noise, node.filter.initial_covariance
+        f.reset()
+        start = time.perf_counter()
+        for m in measurements:
+            f.process_measurement(m)
+        best = min(best, time.perf_counter() - start)
+    return 1e6 * best / max(1, len(measurements))
 
 
 def run(seed: int, distance_m: float, noise: str, variant: str) -> dict:
@@ -159,6 +178,7 @@ def run(seed: int, distance_m: float, noise: str, variant: str) -> dict:
     out["ekf_us"] = 1e6 * ekf.fuse_seconds / max(1, ekf.updates)
     out["ukf_us"] = 1e6 * ukf.fuse_seconds / max(1, ukf.updates)
     out["ekf_tick_us"] = 1e6 * ekf.update_seconds / max(1, ekf.updates)
+    out["ekf_replay_us"] = replay_us(ekf, nodes["fused"])
     out["flags"] = dict(lsm.flag_counts)
     return out
 
@@ -198,8 +218,9 @@ def main() -> None:
             print(f"  {key:6s} drift {m['drift']:6.2f} %  ATE {m['ate']:.3f} m  final yaw "
                   f"{m['yaw_deg']:+6.2f} deg")
         print(f"  lidar {r['scans_per_s']:.0f} scans/s, flagged {r['flags']}; per measurement: "
-              f"EKF {r['ekf_us']:.0f} us, UKF {r['ukf_us']:.0f} us (EKF timer tick with message "
-              f"preparation {r['ekf_tick_us']:.0f} us)")
+              f"EKF {r['ekf_us']:.0f} us in the loop, {r['ekf_replay_us']:.0f} us replayed alone; "
+              f"UKF {r['ukf_us']:.0f} us (EKF timer tick with message preparation "
+              f"{r['ekf_tick_us']:.0f} us)")
     print("mean over seeds:")
     for key in SOURCES:
         print(f"  {key:6s} drift {np.mean([r[key]['drift'] for r in rows]):6.2f} %  ATE "
@@ -210,7 +231,8 @@ def main() -> None:
           f"fused ATE {fused:.3f} m below the better single source {best:.3f} m: "
           f"{'yes' if fused < best else 'no'}; scans/s >= 200: "
           f"{np.mean([r['scans_per_s'] for r in rows]):.0f}; EKF <= 50 us: "
-          f"{np.mean([r['ekf_us'] for r in rows]):.0f} us")
+          f"{np.mean([r['ekf_replay_us'] for r in rows]):.0f} us replayed, "
+          f"{np.mean([r['ekf_us'] for r in rows]):.0f} us in the loop")
 
 
 def _perimeter() -> float:

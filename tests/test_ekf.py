@@ -710,3 +710,105 @@ def test_scenario_params_file_loads():
     for c in node.config.inputs:
         assert [i for i, v in enumerate(c.update_vector) if v] == [0, 1, 2, 11]
     assert node.warnings == []
+
+
+def test_differential_twist_covariance_is_multiplied_by_dt():
+    """Quirk (preparePose): a differential measurement's twist covariance is
+    (C_prev + C_cur)·dt — multiplied by the time step, not divided."""
+    h = Harness(odom0="/odom", odom0_config=config("x", "y", "yaw"), odom0_differential=True)
+    queue = h.node.queue
+    config_ = h.node.inputs["odom0"]
+    for k, var in enumerate((0.04, 0.06)):
+        queue.odometry(config_, odom_pose(0.1 * k, 0, 0, var, Time(0, 200_000_000 * (k + 1))))
+    (m,) = queue.queue
+    assert m.update_vector[[6, 7, 11]].all() and not m.update_vector[:6].any()
+    assert m.values[6] == pytest.approx(0.1 / 0.2)
+    assert m.covariance[6, 6] == pytest.approx((0.04 + 0.06) * 0.2)
+    assert m.covariance[11, 11] == pytest.approx((0.04 + 0.06) * 0.2)
+
+
+def test_differential_wins_over_relative_with_a_warning():
+    node = EkfFilterNode(TopicBus(), Buffer(), {"pose0": "/p", "pose0_config": config("x"),
+                                                "pose0_differential": True, "pose0_relative": True},
+                         now_ns=lambda: 0)
+    c = node.config.inputs[0]
+    assert c.differential and not c.relative
+    assert any("differential wins" in w for w in node.warnings)
+
+
+def test_absurd_time_steps_are_replaced_by_a_hundredth_of_a_second():
+    """FilterBase::validateDelta: a step over 100000 s (a sim-time artefact) counts as 0.01 s."""
+    f = Ekf()
+    f.process_measurement(measurement(1, np.zeros(15), 1e-2, config("vx")))
+    values = np.zeros(15)
+    values[6] = 1.0
+    f.process_measurement(measurement(1 + 200_000 * NS, values, 1e-9, config("vx")))
+    assert abs(f.state[0]) < 0.02  # a step of 0.01 s at ≤ 1 m/s, not of 200000 s
+
+
+def test_imu_gravity_removal():
+    """imuN_remove_gravitational_acceleration: an IMU at rest reads +g on z; with removal the
+    fused acceleration is 0, using the IMU's own orientation (here tilted by 30° of roll)."""
+    tilt = math.radians(30)
+    g = 9.80665
+    reading = (0.0, g * math.sin(tilt), g * math.cos(tilt))  # gravity seen by a rolled sensor
+    for remove, expected_az in ((True, 0.0), (False, g * math.cos(tilt))):
+        h = Harness(imu0="/imu", imu0_config=config("ax", "ay", "az"),
+                    imu0_remove_gravitational_acceleration=remove)
+        h.feed("/imu", lambda i, t: imu_msg(t, rpy=(tilt, 0, 0), accel=reading), 50, 10)
+        assert h.state[14] == pytest.approx(expected_az, abs=1e-3)
+        assert h.state[13] == pytest.approx(0.0 if remove else g * math.sin(tilt), abs=1e-3)
+
+
+def test_predict_to_current_time_and_enable_toggle_reset():
+    h = Harness(predict_to_current_time=True, odom0="/odom", odom0_config=config("vx"))
+    h.feed("/odom", lambda i, t: odom_twist(t, (1.0, 0, 0)), 10, 5)
+    assert h.node.filter.last_measurement_ns == h.next_tick - h.period  # predicted to the tick
+    h.node.toggle(False)
+    count = len(h.outputs)
+    h.feed("/odom", lambda i, t: odom_twist(t, (1.0, 0, 0)), 10, 5)
+    assert len(h.outputs) == count  # disabled: nothing taken, nothing published
+    h.node.enable()
+    h.node.reset()
+    assert not h.node.filter.initialized and np.all(h.state == 0.0)
+    disabled = Harness(disabled_at_startup=True, odom0="/odom", odom0_config=config("vx"))
+    disabled.feed("/odom", lambda i, t: odom_twist(t, (1.0, 0, 0)), 10, 5)
+    assert disabled.outputs == [] and not disabled.node.filter.initialized
+
+
+def scenario_reference_yaml_runs_with_every_input(node_cls, name: str) -> None:
+    """r_l's own ekf.yaml / ukf.yaml with data on all five inputs (odometry, relative odometry,
+    differential pose, twist, relative IMU with gravity removed, and control): every message
+    type goes through, and the estimate stays finite and planar-sane."""
+    path = REFERENCE / f"robot_localization__params__{name}.yaml"
+    h = Harness.__new__(Harness)
+    h.topics, h.tf, h.now = TopicBus(), Buffer(), 0
+    h.node = node_cls.from_file(path, h.topics, h.tf, now_ns=lambda: h.now)
+    h.period, h.next_tick, h.outputs = int(round(NS / 30)), int(round(NS / 30)), []
+    h.topics.subscribe("/odometry/filtered", h.outputs.append)
+    second = "/example/odom2" if name == "ekf" else "/example/another_odom"
+    for i in range(60):
+        t = Time.from_nanoseconds((i + 1) * NS // 20)
+        h.run_until(t.nanoseconds())
+        x = 0.05 * i
+        h.topics.publish("/cmd_vel", Twist(linear=Vector3(1.0, 0, 0)))
+        h.topics.publish("/example/odom", odom_pose(x, 0.0, 0.0, 0.01, t))
+        h.topics.publish(second, odom_pose(x, 0.0, 0.0, 0.01, t))
+        pose = PoseWithCovarianceStamped(header=Header(stamp=t, frame_id="odom"))
+        pose.pose.pose.position.x = x
+        pose.pose.covariance = list(np.eye(6).ravel() * 0.01)
+        h.topics.publish("/example/pose", pose)
+        twist = TwistWithCovarianceStamped(header=Header(stamp=t, frame_id="base_link"))
+        twist.twist.twist.linear.x = 1.0
+        twist.twist.covariance = list(np.eye(6).ravel() * 0.01)
+        h.topics.publish("/example/twist", twist)
+        h.topics.publish("/example/imu", imu_msg(t, rpy=(0, 0, 0), rates=(0, 0, 0),
+                                                 accel=(0, 0, 9.80665), var=0.01))
+    h.run_until(h.now + NS // 10)
+    assert h.outputs and np.all(np.isfinite(h.state))
+    assert h.state[0] == pytest.approx(3.0, abs=0.3) and abs(h.state[1]) < 0.2
+    assert h.node.diagnostics.count("transform") == 0
+
+
+def test_reference_yaml_runs_with_every_input():
+    scenario_reference_yaml_runs_with_every_input(EkfFilterNode, "ekf")

@@ -110,3 +110,9 @@ def test_alpha_kappa_beta_parameters():
         UkfFilterNode(TopicBus(), Buffer(), {"kappa": -20.0}, now_ns=lambda: 0)
     h.feed("/odom", lambda i, t: odom_twist(t, (1.0, 0, 0)), 20, 20)
     assert h.state[0] == pytest.approx(0.95, abs=0.1)
+
+
+def test_reference_yaml_runs_with_every_input():
+    from test_ekf import scenario_reference_yaml_runs_with_every_input
+
+    scenario_reference_yaml_runs_with_every_input(UkfFilterNode, "ukf")
