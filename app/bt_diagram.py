@@ -424,20 +424,21 @@ def _diagnostic_item(d: Any, lines: Sequence[str], source: str | None) -> str:
 
 
 def diagnostics_html(diagnostics: Iterable[Any], xml: str = "", source: str | None = None,
-                     limit: int = MAX_DIAGNOSTICS_SHOWN) -> str:
+                     limit: int = MAX_DIAGNOSTICS_SHOWN, unlisted: int = 0) -> str:
     """Load errors: one entry per ``core.bt.Diagnostic`` (file, line, column, node, message),
     each with the offending line of ``xml`` and a caret under the column; the first
     ``limit`` of them, then "and K more". With ``source``, only diagnostics of that file
-    quote ``xml`` (an included file's line is not in it)."""
+    quote ``xml`` (an included file's line is not in it). ``unlisted`` counts problems the
+    loader found but did not list (``BTError.more``)."""
     diagnostics = list(diagnostics)
     if not diagnostics:
         return ""
     lines = xml.splitlines() if any(d.line for d in diagnostics[:limit]) else []
     items = [_diagnostic_item(d, lines, source) for d in diagnostics[:limit]]
-    more = len(diagnostics) - len(items)
+    more = len(diagnostics) - len(items) + unlisted
     if more:
         items.append(f"<li><em>… and {more} more problem{'s' if more > 1 else ''}</em></li>")
-    n = len(diagnostics)
+    n = len(diagnostics) + unlisted
     return ('<div class="bt-errors" style="color:#b71c1c;background:#ffebee;'
             'border:1px solid #ef9a9a;border-radius:4px;padding:4px 6px;font-size:0.8em">'
             f"<b>Not applied</b> — the running tree is unchanged. {n} "

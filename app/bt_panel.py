@@ -175,7 +175,7 @@ class BtPanel:
         try:
             self.session.load_tree(xml, file_name=label)
         except BTError as exc:
-            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=label))
+            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=label, unlisted=exc.more))
             return
         self._loaded(label)
 
@@ -192,7 +192,7 @@ class BtPanel:
         try:
             self.session.load_tree(xml, file_name=str(path))
         except BTError as exc:
-            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=str(path)))
+            self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=str(path), unlisted=exc.more))
             return
         self._loaded(path.name)
 

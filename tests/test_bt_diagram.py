@@ -243,3 +243,17 @@ def test_status_log_can_hide_resets_to_idle():
     lines = [d.text_content() for d in lxml.html.fromstring(html).findall("div")]
     assert len(lines) == len(kept)
     assert not any(line.rstrip().endswith("IDLE") for line in lines)
+
+
+def test_diagnostics_count_the_problems_the_loader_did_not_list():
+    """20 000 unknown nodes: the loader lists 20 and counts the rest; the page says 20000."""
+    from core.bt import BehaviorTreeFactory
+
+    bad = '<root BTCPP_format="4"><BehaviorTree ID="M"><Sequence>' + "<Foo/>" * 20_000 + "</Sequence></BehaviorTree></root>"
+    with pytest.raises(BTError) as info:
+        BehaviorTreeFactory().create_tree_from_text(bad)
+    exc = info.value
+    html = markup.diagnostics_html(exc.diagnostics, bad, unlisted=exc.more)
+    assert f"{exc.total} problems" in html and exc.total >= 20_000
+    assert f"… and {exc.total - markup.MAX_DIAGNOSTICS_SHOWN} more problems" in html
+    assert len(html) < 50_000
