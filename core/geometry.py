@@ -10,8 +10,13 @@ from core.messages import (Header, Pose, Point, Quaternion, Time, Transform,
 
 
 def normalize_angle(angle: float) -> float:
-    """Wrap to (-π, π]."""
+    """Wrap to (-π, π] (the ``angles`` package's ``normalize_angle``)."""
     return math.atan2(math.sin(angle), math.cos(angle))
+
+
+def shortest_angular_distance(from_angle: float, to_angle: float) -> float:
+    """The signed turn from ``from_angle`` to ``to_angle``, in (-π, π] (``angles`` package)."""
+    return normalize_angle(to_angle - from_angle)
 
 
 @dataclass(frozen=True)

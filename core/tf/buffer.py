@@ -345,6 +345,17 @@ class Buffer:
         (t, q), time_out = out
         return self._result(target_frame, source_frame, time_out, t, q)
 
+    def transform(self, pose: "PoseStamped", target_frame: str, time: TimeLike = None) -> "PoseStamped":
+        """``pose`` re-expressed in ``target_frame`` (tf2_ros ``Buffer.transform`` for a
+        PoseStamped). The lookup is at ``time`` when given, else at the pose's own stamp (zero:
+        the latest common time). Raises what :meth:`lookup_transform` raises."""
+        from core.tf.transforms import do_transform_pose_stamped
+
+        if pose.header.frame_id == target_frame:
+            return pose
+        stamp = pose.header.stamp if time is None else time
+        return do_transform_pose_stamped(pose, self.lookup_transform(target_frame, pose.header.frame_id, stamp))
+
     def lookup_transform_full(self, target_frame: str, target_time: TimeLike, source_frame: str,
                               source_time: TimeLike, fixed_frame: str,
                               timeout: Duration | None = None) -> TransformStamped:
