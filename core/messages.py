@@ -308,3 +308,123 @@ class Goals:
 
     header: Header = field(default_factory=Header)
     goals: list[PoseStamped] = field(default_factory=list)
+
+
+# --- more geometry_msgs -------------------------------------------------------------------
+
+
+@dataclass
+class PointStamped:
+    header: Header = field(default_factory=Header)
+    point: Point = field(default_factory=Point)
+
+
+@dataclass
+class Point32:
+    x: float = 0.0
+    y: float = 0.0
+    z: float = 0.0
+
+
+@dataclass
+class Polygon:
+    points: list[Point32] = field(default_factory=list)
+
+
+@dataclass
+class PolygonStamped:
+    header: Header = field(default_factory=Header)
+    polygon: Polygon = field(default_factory=Polygon)
+
+
+@dataclass
+class Accel:
+    linear: Vector3 = field(default_factory=Vector3)
+    angular: Vector3 = field(default_factory=Vector3)
+
+
+@dataclass
+class AccelWithCovariance:
+    accel: Accel = field(default_factory=Accel)
+    covariance: list[float] = field(default_factory=_zeros36)
+
+
+@dataclass
+class AccelWithCovarianceStamped:
+    header: Header = field(default_factory=Header)
+    accel: AccelWithCovariance = field(default_factory=AccelWithCovariance)
+
+
+# --- more sensor_msgs ---------------------------------------------------------------------
+
+
+def _zeros9() -> list[float]:
+    return [0.0] * 9
+
+
+@dataclass
+class Imu:
+    """sensor_msgs/Imu; covariances are 9 floats, row-major; ``orientation_covariance[0] = -1``
+    means "no orientation estimate", as in ROS."""
+
+    header: Header = field(default_factory=Header)
+    orientation: Quaternion = field(default_factory=Quaternion)
+    orientation_covariance: list[float] = field(default_factory=_zeros9)
+    angular_velocity: Vector3 = field(default_factory=Vector3)
+    angular_velocity_covariance: list[float] = field(default_factory=_zeros9)
+    linear_acceleration: Vector3 = field(default_factory=Vector3)
+    linear_acceleration_covariance: list[float] = field(default_factory=_zeros9)
+
+
+# --- std_msgs / visualization_msgs --------------------------------------------------------
+
+
+@dataclass
+class ColorRGBA:
+    r: float = 0.0
+    g: float = 0.0
+    b: float = 0.0
+    a: float = 0.0
+
+
+@dataclass
+class Marker:
+    """visualization_msgs/Marker (the fields navlab uses; the constants are ROS's)."""
+
+    ARROW, CUBE, SPHERE, CYLINDER, LINE_STRIP, LINE_LIST, CUBE_LIST, SPHERE_LIST, POINTS = range(9)
+    TEXT_VIEW_FACING, MESH_RESOURCE, TRIANGLE_LIST = 9, 10, 11
+    ADD, MODIFY, DELETE, DELETEALL = 0, 0, 2, 3
+
+    header: Header = field(default_factory=Header)
+    ns: str = ""
+    id: int = 0
+    type: int = 0
+    action: int = 0
+    pose: Pose = field(default_factory=Pose)
+    scale: Vector3 = field(default_factory=Vector3)
+    color: ColorRGBA = field(default_factory=ColorRGBA)
+    lifetime: Duration = field(default_factory=Duration)
+    frame_locked: bool = False
+    points: list[Point] = field(default_factory=list)
+    colors: list[ColorRGBA] = field(default_factory=list)
+    text: str = ""
+
+
+@dataclass
+class MarkerArray:
+    markers: list[Marker] = field(default_factory=list)
+
+
+# --- nav2_msgs ------------------------------------------------------------------------------
+
+
+@dataclass
+class Particle:
+    pose: Pose = field(default_factory=Pose)
+    weight: float = 0.0
+
+
+@dataclass
+class ParticleCloud:
+    header: Header = field(default_factory=Header)
+    particles: list[Particle] = field(default_factory=list)
