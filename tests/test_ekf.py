@@ -33,7 +33,6 @@ if not REFERENCE.exists():  # the copies in the project's shared folder, whereve
     REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ros_params"
 SCENARIO_PARAMS = Path(__file__).resolve().parents[1] / "scenarios" / "params" / "ekf.yaml"
 NS = 1_000_000_000
-X_ONLY = [True] + [False] * 14
 
 
 def config(*names: str) -> list[bool]:
@@ -812,3 +811,9 @@ def scenario_reference_yaml_runs_with_every_input(node_cls, name: str) -> None:
 
 def test_reference_yaml_runs_with_every_input():
     scenario_reference_yaml_runs_with_every_input(EkfFilterNode, "ekf")
+
+
+def test_unimplemented_smoothing_is_reported():
+    node = EkfFilterNode(TopicBus(), Buffer(), {"smooth_lagged_data": True, "history_length": 1.0},
+                         now_ns=lambda: 0)
+    assert any("smooth_lagged_data is not implemented" in w for w in node.warnings)

@@ -244,6 +244,9 @@ def build_config(values: Mapping[str, Any], node: str, where: Where | None = Non
     if values["sensor_timeout"] < 0.0 or not np.isfinite(values["sensor_timeout"]):
         raise check.fail("sensor_timeout", "a time >= 0 (s)", values["sensor_timeout"])
     warnings: list[str] = []
+    if values["smooth_lagged_data"]:
+        warnings.append("smooth_lagged_data is not implemented in navlab: an out-of-sequence "
+                        "measurement is corrected without rewinding the filter")
     inputs = [_input(kind, name, values, check, warnings) for kind, name in input_names(values)]
     control = _control(values, inputs, check, warnings)
     weights = _ukf_weights(values, check) if ukf else None
