@@ -31,6 +31,7 @@ from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
 from core.geometry import Pose2D
 from core.io.map_server import load_map
+from core.laser_geometry import project_laser
 from core.messages import NANOS_PER_SEC, TFMessage, Time, Twist, Vector3
 from core.nav.actions import GoalHandle
 from core.nav.bt_context import NavContext
@@ -45,6 +46,7 @@ from core.sim.lidar import LIDAR_PRESETS
 from core.sim.p3dx import P3DXParams
 from core.sim.ros_interface import (BumperPublisher, CmdVelSubscriber, GroundTruthPublisher,
                                     JointStatePublisher, LaserScanPublisher)
+from core.sim.ros_interface import COLLISION_COUNT_TOPIC, PEOPLE_TOPIC, people_poses
 from core.sim.simulator import PersonSpec, SimConfig, Simulator
 from core.sim.world import load_world
 from core.tf import Buffer
@@ -64,9 +66,9 @@ class SessionSnapshot:
     robot_pose: Pose2D  # ground truth in map
     cmd_vel: tuple[float, float]
     wheel_angles: tuple[float, float]
-    people: list[tuple[float, float, float]]
-    scan_points: np.ndarray | None  # (N, 2) in the laser frame
-    collisions: int
+    people: list[tuple[float, float, float]]  # (x, y, yaw) in map, from /people_markers
+    scan_points: np.ndarray | None  # (N, 2) in the laser frame: /scan through project_laser
+    collisions: int  # /sim/collision_count
     paused: bool
 
 
@@ -376,17 +378,16 @@ class Session(SimpleCommander):
         return Pose2D(*self.sim.robot.pose())
 
     def snapshot(self) -> SessionSnapshot:
+        """What a viewer needs now. The people, the scan and the collision count come from the
+        topics a viewer subscribes to (/people_markers, /scan, /sim/collision_count); the
+        robot's pose, speed and wheel angles are the simulator's truth, as ground_truth_pose."""
         scan = self.topics.latest("/scan")
-        points = None
-        if scan is not None:
-            ranges = np.asarray(scan.ranges, dtype=float)
-            angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
-            ok = np.isfinite(ranges)
-            points = np.stack([ranges[ok] * np.cos(angles[ok]), ranges[ok] * np.sin(angles[ok])], 1)
+        count = self.topics.latest(COLLISION_COUNT_TOPIC)
         robot = self.sim.robot
         return SessionSnapshot(
             time_sec=self.clock.seconds(), robot_pose=self.ground_truth_pose(),
             cmd_vel=(robot.linear, robot.angular),
             wheel_angles=(robot.left_wheel_angle, robot.right_wheel_angle),
-            people=[(s.x, s.y, s.yaw) for s in (p.state() for p in self.sim.people)],
-            scan_points=points, collisions=self.sim.collisions.total, paused=self.paused)
+            people=people_poses(self.topics.latest(PEOPLE_TOPIC)),
+            scan_points=project_laser(scan) if scan is not None else None,
+            collisions=count.data if count is not None else 0, paused=self.paused)

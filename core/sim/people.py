@@ -11,6 +11,7 @@ import pymunk
 from core.sim.p3dx import CAT_PERSON, CAT_ROBOT, COLLISION_PERSON
 
 PERSON_RADIUS = 0.25  # m: a person's legs and hips at lidar height, as one disc
+PERSON_HEIGHT = 1.7   # m: how tall a person is drawn (the /people_markers cylinders)
 # A person stops while the robot's centre is ahead of them and within this distance of their
 # edge (the P3DX's far corner is 0.36 m from its centre, plus a step of personal space).
 YIELD_DISTANCE = 0.9

@@ -3,8 +3,12 @@
 - subscribes ``/cmd_vel`` (geometry_msgs/Twist), with RosAria's 0.6 s watchdog in the robot;
 - publishes ``/joint_states`` (wheel angles from the encoder ticks, as ros2_control's
   joint_state_broadcaster does), ``/scan`` (sensor_msgs/LaserScan, frame ``laser``),
-  ``/ground_truth`` (nav_msgs/Odometry in ``map``, like Gazebo's p3d plugin) and
-  ``/RosAria/bumper_state``.
+  ``/RosAria/bumper_state`` (rosaria/BumperState);
+- and what only a simulator knows, as Gazebo's plugins publish it: ``/ground_truth``
+  (nav_msgs/Odometry in ``map``, like the p3d plugin), ``/people_markers`` (the walking people
+  as visualization_msgs/MarkerArray, one CYLINDER each, what RViz draws) and
+  ``/sim/collision_count`` (std_msgs/UInt32: contacts of the robot with the world or a person
+  that began since the start).
 """
 
 from __future__ import annotations
@@ -14,8 +18,10 @@ from dataclasses import dataclass, field
 
 from core.clock import SimClock
 from core.component import Component
-from core.messages import (Header, JointState, LaserScan, Odometry, Pose, Point, Quaternion,
-                           Time, Twist, Vector3)
+from core.geometry import Pose2D
+from core.messages import (ColorRGBA, Header, JointState, LaserScan, Marker, MarkerArray,
+                           Odometry, Pose, Point, Quaternion, Time, Twist, UInt32, Vector3)
+from core.sim.people import PERSON_HEIGHT, Walker
 from core.sim.simulator import Simulator
 from core.topics import TopicBus
 
@@ -23,16 +29,19 @@ LEFT_WHEEL_JOINT = "left_wheel_joint"
 RIGHT_WHEEL_JOINT = "right_wheel_joint"
 CASTER_SWIVEL_JOINT = "caster_swivel_joint"
 CASTER_WHEEL_JOINT = "caster_wheel_joint"
+PEOPLE_TOPIC = "/people_markers"
+PEOPLE_NAMESPACE = "people"          # the markers' ns; the id is the person's index
+PERSON_RGBA = (52 / 255, 101 / 255, 164 / 255, 1.0)
+COLLISION_COUNT_TOPIC = "/sim/collision_count"
 
 
 @dataclass
 class BumperState:
-    """rosaria/BumperState, plus the running collision count navlab shows."""
+    """rosaria/BumperState: which of the five front and five rear bumpers are pressed."""
 
     header: Header = field(default_factory=Header)
     front_bumpers: list[bool] = field(default_factory=list)
     rear_bumpers: list[bool] = field(default_factory=list)
-    collisions: int = 0
 
 
 def pose_msg(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
@@ -87,10 +96,9 @@ class LaserScanPublisher(Component):
         self._frame_id = frame_id
 
     def laser_pose(self) -> tuple[float, float, float]:
-        x, y, yaw = self._sim.robot.pose()
-        ox, oy, oyaw = self._offset
-        c, s = math.cos(yaw), math.sin(yaw)
-        return x + c * ox - s * oy, y + s * ox + c * oy, yaw + oyaw
+        """The laser's true (x, y, yaw) in map: the robot's pose composed with the offset."""
+        p = Pose2D(*self._sim.robot.pose()).compose(Pose2D(*self._offset))
+        return p.x, p.y, p.yaw
 
     def update(self, now_ns: int) -> None:
         preset = self._sim.lidar.preset
@@ -108,8 +116,31 @@ class LaserScanPublisher(Component):
             ranges=ranges))
 
 
+def person_marker(walker: Walker, index: int, stamp: Time, frame_id: str = "map") -> Marker:
+    """One person as RViz draws them: an upright CYLINDER as wide as their disc and
+    ``PERSON_HEIGHT`` tall, standing on the floor, turned to where they walk."""
+    state = walker.state()
+    return Marker(header=Header(stamp=stamp, frame_id=frame_id), ns=PEOPLE_NAMESPACE, id=index,
+                  type=Marker.CYLINDER, action=Marker.ADD,
+                  pose=pose_msg(state.x, state.y, state.yaw, PERSON_HEIGHT / 2),
+                  scale=Vector3(2 * walker.radius, 2 * walker.radius, PERSON_HEIGHT),
+                  color=ColorRGBA(*PERSON_RGBA), text=walker.name)  # RViz ignores text on a CYLINDER
+
+
+def people_poses(markers: MarkerArray | None) -> list[tuple[float, float, float]]:
+    """(x, y, yaw) of each person on ``/people_markers`` (the CYLINDERs of ns "people"), in
+    the markers' frame; [] before the first array."""
+    if markers is None:
+        return []
+    return [(m.pose.position.x, m.pose.position.y, m.pose.orientation.yaw())
+            for m in markers.markers
+            if m.ns == PEOPLE_NAMESPACE and m.type == Marker.CYLINDER and m.action == Marker.ADD]
+
+
 class GroundTruthPublisher(Component):
-    """The robot's true pose and velocity in ``map`` on ``/ground_truth``."""
+    """What the simulator knows to be true, at 20 Hz (the rate the people look up and decide,
+    core.sim.simulator.PEOPLE_LOOK_EVERY physics ticks): the robot's pose and velocity in
+    ``map`` on ``/ground_truth``, and the people on ``/people_markers``."""
 
     name = "ground_truth"
 
@@ -120,6 +151,13 @@ class GroundTruthPublisher(Component):
         self._child = child_frame_id
 
     def update(self, now_ns: int) -> None:
+        self._publish_robot(now_ns)
+        if self._sim.people:
+            stamp = Time.from_nanoseconds(now_ns)
+            self._topics.publish(PEOPLE_TOPIC, MarkerArray(
+                [person_marker(w, i, stamp) for i, w in enumerate(self._sim.people)]), self.name)
+
+    def _publish_robot(self, now_ns: int) -> None:
         x, y, yaw = self._sim.robot.pose()
         body = self._sim.robot.body
         c, s = math.cos(yaw), math.sin(yaw)
@@ -133,7 +171,8 @@ class GroundTruthPublisher(Component):
 
 
 class BumperPublisher(Component):
-    """``/RosAria/bumper_state``: which side touches something, and the collision count."""
+    """``/RosAria/bumper_state``: which side touches something; and the simulator's count of
+    contacts that began (with the world or a person) on ``/sim/collision_count``."""
 
     name = "bumpers"
 
@@ -145,4 +184,5 @@ class BumperPublisher(Component):
         c = self._sim.collisions
         self._topics.publish("/RosAria/bumper_state", BumperState(
             header=Header(stamp=Time.from_nanoseconds(now_ns), frame_id="base_link"),
-            front_bumpers=[c.front] * 5, rear_bumpers=[c.rear] * 5, collisions=c.total))
+            front_bumpers=[c.front] * 5, rear_bumpers=[c.rear] * 5), self.name)
+        self._topics.publish(COLLISION_COUNT_TOPIC, UInt32(c.total), self.name)
