@@ -170,7 +170,7 @@ class Simulator:
         # Chipmunk integrates positions with the velocity the previous step's velocity_func set,
         # so the motion of this step is the previous tick's wheel speeds: count those.
         left, right = self._applied_wheel_speeds
-        self.encoders.advance(left * dt, right * dt)
+        self.encoders.advance(left * dt, right * dt, dt)
         self.robot.before_step(now_ns, dt)
         self._steps += 1
         if self._steps % PEOPLE_LOOK_EVERY:
