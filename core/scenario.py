@@ -15,17 +15,35 @@ Example::
     localization: ground_truth        # where map → odom comes from
     navigation: true                  # run the Nav2 servers and the bt_navigator
     nav2_params: params/nav2_params.yaml  # a Nav2 parameter file (ROS 2 YAML), loaded unmodified
+    parameter_files: [params/slow.yaml]   # more ROS 2 parameter files, read after nav2_params
+    parameters:                       # the last word: per node, as a launch file's overrides
+      controller_server: {FollowPath.desired_linear_vel: 0.3}
+      robot_state_publisher:
+        publish_frequency: 50.0
+
+Every node takes its parameters from its block of the parameter files (nav2_params first, then
+``parameter_files`` in order; wildcards as in ROS 2), then from ``parameters``. A value that
+does not fit the node's parameter is refused naming this file, the line and the parameter.
+
+The file's layout is :class:`ScenarioFile`, a typed description (core.io.file_models): a wrong
+field is refused as ``file:line: field 'lidar': expected one of ..., got 'velodyne'``.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Annotated, Any
+
+from pydantic import ValidationInfo
 
 from core import paths
+from core.io.file_models import (NO_VALUE, DocumentError, FieldProblem, FileModel, check,
+                                 expected, validate_document)
+from core.io.params import ParameterSet
 from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
+from core.parameters.rcl_interfaces import ParameterType, type_of
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
 
@@ -35,6 +53,9 @@ if TYPE_CHECKING:
 
 LOCALIZATION_MODES = ("ground_truth",)
 MAX_COORDINATE = 1e5  # m: a start pose further out than 100 km is a typo, and breaks the physics
+MAX_PARAMETER_FILES = 16
+MAX_OVERRIDES = 10_000  # parameters in a scenario's ``parameters`` (Nav2's file has ~300)
+START_ITEMS = ("x", "y", "yaw_degrees")
 
 
 class ScenarioError(ValueError):
@@ -55,12 +76,150 @@ class Scenario:
     localization: str = "ground_truth"
     navigation: bool = True
     nav2_params: Path = paths.SCENARIOS / "params" / "nav2_params.yaml"
+    parameter_files: list[Path] = field(default_factory=list)  # read after nav2_params, in order
+    parameters: dict[str, dict[str, Any]] = field(default_factory=dict)  # node -> name -> value
     source: Path | None = None
-    lines: dict[str, int] = field(default_factory=dict)  # field name -> line in ``source``
+    lines: dict[str, int] = field(default_factory=dict)  # field path -> line in ``source``
     warnings: list[str] = field(default_factory=list)  # what loads but looks wrong (file:line)
 
+    def where(self, field_path: str) -> str:
+        """``file:line: field '<field_path>'`` (``scenario: field ...`` when built in code)."""
+        if self.source is None:
+            return f"scenario: field '{field_path}'"
+        return f"{self.source}:{self.lines.get(field_path, 1)}: field '{field_path}'"
 
-_NOT_FIELDS = {"source", "lines", "warnings"}
+
+# --- the file's layout ------------------------------------------------------------------------
+
+
+def _base(info: ValidationInfo) -> Path:
+    return (info.context or {}).get("base", Path("."))
+
+
+def _path(value: Any, base: Path, what: str) -> Path:
+    if not isinstance(value, str) or not value:
+        raise expected(what, value)
+    try:
+        return (base / value).resolve()
+    except (OSError, ValueError):  # an embedded NUL byte, a name too long for the OS
+        raise expected(what, value) from None
+
+
+def _file(value: Any, info: ValidationInfo) -> Path:
+    return _path(value, _base(info), "a file path")
+
+
+def _map_file(value: Any, info: ValidationInfo) -> Path | None:
+    if value is None:
+        return None
+    return _path(value, _base(info), "a map_server YAML path or null (no map: SLAM)")
+
+
+def _files(value: Any, info: ValidationInfo) -> list[Path]:
+    if not isinstance(value, list) or len(value) > MAX_PARAMETER_FILES:
+        raise expected(f"a list of at most {MAX_PARAMETER_FILES} ROS 2 parameter files", value)
+    out = []
+    for i, item in enumerate(value):
+        try:
+            out.append(_path(item, _base(info), "a file path"))
+        except Exception:
+            raise expected("a file path", item, at=(i,)) from None
+    return out
+
+
+def _name(value: Any) -> str:
+    if isinstance(value, (dict, list)) or value is None:
+        raise expected("a name (text)", value)
+    return str(value)
+
+
+def _flag(value: Any) -> bool:
+    if not isinstance(value, bool):
+        raise expected("true or false", value)
+    return value
+
+
+def _choice(options: list[str]):
+    def parse(value: Any) -> str:
+        if value not in options:
+            raise expected("one of " + ", ".join(options), value)
+        return value
+    return parse
+
+
+def _seed(value: Any) -> int:
+    if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+        raise expected("a non-negative integer", value)
+    return value
+
+
+def _start(value: Any) -> tuple[float, float, float]:
+    if (not isinstance(value, list) or len(value) != 3
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise expected("[x, y, yaw_degrees] (three numbers)", value)
+    for i, limit in enumerate((MAX_COORDINATE, MAX_COORDINATE, math.inf)):
+        if not math.isfinite(value[i]) or abs(value[i]) > limit:
+            bound = f" within ±{limit:g} m" if math.isfinite(limit) else ""
+            raise expected(f"a finite number{bound}", value[i], at=(i,))
+    return float(value[0]), float(value[1]), math.radians(float(value[2]))
+
+
+def _parameters(value: Any) -> dict[str, dict[str, Any]]:
+    """``{node: {name: value}}`` with nested names flattened to dotted ones (as in a ROS 2
+    parameter file's ros__parameters); each value a ROS 2 parameter value."""
+    if not isinstance(value, dict):
+        raise expected("a mapping of node names to their parameters (node: {name: value})", value)
+    out: dict[str, dict[str, Any]] = {}
+    count = 0
+    for node, block in value.items():
+        if not isinstance(node, str) or not node.strip("/"):
+            raise expected("a node name", node, at=(node,))
+        if not isinstance(block, dict) or not block:
+            raise expected("a mapping of parameter names to values", block, at=(node,))
+        flat: dict[str, Any] = {}
+        _flatten(block, (node,), "", flat)
+        count += len(flat)
+        if count > MAX_OVERRIDES:
+            raise expected(f"at most {MAX_OVERRIDES} parameters", f"{count} parameters", at=(node,))
+        out[node] = flat
+    return out
+
+
+def _flatten(block: dict, at: tuple, prefix: str, out: dict[str, Any]) -> None:
+    for key, value in block.items():
+        if not isinstance(key, str) or not key:
+            raise expected("a parameter name", key, at=at + (key,))
+        if isinstance(value, dict):
+            if not value:
+                raise expected(f"values under the namespace '{prefix}{key}'", value, at=at + (key,))
+            _flatten(value, at + (key,), f"{prefix}{key}.", out)
+        elif type_of(value) is ParameterType.PARAMETER_NOT_SET:
+            raise expected("a parameter value: bool, integer, double, string, or a non-empty "
+                           "list of one of those", value, at=at + (key,))
+        else:
+            out[prefix + key] = list(value) if isinstance(value, list) else value
+
+
+class ScenarioFile(FileModel):
+    """The fields of a scenario file (all optional: what is absent keeps the lab's value)."""
+
+    name: Annotated[str, check(_name)] | None = None
+    world: Annotated[Path, check(_file)] | None = None
+    map: Annotated[Path | None, check(_map_file)] = None
+    robot: Annotated[Path, check(_file)] | None = None
+    lidar: Annotated[str, check(_choice(sorted(LIDAR_PRESETS)))] | None = None
+    encoder_noise: Annotated[str, check(_choice(sorted(ENCODER_NOISE_PRESETS)))] | None = None
+    people: Annotated[bool, check(_flag)] | None = None
+    seed: Annotated[int, check(_seed)] | None = None
+    start: Annotated[tuple[float, float, float], check(_start)] | None = None
+    localization: Annotated[str, check(_choice(list(LOCALIZATION_MODES)))] | None = None
+    navigation: Annotated[bool, check(_flag)] | None = None
+    nav2_params: Annotated[Path, check(_file)] | None = None
+    parameter_files: Annotated[list[Path], check(_files)] | None = None
+    parameters: Annotated[dict[str, dict[str, Any]], check(_parameters)] | None = None
+
+
+# --- loading ----------------------------------------------------------------------------------
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -77,47 +236,51 @@ def load_scenario(path: str | Path) -> Scenario:
     if not isinstance(data, YamlMap):
         raise ScenarioError(f"{path}:{getattr(data, 'line', 1) or 1}: a scenario is a mapping of "
                             f"fields, got {type(data).__name__}")
-    scenario = _build(path, data, {str(k): v for k, v in data.key_lines.items()})
-    scenario.warnings = warnings
+    try:
+        model = validate_document(ScenarioFile, data, context={"base": path.parent})
+    except DocumentError as exc:
+        raise ScenarioError(_message(path, exc.problem)) from None
+    scenario = Scenario(source=path, lines=_lines(data), warnings=warnings)
+    for name in model.model_fields_set:
+        setattr(scenario, name, getattr(model, name))
     return scenario
 
 
-def _build(path: Path, data: YamlMap, lines: dict[str, int]) -> Scenario:
-    known = {f.name for f in fields(Scenario)} - _NOT_FIELDS
+def _message(path: Path, problem: FieldProblem) -> str:
+    where = f"{path}:{problem.line}"
+    if problem.kind == "unknown":
+        known = ", ".join(sorted(ScenarioFile.model_fields))
+        return f"{where}: unknown field {_short(problem.loc[-1])} (known: {known})"
+    label = problem.field
+    if problem.loc[0] == "start" and len(problem.loc) == 2:
+        label = f"{label}' ({START_ITEMS[problem.loc[1]]})"
+        return f"{where}: field '{label}: expected {problem.expected}, got {problem.got!r}"
+    got = "" if problem.got is NO_VALUE else f", got {_short(problem.got)}"
+    return f"{where}: field '{label}': expected {problem.expected}{got}"
 
-    def fail(key: str, expected: str) -> ScenarioError:
-        return ScenarioError(f"{path}:{lines.get(key, 1)}: field '{key}': expected {expected}, "
-                             f"got {_short(data.get(key))}")
 
-    for key in data:
-        if key not in known:
-            raise ScenarioError(f"{path}:{lines.get(str(key), 1)}: unknown field {_short(key)} "
-                                f"(known: {', '.join(sorted(known))})")
-    scenario = Scenario(source=path, lines=dict(lines))
-    base = path.parent
-    if "name" in data:
-        scenario.name = str(data["name"])
-    for key in ("world", "robot", "nav2_params"):
-        if key in data:
-            setattr(scenario, key, _file(base, data[key], fail(key, "a file path")))
-    if "map" in data:
-        expected = fail("map", "a map_server YAML path or null (no map: SLAM)")
-        scenario.map = None if data["map"] is None else _file(base, data["map"], expected)
-    _choice(data, "lidar", sorted(LIDAR_PRESETS), scenario, fail)
-    _choice(data, "encoder_noise", sorted(ENCODER_NOISE_PRESETS), scenario, fail)
-    _choice(data, "localization", list(LOCALIZATION_MODES), scenario, fail)
-    for key in ("people", "navigation"):
-        if key in data:
-            if not isinstance(data[key], bool):
-                raise fail(key, "true or false")
-            setattr(scenario, key, data[key])
-    if "seed" in data:
-        if not isinstance(data["seed"], int) or isinstance(data["seed"], bool) or data["seed"] < 0:
-            raise fail("seed", "a non-negative integer")
-        scenario.seed = data["seed"]
-    if "start" in data:
-        scenario.start = _start(path, data["start"], lines.get("start", 1), fail)
-    return scenario
+def _lines(data: YamlMap) -> dict[str, int]:
+    """Field path → line: the top-level fields, the start pose's and parameter files' items,
+    and each node and parameter under ``parameters``."""
+    lines = {str(k): v for k, v in data.key_lines.items()}
+    for key in ("start", "parameter_files"):
+        if isinstance(data.get(key), YamlList):
+            lines.update({f"{key}[{i}]": data[key].line_of(i) for i in range(len(data[key]))})
+    if isinstance(data.get("parameters"), YamlMap):
+        for node, block in data["parameters"].items():
+            lines[f"parameters.{node}"] = data["parameters"].line_of(node)
+            _block_lines(block, f"parameters.{node}.", "", lines)
+    return lines
+
+
+def _block_lines(block: Any, head: str, prefix: str, lines: dict[str, int]) -> None:
+    if not isinstance(block, YamlMap):
+        return
+    for key, value in block.items():
+        if isinstance(value, YamlMap):
+            _block_lines(value, head, f"{prefix}{key}.", lines)
+        else:
+            lines[f"{head}{prefix}{key}"] = block.line_of(key)
 
 
 def _short(value: Any, limit: int = 80) -> str:
@@ -126,36 +289,30 @@ def _short(value: Any, limit: int = 80) -> str:
     return text if len(text) <= limit else text[:limit] + "..."
 
 
-def _file(base: Path, value: Any, error: ScenarioError) -> Path:
-    if not isinstance(value, str) or not value:
-        raise error
+# --- the parameter overrides ------------------------------------------------------------------
+
+
+def override_sets(scenario: Scenario) -> dict[str, ParameterSet]:
+    """The scenario's ``parameters`` as one ParameterSet per node (fully qualified name), each
+    value's ``where`` naming the scenario file and line. Raises :class:`ScenarioError` for a
+    scenario built in code whose ``parameters`` are not ``{node: {name: value}}``."""
     try:
-        return (base / value).resolve()
-    except (OSError, ValueError):  # an embedded NUL byte, a name too long for the OS
-        raise error from None
-
-
-def _start(path: Path, start: Any, line: int, fail: Callable[[str, str], ScenarioError]
-           ) -> tuple[float, float, float]:
-    if (not isinstance(start, list) or len(start) != 3
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in start)):
-        raise fail("start", "[x, y, yaw_degrees] (three numbers)")
-    for i, (name, limit) in enumerate((("x", MAX_COORDINATE), ("y", MAX_COORDINATE),
-                                       ("yaw_degrees", math.inf))):
-        value = start[i]
-        item_line = start.line_of(i) if isinstance(start, YamlList) else line
-        bound = f" within ±{limit:g} m" if math.isfinite(limit) else ""
-        if not math.isfinite(value) or abs(value) > limit:
-            raise ScenarioError(f"{path}:{item_line}: field 'start[{i}]' ({name}): expected a "
-                                f"finite number{bound}, got {value!r}")
-    return float(start[0]), float(start[1]), math.radians(float(start[2]))
-
-
-def _choice(data: dict, key: str, options: list[str], scenario: Scenario, fail) -> None:
-    if key in data:
-        if data[key] not in options:
-            raise fail(key, "one of " + ", ".join(options))
-        setattr(scenario, key, data[key])
+        flat = _parameters(scenario.parameters)
+    except Exception as exc:
+        ctx = getattr(exc, "context", None) or {}
+        at = ".".join(map(str, ctx.get("at", ())))
+        raise ScenarioError(f"{scenario.where('parameters' + ('.' + at if at else ''))}: "
+                            f"expected {ctx.get('expected', exc)}, got "
+                            f"{_short(ctx.get('got'))}") from None
+    out: dict[str, ParameterSet] = {}
+    for node, values in flat.items():
+        fqn = "/" + node.strip().strip("/")
+        block = ParameterSet(fqn, dict(values), source=str(scenario.source or "scenario"))
+        if scenario.source is not None:
+            block.lines = {name: scenario.lines.get(f"parameters.{node}.{name}", 0)
+                           for name in values}
+        out[fqn] = out[fqn].merged(block) if fqn in out else block
+    return out
 
 
 # --- the start pose against the world and the map -------------------------------------------
