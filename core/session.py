@@ -20,7 +20,7 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -28,7 +28,7 @@ from core import validate
 from core.clock import SimClock
 from core.component import Scheduler
 from core.estimation.ground_truth_localization import GroundTruthLocalization
-from core.estimation.wheel_odometry import WheelOdometry, WheelOdometryParams
+from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
 from core.io.map_server import load_map
 from core.laser_geometry import project_laser
@@ -38,6 +38,10 @@ from core.nav.bt_context import NavContext
 from core.nav.bt_navigator import BtNavigator
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
+from core.parameter_sources import ParameterSources
+from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, ParameterNotDeclaredError,
+                             ParameterRegistry, SetParametersResult)
+from core.parameters.rcl_interfaces import ParameterValue
 from core.robot_description import load_robot_description
 from core.scenario import Scenario, load_scenario, start_pose_warnings
 from core.sim.battery import Battery
@@ -93,6 +97,8 @@ class Session(SimpleCommander):
                     if scenario.map is not None else None)
         self.file_warnings += start_pose_warnings(scenario, self.world, self.map)
         self.robot_description = load_robot_description(scenario.robot)
+        self._urdf_text = Path(scenario.robot).read_text(encoding="utf-8", errors="replace")
+        self.parameter_sources = ParameterSources(scenario, self.file_warnings)
         self._commands: collections.deque[tuple[Callable[..., Any], tuple]] = collections.deque()
         self.paused = False
         self._build()
@@ -108,8 +114,10 @@ class Session(SimpleCommander):
         self.topics.subscribe_with_info("/tf", self._on_tf)
         self.topics.subscribe_with_info("/tf_static", self._on_tf_static)
         self.scheduler = Scheduler()
+        self.node_warnings: list[str] = []  # the nodes' own, rebuilt with them
         self._build_robot()
         self._build_navigation()
+        self._build_parameters()
         self._task: GoalHandle | None = None
         if self.map is not None:
             self.topics.publish("/map", self.map, "map_server")
@@ -129,14 +137,18 @@ class Session(SimpleCommander):
             lidar=LIDAR_PRESETS[scenario.lidar],
             encoder_noise=ENCODER_NOISE_PRESETS[scenario.encoder_noise],
             start=start, people=people), self.rng)
-        rsp = RobotStatePublisherNode(self.topics, RobotStatePublisher(desc))
+        sources = self.parameter_sources
+        self.robot_state_publisher = rsp = RobotStatePublisherNode(
+            self.topics, RobotStatePublisher(desc), sources.block_for("/robot_state_publisher"),
+            urdf_text=self._urdf_text, clock=self.clock.now)
         rsp.publish_static(self.clock.now())
         laser = self.tf.lookup_transform("base_footprint", "laser", Time())
         laser_offset = Pose2D.from_transform(laser.transform)
         self.laser_frame_offset = laser_offset
         CmdVelSubscriber(self.topics, self.sim, self.clock)
-        self.wheel_odometry = WheelOdometry(self.topics, WheelOdometryParams(
-            wheel_radius=desc.wheel_radius, wheel_separation=desc.wheel_separation))
+        self.wheel_odometry = WheelOdometry(
+            self.topics, sources.block_for("/wheel_odometry"),
+            defaults={"wheel_radius": desc.wheel_radius, "wheel_separation": desc.wheel_separation})
         if scenario.localization == "ground_truth":
             GroundTruthLocalization(self.topics)
         for component in (
@@ -167,6 +179,29 @@ class Session(SimpleCommander):
                                         robot=self, clock=self.now_ns)
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
+
+    def _build_parameters(self) -> None:
+        """``self.parameters``: every node's parameters, as ``ros2 param`` reaches them. The
+        nodes built from the nav2_params file then take the later parameter files and the
+        scenario's overrides (see core.parameter_sources)."""
+        self.parameters = ParameterRegistry()
+        for node in (self.robot_state_publisher, self.wheel_odometry):
+            self.parameters.add(node.parameters)
+            self.node_warnings += node.warnings
+        for interface in self._navigation_parameters():
+            self.parameters.add(interface)
+            self.parameter_sources.apply_later(interface, self.node_warnings)
+        self.parameter_sources.check_overrides(self.parameters)
+
+    def _navigation_parameters(self) -> list[NodeParameters]:
+        """The Nav2 nodes' and the bt_navigator's parameter interfaces."""
+        out: list[NodeParameters] = []
+        if self.nav is not None:
+            out += getattr(self.nav, "parameter_nodes", lambda: [])()  # DEV: until Nav2Stack has it
+        bt = getattr(self.bt_navigator, "parameters", None)  # DEV: until BtNavigator has it
+        if isinstance(bt, NodeParameters):
+            out.append(bt)
+        return out
 
     def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
         for transform in msg.transforms:
@@ -354,12 +389,81 @@ class Session(SimpleCommander):
                 runner.start(runner.loaded)
             runner.tick()
 
+    # --- parameters (ros2 param) ------------------------------------------------------------
+    # From Python these run at once, which is between two steps; the page posts them.
+
+    def list_nodes(self) -> list[str]:
+        """The fully qualified names of the nodes with parameters (``ros2 node list``)."""
+        return self.parameters.list_nodes()
+
+    def list_parameters(self, node: str, prefixes: Iterable[str] = ()) -> list[str]:
+        """The node's declared parameter names, sorted; with ``prefixes`` only those under
+        one of them (``ros2 param list /controller_server --param-prefixes FollowPath``)."""
+        prefixes = [validate.text("list_parameters", "prefix", p) for p in _names(prefixes)]
+        return self._node("list_parameters", node).list_parameters(prefixes)
+
+    def get_parameters(self, node: str, names: Iterable[str]) -> list[ParameterValue]:
+        """The values of ``names`` (``ros2 param get``); an undeclared name is refused."""
+        interface = self._node("get_parameters", node)
+        return [self._declared("get_parameters", interface, n).get_parameter(n)
+                for n in _names(names)]
+
+    def describe_parameters(self, node: str, names: Iterable[str]) -> list[ParameterDescriptor]:
+        """The rcl_interfaces descriptors of ``names`` (``ros2 param describe``)."""
+        interface = self._node("describe_parameters", node)
+        return [self._declared("describe_parameters", interface, n).describe_parameter(n)
+                for n in _names(names)]
+
+    def set_parameters(self, node: str, values: Mapping[str, Any]) -> list[SetParametersResult]:
+        """Set each of ``values`` on its own (``ros2 param set``): one result per name, with
+        ``successful`` and ``reason``; a refused one changes nothing."""
+        return self._node("set_parameters", node).set_parameters(
+            _values("set_parameters", values))
+
+    def set_parameters_atomically(self, node: str, values: Mapping[str, Any]) -> SetParametersResult:
+        """Set all of ``values`` or none: types and ranges, then the node's own checks, then
+        the node applies them (re-plans, re-inflates, ... only what the change needs)."""
+        return self._node("set_parameters_atomically", node).set_parameters_atomically(
+            _values("set_parameters_atomically", values))
+
+    def dump_parameters(self, node: str) -> str:
+        """The node's parameters as a ROS 2 parameter file (``ros2 param dump``), which
+        ``load_parameters`` and Nav2 read back."""
+        return self.parameters.dump_yaml(self._node("dump_parameters", node).node_name)
+
+    def load_parameters(self, path: str | Path) -> list[LoadResult]:
+        """Apply a ROS 2 parameter file (``ros2 param load``): one atomic set per node the
+        file names (wildcards apply), each a LoadResult with its result and the file's
+        undeclared names (``file:line: node '/x' has no parameter 'y' (did you mean 'z'?)``).
+        A node that refuses keeps all its values. Raises ParamsError for an unreadable file."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"load_parameters: path must be a str or a path, "
+                               f"got {validate.shown(path)}")
+        return self.parameters.load_file(path)
+
+    def _node(self, command: str, node: Any) -> NodeParameters:
+        node = validate.text(command, "node", node)
+        try:
+            return self.parameters.node(node)
+        except ParameterNotDeclaredError as exc:
+            raise CommandError(f"{command}: {exc}") from None
+
+    @staticmethod
+    def _declared(command: str, interface: NodeParameters, name: Any) -> NodeParameters:
+        name = validate.text(command, "name", name)
+        try:
+            interface.describe_parameter(name)
+        except ParameterNotDeclaredError as exc:
+            raise CommandError(f"{command}: {exc}") from None
+        return interface
+
     # --- reading --------------------------------------------------------------------------
 
     @property
     def warnings(self) -> list[str]:
         """What the session could not do as the user's files asked (and did instead)."""
-        return self.file_warnings + (list(self.nav.warnings) if self.nav is not None else [])
+        return (self.file_warnings + (list(self.nav.warnings) if self.nav is not None else [])
+                + self.node_warnings)
 
     @property
     def time(self) -> float:
@@ -391,3 +495,21 @@ class Session(SimpleCommander):
             people=people_poses(self.topics.latest(PEOPLE_TOPIC)),
             scan_points=project_laser(scan) if scan is not None else None,
             collisions=count.data if count is not None else 0, paused=self.paused)
+
+
+def _names(names: Any) -> list[Any]:
+    """A name or an iterable of names, as a list (a lone string is one name)."""
+    if isinstance(names, str):
+        return [names]
+    if not isinstance(names, Iterable):
+        raise CommandError(f"expected a parameter name or a list of names, got {validate.shown(names)}")
+    return list(names)
+
+
+def _values(command: str, values: Any) -> dict[str, Any]:
+    if not isinstance(values, Mapping):
+        raise CommandError(f"{command}: values must be a mapping of parameter names to values, "
+                           f"got {validate.shown(values)}")
+    for name in values:
+        validate.text(command, "parameter name", name)
+    return dict(values)

@@ -1,0 +1,106 @@
+"""Where a session's nodes take their parameters from, in order, as a ROS 2 launch file's
+``parameters=[nav2_params.yaml, more.yaml, {overrides}]`` gives them:
+
+1. the scenario's ``nav2_params`` file (when it navigates),
+2. its ``parameter_files``, in order,
+3. its ``parameters`` (per-node overrides written in the scenario).
+
+In each file a node's block is every matching entry, wildcards included (core.io.params); a
+later source wins. A node built by the session itself (robot_state_publisher, the wheel
+odometry) declares its parameters from :meth:`ParameterSources.block_for` (all three merged).
+The Nav2 nodes are built from the nav2_params file by the Nav2 stack; the later sources reach
+them through :meth:`ParameterSources.apply_later`, one atomic set per source, checked as a live
+set is (what a node refuses stops the session from starting, naming file, line and parameter).
+
+Names in a parameter file that a node does not declare are warnings (Nav2 ignores them); in
+the scenario's ``parameters`` they are errors, as every other scenario field is strict.
+"""
+
+from __future__ import annotations
+
+import difflib
+import re
+
+from core.io.params import ParameterSet, load_params, parameters_for
+from core.parameters import NodeParameters, ParameterError, ParameterRegistry, undeclared_in
+from core.scenario import Scenario, ScenarioError, override_sets
+
+
+class ParameterSources:
+    """The parameter files and overrides of one scenario, read once."""
+
+    def __init__(self, scenario: Scenario, warnings: list[str]) -> None:
+        self.scenario = scenario
+        self.nav2_file: dict[str, ParameterSet] = {}
+        if scenario.navigation:  # the Nav2 stack reports this file's own warnings
+            self.nav2_file = load_params(scenario.nav2_params, [])
+        self.files: list[dict[str, ParameterSet]] = [load_params(path, warnings)
+                                                     for path in scenario.parameter_files]
+        self.overrides: dict[str, ParameterSet] = override_sets(scenario)
+
+    def block_for(self, node: str) -> ParameterSet:
+        """Everything node ``node`` (``/robot_state_publisher``) receives, later sources laid
+        over earlier ones; ``where(name)`` names the file and line each value came from."""
+        out = parameters_for(self.nav2_file, node)
+        for block in self.later_blocks(node):
+            out = out.merged(block)
+        out.node = "/" + node.strip("/")
+        return out
+
+    def later_blocks(self, node: str) -> list[ParameterSet]:
+        """The node's blocks after the nav2_params file: one per parameter file that
+        mentions it, then the scenario's overrides."""
+        fqn = "/" + node.strip("/")
+        blocks = [parameters_for(sets, fqn) for sets in self.files]
+        if fqn in self.overrides:
+            blocks.append(self.overrides[fqn])
+        return [b for b in blocks if len(b)]
+
+    def apply_later(self, node: NodeParameters, warnings: list[str]) -> None:
+        """Set what the later sources give a node built from the nav2_params file (one atomic
+        set per source). Raises ParameterError naming file, line and parameter when the node
+        refuses a value; undeclared names in files become ``warnings``."""
+        for block in self.later_blocks(node.node_name):
+            override = block is self.overrides.get(node.node_name)
+            if not override:
+                warnings += undeclared_in(node, block)
+            values = {n: block[n] for n in block.names() if node.has_parameter(n)}
+            if not values:
+                continue
+            result = node.set_parameters_atomically(values)
+            if not result.successful:
+                name = _named_in(result.reason, values)
+                raise ParameterError(f"{block.where(name)}: node '{node.node_name}': parameter "
+                                     f"'{name}' could not be set: {result.reason}")
+
+    def check_overrides(self, registry: ParameterRegistry) -> None:
+        """Every node and parameter the scenario's ``parameters`` name must exist. Raises
+        ScenarioError naming the scenario file, line and the closest name."""
+        scenario, nodes = self.scenario, registry.list_nodes()
+        for written, values in scenario.parameters.items():
+            fqn = "/" + written.strip().strip("/")
+            if fqn not in nodes:
+                raise ScenarioError(f"{scenario.where(f'parameters.{written}')}: no node '{fqn}' "
+                                    f"in this session{_closest(fqn, nodes)}; nodes: "
+                                    f"{', '.join(nodes)}")
+            node = registry.node(fqn)
+            for name in self.overrides[fqn].names():
+                if not node.has_parameter(name):
+                    raise ScenarioError(
+                        f"{scenario.where(f'parameters.{written}.{name}')}: node '{fqn}' has no "
+                        f"parameter '{name}'{_closest(name, node.list_parameters())}")
+
+
+def _named_in(reason: str, values: dict) -> str:
+    """The parameter a refusal names (``{name}`` or ``'name'`` in rclcpp's wording), or the
+    first one set."""
+    for name in sorted(values, key=len, reverse=True):
+        if re.search(r"[{'\s]" + re.escape(name) + r"[}'\s:]", f" {reason} "):
+            return name
+    return next(iter(values))
+
+
+def _closest(name: str, known: list[str]) -> str:
+    close = difflib.get_close_matches(name, known, n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
