@@ -31,6 +31,8 @@ from core.io.yaml_files import YamlList, YamlMap
 NO_VALUE: Any = type("NoValue", (), {"__repr__": lambda self: "<no value>"})()
 _EXPECTED = "navlab_expected"
 _TAG = "navlab_tag"
+_PYDANTIC_WORDS = {"model_type": "a mapping", "model_attributes_type": "a mapping",
+                   "dict_type": "a mapping", "list_type": "a list"}
 
 
 class FileModel(BaseModel):
@@ -140,18 +142,19 @@ def _first(errors: list[dict]) -> dict:
 
 def _problem(model: type[BaseModel], data: Any, err: dict) -> FieldProblem:
     raw = tuple(err["loc"])
-    loc = _strip_tags(data, raw)
     ctx = err.get("ctx") or {}
     kind, got, what = "invalid", err.get("input", NO_VALUE), ""
+    loc = _strip_tags(data, raw + tuple(ctx.get("at", ())) if err["type"] == _EXPECTED else raw)
     if err["type"] == "extra_forbidden":
         kind, what = "unknown", "a known field"
     elif err["type"] == "missing":
         kind, got, what = "missing", NO_VALUE, f"the required field '{loc[-1]}'"
     elif err["type"] == _EXPECTED:
         what, got = ctx["expected"], ctx["got"]
-        loc += tuple(ctx.get("at", ()))
     elif err["type"] == _TAG:
         loc, what, got = _tag_problem(data, loc, ctx)
+    elif err["type"] in _PYDANTIC_WORDS:
+        what = _PYDANTIC_WORDS[err["type"]]
     else:  # a pydantic type check without a check() of ours: say it in its words
         what = err["msg"].removeprefix("Input should be ").rstrip(".")
     known = tuple(_model_at(model, raw[:-1]).model_fields) if kind == "unknown" else ()

@@ -13,7 +13,9 @@ has a ``kind``:
   collide (a lidar at 0.3 m sees legs); the top is drawn but not felt.
 
 Every object also has ``height`` (m, for the 3D view) and ``color`` (``"#rrggbb"``); both
-default per kind. Errors raise :class:`WorldError` naming file, line, field and expectation.
+default per kind. The file's layout is :class:`WorldFile`, a typed description
+(core.io.file_models); errors raise :class:`WorldError` naming file, line, field and
+expectation.
 
 Numbers must be finite and sane: coordinates within ±:data:`MAX_COORDINATE` m, lengths up to
 :data:`MAX_LENGTH` m, heights up to :data:`MAX_HEIGHT` m, people no faster than
@@ -27,14 +29,17 @@ import re
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Callable
+from typing import Annotated, Any, Callable
 
 import numpy as np
+from pydantic import model_validator
 
 from core.geometry import Pose2D
 
 from core.io.map_server import MAX_MAP_CELLS
-from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
+from core.io.file_models import (NO_VALUE, DocumentError, FieldProblem, FileModel, check,
+                                 expected, tagged_union, validate_document)
+from core.io.yaml_files import YamlFileError, YamlMap, load_yaml_with_lines
 from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose
 
 Color = tuple[int, int, int]
@@ -505,9 +510,8 @@ def _cut_walls(walls: list[Wall], doors: list[Door], source: str) -> list[WallPi
     return pieces
 
 
-# --- loading and validation -----------------------------------------------------------------
+# --- the file's layout (core.io.file_models) --------------------------------------------------
 
-_REQUIRED = object()
 BOX_KINDS = ("bench", "cabinet", "column", "shelf", "box")
 KINDS = ("wall", "door", "table") + BOX_KINDS
 _HEX = re.compile(r"^#[0-9a-fA-F]{6}$")
@@ -518,176 +522,248 @@ _DEFAULT_COLOR = {"wall": "#d9d4c7", "door": "#8a6d4b", "bench": "#7a8c99", "cab
                   "column": "#b8b2a7", "shelf": "#8c7b62", "box": "#a08f70", "table": "#c8b591"}
 
 
-class _Ctx:
-    """Where a value came from, for error messages."""
-
-    def __init__(self, path: str, what: str, mapping: YamlMap) -> None:
-        self.path, self.what, self.mapping = path, what, mapping
-
-    def fail(self, key: str | None, expected: str, got: Any = None, line: int | None = None) -> WorldError:
-        line = line or (self.mapping.line_of(key) if key is not None else self.mapping.line)
-        fld = f" field '{key}':" if key is not None else ""
-        tail = f", got {got!r}" if got is not None else ""
-        return WorldError(f"{self.path}:{line}: {self.what}:{fld} expected {expected}{tail}")
-
-
 def _is_num(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
 
 def _number(positive: bool = False, non_negative: bool = False,
-            limit: float = MAX_COORDINATE) -> Callable:
-    """A parser for a finite number, > 0 or >= 0 if asked, of magnitude at most ``limit``."""
-    def parse(v: Any, ctx: _Ctx, key: str) -> float:
+            limit: float = MAX_COORDINATE) -> Callable[[Any], float]:
+    """A check for a finite number, > 0 or >= 0 if asked, of magnitude at most ``limit``."""
+    def parse(v: Any) -> float:
         if not _is_num(v) or (positive and v <= 0) or (non_negative and v < 0):
-            want = "a number > 0" if positive else "a number >= 0" if non_negative else "a number"
-            raise ctx.fail(key, want, v)
+            raise expected("a number > 0" if positive else "a number >= 0" if non_negative
+                           else "a number", v)
         if abs(v) > limit:
-            raise ctx.fail(key, f"at most {limit:g}" if positive or non_negative
+            raise expected(f"at most {limit:g}" if positive or non_negative
                            else f"a number within ±{limit:g}", v)
         return float(v)
     return parse
 
 
-_LENGTH = _number(positive=True, limit=MAX_LENGTH)
-_HEIGHT_M = _number(positive=True, limit=MAX_HEIGHT)
+def _text(v: Any) -> str:
+    if not isinstance(v, str) or not v:
+        raise expected("a non-empty string", v)
+    return v
+
+
+def _flag(v: Any) -> bool:
+    if not isinstance(v, bool):
+        raise expected("true or false", v)
+    return v
+
+
+def _color(v: Any) -> Color:
+    if not isinstance(v, str) or not _HEX.match(v):
+        raise expected('a colour "#rrggbb"', v)
+    return int(v[1:3], 16), int(v[3:5], 16), int(v[5:7], 16)
 
 
 def _coordinates_ok(values: list) -> bool:
     return all(_is_num(x) and abs(x) <= MAX_COORDINATE for x in values)
 
 
-def _text(v: Any, ctx: _Ctx, key: str) -> str:
-    if not isinstance(v, str) or not v:
-        raise ctx.fail(key, "a non-empty string", v)
-    return v
-
-
-def _flag(v: Any, ctx: _Ctx, key: str) -> bool:
-    if not isinstance(v, bool):
-        raise ctx.fail(key, "true or false", v)
-    return v
-
-
-def _color(v: Any, ctx: _Ctx, key: str) -> Color:
-    if not isinstance(v, str) or not _HEX.match(v):
-        raise ctx.fail(key, 'a colour "#rrggbb"', v)
-    return int(v[1:3], 16), int(v[3:5], 16), int(v[5:7], 16)
-
-
-def _point(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
+def _point(v: Any, at: tuple = ()) -> tuple[float, float]:
     if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) for x in v):
-        raise ctx.fail(key, "a point [x, y] of 2 numbers", v)
+        raise expected("a point [x, y] of 2 numbers", v, at=at)
     if not _coordinates_ok(v):
-        raise ctx.fail(key, f"a point [x, y] within ±{MAX_COORDINATE:g} m", v)
-    return np.array(v, dtype=float)
+        raise expected(f"a point [x, y] within ±{MAX_COORDINATE:g} m", v, at=at)
+    return float(v[0]), float(v[1])
 
 
-def _size(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
+def _size(v: Any) -> tuple[float, float]:
     if not isinstance(v, list) or len(v) != 2 or not all(_is_num(x) and x > 0 for x in v):
-        raise ctx.fail(key, "a size [sx, sy] of 2 numbers > 0", v)
+        raise expected("a size [sx, sy] of 2 numbers > 0", v)
     if max(v) > MAX_LENGTH:
-        raise ctx.fail(key, f"a size [sx, sy] of at most {MAX_LENGTH:g} m", v)
-    return np.array(v, dtype=float)
+        raise expected(f"a size [sx, sy] of at most {MAX_LENGTH:g} m", v)
+    return float(v[0]), float(v[1])
 
 
-def _points(v: Any, ctx: _Ctx, key: str) -> np.ndarray:
-    if not isinstance(v, list) or not 2 <= len(v) <= MAX_POINTS:
-        if isinstance(v, list) and len(v) > MAX_POINTS:
-            raise ctx.fail(key, f"at most {MAX_POINTS} points", f"{len(v)} points")
-        raise ctx.fail(key, "a list of at least 2 points [x, y]", v)
-    pts = []
-    for i, p in enumerate(v):
-        if not isinstance(p, list) or len(p) != 2 or not all(_is_num(x) for x in p):
-            raise ctx.fail(f"{key}[{i}]", "a point [x, y] of 2 numbers", p, line=v.line_of(i))
-        if not _coordinates_ok(p):
-            raise ctx.fail(f"{key}[{i}]", f"a point [x, y] within ±{MAX_COORDINATE:g} m", p,
-                           line=v.line_of(i))
-        pts.append(p)
-    arr = np.array(pts, dtype=float)
-    for i in range(len(arr) - 1):
-        if np.hypot(*(arr[i + 1] - arr[i])) < 1e-6:
-            raise ctx.fail(f"{key}[{i + 1}]", "a point different from the one before it",
-                           list(map(float, arr[i + 1])), line=v.line_of(i + 1))
-    return arr
+def _points(v: Any) -> tuple[tuple[float, float], ...]:
+    if isinstance(v, list) and len(v) > MAX_POINTS:
+        raise expected(f"at most {MAX_POINTS} points", f"{len(v)} points")
+    if not isinstance(v, list) or len(v) < 2:
+        raise expected("a list of at least 2 points [x, y]", v)
+    pts = [_point(p, at=(i,)) for i, p in enumerate(v)]
+    for i in range(len(pts) - 1):
+        if math.hypot(pts[i + 1][0] - pts[i][0], pts[i + 1][1] - pts[i][1]) < 1e-6:
+            raise expected("a point different from the one before it", list(pts[i + 1]), at=(i + 1,))
+    return tuple(pts)
 
 
-def _yaw(v: Any, ctx: _Ctx, key: str) -> float:
-    return math.radians(_number(limit=1e6)(v, ctx, key))
+def _bounded_list(limit: int, what: str, non_empty: bool = False) -> Callable[[Any], list]:
+    def parse(v: Any) -> list:
+        if v is None and not non_empty:
+            return []
+        if not isinstance(v, list) or (non_empty and not v):
+            raise expected(f"a non-empty list of {what}" if non_empty else f"a list of {what}", v)
+        if len(v) > limit:
+            raise expected(f"at most {limit} {what}", f"{len(v)} {what}")
+        return v
+    return parse
 
 
-def _fields(data: Any, ctx: _Ctx, spec: dict[str, tuple[Callable, Any]]) -> dict[str, Any]:
-    if not isinstance(data, YamlMap):
-        raise ctx.fail(None, "a mapping", data)
-    unknown = [k for k in data if k not in spec]
-    if unknown:
-        raise ctx.fail(unknown[0], f"one of the fields {', '.join(spec)} (unknown field)")
-    out = {}
-    for key, (parse, default) in spec.items():
-        if key not in data:
-            if default is _REQUIRED:
-                raise ctx.fail(None, f"the required field '{key}'")
-            out[key] = default
-        else:
-            out[key] = parse(data[key], ctx, key)
+Coordinate = Annotated[float, check(_number())]
+Length = Annotated[float, check(_number(positive=True, limit=MAX_LENGTH))]
+Height = Annotated[float, check(_number(positive=True, limit=MAX_HEIGHT))]
+Degrees = Annotated[float, check(_number(limit=1e6))]
+Text = Annotated[str, check(_text)]
+Flag = Annotated[bool, check(_flag)]
+Colour = Annotated[tuple[int, int, int], check(_color)]
+PointXY = Annotated[tuple[float, float], check(_point)]
+SizeXY = Annotated[tuple[float, float], check(_size)]
+Polyline = Annotated[tuple[tuple[float, float], ...], check(_points)]
+
+
+class ObjectEntry(FileModel):
+    """Fields every object has; ``height`` and ``color`` default per kind."""
+
+    kind: str
+    name: Text = ""
+    height: Height | None = None
+    color: Colour | None = None
+
+
+class WallEntry(ObjectEntry):
+    points: Polyline
+    closed: Flag = False
+    thickness: Length = 0.1
+
+
+class DoorEntry(ObjectEntry):
+    center: PointXY
+    width: Length
+
+
+class BoxEntry(ObjectEntry):
+    center: PointXY
+    size: SizeXY
+    yaw_deg: Degrees = 0.0
+
+
+class TableEntry(BoxEntry):
+    leg_size: Length = 0.05
+    leg_inset: Annotated[float, check(_number(non_negative=True, limit=MAX_LENGTH))] = 0.05
+    top_thickness: Height = 0.03
+    leg_color: Colour = (90, 90, 90)
+
+    @model_validator(mode="after")
+    def _legs_fit(self) -> "TableEntry":
+        if 2 * (self.leg_inset + self.leg_size) >= min(self.size):
+            raise expected(f"legs that fit the table: 2 × (leg_inset + leg_size) < "
+                           f"{min(self.size)} m", self.leg_size, at=("leg_size",))
+        height = self.height if self.height is not None else _DEFAULT_HEIGHT["table"]
+        if self.top_thickness >= height:
+            raise expected(f"less than the table height {height}", self.top_thickness,
+                           at=("top_thickness",))
+        return self
+
+
+Objects = tagged_union("kind", {"wall": WallEntry, "door": DoorEntry, "table": TableEntry,
+                                **{kind: BoxEntry for kind in BOX_KINDS}},
+                       f"a kind, one of {', '.join(KINDS)}")
+
+
+class PersonEntry(FileModel):
+    name: Text
+    waypoints: Polyline
+    speed: Annotated[float, check(_number(positive=True, limit=MAX_PERSON_SPEED))]
+    radius: Annotated[float, check(_number(positive=True, limit=MAX_PERSON_RADIUS))] = 0.25
+    height: Height = 1.7
+    color: Colour = (60, 110, 200)
+
+
+class StartPoseEntry(FileModel):
+    x: Coordinate
+    y: Coordinate
+    yaw_deg: Degrees = 0.0
+
+
+class WorldFile(FileModel):
+    """A world file: its name, the robot's start pose, the objects and the walking people."""
+
+    name: Text
+    description: Text = ""
+    frame_id: Text = "map"
+    start_pose: StartPoseEntry
+    objects: Annotated[list[Objects], check(_bounded_list(MAX_OBJECTS, "objects", non_empty=True))]
+    people: Annotated[list[PersonEntry], check(_bounded_list(MAX_PEOPLE, "people"))] = []
+
+
+# --- loading ----------------------------------------------------------------------------------
+
+
+def _problem_message(path: str, data: YamlMap, problem: FieldProblem) -> str:
+    """``file:line: <what>: field '<key>': expected ..., got ...`` for the first problem."""
+    what, key = _what_and_key(data, problem)
+    if problem.kind == "unknown":
+        wanted = f"one of the fields {', '.join(problem.known)} (unknown field)"
+    else:
+        wanted = problem.expected
+    if problem.kind == "missing":
+        key = None
+    fld = f" field '{key}':" if key else ""
+    got = problem.got
+    tail = f", got {got!r}" if got is not NO_VALUE and got is not None and problem.kind == "invalid" else ""
+    return f"{path}:{problem.line}: {what}:{fld} expected {wanted}{tail}"
+
+
+def _what_and_key(data: YamlMap, problem: FieldProblem) -> tuple[str, str | None]:
+    """What a problem is in (``world``, ``start_pose``, ``objects[2] (table 't1')``,
+    ``people[0]``) and the field's name within it."""
+    loc = problem.loc
+    if len(loc) <= 1 or loc[0] not in ("start_pose", "objects", "people"):
+        return "world", _join(loc)
+    if loc[0] == "start_pose":
+        return "start_pose", _join(loc[1:])
+    what = f"{loc[0]}[{loc[1]}]"
+    rest = _join(loc[2:])
+    if loc[0] == "objects" and rest and rest != "kind":
+        raw = problem.container(data) if len(loc) == 3 else data["objects"][loc[1]]
+        kind = raw.get("kind") if isinstance(raw, dict) else None
+        what += f" ({kind} {raw.get('name', '')!r})".replace(" ''", "")
+    return what, rest or None
+
+
+def _join(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
     return out
 
 
-def _object_spec(kind: str) -> dict[str, tuple[Callable, Any]]:
-    common = {"kind": (_text, _REQUIRED), "name": (_text, ""),
-              "height": (_HEIGHT_M, _DEFAULT_HEIGHT[kind]),
-              "color": (_color, _color(_DEFAULT_COLOR[kind], None, "color"))}
-    if kind == "wall":
-        return {**common, "points": (_points, _REQUIRED), "closed": (_flag, False),
-                "thickness": (_LENGTH, 0.1)}
-    if kind == "door":
-        return {**common, "center": (_point, _REQUIRED), "width": (_LENGTH, _REQUIRED)}
-    box = {**common, "center": (_point, _REQUIRED), "size": (_size, _REQUIRED), "yaw_deg": (_yaw, 0.0)}
-    if kind == "table":
-        return {**box, "leg_size": (_LENGTH, 0.05),
-                "leg_inset": (_number(non_negative=True, limit=MAX_LENGTH), 0.05),
-                "top_thickness": (_HEIGHT_M, 0.03),
-                "leg_color": (_color, (90, 90, 90))}
-    return box
+def _build_world(model: WorldFile, data: YamlMap, src: str) -> World:
+    pose = model.start_pose
+    world = World(model.name, src, Pose2D(pose.x, pose.y, math.radians(pose.yaw_deg)),
+                  frame_id=model.frame_id, description=model.description,
+                  start_line=data["start_pose"].line)
+    for i, entry in enumerate(model.objects):
+        _add_object(world, entry, i, data["objects"].line_of(i))
+    if not world.walls:
+        raise WorldError(f"{src}:{data.line_of('objects')}: world: field 'objects': expected at "
+                         f"least one object of kind 'wall'")
+    people = data.get("people") or []
+    for i, p in enumerate(model.people):
+        world.people.append(PersonPath(p.name, np.array(p.waypoints), p.speed, p.radius, p.height,
+                                       p.color, people.line_of(i)))
+    return world
 
 
-_PERSON_SPEC = {"name": (_text, _REQUIRED), "waypoints": (_points, _REQUIRED),
-                "speed": (_number(positive=True, limit=MAX_PERSON_SPEED), _REQUIRED),
-                "radius": (_number(positive=True, limit=MAX_PERSON_RADIUS), 0.25),
-                "height": (_HEIGHT_M, 1.7), "color": (_color, (60, 110, 200))}
-_POSE_SPEC = {"x": (_number(), _REQUIRED), "y": (_number(), _REQUIRED), "yaw_deg": (_yaw, 0.0)}
-_TOP_SPEC = {"name": (_text, _REQUIRED), "description": (_text, ""), "frame_id": (_text, "map"),
-             "start_pose": (None, _REQUIRED), "objects": (None, _REQUIRED), "people": (None, None)}
-
-
-def _make_object(raw: Any, index: int, line: int, path: str, world: World) -> None:
-    what = f"objects[{index}]"
-    if not isinstance(raw, YamlMap):
-        raise WorldError(f"{path}:{line}: {what}: expected a mapping with a 'kind', got {raw!r}")
-    kind = raw.get("kind")
-    ctx = _Ctx(path, what, raw)
-    if kind not in KINDS:
-        raise ctx.fail("kind" if "kind" in raw else None, f"a kind, one of {', '.join(KINDS)}", kind)
-    f = _fields(raw, _Ctx(path, f"{what} ({kind} {raw.get('name', '')!r})".replace(" ''", ""), raw),
-                _object_spec(kind))
-    name = f["name"] or f"{kind}_{index}"
-    if kind == "wall":
-        world.walls.append(Wall(name, f["points"], f["closed"], f["thickness"], f["height"],
-                                f["color"], line))
-    elif kind == "door":
-        world.doors.append(Door(name, f["center"], f["width"], f["height"], f["color"], line))
-    elif kind == "table":
-        t = Table(name, f["center"], f["size"], f["yaw_deg"], f["height"], f["leg_size"],
-                  f["leg_inset"], f["top_thickness"], f["color"], f["leg_color"], line)
-        if 2 * (t.leg_inset + t.leg_size) >= min(t.size):
-            raise ctx.fail("leg_size", f"legs that fit the table: 2 × (leg_inset + leg_size) < "
-                           f"{min(t.size)} m", t.leg_size)
-        if t.top_thickness >= t.height:
-            raise ctx.fail("top_thickness", f"less than the table height {t.height}", t.top_thickness)
-        world.tables.append(t)
+def _add_object(world: World, e: ObjectEntry, index: int, line: int) -> None:
+    kind = e.kind
+    name = e.name or f"{kind}_{index}"
+    height = e.height if e.height is not None else _DEFAULT_HEIGHT[kind]
+    color = e.color if e.color is not None else _color(_DEFAULT_COLOR[kind])
+    if isinstance(e, WallEntry):
+        world.walls.append(Wall(name, np.array(e.points), e.closed, e.thickness, height, color, line))
+    elif isinstance(e, DoorEntry):
+        world.doors.append(Door(name, np.array(e.center), e.width, height, color, line))
+    elif isinstance(e, TableEntry):
+        world.tables.append(Table(name, np.array(e.center), np.array(e.size), math.radians(e.yaw_deg),
+                                  height, e.leg_size, e.leg_inset, e.top_thickness, color,
+                                  e.leg_color, line))
     else:
-        world.boxes.append(Box(name, kind, f["center"], f["size"], f["yaw_deg"], f["height"],
-                               f["color"], line))
+        world.boxes.append(Box(name, kind, np.array(e.center), np.array(e.size),
+                               math.radians(e.yaw_deg), height, color, line))
 
 
 def _check_doors(world: World, path: str) -> None:
@@ -727,9 +803,9 @@ def _check_people(world: World, path: str) -> None:
 
 
 def load_world(path: str | Path, warnings: list[str] | None = None) -> World:
-    """Read and validate a world YAML file. Raises :class:`WorldError` naming the file, the line,
-    the field and what was expected. Duplicate keys are reported into ``warnings`` (see
-    :func:`core.io.yaml_files.load_yaml_with_lines`)."""
+    """Read and validate a world YAML file (its layout: :class:`WorldFile`). Raises
+    :class:`WorldError` naming the file, the line, the field and what was expected. Duplicate
+    keys are reported into ``warnings`` (see :func:`core.io.yaml_files.load_yaml_with_lines`)."""
     path = Path(path)
     src = str(path)
     try:
@@ -738,40 +814,11 @@ def load_world(path: str | Path, warnings: list[str] | None = None) -> World:
         raise WorldError(str(exc)) from None
     if not isinstance(data, YamlMap):
         raise WorldError(f"{src}: expected a mapping with name, start_pose, objects, people")
-    top_ctx = _Ctx(src, "world", data)
-    for key in data:
-        if key not in _TOP_SPEC:
-            raise top_ctx.fail(key, f"one of the fields {', '.join(_TOP_SPEC)} (unknown field)")
-    for key in ("name", "start_pose", "objects"):
-        if key not in data:
-            raise top_ctx.fail(None, f"the required field '{key}'")
-    scalars = _fields(YamlMap({k: v for k, v in data.items() if k in ("name", "description",
-                                                                      "frame_id")}),
-                      top_ctx, {k: _TOP_SPEC[k] for k in ("name", "description", "frame_id")})
-    pose = _fields(data["start_pose"], _Ctx(src, "start_pose", data["start_pose"])
-                   if isinstance(data["start_pose"], YamlMap) else top_ctx, _POSE_SPEC)
-    world = World(scalars["name"], src, Pose2D(pose["x"], pose["y"], pose["yaw_deg"]),
-                  frame_id=scalars["frame_id"], description=scalars["description"],
-                  start_line=data["start_pose"].line)
-    objects = data["objects"]
-    if not isinstance(objects, YamlList) or not objects:
-        raise top_ctx.fail("objects", "a non-empty list of objects", objects)
-    if len(objects) > MAX_OBJECTS:
-        raise top_ctx.fail("objects", f"at most {MAX_OBJECTS} objects", f"{len(objects)} objects")
-    for i, raw in enumerate(objects):
-        _make_object(raw, i, objects.line_of(i), src, world)
-    if not world.walls:
-        raise top_ctx.fail("objects", "at least one object of kind 'wall'")
-    people = data.get("people") or YamlList()
-    if not isinstance(people, YamlList):
-        raise top_ctx.fail("people", "a list of people", people)
-    if len(people) > MAX_PEOPLE:
-        raise top_ctx.fail("people", f"at most {MAX_PEOPLE} people", f"{len(people)} people")
-    for i, raw in enumerate(people):
-        ctx = _Ctx(src, f"people[{i}]", raw if isinstance(raw, YamlMap) else data)
-        f = _fields(raw, ctx, _PERSON_SPEC)
-        world.people.append(PersonPath(f["name"], f["waypoints"], f["speed"], f["radius"],
-                                       f["height"], f["color"], people.line_of(i)))
+    try:
+        model = validate_document(WorldFile, data)
+    except DocumentError as exc:
+        raise WorldError(_problem_message(src, data, exc.problem)) from None
+    world = _build_world(model, data, src)
     _check_doors(world, src)
     _check_people(world, src)
     obstacle = world.obstacle_at(world.start_pose.x, world.start_pose.y)
