@@ -1,35 +1,48 @@
-"""Navigation overlays in the 3D scene: the global plan, the controller's local trajectory and
-carrot, the robot footprint, the local and global costmaps, dropped obstacles, and the goal /
-waypoint markers.
+"""Navigation overlays in the 3D scene, drawn from the topics RViz's Nav2 displays read: the
+global plan (``/plan``), the controller's local plan and carrot (``/local_plan``,
+``/lookahead_point``), the robot footprint (``/local_costmap/published_footprint``), the
+local and global costmaps (``/local_costmap/costmap``, ``/global_costmap/costmap``), and,
+from the command API, dropped obstacles and the goal / waypoint markers.
 
-The first half of the module is plain maths on numpy arrays (ray ∩ floor, costmap → RGBA,
-placing grids and polygons with a 2D pose), unit-tested without a browser. The second half,
-:class:`NavOverlays`, keeps viser nodes in step with the session; its ``refresh`` runs in the
+The first half of the module is plain maths on numpy arrays (ray ∩ floor, OccupancyGrid →
+RGBA, polygons and polylines), unit-tested without a browser. The second half,
+:class:`NavOverlays`, keeps viser nodes in step with the topics; its ``refresh`` runs in the
 sim-loop thread, holding the loop lock, like the rest of the scene.
 
-Frames (REP 105): the plan is in ``map``; the local costmap and the local trajectory are in
-``odom`` (the local costmap's global frame), drawn under the node ``/nav/odom`` that follows
-TF ``map → odom``; the footprint and the carrot are in the robot frame, under ``/nav/base``
-at TF ``map → base_footprint``. Only those two frames move each refresh. Each costmap image is re-encoded at most every
-``COSTMAP_EVERY`` refreshes (~2 Hz) and only when its cells or geometry changed.
+Frames: as RViz transforms each message from its ``header.frame_id`` into the fixed frame
+(``map``), each overlay is drawn under a scene frame ``/nav/tf/<frame>`` that sits at TF
+``map → frame`` (latest); only those frame nodes move each refresh, and a polyline or image
+is re-sent only when a new message brings new content. The controller's topics are drawn
+while they are fresh (a message within ``STALE_AFTER_S`` of simulated time): when the
+controller stops, its local plan and carrot go. Each costmap is checked at most every
+``COSTMAP_EVERY`` refreshes (~2 Hz) and re-encoded only when its cells or geometry changed,
+into buffers it reuses.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import viser
 
 from core.geometry import Pose2D
-from core.messages import Path, Time
-from core.nav.costmap_2d import COST_TRANSLATION_TABLE, Costmap2D
+from core.messages import OccupancyGrid, Path, PolygonStamped, Time
 from core.session import Session
 from core.tf import TransformException
 
+from app.scene import grid_centre, node_name, yaw_wxyz
+
 FIXED_FRAME = "map"
+PLAN_TOPIC = "/plan"
+LOCAL_PLAN_TOPIC = "/local_plan"
+LOOKAHEAD_TOPIC = "/lookahead_point"
+FOOTPRINT_TOPIC = "/local_costmap/published_footprint"
+LOCAL_COSTMAP_TOPIC = "/local_costmap/costmap"
+GLOBAL_COSTMAP_TOPIC = "/global_costmap/costmap"
+STALE_AFTER_S = 0.5       # sim seconds without a new /local_plan or /lookahead_point: hidden
 COSTMAP_EVERY = 10        # GUI refreshes (~20 Hz) between costmap checks: ~2 Hz
 MAX_IMAGE_PX = 1024       # upsampled costmap images stay at most this wide / high
 OVERLAY_ALPHA = 0.7       # RViz's default Map display alpha
@@ -86,31 +99,26 @@ def heading(start: Sequence[float], end: Sequence[float], min_length: float = 0.
     return math.atan2(dy, dx)
 
 
-def _costmap_palette(unknown_visible: bool) -> np.ndarray:
-    """Nav2 cost (0..255) → RGBA, after RViz's "costmap" colour scheme (rviz_default_plugins
-    map_display palette) applied to the OccupancyGrid values Nav2's Costmap2DPublisher sends:
-    free transparent, 1..98 a blue → red ramp, 99 (inscribed) cyan, 100 (lethal) magenta,
-    -1 (unknown) grey, drawn or left transparent."""
+def _occupancy_palette(unknown_visible: bool) -> np.ndarray:
+    """OccupancyGrid value → RGBA, indexed by the value's byte (-1 is 255), after RViz's
+    "costmap" colour scheme (rviz_default_plugins map_display palette) for the values Nav2's
+    Costmap2DPublisher sends: 0 (free) transparent, 1..98 a blue → red ramp, 99 (inscribed)
+    cyan, 100 (lethal) magenta, -1 (unknown) grey, drawn or left transparent; bytes no
+    costmap sends (101..254) transparent."""
     palette = np.zeros((256, 4), dtype=np.uint8)
     alpha = round(255 * OVERLAY_ALPHA)
-    for cost in range(256):
-        value = int(COST_TRANSLATION_TABLE[cost])
-        if value == 0:
-            continue
-        if 1 <= value <= 98:
-            v = (255 * value) // 100
-            palette[cost] = (v, 0, 255 - v, alpha)
-        elif value == 99:
-            palette[cost] = (0, 255, 255, alpha)
-        elif value == 100:
-            palette[cost] = (255, 0, 255, alpha)
-        elif value == -1 and unknown_visible:
-            palette[cost] = (112, 137, 134, round(255 * 0.35))
+    ramp = np.arange(1, 99)
+    red = (255 * ramp) // 100
+    palette[1:99, 0], palette[1:99, 2], palette[1:99, 3] = red, 255 - red, alpha
+    palette[99] = (0, 255, 255, alpha)
+    palette[100] = (255, 0, 255, alpha)
+    if unknown_visible:
+        palette[255] = (112, 137, 134, round(255 * 0.35))
     return palette
 
 
-COSTMAP_PALETTE = _costmap_palette(unknown_visible=False)
-COSTMAP_PALETTE_UNKNOWN_GREY = _costmap_palette(unknown_visible=True)
+COSTMAP_PALETTE = _occupancy_palette(unknown_visible=False)
+COSTMAP_PALETTE_UNKNOWN_GREY = _occupancy_palette(unknown_visible=True)
 
 
 def upsample_factor(size_x: int, size_y: int, max_px: int = MAX_IMAGE_PX, limit: int = 4) -> int:
@@ -119,49 +127,40 @@ def upsample_factor(size_x: int, size_y: int, max_px: int = MAX_IMAGE_PX, limit:
     return max(1, min(limit, max_px // max(1, size_x, size_y)))
 
 
-def costmap_rgba(data: np.ndarray, upsample: int = 1, unknown_visible: bool = False) -> np.ndarray:
-    """A costmap's ``data`` (size_y, size_x) uint8 as an RGBA image (size_y·u, size_x·u, 4).
+def occupancy_cells(grid: OccupancyGrid) -> np.ndarray:
+    """A grid's ``data`` as (height, width) bytes, -1 as 255 (no copy when ``data`` is
+    already an int8 array, as Costmap2D.to_occupancy_grid sends it)."""
+    info = grid.info
+    data = np.asarray(grid.data)
+    if data.dtype != np.int8:
+        data = data.astype(np.int8)
+    if data.size != info.width * info.height:
+        raise ValueError(f"OccupancyGrid: {data.size} cells in data, but info says "
+                         f"{info.width} x {info.height}")
+    return data.view(np.uint8).reshape(info.height, info.width)
 
-    Row 0 is the costmap's row 0 (at its origin); viser's image plane puts row 0 at −y, so the
+
+def costmap_rgba(cells: np.ndarray, upsample: int = 1, unknown_visible: bool = False,
+                 out: np.ndarray | None = None) -> np.ndarray:
+    """OccupancyGrid values (height, width) (int8, or their bytes) as an RGBA image
+    (height·u, width·u, 4), written into ``out`` when it has that shape (reused buffers).
+
+    Row 0 is the grid's row 0 (at its origin); viser's image plane puts row 0 at −y, so the
     image needs no flip (as app.scene.occupancy_rgb)."""
-    cells = np.asarray(data)
+    cells = np.asarray(cells)
     if cells.ndim != 2:
-        raise ValueError(f"costmap_rgba: data must be 2D (size_y, size_x), got shape {cells.shape}")
+        raise ValueError(f"costmap_rgba: cells must be 2D (height, width), got shape {cells.shape}")
     if upsample < 1:
         raise ValueError(f"costmap_rgba: upsample must be >= 1, got {upsample}")
+    h, w = cells.shape
+    shape = (h * upsample, w * upsample, 4)
+    if out is None or out.shape != shape or out.dtype != np.uint8:
+        out = np.empty(shape, dtype=np.uint8)
     palette = COSTMAP_PALETTE_UNKNOWN_GREY if unknown_visible else COSTMAP_PALETTE
-    rgba = palette[cells.astype(np.uint8)]
-    if upsample > 1:
-        rgba = np.repeat(np.repeat(rgba, upsample, axis=0), upsample, axis=1)
-    return rgba
-
-
-def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
-    """The quaternion (w, x, y, z) of a rotation by ``yaw`` about +z."""
-    return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
-
-
-def compose(frame: Pose2D, x: float, y: float) -> tuple[float, float]:
-    """Point (x, y) given in ``frame`` (the frame's pose in the fixed frame), in the fixed frame."""
-    c, s = math.cos(frame.yaw), math.sin(frame.yaw)
-    return frame.x + c * x - s * y, frame.y + s * x + c * y
-
-
-def transform_points(points: np.ndarray, frame: Pose2D) -> np.ndarray:
-    """(N, 2) points given in ``frame``, in the fixed frame."""
-    pts = np.asarray(points, dtype=float).reshape(-1, 2)
-    c, s = math.cos(frame.yaw), math.sin(frame.yaw)
-    rot = np.array([[c, -s], [s, c]])
-    return pts @ rot.T + (frame.x, frame.y)
-
-
-def grid_image_pose(costmap: Costmap2D, frame: Pose2D) -> tuple[float, float, float]:
-    """Centre (x, y) and yaw, in the fixed frame, of the image of ``costmap``, whose frame has
-    pose ``frame`` (a Nav2 costmap is axis-aligned in its own frame, origin at its corner)."""
-    cx = costmap.origin_x + costmap.size_in_meters_x / 2
-    cy = costmap.origin_y + costmap.size_in_meters_y / 2
-    x, y = compose(frame, cx, cy)
-    return x, y, frame.yaw
+    index = cells.view(np.uint8) if cells.dtype == np.int8 else cells.astype(np.uint8)
+    # One gather, broadcast over the u × u block of each cell: no per-cell Python.
+    out.reshape(h, upsample, w, upsample, 4)[...] = palette[index][:, None, :, None, :]
+    return out
 
 
 def polygon_segments(polygon: np.ndarray, z: float) -> np.ndarray:
@@ -187,6 +186,11 @@ def path_points(path: Path) -> np.ndarray:
     """A nav_msgs/Path's positions as (N, 2)."""
     return np.array([(p.pose.position.x, p.pose.position.y) for p in path.poses],
                     dtype=float).reshape(-1, 2)
+
+
+def polygon_points(msg: PolygonStamped) -> np.ndarray:
+    """A geometry_msgs/PolygonStamped's vertices as (N, 2)."""
+    return np.array([(p.x, p.y) for p in msg.polygon.points], dtype=float).reshape(-1, 2)
 
 
 def prism_mesh(polygon: np.ndarray, height: float) -> tuple[np.ndarray, np.ndarray]:
@@ -229,53 +233,170 @@ class OverlayVisibility:
     """Which overlays are drawn (the navigation panel's checkboxes)."""
 
     plan: bool = True
-    trajectory: bool = True
+    trajectory: bool = True   # the local plan and the carrot
     footprint: bool = True
     local_costmap: bool = True
     global_costmap: bool = False
 
 
-class _CostmapImage:
-    """One costmap drawn as an image on the floor, re-sent only when it changed."""
+def frame_pose(session: Session, frame_id: str) -> Pose2D | None:
+    """Where ``frame_id`` is in the fixed frame (latest TF), or None."""
+    if frame_id in ("", FIXED_FRAME):
+        return Pose2D()
+    try:
+        t = session.tf.lookup_transform(FIXED_FRAME, frame_id, Time())
+    except TransformException:
+        return None
+    return Pose2D.from_transform(t.transform)
 
-    def __init__(self, server: viser.ViserServer, name: str, z: float) -> None:
-        self.server, self.name, self.z = server, name, z
+
+class TfFrames:
+    """Scene frames ``/nav/tf/<frame>`` that follow TF ``map → frame``: what a message in
+    that frame shows is drawn under it, so it moves with one small pose message."""
+
+    ROOT = "/nav/tf"
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.handles: dict[str, viser.FrameHandle] = {}
+        self.poses: dict[str, Pose2D | None] = {}
+        server.scene.add_frame(self.ROOT, show_axes=False)
+
+    def node(self, session: Session, frame_id: str) -> str | None:
+        """The scene name of ``frame_id``'s node, placed at TF now; None while TF has no
+        ``map → frame_id``."""
+        frame_id = frame_id or FIXED_FRAME
+        if frame_id not in self.handles:
+            self.handles[frame_id] = self.server.scene.add_frame(
+                f"{self.ROOT}/{node_name(frame_id)}", show_axes=False)
+            self._place(session, frame_id)
+        return self.handles[frame_id].name if self.poses[frame_id] is not None else None
+
+    def update(self, session: Session) -> None:
+        """Move every frame node to the latest TF."""
+        for frame_id in self.handles:
+            self._place(session, frame_id)
+
+    def _place(self, session: Session, frame_id: str) -> None:
+        pose = frame_pose(session, frame_id)
+        self.poses[frame_id] = pose
+        if pose is not None:
+            handle = self.handles[frame_id]
+            handle.position = (pose.x, pose.y, 0.0)
+            handle.wxyz = yaw_wxyz(pose.yaw)
+
+    def clear(self) -> None:
+        """Forget every frame (a reset: the frames drawn under them go too)."""
+        for handle in self.handles.values():
+            handle.remove()
+        self.handles.clear()
+        self.poses.clear()
+
+
+class _InFrame:
+    """One scene node of an overlay under the frame node of its message; made again under
+    another frame node when the message's frame changes."""
+
+    def __init__(self, leaf: str, make: Callable[[str], viser.SceneNodeHandle]) -> None:
+        self.leaf, self.make = leaf, make
+        self.handle: viser.SceneNodeHandle | None = None
+        self.parent: str | None = None
+        self.drawn: object | None = None  # the message whose content the node shows
+        self.empty = True                 # ... and it had nothing to draw
+
+    def under(self, parent: str) -> viser.SceneNodeHandle:
+        """The node under ``parent`` (made there, empty, if it is elsewhere or not yet)."""
+        if self.handle is None or parent != self.parent:
+            if self.handle is not None:
+                self.handle.remove()
+            self.handle, self.parent = self.make(f"{parent}/{self.leaf}"), parent
+            self.drawn = None
+        return self.handle
+
+    def hide(self) -> None:
+        if self.handle is not None:
+            self.handle.visible = False
+
+    @property
+    def visible(self) -> bool:
+        return self.handle is not None and self.handle.visible
+
+    def forget(self) -> None:
+        """Draw the next message again (after a reset)."""
+        self.drawn = None
+
+
+class _Freshness:
+    """When a topic last brought a message, in simulated time (as a Marker lifetime)."""
+
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
+        self._count = 0
+        self._since = 0.0
+
+    def fresh(self, session: Session) -> bool:
+        count = session.topics.message_count(self.topic)
+        if count != self._count:
+            self._count, self._since = count, session.time
+        return count > 0 and session.time - self._since <= STALE_AFTER_S
+
+
+class _CostmapImage:
+    """One OccupancyGrid drawn as an image under its frame node, re-encoded only when its
+    cells or geometry changed, into buffers it keeps."""
+
+    def __init__(self, server: viser.ViserServer, topic: str, leaf: str, z: float) -> None:
+        self.server, self.topic, self.leaf, self.z = server, topic, leaf, z
         self.handle: viser.ImageHandle | None = None
+        self._msg: OccupancyGrid | None = None
+        self._parent: str | None = None
         self._key: tuple | None = None
+        self._cells: np.ndarray | None = None   # the cells last drawn (a copy)
+        self._image: np.ndarray | None = None   # the RGBA image last sent
         self.sends = 0
 
-    def update(self, costmap: Costmap2D, frame: Pose2D, visible: bool) -> None:
-        if not visible:
+    def update(self, session: Session, frames: TfFrames, visible: bool) -> None:
+        grid = session.latest(self.topic)
+        parent = frames.node(session, grid.header.frame_id) if grid is not None else None
+        if not visible or parent is None:
             if self.handle is not None:
                 self.handle.visible = False
             return
-        data = costmap.data
-        key = (data.shape, costmap.resolution, costmap.origin_x, costmap.origin_y,
-               hash(data.tobytes()))
-        x, y, yaw = grid_image_pose(costmap, frame)
-        wxyz = yaw_wxyz(yaw)
-        if key != self._key or self.handle is None:
-            self._key = key
-            factor = upsample_factor(costmap.size_x, costmap.size_y)
-            image = costmap_rgba(data, factor)
-            size = (costmap.size_in_meters_x, costmap.size_in_meters_y)
-            if (self.handle is None or self.handle.image.shape != image.shape
-                    or (self.handle.render_width, self.handle.render_height) != size):
-                if self.handle is not None:
-                    self.handle.remove()
-                self.handle = self.server.scene.add_image(
-                    self.name, image, render_width=size[0], render_height=size[1], format="png",
-                    position=(x, y, self.z), wxyz=wxyz, cast_shadow=False, receive_shadow=False)
-            else:
-                self.handle.image = image
-            self.sends += 1
-        self.handle.position = (x, y, self.z)
-        self.handle.wxyz = wxyz
+        if grid is not self._msg or self.handle is None or parent != self._parent:
+            self._msg, self._parent = grid, parent
+            self._draw(grid, parent)
         self.handle.visible = True
 
+    def _draw(self, grid: OccupancyGrid, parent: str) -> None:
+        info = grid.info
+        cells = occupancy_cells(grid)
+        name = f"{parent}/{self.leaf}"
+        size = (info.width * info.resolution, info.height * info.resolution)
+        centre = grid_centre(info)
+        key = (name, cells.shape, size, centre)
+        if key == self._key and np.array_equal(cells, self._cells):
+            return  # the same grid published again
+        if self._cells is None or self._cells.shape != cells.shape:
+            self._cells = np.empty_like(cells)
+        np.copyto(self._cells, cells)
+        factor = upsample_factor(info.width, info.height)
+        self._image = costmap_rgba(cells, factor, out=self._image)
+        position, wxyz = (centre.x, centre.y, self.z), yaw_wxyz(centre.yaw)
+        if self.handle is None or self._key is None or self._key[:3] != key[:3]:
+            if self.handle is not None:
+                self.handle.remove()
+            self.handle = self.server.scene.add_image(
+                name, self._image, render_width=size[0], render_height=size[1], format="png",
+                position=position, wxyz=wxyz, cast_shadow=False, receive_shadow=False)
+        else:
+            self.handle.image = self._image
+            self.handle.position, self.handle.wxyz = position, wxyz
+        self._key = key
+        self.sends += 1
+
     def forget(self) -> None:
-        """Re-send on the next update (after a session reset)."""
-        self._key = None
+        """Compare the next grid with nothing (after a reset)."""
+        self._msg = self._key = None
 
 
 class NavOverlays:
@@ -286,21 +407,18 @@ class NavOverlays:
         self.show = OverlayVisibility()
         scene = server.scene
         scene.add_frame("/nav", show_axes=False)
-        # Frames that follow TF, so what is drawn in odom or in the robot frame moves with one
-        # small pose message (not a re-sent polyline) in step with the robot model.
-        self.odom_frame = scene.add_frame("/nav/odom", show_axes=False)
-        self.base_frame = scene.add_frame("/nav/base", show_axes=False)
+        self.frames = TfFrames(server)
         empty = np.zeros((1, 2, 3))
-        self.plan = scene.add_line_segments("/nav/plan", empty, colors=PLAN_COLOR,
-                                            thickness=4.0, thickness_units="screen", visible=False)
-        self.trajectory = scene.add_line_segments("/nav/odom/local_trajectory", empty,
-                                                  colors=TRAJECTORY_COLOR, thickness=5.0,
-                                                  thickness_units="screen", visible=False)
-        self.carrot = scene.add_icosphere("/nav/base/carrot", radius=0.05, color=CARROT_COLOR,
-                                          visible=False)
-        self.footprint = scene.add_line_segments("/nav/base/footprint", empty,
-                                                 colors=FOOTPRINT_COLOR, thickness=3.0,
-                                                 thickness_units="screen", visible=False)
+
+        def lines(color: tuple[int, int, int], thickness: float) -> Callable[[str], viser.SceneNodeHandle]:
+            return lambda name: scene.add_line_segments(
+                name, empty, colors=color, thickness=thickness, thickness_units="screen",
+                visible=False)
+        self.plan = _InFrame("plan", lines(PLAN_COLOR, 4.0))
+        self.local_plan = _InFrame("local_plan", lines(TRAJECTORY_COLOR, 5.0))
+        self.footprint = _InFrame("footprint", lines(FOOTPRINT_COLOR, 3.0))
+        self.carrot = _InFrame("carrot", lambda name: scene.add_icosphere(
+            name, radius=0.05, color=CARROT_COLOR, visible=False))
         self.goal = scene.add_arrows("/nav/goal", pose_arrows([(0, 0, 0)], 0.05), colors=GOAL_COLOR,
                                      shaft_radius=0.03, head_radius=0.08, head_length=0.15,
                                      visible=False)
@@ -310,14 +428,16 @@ class NavOverlays:
         self.preview = scene.add_arrows("/nav/preview", pose_arrows([(0, 0, 0)], 0.06),
                                         colors=PREVIEW_COLOR, shaft_radius=0.03,
                                         head_radius=0.08, head_length=0.15, visible=False)
-        self.local_costmap = _CostmapImage(server, "/nav/odom/local_costmap", Z_LOCAL_COSTMAP)
-        self.global_costmap = _CostmapImage(server, "/nav/global_costmap", Z_GLOBAL_COSTMAP)
+        self.local_costmap = _CostmapImage(server, LOCAL_COSTMAP_TOPIC, "local_costmap",
+                                           Z_LOCAL_COSTMAP)
+        self.global_costmap = _CostmapImage(server, GLOBAL_COSTMAP_TOPIC, "global_costmap",
+                                            Z_GLOBAL_COSTMAP)
         self._obstacles: list[viser.MeshHandle] = []
         self._obstacle_key: tuple = ()
         self._waypoint_labels: list[viser.LabelHandle] = []
-        self._plan_msg: Path | None = None
-        self._footprint: np.ndarray | None = None
-        self._nav_id: int | None = None
+        self._topics: object | None = None  # the session's TopicBus: a new one means a reset
+        self._local_plan_fresh = _Freshness(LOCAL_PLAN_TOPIC)
+        self._carrot_fresh = _Freshness(LOOKAHEAD_TOPIC)
         self._count = 0
 
     # --- markers the panel sets (any thread) --------------------------------------------------
@@ -355,26 +475,21 @@ class NavOverlays:
     # --- per refresh (loop thread) ------------------------------------------------------------
 
     def refresh(self, session: Session) -> None:
+        """Bring every overlay up to the latest messages and TF."""
         self._count += 1
+        if session.topics is not self._topics:  # a reset: new topics, nothing drawn yet
+            self._topics = session.topics
+            self._forget()
         self._refresh_obstacles(session)
-        nav = session.nav
-        if nav is None:
-            for handle in (self.plan, self.trajectory, self.carrot, self.footprint):
-                handle.visible = False
-            return
-        if id(nav) != self._nav_id:  # a reset built a new stack
-            self._nav_id = id(nav)
-            self._plan_msg = None
-            self._footprint = None
-            self.local_costmap.forget()
-            self.global_costmap.forget()
-            self._count = 0
-        odom, base = self._refresh_frames(session)
-        self._refresh_plan(session)
-        self._refresh_trajectory(session, odom, base)
-        self._refresh_footprint(session, base)
+        self.frames.update(session)
+        self._refresh_path(session, PLAN_TOPIC, self.plan, self.show.plan, Z_PLAN)
+        fresh = self.show.trajectory and self._local_plan_fresh.fresh(session)
+        self._refresh_path(session, LOCAL_PLAN_TOPIC, self.local_plan, fresh, Z_TRAJECTORY)
+        self._refresh_carrot(session, self.show.trajectory and self._carrot_fresh.fresh(session))
+        self._refresh_footprint(session)
         if self._count % COSTMAP_EVERY == 1:
-            self._refresh_costmaps(session)
+            self.local_costmap.update(session, self.frames, self.show.local_costmap)
+            self.global_costmap.update(session, self.frames, self.show.global_costmap)
 
     def set_visibility(self, **flags: bool) -> None:
         """Toggle overlays (``plan=``, ``trajectory=``, ``footprint=``, ``local_costmap=``,
@@ -389,82 +504,60 @@ class NavOverlays:
     @staticmethod
     def frame_pose(session: Session, frame_id: str) -> Pose2D | None:
         """Where ``frame_id`` is in the fixed frame (latest TF), or None."""
-        if frame_id in ("", FIXED_FRAME):
-            return Pose2D(0.0, 0.0, 0.0)
-        try:
-            t = session.tf.lookup_transform(FIXED_FRAME, frame_id, Time())
-        except TransformException:
-            return None
-        return Pose2D.from_transform(t.transform)
+        return frame_pose(session, frame_id)
 
-    def _refresh_plan(self, session: Session) -> None:
-        path = session.latest("/plan")
-        if not self.show.plan or path is None or not path.poses:
-            self.plan.visible = False
+    def _forget(self) -> None:
+        for overlay in (self.plan, self.local_plan, self.footprint, self.carrot):
+            overlay.forget()
+        self._local_plan_fresh = _Freshness(LOCAL_PLAN_TOPIC)
+        self._carrot_fresh = _Freshness(LOOKAHEAD_TOPIC)
+        self.local_costmap.forget()
+        self.global_costmap.forget()
+        self._count = 0
+
+    def _placed(self, session: Session, topic: str, overlay: _InFrame, visible: bool):
+        """The latest message on ``topic`` and the overlay's node under its frame, or
+        (None, None) with the overlay hidden (off, no message, or no TF to its frame)."""
+        msg = session.latest(topic) if visible else None
+        parent = self.frames.node(session, msg.header.frame_id) if msg is not None else None
+        if parent is None:
+            overlay.hide()
+            return None, None
+        return msg, overlay.under(parent)
+
+    def _refresh_path(self, session: Session, topic: str, overlay: _InFrame, visible: bool,
+                      z: float) -> None:
+        """A nav_msgs/Path as a polyline in its frame, re-sent only for a new message."""
+        path, handle = self._placed(session, topic, overlay, visible)
+        if path is None:
             return
-        if path is not self._plan_msg:
-            frame = self.frame_pose(session, path.header.frame_id)
-            if frame is None:
-                return
-            self._plan_msg = path
-            segments = polyline_segments(transform_points(path_points(path), frame), Z_PLAN)
-            if len(segments) == 0:
-                self.plan.visible = False
-                return
-            self.plan.points = segments
-        self.plan.visible = True
+        if path is not overlay.drawn:
+            overlay.drawn = path
+            segments = polyline_segments(path_points(path), z)
+            overlay.empty = len(segments) == 0
+            if not overlay.empty:
+                handle.points = segments
+        handle.visible = not overlay.empty
 
-    def _refresh_frames(self, session: Session) -> tuple[Pose2D | None, Pose2D | None]:
-        """Move /nav/odom and /nav/base to TF map → odom and map → base_footprint."""
-        costmap = session.nav.local_costmap
-        poses = []
-        for handle, frame_id in ((self.odom_frame, costmap.global_frame),
-                                 (self.base_frame, costmap.robot_base_frame)):
-            pose = self.frame_pose(session, frame_id)
-            if pose is not None:
-                handle.position = (pose.x, pose.y, 0.0)
-                handle.wxyz = yaw_wxyz(pose.yaw)
-            poses.append(pose)
-        return poses[0], poses[1]
+    def _refresh_carrot(self, session: Session, visible: bool) -> None:
+        point, handle = self._placed(session, LOOKAHEAD_TOPIC, self.carrot, visible)
+        if point is not None:
+            handle.position = (point.point.x, point.point.y, Z_TRAJECTORY)
+            handle.visible = True
 
-    def _refresh_trajectory(self, session: Session, odom: Pose2D | None,
-                            base: Pose2D | None) -> None:
-        server = session.nav.controller_server
-        current = server.current
-        if not self.show.trajectory or current is None or odom is None:
-            self.trajectory.visible = self.carrot.visible = False
+    def _refresh_footprint(self, session: Session) -> None:
+        """geometry_msgs/PolygonStamped as a closed outline in its frame."""
+        msg, handle = self._placed(session, FOOTPRINT_TOPIC, self.footprint, self.show.footprint)
+        if msg is None:
             return
-        controller = (server.controllers.get(current.goal.controller_id)
-                      or next(iter(server.controllers.values())))
-        trajectory = np.array([(x, y) for x, y, _ in controller.local_trajectory]).reshape(-1, 2)
-        segments = polyline_segments(trajectory, Z_TRAJECTORY)  # in odom, under /nav/odom
-        if len(segments):
-            self.trajectory.points = segments
-        self.trajectory.visible = len(segments) > 0
-        if controller.carrot is not None and base is not None:
-            self.carrot.position = (*controller.carrot, Z_TRAJECTORY)  # robot frame
-            self.carrot.visible = True
-        else:
-            self.carrot.visible = False
-
-    def _refresh_footprint(self, session: Session, base: Pose2D | None) -> None:
-        footprint = session.nav.local_costmap.footprint
-        if not self.show.footprint or base is None:
-            self.footprint.visible = False
-            return
-        if not np.array_equal(footprint, self._footprint):  # drawn in the robot frame
-            self._footprint = np.array(footprint, dtype=float)
-            self.footprint.points = polygon_segments(self._footprint, Z_FOOTPRINT)
-        self.footprint.visible = True
-
-    def _refresh_costmaps(self, session: Session) -> None:
-        nav = session.nav
-        # The local costmap lives in its global frame (odom): drawn under /nav/odom.
-        self.local_costmap.update(nav.local_costmap.costmap, Pose2D(), self.show.local_costmap)
-        frame = self.frame_pose(session, nav.global_costmap.global_frame)
-        if frame is not None or not self.show.global_costmap:
-            self.global_costmap.update(nav.global_costmap.costmap, frame or Pose2D(),
-                                       self.show.global_costmap)
+        overlay = self.footprint
+        if msg is not overlay.drawn:
+            overlay.drawn = msg
+            points = polygon_points(msg)
+            overlay.empty = len(points) < 2
+            if not overlay.empty:
+                handle.points = polygon_segments(points, Z_FOOTPRINT)
+        handle.visible = not overlay.empty
 
     def _refresh_obstacles(self, session: Session) -> None:
         polygons = session.obstacles()

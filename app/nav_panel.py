@@ -200,11 +200,15 @@ class NavPanel:
                 lambda _: self._post(lambda s: s.clear_obstacles()))
         with gui.add_folder("Display"):
             self.checkboxes: dict[str, viser.GuiCheckboxHandle] = {}
-            labels = {"plan": "Global plan (/plan)", "trajectory": "Local trajectory + carrot",
-                      "footprint": "Robot footprint", "local_costmap": "Local costmap",
-                      "global_costmap": "Global costmap"}
-            for name, label in labels.items():
-                box = gui.add_checkbox(label, initial_value=getattr(self.overlays.show, name))
+            displays = {"plan": ("Global plan", ov.PLAN_TOPIC),
+                        "trajectory": ("Local plan + carrot",
+                                       f"{ov.LOCAL_PLAN_TOPIC}, {ov.LOOKAHEAD_TOPIC}"),
+                        "footprint": ("Robot footprint", ov.FOOTPRINT_TOPIC),
+                        "local_costmap": ("Local costmap", ov.LOCAL_COSTMAP_TOPIC),
+                        "global_costmap": ("Global costmap", ov.GLOBAL_COSTMAP_TOPIC)}
+            for name, (label, topics) in displays.items():
+                box = gui.add_checkbox(label, initial_value=getattr(self.overlays.show, name),
+                                       hint=f"draw {topics}")
                 box.on_update(lambda _, name=name, box=box: self._post(
                     lambda s: self.overlays.set_visibility(**{name: box.value})))
                 self.checkboxes[name] = box
@@ -411,12 +415,10 @@ class NavPanel:
             return "no waypoints — pick the Waypoint tool"
         return "  \n".join(f"{i + 1}. {_pose_text(p)}" for i, p in enumerate(pending))
 
-    def _feedback(self, session: Session, task: GoalHandle) -> NavigateFeedback | None:
-        fb = task.feedback
-        if not isinstance(fb, NavigateFeedback) and task.action == "follow_waypoints":
-            leg = session.bt_navigator.navigate_to_pose.current
-            fb = leg.feedback if leg is not None else None
-        if isinstance(fb, NavigateFeedback):
+    def _feedback(self, session: Session) -> NavigateFeedback | None:
+        """The navigation feedback, kept while a FollowWaypoints task is between legs."""
+        fb = session.get_navigation_feedback()
+        if fb is not None:
             self._last_feedback = fb
         return self._last_feedback
 
@@ -433,7 +435,7 @@ class NavPanel:
                 goal = _pose_text(poses[-1])
                 lines.append(f"**Goal** {goal}" + (f" ({len(poses)} poses)" if len(poses) > 1 else ""))
             lines.append(f"**Result** {result_text(task)}")
-            fb = self._feedback(session, task)
+            fb = self._feedback(session)
             if fb is not None:
                 rows = [("distance remaining", f"{fb.distance_remaining:.2f} m"),
                         ("navigation time", f"{_seconds(fb.navigation_time):.1f} s"),

@@ -1,8 +1,12 @@
 """The 3D scene: floor, the lab, the occupancy map, the robot, the scan, TF axes and people.
 
+As RViz does, the scene reads topics and TF only: ``/map`` (nav_msgs/OccupancyGrid),
+``/joint_states``, ``/scan`` (through laser_geometry's projection, placed with TF at the
+scan's stamp), ``/people_markers`` (visualization_msgs/MarkerArray) and the TF buffer.
 Static things (walls, furniture, the robot's meshes) are sent once. Each refresh only moves
 nodes and replaces the scan points; the occupancy image is re-encoded only when ``/map``
-changes. All refresh methods run in the sim-loop thread.
+changes, people only when a new marker array arrives. All refresh methods run in the
+sim-loop thread.
 """
 
 from __future__ import annotations
@@ -14,7 +18,9 @@ import numpy as np
 import viser
 from viser.extras import ViserUrdf
 
-from core.messages import OccupancyGrid, Time, TransformStamped
+from core.geometry import Pose2D
+from core.laser_geometry import project_laser
+from core.messages import MapMetaData, Marker, MarkerArray, OccupancyGrid, Time, TransformStamped
 from core.session import Session
 from core.sim.world import World
 from core.tf import TransformException
@@ -22,8 +28,7 @@ from core.tf.transforms import transform_to_matrix
 
 FIXED_FRAME = "map"
 SCAN_COLOR = (40, 210, 60)
-PERSON_COLOR = (52, 101, 164)
-PERSON_HEIGHT = 1.7
+PEOPLE_TOPIC = "/people_markers"
 MAP_UPSAMPLE = 4      # cells are drawn crisp: the texture is filtered linearly (viser.md §0)
 MAP_Z = 0.004         # just above the grid, so the two don't z-fight
 TF_AXES = (0.22, 0.008)           # length, radius
@@ -33,6 +38,7 @@ NORMAL_ORIGIN_COLOR = (236, 236, 0)
 
 
 def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
+    """The quaternion (w, x, y, z) of a rotation by ``yaw`` about +z."""
     return (math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2))
 
 
@@ -44,6 +50,20 @@ def transform_wxyz_xyz(t: TransformStamped) -> tuple[tuple, tuple]:
 def node_name(frame_id: str) -> str:
     """A TF frame id as one scene-tree path element."""
     return frame_id.replace("/", "_") or "_"
+
+
+def grid_centre(info: MapMetaData) -> Pose2D:
+    """Where the centre of a grid is, with the grid's yaw, in the grid's own frame: the
+    image of a grid is placed there (the origin is the corner of cell (0, 0))."""
+    origin = Pose2D.from_pose(info.origin)
+    half = Pose2D(info.width * info.resolution / 2, info.height * info.resolution / 2)
+    return origin.compose(half)
+
+
+def marker_rgb(marker: Marker) -> tuple[int, int, int]:
+    """A marker's std_msgs/ColorRGBA (0..1) as 8-bit RGB."""
+    c = marker.color
+    return tuple(int(round(255 * min(1.0, max(0.0, v)))) for v in (c.r, c.g, c.b))
 
 
 def occupancy_rgb(grid: OccupancyGrid, upsample: int = MAP_UPSAMPLE) -> np.ndarray:
@@ -82,7 +102,9 @@ class SceneView:
         self._map_handle: viser.ImageHandle | None = None
         self._wheel_cfg: np.ndarray | None = None
         self._tf_nodes: dict[str, _TfNode] = {}
-        self._people: dict[str, viser.CylinderHandle] = {}
+        self._people: dict[tuple[str, int], tuple[viser.CylinderHandle, tuple]] = {}
+        self._people_msg: MarkerArray | None = None
+        self._topics: object | None = None  # the session's TopicBus: a new one means a reset
         self.robot_pose_source = "tf"
         self._build_static(session)
 
@@ -120,6 +142,9 @@ class SceneView:
     # --- per refresh ----------------------------------------------------------------------
 
     def refresh(self, session: Session) -> None:
+        if session.topics is not self._topics:  # a reset: what was drawn from topics goes
+            self._topics = session.topics
+            self._clear_people()
         self._refresh_map(session)
         self._refresh_robot(session)
         self._refresh_scan(session)
@@ -146,16 +171,13 @@ class SceneView:
         if key == self._map_key:  # same map re-published (e.g. after a reset)
             return
         self._map_key = key
-        yaw = info.origin.orientation.yaw()
-        half_w, half_h = info.width * info.resolution / 2, info.height * info.resolution / 2
-        c, s = math.cos(yaw), math.sin(yaw)
-        position = (info.origin.position.x + c * half_w - s * half_h,
-                    info.origin.position.y + s * half_w + c * half_h, MAP_Z)
+        centre = grid_centre(info)
         if self._map_handle is not None:
             self._map_handle.remove()
         self._map_handle = self.server.scene.add_image(
-            "/occupancy_map", occupancy_rgb(grid), render_width=2 * half_w,
-            render_height=2 * half_h, format="png", position=position, wxyz=yaw_wxyz(yaw),
+            "/occupancy_map", occupancy_rgb(grid), render_width=info.width * info.resolution,
+            render_height=info.height * info.resolution, format="png",
+            position=(centre.x, centre.y, MAP_Z), wxyz=yaw_wxyz(centre.yaw),
             cast_shadow=False, receive_shadow=False, visible=self.show_map)
 
     def _lookup(self, session: Session, target: str, source: str,
@@ -197,32 +219,70 @@ class SceneView:
         if t is None:
             self.scan.visible = False
             return
-        ranges = np.asarray(scan.ranges, dtype=np.float64)
-        angles = scan.angle_min + scan.angle_increment * np.arange(len(ranges))
-        ok = np.isfinite(ranges) & (ranges >= scan.range_min) & (ranges <= scan.range_max)
-        local = np.zeros((int(ok.sum()), 4))
-        local[:, 0] = ranges[ok] * np.cos(angles[ok])
-        local[:, 1] = ranges[ok] * np.sin(angles[ok])
-        local[:, 3] = 1.0
+        local = project_laser(scan)
         # Points go out already in the fixed frame: one message, so the browser never draws
         # new points under an old laser pose (or the reverse) while the robot turns.
-        self.scan.points = (local @ transform_to_matrix(t.transform).T)[:, :3].astype(np.float32)
+        m = transform_to_matrix(t.transform)
+        self.scan.points = (local @ m[:3, :2].T + m[:3, 3]).astype(np.float32)
         self.scan.visible = True
 
     def _refresh_people(self, session: Session) -> None:
-        scene = self.server.scene
-        seen = set()
-        for walker in session.sim.people:
-            state = walker.state()
-            seen.add(walker.name)
-            handle = self._people.get(walker.name)
-            if handle is None:
-                handle = scene.add_cylinder(f"/people/{node_name(walker.name)}", radius=walker.radius,
-                                            height=PERSON_HEIGHT, color=PERSON_COLOR)
-                self._people[walker.name] = handle
-            handle.position = (state.x, state.y, PERSON_HEIGHT / 2)
-        for name in [n for n in self._people if n not in seen]:
-            self._people.pop(name).remove()
+        """The CYLINDER markers of ``/people_markers``, kept as RViz keeps markers: ADD
+        places or replaces (ns, id), DELETE removes it, DELETEALL removes them all. Each is
+        placed once, at arrival, through TF from its frame (markers are not frame-locked)."""
+        markers = session.latest(PEOPLE_TOPIC)
+        if markers is None or markers is self._people_msg:
+            return
+        self._people_msg = markers
+        frames: dict[str, Pose2D | None] = {}
+        for marker in markers.markers:
+            key = (marker.ns, marker.id)
+            if marker.action == Marker.DELETEALL:
+                self._clear_people()
+            elif marker.action == Marker.DELETE or marker.type != Marker.CYLINDER:
+                self._remove_person(key)
+            else:
+                frame_id = marker.header.frame_id
+                if frame_id not in frames:
+                    frames[frame_id] = self._frame_pose(session, frame_id)
+                self._place_person(key, marker, frames[frame_id])
+
+    def _place_person(self, key: tuple[str, int], marker: Marker, frame: Pose2D | None) -> None:
+        if frame is None:  # no TF to the marker's frame yet: drop it, as RViz does
+            self._remove_person(key)
+            return
+        look = (marker.scale.x, marker.scale.z, marker_rgb(marker))
+        handle, drawn = self._people.get(key, (None, None))
+        if handle is None or drawn != look:
+            self._remove_person(key)
+            handle = self.server.scene.add_cylinder(
+                f"/people/{node_name(key[0])}_{key[1]}", radius=marker.scale.x / 2,
+                height=marker.scale.z, color=look[2])
+            self._people[key] = (handle, look)
+        pose = frame.compose(Pose2D.from_pose(marker.pose))
+        handle.position = (pose.x, pose.y, marker.pose.position.z)
+        handle.wxyz = yaw_wxyz(pose.yaw)
+
+    def _remove_person(self, key: tuple[str, int]) -> None:
+        entry = self._people.pop(key, None)
+        if entry is not None:
+            entry[0].remove()
+
+    def _clear_people(self) -> None:
+        for key in list(self._people):
+            self._remove_person(key)
+        self._people_msg = None
+
+    def _frame_pose(self, session: Session, frame_id: str) -> Pose2D | None:
+        if frame_id in ("", FIXED_FRAME):
+            return Pose2D()
+        t = self._lookup(session, FIXED_FRAME, frame_id)
+        return Pose2D.from_transform(t.transform) if t is not None else None
+
+    @property
+    def people_positions(self) -> dict[str, tuple[float, float, float]]:
+        """Scene node name → position of each person drawn now (for tests)."""
+        return {h.name: tuple(float(v) for v in h.position) for h, _ in self._people.values()}
 
     def _refresh_tf(self, session: Session) -> None:
         names = session.tf.all_frame_names()

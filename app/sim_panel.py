@@ -1,4 +1,7 @@
-"""The Sim tab (speed, reset, step, what to draw) and the status line above the tabs."""
+"""The Sim tab (speed, reset, step, what to draw) and the status line above the tabs.
+
+The status line's collision count is the simulator's ``/sim/collision_count``
+(std_msgs/UInt32), and "touching" shows while ``/RosAria/bumper_state`` has a bumper pressed."""
 
 from __future__ import annotations
 
@@ -12,6 +15,8 @@ from core.session import Session
 from app.scene import SceneView
 from app.sim_loop import STEP_BUTTON_S, SimLoop
 
+COLLISION_COUNT_TOPIC = "/sim/collision_count"
+BUMPER_TOPIC = "/RosAria/bumper_state"
 SPEEDS = {"Pause": 0.0, "1×": 1.0, "2×": 2.0, "5×": 5.0, "max": math.inf}
 
 
@@ -47,8 +52,13 @@ class SimPanel:
         self.loop.session.post(apply)
 
 
+def touching(bumpers: object | None) -> bool:
+    """Whether a rosaria/BumperState has any front or rear bumper pressed."""
+    return bumpers is not None and any([*bumpers.front_bumpers, *bumpers.rear_bumpers])
+
+
 class StatusLine:
-    """One markdown line: sim time, real-time factor, speed, collisions."""
+    """One markdown line: sim time, real-time factor, speed, collisions (from the topics)."""
 
     def __init__(self, gui: viser.GuiApi, loop: SimLoop) -> None:
         self.loop = loop
@@ -56,11 +66,14 @@ class StatusLine:
 
     def text(self, session: Session) -> str:
         rtf = self.loop.real_time_factor()
-        collisions = session.sim.collisions.total
+        count = session.latest(COLLISION_COUNT_TOPIC)
+        collisions = count.data if count is not None else 0
         colour = "#c0392b" if collisions else "#2e7d32"
         text = (f"**t** {session.time:8.2f} s · **RTF** {rtf:5.2f}× · "
                 f"**speed** {speed_label(self.loop.speed)} · "
                 f"**collisions** <span style=\"color:{colour}\">{collisions}</span>")
+        if touching(session.latest(BUMPER_TOPIC)):
+            text += " <span style=\"color:#c0392b\">(touching)</span>"
         problems = [self.loop.last_error] if self.loop.last_error else []
         problems += [f"warning: {w}" for w in session.warnings]
         for problem in problems:  # the loop's last error, the scenario's warnings

@@ -1,6 +1,6 @@
-"""The navigation overlays' maths (ray ∩ floor, costmap colours, placing grids, footprints and
-obstacles), the navigation panel's texts, and the overlays and floor tools on a running
-workbench without a browser."""
+"""The navigation overlays' maths (ray ∩ floor, OccupancyGrid colours, placing grids, footprints
+and obstacles), the navigation panel's texts, the overlays drawing what known messages on
+their topics carry, and the overlays and floor tools on a running workbench without a browser."""
 
 from __future__ import annotations
 
@@ -11,11 +11,14 @@ import pytest
 
 from app import nav_overlays as ov
 from app.nav_panel import ERROR_CODE_NAMES, result_text, task_poses
+from app.scene import grid_centre
 from app.server import Workbench
 from core.geometry import Pose2D
+from core.messages import (Header, MapMetaData, OccupancyGrid, Path, Point, Point32, PointStamped,
+                           Polygon, PolygonStamped, Pose, PoseStamped, Quaternion, Time)
 from core.nav.actions import GoalHandle, GoalStatus, Result
-from core.nav.costmap_2d import (INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION,
-                                 Costmap2D)
+from core.nav.costmap_2d import (COST_TRANSLATION_TABLE, INSCRIBED_INFLATED_OBSTACLE,
+                                 LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D)
 from core.nav.footprint import P3DX_FOOTPRINT
 from core.scenario import Scenario
 from core.session import Session
@@ -50,42 +53,81 @@ def test_heading_of_a_drag_and_a_click():
     assert ov.heading((1, 1), (1.01, 1.0), min_length=0.05) is None  # too short: a click
 
 
-# --- costmap colours ---------------------------------------------------------------------
+# --- OccupancyGrid colours ------------------------------------------------------------------
 
 
 def test_costmap_colours_follow_the_nav2_rviz_convention():
     alpha = round(255 * ov.OVERLAY_ALPHA)
-    data = np.array([[0, 1, 128, 252, INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION]],
-                    dtype=np.uint8)
-    rgba = ov.costmap_rgba(data)
+    values = np.array([[0, 1, 50, 98, 99, 100, -1]], dtype=np.int8)  # what Nav2 publishes
+    rgba = ov.costmap_rgba(values)
     assert rgba.shape == (1, 7, 4) and rgba.dtype == np.uint8
     assert rgba[0, 0, 3] == 0                                # free space: see-through
-    assert tuple(rgba[0, 5]) == (255, 0, 255, alpha)         # lethal: magenta
-    assert tuple(rgba[0, 4]) == (0, 255, 255, alpha)         # inscribed: cyan
-    assert rgba[0, 6, 3] == 0                                # unknown: transparent by default
-    # cost 128 → OccupancyGrid 50 (Nav2's translation) → halfway along blue → red
-    assert tuple(rgba[0, 2]) == (127, 0, 128, alpha)
-    grey = ov.costmap_rgba(data, unknown_visible=True)
+    assert tuple(rgba[0, 5]) == (255, 0, 255, alpha)         # 100, lethal: magenta
+    assert tuple(rgba[0, 4]) == (0, 255, 255, alpha)         # 99, inscribed: cyan
+    assert rgba[0, 6, 3] == 0                                # -1, unknown: transparent by default
+    assert tuple(rgba[0, 2]) == (127, 0, 128, alpha)         # 50: halfway along blue → red
+    assert tuple(rgba[0, 1]) == (2, 0, 253, alpha) and tuple(rgba[0, 3]) == (249, 0, 6, alpha)
+    grey = ov.costmap_rgba(values, unknown_visible=True)
     assert tuple(grey[0, 6, :3]) == (112, 137, 134) and 0 < grey[0, 6, 3] < alpha
 
 
+def test_nav2_costs_through_the_translation_table_keep_their_colours():
+    """What the page drew from the costmap's cells before, it draws now from the
+    OccupancyGrid Nav2 publishes: cost 128 → 50, 253 → 99, 254 → 100, 255 → -1."""
+    costs = np.array([[0, 1, 128, 252, INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE,
+                       NO_INFORMATION]], dtype=np.uint8)
+    values = COST_TRANSLATION_TABLE[costs]
+    assert values.tolist() == [[0, 1, 50, 98, 99, 100, -1]]
+    rgba = ov.costmap_rgba(values)
+    assert tuple(rgba[0, 2, :3]) == (127, 0, 128)
+    assert rgba[0, 6, 3] == 0 and tuple(rgba[0, 5, :3]) == (255, 0, 255)
+
+
 def test_inflated_costs_ramp_from_blue_to_red():
-    rgba = ov.costmap_rgba(np.arange(1, 253, dtype=np.uint8)[None, :])
+    rgba = ov.costmap_rgba(np.arange(1, 99, dtype=np.int8)[None, :])
     red, blue = rgba[0, :, 0].astype(int), rgba[0, :, 2].astype(int)
-    assert np.all(np.diff(red) >= 0) and np.all(np.diff(blue) <= 0)
+    assert np.all(np.diff(red) > 0) and np.all(np.diff(blue) < 0)
     assert red[0] < 10 and blue[0] > 245 and red[-1] > 245 and blue[-1] < 10
 
 
-def test_upsampling_keeps_cells_crisp_and_rows_in_costmap_order():
-    data = np.zeros((3, 5), dtype=np.uint8)
-    data[0, 1] = LETHAL_OBSTACLE   # row 0: the row at the costmap origin (viser draws it at −y)
-    rgba = ov.costmap_rgba(data, upsample=4)
+def test_bytes_no_costmap_sends_are_transparent():
+    rgba = ov.costmap_rgba(np.array([[101, 127, -100, -2]], dtype=np.int8))
+    assert np.all(rgba[..., 3] == 0)
+
+
+def test_upsampling_keeps_cells_crisp_and_rows_in_grid_order():
+    cells = np.zeros((3, 5), dtype=np.int8)
+    cells[0, 1] = 100   # row 0: the row at the grid origin (viser draws it at −y)
+    rgba = ov.costmap_rgba(cells, upsample=4)
     assert rgba.shape == (12, 20, 4)
     block = rgba[0:4, 4:8]
     assert np.all(block[..., 0] == 255) and np.all(block[..., 3] > 0)
     assert np.count_nonzero(rgba[..., 3]) == 16           # exactly one cell, 4 × 4 pixels
     with pytest.raises(ValueError, match="2D"):
-        ov.costmap_rgba(np.zeros(5, dtype=np.uint8))
+        ov.costmap_rgba(np.zeros(5, dtype=np.int8))
+
+
+def test_the_image_buffer_is_reused():
+    cells = np.zeros((3, 5), dtype=np.int8)
+    first = ov.costmap_rgba(cells, upsample=2)
+    cells[2, 4] = 100
+    again = ov.costmap_rgba(cells, upsample=2, out=first)
+    assert again is first and tuple(again[5, 9]) == (255, 0, 255, round(255 * ov.OVERLAY_ALPHA))
+    other = ov.costmap_rgba(cells, upsample=3, out=first)   # another shape: a new buffer
+    assert other is not first and other.shape == (9, 15, 4)
+
+
+def test_occupancy_cells_view_the_grid_without_a_copy():
+    data = np.array([0, 100, -1, 50, 0, 99], dtype=np.int8)
+    grid = OccupancyGrid(info=MapMetaData(resolution=0.1, width=3, height=2), data=data)
+    cells = ov.occupancy_cells(grid)
+    assert cells.shape == (2, 3) and np.shares_memory(cells, data)
+    assert cells.tolist() == [[0, 100, 255], [50, 0, 99]]  # -1 is the byte 255
+    listed = OccupancyGrid(info=grid.info, data=data.tolist())
+    assert np.array_equal(ov.occupancy_cells(listed), cells)
+    with pytest.raises(ValueError, match="6 cells in data, but info says 4 x 2"):
+        ov.occupancy_cells(OccupancyGrid(info=MapMetaData(resolution=0.1, width=4, height=2),
+                                         data=data))
 
 
 def test_upsample_factor_caps_the_image_size():
@@ -98,24 +140,30 @@ def test_upsample_factor_caps_the_image_size():
 # --- placing things ----------------------------------------------------------------------
 
 
-def test_costmap_image_is_centred_on_the_grid_in_the_fixed_frame():
+def test_a_grid_image_is_centred_on_the_grid_in_its_frame():
     costmap = Costmap2D(60, 40, 0.05, origin_x=1.0, origin_y=2.0, frame_id="odom")  # 3 × 2 m
-    # odom at (10, 0) turned 90°: the grid centre (2.5, 3.0) in odom is (7.0, 2.5) in map
-    x, y, yaw = ov.grid_image_pose(costmap, Pose2D(10.0, 0.0, math.pi / 2))
-    assert (x, y, yaw) == pytest.approx((7.0, 2.5, math.pi / 2))
-    assert ov.grid_image_pose(costmap, Pose2D()) == pytest.approx((2.5, 3.0, 0.0))
+    info = costmap.to_occupancy_grid().info
+    assert grid_centre(info) == Pose2D(2.5, 3.0, 0.0)
+    # an origin turned 90°: the centre is 1.5 m along the grid's x (+y) and 1 m along its y (−x)
+    info.origin = Pose2D(1.0, 2.0, math.pi / 2).to_pose()
+    centre = grid_centre(info)
+    assert (centre.x, centre.y, centre.yaw) == pytest.approx((0.0, 3.5, math.pi / 2))
 
 
 def test_footprint_polygon_is_placed_at_the_robot():
+    msg = PolygonStamped(header=Header(frame_id="base_footprint"),
+                         polygon=Polygon([Point32(x, y) for x, y in P3DX_FOOTPRINT]))
+    local = ov.polygon_points(msg)
+    assert np.allclose(local, P3DX_FOOTPRINT)
     robot = Pose2D(2.0, 3.0, math.pi / 2)
-    placed = ov.transform_points(P3DX_FOOTPRINT, robot)
+    placed = np.array([(q.x, q.y) for q in (robot.compose(Pose2D(x, y)) for x, y in local)])
     # facing +y: the front edge (x = 0.21 in base_link) is at y = 3.21, the rear at 3 − 0.301
     assert placed[:, 1].max() == pytest.approx(3.21)
     assert placed[:, 1].min() == pytest.approx(3.0 - 0.301)
     assert placed[:, 0].max() == pytest.approx(2.2) and placed[:, 0].min() == pytest.approx(1.8)
-    segments = ov.polygon_segments(placed, z=0.02)
+    segments = ov.polygon_segments(local, z=0.02)
     assert segments.shape == (len(P3DX_FOOTPRINT), 2, 3)
-    assert np.allclose(segments[-1, 1, :2], placed[0])     # closed
+    assert np.allclose(segments[-1, 1, :2], local[0])      # closed
     assert np.allclose(segments[:-1, 1], segments[1:, 0])  # each edge starts where one ends
     assert np.all(segments[..., 2] == 0.02)
 
@@ -165,6 +213,146 @@ def test_result_text_names_the_error_code():
     assert result_text(None) == "—"
 
 
+# --- the overlays draw what their topics carry (no Nav2 stack: the test publishes) ---------
+
+
+def stamped(session: Session, frame: str) -> Header:
+    return Header(stamp=Time.from_nanoseconds(session.now_ns()), frame_id=frame)
+
+
+def path_msg(session: Session, frame: str, points) -> Path:
+    return Path(header=stamped(session, frame),
+                poses=[PoseStamped(header=stamped(session, frame), pose=Pose2D(x, y).to_pose())
+                       for x, y in points])
+
+
+def tf_pose(session: Session, frame: str) -> Pose2D:
+    return Pose2D.from_transform(session.tf.lookup_transform("map", frame, Time()).transform)
+
+
+@pytest.fixture()
+def bare():
+    """A workbench whose session runs no Nav2 stack and no people: what the overlays show
+    comes only from the messages a test publishes."""
+    wb = Workbench(Session(Scenario(navigation=False, people=False)), port=0, speed=0.0)
+    run(wb, 0.2)
+    yield wb
+    wb.stop()
+
+
+def test_plan_and_local_plan_are_drawn_in_their_frames(bare):
+    session, overlays = bare.session, bare.nav_overlays
+    plan = [(1.45, 1.0), (2.0, 1.5), (3.0, 1.5)]
+    local = [(0.0, 0.0), (0.3, 0.05), (0.6, 0.2)]      # in odom
+    session.topics.publish("/plan", path_msg(session, "map", plan), "test")
+    session.topics.publish("/local_plan", path_msg(session, "odom", local), "test")
+    bare.loop._refresh()
+    assert overlays.plan.handle.name == "/nav/tf/map/plan" and overlays.plan.visible
+    assert np.allclose(overlays.plan.handle.points[:, 0, :2], plan[:-1])
+    assert np.allclose(overlays.plan.handle.points[-1, 1], (*plan[-1], ov.Z_PLAN))
+    handle = overlays.local_plan.handle
+    assert handle.name == "/nav/tf/odom/local_plan" and handle.visible
+    assert np.allclose(handle.points[:, 0, :2], local[:-1])
+    assert np.allclose(handle.points[:, :, 2], ov.Z_TRAJECTORY)
+    odom = tf_pose(session, "odom")                     # (1.45, 1.0) turned 90° at the start
+    node = overlays.frames.handles["odom"]
+    assert node.position[:2] == pytest.approx((odom.x, odom.y), abs=1e-6)
+    assert np.allclose(node.wxyz, ov.yaw_wxyz(odom.yaw), atol=1e-6)
+    assert abs(odom.yaw - math.pi / 2) < 1e-6           # so the frame matters
+    # the local plan stops when the controller stops: gone STALE_AFTER_S later
+    run(bare, ov.STALE_AFTER_S + 0.1)
+    assert not overlays.local_plan.visible and overlays.plan.visible
+    session.topics.publish("/local_plan", path_msg(session, "odom", local[:2]), "test")
+    bare.loop._refresh()
+    assert overlays.local_plan.visible and len(overlays.local_plan.handle.points) == 1
+
+
+def test_a_path_in_an_unknown_frame_is_not_drawn(bare):
+    session, overlays = bare.session, bare.nav_overlays
+    session.topics.publish("/plan", path_msg(session, "nowhere", [(0, 0), (1, 1)]), "test")
+    bare.loop._refresh()
+    assert not overlays.plan.visible
+    session.topics.publish("/plan", path_msg(session, "map", []), "test")   # an empty plan
+    bare.loop._refresh()
+    assert not overlays.plan.visible
+
+
+def test_carrot_and_footprint_follow_their_topics(bare):
+    session, overlays = bare.session, bare.nav_overlays
+    session.topics.publish("/lookahead_point", PointStamped(
+        header=stamped(session, "base_footprint"), point=Point(0.6, -0.1, 0.0)), "test")
+    corners = [(0.3, 0.2), (-0.3, 0.2), (-0.3, -0.2), (0.3, -0.2)]   # in odom (Nav2 sends the
+    session.topics.publish("/local_costmap/published_footprint", PolygonStamped(  # oriented one)
+        header=stamped(session, "odom"), polygon=Polygon([Point32(x, y) for x, y in corners])),
+        "test")
+    bare.loop._refresh()
+    carrot = overlays.carrot.handle
+    assert carrot.name == "/nav/tf/base_footprint/carrot" and carrot.visible
+    assert carrot.position == pytest.approx((0.6, -0.1, ov.Z_TRAJECTORY))
+    base = tf_pose(session, "base_footprint")
+    assert overlays.frames.handles["base_footprint"].position[:2] == pytest.approx((base.x, base.y))
+    footprint = overlays.footprint.handle
+    assert footprint.name == "/nav/tf/odom/footprint" and footprint.visible
+    assert np.allclose(footprint.points[:, 0, :2], corners) and len(footprint.points) == 4
+    overlays.set_visibility(footprint=False, trajectory=False)
+    bare.loop._refresh()
+    assert not overlays.footprint.visible and not overlays.carrot.visible
+    overlays.set_visibility(footprint=True, trajectory=True)
+
+
+def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
+    session, overlays = bare.session, bare.nav_overlays
+    values = np.zeros((40, 60), dtype=np.int8)
+    values[10, 20], values[11, 20], values[0, 0] = 100, 99, -1
+    grid = OccupancyGrid(header=stamped(session, "odom"),
+                         info=MapMetaData(resolution=0.05, width=60, height=40,
+                                          origin=Pose(position=Point(-1.0, -0.5))),
+                         data=values.reshape(-1))
+    session.topics.publish("/local_costmap/costmap", grid, "test")
+    overlays.set_visibility(global_costmap=True)
+    session.topics.publish("/global_costmap/costmap", OccupancyGrid(
+        header=stamped(session, "map"), info=MapMetaData(resolution=0.1, width=2, height=1,
+                                                         origin=Pose(position=Point(3.0, 4.0))),
+        data=[0, 50]), "test")
+    bare.loop._refresh()
+    image = overlays.local_costmap.handle
+    assert image.name == "/nav/tf/odom/local_costmap" and image.visible
+    assert image.image.shape == (160, 240, 4)            # 4 pixels a cell
+    assert image.position == pytest.approx((0.5, 0.5, ov.Z_LOCAL_COSTMAP))  # the grid's centre
+    assert (image.render_width, image.render_height) == pytest.approx((3.0, 2.0))
+    assert tuple(image.image[40, 80]) == (255, 0, 255, round(255 * ov.OVERLAY_ALPHA))   # (20, 10)
+    assert tuple(image.image[44, 80, :3]) == (0, 255, 255)                              # (20, 11)
+    assert np.count_nonzero(image.image[..., 3]) == 2 * 16   # unknown stays transparent
+    glob = overlays.global_costmap.handle
+    assert glob.name == "/nav/tf/map/global_costmap" and tuple(glob.image[0, 4, :3]) == (127, 0, 128)
+    # the same cells published again are not sent again; new cells are, into the same buffer
+    sends, buffer = overlays.local_costmap.sends, image.image
+    session.topics.publish("/local_costmap/costmap", OccupancyGrid(
+        header=grid.header, info=grid.info, data=values.reshape(-1).copy()), "test")
+    run(bare, 0.0)
+    assert overlays.local_costmap.sends == sends
+    values[10, 20] = 0
+    session.topics.publish("/local_costmap/costmap", OccupancyGrid(
+        header=grid.header, info=grid.info, data=values.reshape(-1).copy()), "test")
+    run(bare, 0.0)
+    assert overlays.local_costmap.sends == sends + 1 and overlays.local_costmap.handle is image
+    assert image.image is buffer and image.image[40, 80, 3] == 0
+    overlays.set_visibility(local_costmap=False, global_costmap=False)
+    bare.loop._refresh()
+    assert not image.visible and not glob.visible
+    overlays.set_visibility(local_costmap=True)
+
+
+def test_a_reset_forgets_what_the_topics_had_shown(bare):
+    session, overlays = bare.session, bare.nav_overlays
+    session.topics.publish("/plan", path_msg(session, "map", [(1, 1), (2, 2)]), "test")
+    bare.loop._refresh()
+    assert overlays.plan.visible
+    bare.sim_panel.request_reset()
+    bare.loop.iterate(1.0)
+    assert session.time == 0.0 and not overlays.plan.visible
+
+
 # --- on a running workbench (no browser) ---------------------------------------------------
 
 
@@ -195,40 +383,57 @@ def test_goal_tool_sends_a_goal_and_overlays_follow(workbench):
     assert (goal.pose.position.x, goal.pose.position.y) == pytest.approx((1.45, 2.6))
     assert goal.pose.orientation.yaw() == pytest.approx(0.0, abs=1e-9)
     assert "NavigateToPose" in panel.status.content and "distance remaining" in panel.status.content
-    # the plan line is the /plan path
+    # the plan line is the /plan path, drawn in its frame
     plan = session.latest("/plan")
-    assert overlays.plan.visible
-    assert np.allclose(overlays.plan.points[0, 0, :2], ov.path_points(plan)[0], atol=1e-5)
-    assert np.allclose(overlays.plan.points[-1, 1, :2], ov.path_points(plan)[-1], atol=1e-5)
-    # the footprint polygon is drawn in the robot frame, which sits at map → base_footprint
-    robot = session.ground_truth_pose()
-    assert overlays.base_frame.position[:2] == pytest.approx((robot.x, robot.y), abs=1e-6)
-    assert np.allclose(overlays.base_frame.wxyz, ov.yaw_wxyz(robot.yaw), atol=1e-6)
-    assert np.allclose(overlays.footprint.points[:, 0, :2], session.nav.local_costmap.footprint,
+    assert overlays.plan.visible and overlays.plan.handle.name == "/nav/tf/map/plan"
+    assert np.allclose(overlays.plan.handle.points[0, 0, :2], ov.path_points(plan)[0], atol=1e-5)
+    assert np.allclose(overlays.plan.handle.points[-1, 1, :2], ov.path_points(plan)[-1], atol=1e-5)
+    # the footprint is /local_costmap/published_footprint, under the node of its frame
+    footprint = session.latest("/local_costmap/published_footprint")
+    frame = footprint.header.frame_id
+    assert overlays.footprint.handle.name == f"/nav/tf/{frame}/footprint"
+    assert np.allclose(overlays.footprint.handle.points[:, 0, :2], ov.polygon_points(footprint),
                        atol=1e-6)
-    # the local costmap image sits on its grid in odom, under the frame at map → odom
-    local = session.nav.local_costmap.costmap
+    placed = overlays.frame_pose(session, frame)
+    assert overlays.frames.handles[frame].position[:2] == pytest.approx((placed.x, placed.y))
+    # ... and it surrounds the robot, which is where TF says it is
+    robot = session.ground_truth_pose()
+    at_robot = overlays.frame_pose(session, frame).inverse().compose(robot)
+    corners = ov.polygon_points(footprint)
+    assert corners.min(axis=0)[0] < at_robot.x < corners.max(axis=0)[0]
+    assert corners.min(axis=0)[1] < at_robot.y < corners.max(axis=0)[1]
+    # the local costmap image is the /local_costmap/costmap grid, centred on it in odom
+    grid = session.latest("/local_costmap/costmap")
+    image = overlays.local_costmap.handle
+    assert image.name == "/nav/tf/odom/local_costmap" and grid.header.frame_id == "odom"
+    centre = grid_centre(grid.info)
+    assert image.position[:2] == pytest.approx((centre.x, centre.y), abs=1e-6)
+    assert image.image.shape == (grid.info.height * 4, grid.info.width * 4, 4)
+    lethal = np.argwhere(ov.occupancy_cells(grid) == 100)
+    if len(lethal):
+        my, mx = lethal[0]
+        assert tuple(image.image[4 * my, 4 * mx, :3]) == (255, 0, 255)
+    # ... a rolling window: its centre is near the robot
     odom = overlays.frame_pose(session, "odom")
-    assert overlays.odom_frame.position[:2] == pytest.approx((odom.x, odom.y), abs=1e-6)
-    x, y, _ = ov.grid_image_pose(local, Pose2D())
-    assert overlays.local_costmap.handle.name == "/nav/odom/local_costmap"
-    assert overlays.local_costmap.handle.position[:2] == pytest.approx((x, y), abs=1e-5)
-    assert overlays.local_costmap.handle.image.shape == (local.size_y * 4, local.size_x * 4, 4)
-    # ... at the centre of the grid's middle cells, which is near the robot (rolling window)
-    assert (x, y) == pytest.approx(local.map_to_world((local.size_x - 1) / 2,
-                                                      (local.size_y - 1) / 2), abs=1e-9)
-    in_odom = ov.transform_points(np.array([[robot.x, robot.y]]), odom.inverse())[0]
-    assert math.hypot(in_odom[0] - x, in_odom[1] - y) < 2 * local.resolution
-    assert overlays.trajectory.visible
-    assert overlays.trajectory.points[0, 0, :2] == pytest.approx(
-        session.nav.controller_server.controllers["FollowPath"].local_trajectory[0][:2], abs=1e-5)
+    in_odom = odom.inverse().compose(robot)
+    assert math.hypot(in_odom.x - centre.x, in_odom.y - centre.y) < 2 * grid.info.resolution
+    # the local plan and the carrot are /local_plan and /lookahead_point
+    local = session.latest("/local_plan")
+    assert overlays.local_plan.visible
+    assert overlays.local_plan.handle.name == f"/nav/tf/{local.header.frame_id}/local_plan"
+    assert overlays.local_plan.handle.points[0, 0, :2] == pytest.approx(
+        ov.path_points(local)[0], abs=1e-5)
+    carrot = session.latest("/lookahead_point")
+    assert overlays.carrot.visible
+    assert overlays.carrot.handle.position[:2] == pytest.approx((carrot.point.x, carrot.point.y))
     assert overlays.goal.visible
     for _ in range(30):
         if session.is_task_complete():
             break
         run(wb, 1.0)
     assert "SUCCEEDED" in panel.status.content
-    assert not overlays.trajectory.visible  # the controller is idle again
+    run(wb, 1.0)
+    assert not overlays.local_plan.visible and not overlays.carrot.visible  # controller idle
 
 
 def test_click_goal_faces_away_from_the_robot(workbench):

@@ -21,7 +21,7 @@ from core.geometry import Pose2D
 from core.messages import (NANOS_PER_SEC, Duration, Header, Point, PoseStamped,
                            PoseWithCovarianceStamped)
 from core.nav.actions import DriveOnHeadingGoal, GoalHandle, SpinGoal, TaskResult
-from core.nav.bt_navigator import NavigateThroughPosesGoal, NavigateToPoseGoal
+from core.nav.bt_navigator import NavigateFeedback, NavigateThroughPosesGoal, NavigateToPoseGoal
 from core import validate
 
 if TYPE_CHECKING:
@@ -123,6 +123,22 @@ class SimpleCommander:
         """The running task's latest feedback (NavigateToPose: current_pose, navigation_time,
         distance_remaining, number_of_recoveries, ...)."""
         return None if self._task is None else self._task.feedback
+
+    def get_navigation_feedback(self) -> NavigateFeedback | None:
+        """The latest NavigateToPose / NavigateThroughPoses feedback of the running task
+        (distance remaining, ETA, recoveries), as the Nav2 RViz panel reads it from
+        ``navigate_to_pose/_action/feedback``: during FollowWaypoints, the feedback of the
+        waypoint_follower's current NavigateToPose leg. None for other tasks or none yet."""
+        task = self._task
+        if task is None:
+            return None
+        if isinstance(task.feedback, NavigateFeedback):
+            return task.feedback
+        if task.action == "follow_waypoints":
+            leg = self.bt_navigator.navigate_to_pose.current
+            if leg is not None and isinstance(leg.feedback, NavigateFeedback):
+                return leg.feedback
+        return None
 
     def get_result(self) -> TaskResult:
         return TaskResult.of(self._task)

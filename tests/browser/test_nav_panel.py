@@ -1,6 +1,7 @@
 """The Nav tab in a real (headless) Chromium: a goal set with the mouse on the floor the way a
-user does it (press, drag the heading, release), the robot arrives and the panel says
-SUCCEEDED; an obstacle dropped with the obstacle tool shows in the 3D view."""
+user does it (press, drag the heading, release), the plan the planner published on /plan is
+drawn, the robot arrives and the panel says SUCCEEDED; the costmap checkboxes show and hide
+the costmaps; an obstacle dropped with the obstacle tool shows in the 3D view."""
 
 from __future__ import annotations
 
@@ -82,6 +83,23 @@ def canvas_pixels(page, path: str) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
+def node_shown(page, name: str) -> bool:
+    """Whether the page's three.js scene has the node ``name`` and shows it."""
+    return page.evaluate(f"""() => {{
+        const node = window.__viserMutable.nodeRefFromName['{name}'];
+        return node !== undefined && node.visible; }}""")
+
+
+def node_points(page, name: str) -> int:
+    """How many line-segment vertices the page's node ``name`` holds (0 if none)."""
+    return page.evaluate(f"""() => {{
+        let count = 0;
+        window.__viserMutable.nodeRefFromName['{name}']?.traverse(o => {{
+            const p = o.geometry?.attributes?.instanceStart ?? o.geometry?.attributes?.position;
+            if (p) count = Math.max(count, p.count); }});
+        return count; }}""")
+
+
 def task(workbench):
     with workbench.loop.lock:
         return workbench.session.current_task
@@ -129,6 +147,13 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     assert abs(goal.orientation.yaw()) < math.radians(4)  # dragged east
     assert workbench.nav_panel.tool == "Orbit"  # the tool is one-shot, as in RViz
     poll(lambda: "distance remaining" in page.inner_text("body"))
+    # the page draws the /plan the planner published, in the map frame's node
+    with workbench.loop.lock:
+        plan = workbench.session.latest("/plan")
+    assert plan is not None and len(plan.poses) > 10
+    poll(lambda: node_shown(page, "/nav/tf/map/plan"))
+    poll(lambda: node_points(page, "/nav/tf/map/plan") > 0)
+    poll(lambda: node_shown(page, "/nav/tf/odom/local_costmap"))
     page.screenshot(path="/tmp/navlab_nav_driving.png")  # plan, trajectory, footprint, costmap
     poll(lambda: TaskResult.of(task(workbench)) is TaskResult.SUCCEEDED, timeout=30)
     with workbench.loop.lock:
@@ -144,6 +169,24 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
          or (page.evaluate(root) or [None, None])[1] == "SUCCESS")
     assert page.evaluate(root)[0] == "NavigateRecovery"
     page.screenshot(path="/tmp/navlab_nav_tree_green.png")
+
+
+def test_costmap_checkboxes_show_and_hide_the_costmaps(page, workbench):
+    page.get_by_role("tab", name="Nav").click()
+    overlays = workbench.nav_overlays
+    assert not overlays.show.global_costmap  # off by default, as in RViz's Nav2 config
+    page.get_by_label("Global costmap").click()
+    poll(lambda: overlays.show.global_costmap)
+    poll(lambda: node_shown(page, "/nav/tf/map/global_costmap"))
+    page.get_by_label("Local costmap").click()
+    poll(lambda: not overlays.show.local_costmap)
+    poll(lambda: not node_shown(page, "/nav/tf/odom/local_costmap"))
+    page.screenshot(path="/tmp/navlab_nav_global_costmap.png")
+    page.get_by_label("Global costmap").click()
+    page.get_by_label("Local costmap").click()
+    poll(lambda: not overlays.show.global_costmap and overlays.show.local_costmap)
+    poll(lambda: not node_shown(page, "/nav/tf/map/global_costmap"))
+    poll(lambda: node_shown(page, "/nav/tf/odom/local_costmap"))
 
 
 def test_obstacle_tool_drops_a_box_into_the_scene(page, workbench):

@@ -63,6 +63,17 @@ def test_canvas_shows_the_lab_scan_and_people(page, workbench):
     assert page.evaluate("() => '/occupancy_map' in window.__viserMutable.nodeRefFromName")
 
 
+def test_people_walk_in_the_page(page, workbench):
+    """The people come from /people_markers: their cylinders move in the browser's scene."""
+    js = "() => window.__viserMutable.nodeRefFromName['/people/people_0']?.position.toArray()"
+    first = poll(lambda: page.evaluate(js))
+    poll(lambda: math.dist(page.evaluate(js)[:2], first[:2]) > 0.3)
+    with workbench.loop.lock:
+        marker = workbench.session.latest("/people_markers").markers[0]
+    assert (marker.ns, marker.id) == ("people", 0)
+    assert len(workbench.scene.people_positions) == len(workbench.session.world.people)
+
+
 def test_robot_model_renders_red_body(page, workbench):
     pose = robot_pose(workbench)
     (client,) = workbench.server.get_clients().values()
