@@ -27,6 +27,7 @@ class ScheduledComponent:
     component: Component
     period_ns: int
     next_due_ns: int = 0
+    rate_hz: float = 0.0  # the rate period_ns was computed from
 
 
 class Scheduler:
@@ -37,9 +38,17 @@ class Scheduler:
         self._next_due_ns = 0  # the earliest next_due_ns of all entries
 
     def add(self, component: Component, start_ns: int = 0) -> None:
-        self._entries.append(
-            ScheduledComponent(component, hz_to_period_ns(component.rate_hz), start_ns))
+        self._entries.append(ScheduledComponent(component, hz_to_period_ns(component.rate_hz),
+                                                start_ns, component.rate_hz))
         self._next_due_ns = min(self._next_due_ns, start_ns)
+
+    def set_rate(self, name: str, hz: float) -> None:
+        """Run component ``name`` at ``hz`` from its next call on. A component that changes its
+        own ``rate_hz`` (a live parameter set) is picked up the same way at its next call."""
+        for entry in self._entries:
+            if entry.component.name == name:
+                entry.component.rate_hz = hz
+                entry.rate_hz, entry.period_ns = hz, hz_to_period_ns(hz)
 
     def remove(self, name: str) -> None:
         self._entries = [e for e in self._entries if e.component.name != name]
@@ -62,6 +71,8 @@ class Scheduler:
                 component = entry.component
                 if not component.idle:
                     component.update(now_ns)
+                if component.rate_hz != entry.rate_hz:
+                    entry.rate_hz, entry.period_ns = component.rate_hz, hz_to_period_ns(component.rate_hz)
                 entry.next_due_ns += entry.period_ns
                 if entry.next_due_ns <= now_ns:  # fell behind (rate above the physics rate)
                     entry.next_due_ns = now_ns + entry.period_ns

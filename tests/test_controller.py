@@ -192,7 +192,8 @@ def test_parameters_keep_to_the_p3dx_and_nav2_rules():
         RPPParams.from_params({"desired_linear_vel": 1.5})
     with pytest.raises(ValueError, match="allow_reversing"):
         RPPParams.from_params({"allow_reversing": True})
-    with pytest.raises(ValueError, match="parameter 'lookahead_dist': expected double"):
+    with pytest.raises(ValueError, match=r"parameter 'lookahead_dist' could not be set: Wrong parameter type, "
+                                         r"parameter \{lookahead_dist\} is of type \{double\}"):
         RPPParams.from_params({"lookahead_dist": "far"})
     p = RPPParams.from_params({"desired_linear_vel": 0.8, "plugin": "nav2_regulated_pure_pursuit_controller::X"})
     assert p.desired_linear_vel == 0.8 and p.lookahead_dist == 0.6

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from core.plugins import PluginError
+
 from core.messages import LaserScan, MapMetaData, OccupancyGrid, Point, Pose
 from core.nav.costmap_2d import (
     FREE_SPACE,
@@ -26,12 +28,12 @@ from core.nav.footprint import (
     parse_footprint,
 )
 from core.nav.layers import (
+    CostmapParams,
     InflationLayer,
     InflationLayerParams,
     LayeredCostmap,
     ObservationSourceParams,
     ObstacleLayer,
-    StaticLayerParams,
     inflation_cost,
     occupancy_to_costs,
     raytrace_cells,
@@ -123,13 +125,13 @@ def test_footprint_collision_sees_outline_and_interior():
 
 def test_static_layer_interprets_occupancy_as_nav2():
     grid = make_grid(np.array([[-1, 0, 50, 99, 100]]))
-    trinary = occupancy_to_costs(grid, StaticLayerParams(track_unknown_space=True))
+    trinary = occupancy_to_costs(grid, CostmapParams(track_unknown_space=True))
     assert trinary.tolist() == [[NO_INFORMATION, FREE_SPACE, FREE_SPACE, FREE_SPACE, LETHAL_OBSTACLE]]
-    untracked = occupancy_to_costs(grid, StaticLayerParams(track_unknown_space=False))
+    untracked = occupancy_to_costs(grid, CostmapParams(track_unknown_space=False))
     assert untracked.tolist() == [[0, 0, 0, 0, 254]]
-    scaled = occupancy_to_costs(grid, StaticLayerParams(track_unknown_space=True, trinary_costmap=False))
+    scaled = occupancy_to_costs(grid, CostmapParams(track_unknown_space=True, trinary_costmap=False))
     assert scaled.tolist() == [[255, 0, 127, 251, 254]]   # (unsigned char)(v / 100 * 254)
-    low = occupancy_to_costs(grid, StaticLayerParams(lethal_cost_threshold=50))
+    low = occupancy_to_costs(grid, CostmapParams(lethal_cost_threshold=50))
     assert low.tolist() == [[0, 0, 254, 254, 254]]
 
 
@@ -137,11 +139,11 @@ def test_static_layer_rejects_malformed_grids():
     grid = make_grid(np.zeros((2, 3)))
     grid.data = grid.data[:5]
     with pytest.raises(ValueError, match=r"map.data: expected width\*height = 3\*2 = 6"):
-        occupancy_to_costs(grid, StaticLayerParams(), "map")
+        occupancy_to_costs(grid, CostmapParams(), "map")
     bad = make_grid(np.zeros((1, 3)))
     bad.data = np.array([0, 101, 0])
     with pytest.raises(ValueError, match=r"data\[1\] = 101: expected -1 \(unknown\) or 0..100"):
-        occupancy_to_costs(bad, StaticLayerParams())
+        occupancy_to_costs(bad, CostmapParams())
 
 
 def test_global_costmap_takes_the_map_geometry():
@@ -312,11 +314,28 @@ def test_clear_services_clear_only_the_obstacle_layer_region():
     assert not (cm.update_map(0.0, 0.0, 0.0).data == LETHAL_OBSTACLE).any()
 
 
-def test_unknown_layer_plugin_is_a_clear_error():
-    with pytest.raises(ValueError, match=r"global_costmap.denoise.plugin: unsupported costmap layer"):
-        LayeredCostmap.from_params({"plugins": ["denoise"], "denoise": {"plugin": "nav2_costmap_2d::DenoiseLayer"}},
+def test_layer_plugins_follow_the_one_loader_policy():
+    """Provided, stood in for (VoxelLayer as a 2D obstacle layer, with the parameters both
+    declare), left out (DenoiseLayer) or unknown (PluginError naming the place, the type, the
+    known ones). A bad value is refused with rclcpp's wording."""
+    cm = LayeredCostmap.from_params({"plugins": ["voxel", "denoise", "inflation_layer"],
+                                     "voxel": {"plugin": "nav2_costmap_2d::VoxelLayer", "z_voxels": 16,
+                                               "observation_sources": "scan"},
+                                     "denoise": {"plugin": "nav2_costmap_2d::DenoiseLayer", "minimal_group_size": 2}},
+                                    "global_costmap")
+    assert [type(l).__name__ for l in cm.layers] == ["ObstacleLayer", "InflationLayer"]
+    assert list(cm.layer("voxel").sources) == ["scan"]
+    assert len(cm.warnings) == 2
+    assert "VoxelLayer is not available in navlab; nav2_costmap_2d::ObstacleLayer runs in its place" in cm.warnings[0]
+    assert cm.warnings[0].endswith("taken from the file: observation_sources")
+    assert "DenoiseLayer is not available in navlab; this costmap layer is left out" in cm.warnings[1]
+    with pytest.raises(PluginError, match=r"global_costmap/global_costmap.denoise.plugin: unknown costmap layer "
+                                          r"plugin type 'nav2_costmap_2d::DenoizeLayer' \(did you mean "
+                                          r"'nav2_costmap_2d::DenoiseLayer'\?\); navlab provides"):
+        LayeredCostmap.from_params({"plugins": ["denoise"], "denoise": {"plugin": "nav2_costmap_2d::DenoizeLayer"}},
                                    "global_costmap")
-    with pytest.raises(ValueError, match="parameter 'width': expected integer"):
+    with pytest.raises(ValueError, match=r"parameter 'width' could not be set: Wrong parameter type, "
+                                         r"parameter \{width\} is of type \{integer\}"):
         LayeredCostmap.from_params({"width": "wide"}, "local_costmap")
 
 

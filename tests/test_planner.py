@@ -20,8 +20,8 @@ from core.nav.planner import (
     NavfnPlanner,
     NoValidPathCouldBeFound,
     PlanningError,
-    path_length,
 )
+from core.nav.geometry_utils import calculate_path_length as path_length
 
 
 def pose(x: float, y: float, yaw: float = 0.0) -> PoseStamped:

@@ -15,12 +15,16 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from core.geometry import Pose2D, normalize_angle
+from core.io.params import ParameterSet
 from core.messages import Time, Twist, Vector3
 from core.nav.actions import (ActionServer, BackUpError, DriveOnHeadingError, DriveOnHeadingGoal,
                               GoalHandle, Result, SpinError, SpinGoal, WaitError, WaitGoal)
-from core.nav.costmap_2d import flatten_params, read_params, sub_params
 from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.footprint import in_collision
+from core.nav.node_utils import (NodeParameterGroups, at_most, declare_common, declare_plugin,
+                                 finish, load_plugin, parameter_set, stand_in_prefixes)
+from core.parameters import NodeParameters, param
+from core.plugins import ClassLoader
 from core.tf import Buffer, TransformException
 from core.topics import TopicBus
 from core.validate import CommandError, angle, coordinate, speed
@@ -28,24 +32,49 @@ from core.validate import CommandError, angle, coordinate, speed
 
 @dataclass
 class BehaviorServerParams:
-    cycle_frequency: float = 10.0
-    local_frame: str = "odom"
-    global_frame: str = "map"
-    robot_base_frame: str = "base_link"
-    transform_tolerance: float = 0.1
-    simulate_ahead_time: float = 2.0
-    max_rotational_vel: float = 1.0
-    min_rotational_vel: float = 0.4
-    rotational_acc_lim: float = 3.2
+    """behavior_server's parameters (Nav2 names; the rotation limits are Spin's, declared on the
+    node as Nav2 does)."""
+
+    cycle_frequency: float = param(10.0, "Rate of every behavior's loop (Hz)", range=(0.1, 100.0))
+    local_frame: str = param("odom", "Frame the behaviors move in", read_only=True)
+    global_frame: str = param("map", "Global frame", read_only=True)
+    robot_base_frame: str = param("base_link", "The robot's base frame", read_only=True)
+    transform_tolerance: float = param(0.1, "TF tolerance (s)", range=(0.0, 100.0))
+    simulate_ahead_time: float = param(2.0, "How far ahead a motion is checked for collisions (s)",
+                                       range=(0.0, 100.0))
+    max_rotational_vel: float = param(1.0, "Spin: top turn rate (rad/s)", range=(0.0, 100.0))
+    min_rotational_vel: float = param(0.4, "Spin: lowest turn rate (rad/s)", range=(0.0, 100.0),
+                                      constraints="min_rotational_vel <= max_rotational_vel")
+    rotational_acc_lim: float = param(3.2, "Spin: angular acceleration limit (rad/s²)",
+                                      range=(0.001, 100.0))
+    local_costmap_topic: str = param("local_costmap/costmap_raw", "Nav2's costmap topic for the "
+                                     "collision checks; navlab's behaviors read the local costmap "
+                                     "node directly", read_only=True)
+    global_costmap_topic: str = param("global_costmap/costmap_raw", "Nav2's global costmap topic "
+                                      "(not used by navlab's behaviors)", read_only=True)
+    local_footprint_topic: str = param("local_costmap/published_footprint", "Nav2's footprint "
+                                       "topic; navlab's behaviors read the local costmap's "
+                                       "footprint directly", read_only=True)
+    global_footprint_topic: str = param("global_costmap/published_footprint", "Nav2's global "
+                                        "footprint topic (not used by navlab's behaviors)",
+                                        read_only=True)
+    behavior_plugins: list[str] = param(["spin", "backup", "drive_on_heading", "wait"],
+                                        "Behavior ids; each one's type is <id>.plugin, each is its "
+                                        "own action server", read_only=True)
+
+    def problem(self) -> tuple[str, str] | None:
+        return at_most("min_rotational_vel", self.min_rotational_vel, "max_rotational_vel",
+                       self.max_rotational_vel)
 
 
 @dataclass
 class DriveParams:
-    """Per-behavior parameters of DriveOnHeading and BackUp (Nav2 defaults)."""
+    """Per-behavior parameters of DriveOnHeading and BackUp (Nav2 names and defaults)."""
 
-    acceleration_limit: float = 2.5
-    deceleration_limit: float = -2.5
-    minimum_speed: float = 0.10
+    acceleration_limit: float = param(2.5, "Speed-up limit (m/s²)", range=(0.001, 100.0))
+    deceleration_limit: float = param(-2.5, "Slow-down limit (m/s², negative)",
+                                      range=(-100.0, -0.001))
+    minimum_speed: float = param(0.10, "Lowest commanded speed (m/s)", range=(0.0, 10.0))
 
 
 class _Behavior(ActionServer):
@@ -260,43 +289,61 @@ class Wait(_Behavior):
         return Result() if left <= 0 else None
 
 
-BEHAVIOR_TYPES = {"nav2_behaviors::Spin": "spin", "nav2_behaviors::BackUp": "backup",
-                  "nav2_behaviors::DriveOnHeading": "drive_on_heading", "nav2_behaviors::Wait": "wait"}
+BEHAVIORS: ClassLoader = ClassLoader("nav2_core::Behavior", "behavior")
+BEHAVIORS.register("nav2_behaviors::Spin", Spin)
+BEHAVIORS.register("nav2_behaviors::BackUp", BackUp)
+BEHAVIORS.register("nav2_behaviors::DriveOnHeading", DriveOnHeading)
+BEHAVIORS.register("nav2_behaviors::Wait", Wait)
+BEHAVIORS.stand_in("nav2_behaviors::AssistedTeleop", None)
+
+DEFAULT_BEHAVIOR_TYPES = {"spin": "nav2_behaviors::Spin", "backup": "nav2_behaviors::BackUp",
+                          "drive_on_heading": "nav2_behaviors::DriveOnHeading",
+                          "wait": "nav2_behaviors::Wait",
+                          "assisted_teleop": "nav2_behaviors::AssistedTeleop"}
 
 
 class BehaviorServer:
-    """Holds the behaviors named in ``behavior_plugins``, each its own action server."""
+    """Holds the behaviors named in ``behavior_plugins``, each its own action server; the node
+    ``/behavior_server`` declares their parameters (``backup.acceleration_limit``)."""
 
     name = "behavior_server"
 
-    def __init__(self, params: Mapping[str, Any], costmap: Costmap2DROS, topics: TopicBus, tf: Buffer,
-                 where: str = "behavior_server") -> None:
-        flat = flatten_params(params)
-        self.params = read_params(BehaviorServerParams,
-                                  {k: v for k, v in flat.items()
-                                   if k in BehaviorServerParams.__dataclass_fields__}, where)
+    def __init__(self, params: Mapping[str, Any] | ParameterSet | None, costmap: Costmap2DROS,
+                 topics: TopicBus, tf: Buffer, where: str = "behavior_server") -> None:
+        self.parameters = NodeParameters("/behavior_server")
+        self.warnings: list[str] = []
+        block = parameter_set(params, self.parameters.node_name, where)
+        groups = NodeParameterGroups(self.parameters)
+        declare_common(groups, block)
+        self.params: BehaviorServerParams = groups.declare(
+            BehaviorServerParams, block, check=BehaviorServerParams.problem, apply=self._apply)
         self.costmap, self.topics, self.tf = costmap, topics, tf
         self.behaviors: dict[str, _Behavior] = {}
-        self.warnings: list[str] = []
-        for name in flat.get("behavior_plugins", ["spin", "backup", "drive_on_heading", "wait"]):
-            sub = sub_params(flat, name)
-            kind = str(sub.pop("plugin", "")).replace("/", "::")
-            if kind not in BEHAVIOR_TYPES:
-                if not kind.startswith("nav2_behaviors::"):
-                    raise ValueError(f"{where}.{name}.plugin: expected one of "
-                                     f"{sorted(BEHAVIOR_TYPES)}, got {kind!r}")
-                self.warnings.append(f"{where}.{name}.plugin: {kind} is not available in navlab; "
-                                     f"the '{name}' action server is left out")
+        loaded = []
+        for name in self.params.behavior_plugins:
+            plugin = load_plugin(self.parameters, BEHAVIORS, block, name,
+                                 DEFAULT_BEHAVIOR_TYPES.get(name, ""), "behavior_plugins", self.warnings)
+            loaded.append((name, plugin))
+            if plugin.factory is None:
                 continue
-            self.behaviors[name] = self._make(BEHAVIOR_TYPES[kind], name, sub, f"{where}.{name}")
+            self.behaviors[name] = self._make(groups, block, plugin, name)
+        finish(self.parameters, block, stand_in_prefixes(loaded), self.warnings)
 
-    def _make(self, kind: str, name: str, sub: dict, where: str) -> _Behavior:
-        if kind == "spin":
-            return Spin(name, self)
-        if kind == "wait":
-            return Wait(name, self)
-        drive = read_params(DriveParams, sub, where)
-        return BackUp(name, self, drive) if kind == "backup" else DriveOnHeading(name, self, drive)
+    def _make(self, groups: NodeParameterGroups, block: ParameterSet, plugin: Any, name: str) -> _Behavior:
+        cls = plugin.factory
+        if not issubclass(cls, DriveOnHeading):
+            return cls(name, self)
+        behavior = cls(name, self, DriveParams())
+        behavior.drive = declare_plugin(groups, plugin, block, name, DriveParams, self.warnings,
+                                        apply=lambda old, new: setattr(behavior, "drive", new))
+        return behavior
+
+    def _apply(self, old: BehaviorServerParams, new: BehaviorServerParams) -> None:
+        """New limits apply from the next cycle; a new ``cycle_frequency`` changes every
+        behavior's rate (picked up at its next cycle)."""
+        self.params = new
+        for behavior in self.behaviors.values():
+            behavior.rate_hz = new.cycle_frequency
 
     def components(self) -> list[_Behavior]:
         return list(self.behaviors.values())

@@ -1,42 +1,46 @@
 """Goal and progress checkers with nav2_controller's semantics and parameter names.
 
-Time is never read from a clock: :meth:`SimpleProgressChecker.check` takes the simulated time.
+Each checker type has its parameters as a dataclass (declared by the controller_server under
+the checker's id, ``general_goal_checker.xy_goal_tolerance``). Time is never read from a clock:
+:meth:`SimpleProgressChecker.check` takes the simulated time.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
 
+from core.geometry import shortest_angular_distance
 from core.messages import Path, Pose, PoseStamped, Quaternion, Time, Twist
-from core.nav.costmap_2d import read_params
-
-
-def _angle_diff(a: float, b: float) -> float:
-    """Shortest signed angle from a to b."""
-    return math.atan2(math.sin(b - a), math.cos(b - a))
+from core.nav.geometry_utils import calculate_path_length
+from core.parameters import param
 
 
 def _as_pose(p: Pose | PoseStamped) -> Pose:
     return p.pose if isinstance(p, PoseStamped) else p
 
 
-def _path_length(path: Path) -> float:
-    total = 0.0
-    for a, b in zip(path.poses, path.poses[1:]):
-        total += math.hypot(b.pose.position.x - a.pose.position.x, b.pose.position.y - a.pose.position.y)
-    return total
+@dataclass
+class GoalCheckerParams:
+    """SimpleGoalChecker's parameters (Nav2 names and defaults)."""
+
+    xy_goal_tolerance: float = param(0.25, "Distance to the goal within which it is reached (m)",
+                                     range=(0.0, 100.0))
+    yaw_goal_tolerance: float = param(0.25, "Heading error within which the goal is reached "
+                                            "(rad)", range=(0.0, 2 * math.pi))
+    stateful: bool = param(True, "Once within xy_goal_tolerance, check only the heading")
+    path_length_tolerance: float = param(1.0, "The goal is not reached while more than this "
+                                              "much path is left (m); 0: off", range=(0.0, 1e6))
 
 
 @dataclass
-class GoalCheckerParams:
-    xy_goal_tolerance: float = 0.25
-    yaw_goal_tolerance: float = 0.25
-    stateful: bool = True
-    path_length_tolerance: float = 1.0
-    trans_stopped_velocity: float = 0.25  # StoppedGoalChecker only
-    rot_stopped_velocity: float = 0.25
+class StoppedGoalCheckerParams(GoalCheckerParams):
+    """StoppedGoalChecker's: SimpleGoalChecker's plus the stopped velocities."""
+
+    trans_stopped_velocity: float = param(0.25, "Speed under which the robot counts as stopped "
+                                                "(m/s)", range=(0.0, 100.0))
+    rot_stopped_velocity: float = param(0.25, "Turn rate under which the robot counts as "
+                                              "stopped (rad/s)", range=(0.0, 100.0))
 
 
 class SimpleGoalChecker:
@@ -47,13 +51,15 @@ class SimpleGoalChecker:
     plan given, the goal is not reached while the remaining plan is longer than
     ``path_length_tolerance`` (Nav2 main: a path looping back near its start is not done)."""
 
+    Params = GoalCheckerParams
+
     def __init__(self, params: GoalCheckerParams | None = None) -> None:
-        self.params = params or GoalCheckerParams()
+        self.params = params or self.Params()
         self._check_xy = True
 
-    @classmethod
-    def from_params(cls, params: Mapping[str, Any] | None, where: str = "general_goal_checker") -> "SimpleGoalChecker":
-        return cls(read_params(GoalCheckerParams, params, where))
+    def set_params(self, params: GoalCheckerParams) -> None:
+        """New tolerances, used from the next check (the stateful latch is kept)."""
+        self.params = params
 
     def reset(self) -> None:
         self._check_xy = True
@@ -63,7 +69,7 @@ class SimpleGoalChecker:
         q, g = _as_pose(query_pose), _as_pose(goal_pose)
         if self._check_xy:
             if (transformed_global_plan is not None and self.params.path_length_tolerance > 0.0
-                    and _path_length(transformed_global_plan) > self.params.path_length_tolerance):
+                    and calculate_path_length(transformed_global_plan) > self.params.path_length_tolerance):
                 return False
             dx = q.position.x - g.position.x
             dy = q.position.y - g.position.y
@@ -71,7 +77,7 @@ class SimpleGoalChecker:
                 return False
             if self.params.stateful:
                 self._check_xy = False
-        dyaw = _angle_diff(q.orientation.yaw(), g.orientation.yaw())
+        dyaw = shortest_angular_distance(q.orientation.yaw(), g.orientation.yaw())
         return abs(dyaw) < self.params.yaw_goal_tolerance  # strict, as Nav2
 
     def get_tolerances(self) -> tuple[Pose, Twist]:
@@ -86,9 +92,7 @@ class SimpleGoalChecker:
 class StoppedGoalChecker(SimpleGoalChecker):
     """SimpleGoalChecker that also requires the robot to have (nearly) stopped."""
 
-    @classmethod
-    def from_params(cls, params: Mapping[str, Any] | None, where: str = "stopped_goal_checker") -> "StoppedGoalChecker":
-        return cls(read_params(GoalCheckerParams, params, where))
+    Params = StoppedGoalCheckerParams
 
     def is_goal_reached(self, query_pose: Pose | PoseStamped, goal_pose: Pose | PoseStamped,
                         velocity: Twist | None = None, transformed_global_plan: Path | None = None) -> bool:
@@ -107,22 +111,27 @@ class StoppedGoalChecker(SimpleGoalChecker):
 
 @dataclass
 class ProgressCheckerParams:
-    required_movement_radius: float = 0.5
-    movement_time_allowance: float = 10.0
+    """SimpleProgressChecker's parameters (Nav2 names and defaults)."""
+
+    required_movement_radius: float = param(0.5, "Distance the robot must move within "
+                                                 "movement_time_allowance (m)", range=(0.0, 100.0))
+    movement_time_allowance: float = param(10.0, "Time allowed to move required_movement_radius "
+                                                 "(s)", range=(0.0, 3600.0))
 
 
 class SimpleProgressChecker:
     """Fails when the robot has not moved ``required_movement_radius`` from its baseline pose
     within ``movement_time_allowance`` seconds of simulated time (Nav2 SimpleProgressChecker)."""
 
+    Params = ProgressCheckerParams
+
     def __init__(self, params: ProgressCheckerParams | None = None) -> None:
         self.params = params or ProgressCheckerParams()
         self._baseline: tuple[float, float] | None = None
         self._baseline_ns = 0
 
-    @classmethod
-    def from_params(cls, params: Mapping[str, Any] | None, where: str = "progress_checker") -> "SimpleProgressChecker":
-        return cls(read_params(ProgressCheckerParams, params, where))
+    def set_params(self, params: ProgressCheckerParams) -> None:
+        self.params = params
 
     def reset(self) -> None:
         self._baseline = None

@@ -19,17 +19,21 @@ Per control cycle (:meth:`RegulatedPurePursuitController.compute_velocity_comman
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
 
+from core.geometry import normalize_angle
 from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
-from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION, read_params
 from core.nav.actions import FollowPathError
+from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION
 from core.nav.footprint import in_collision
 from core.nav.layers import LayeredCostmap
+from core.nav.node_utils import at_most, parameters_from
+from core.parameters import param
 
 # nav2_msgs/action/FollowPath result error codes.
 UNKNOWN = FollowPathError.UNKNOWN
@@ -70,65 +74,109 @@ TransformPose = Callable[[PoseStamped, str], PoseStamped]
 
 @dataclass
 class RPPParams:
-    """FollowPath (RegulatedPurePursuitController) parameters with Nav2's defaults, plus
-    navlab's ``controller_frequency`` (from controller_server) and the robot's hard limits."""
+    """FollowPath (RegulatedPurePursuitController) parameters with Nav2's names and defaults,
+    plus navlab's ``max_linear_vel`` / ``max_angular_vel`` (the robot's hard limits)."""
 
-    desired_linear_vel: float = 0.5
-    lookahead_dist: float = 0.6
-    min_lookahead_dist: float = 0.3
-    max_lookahead_dist: float = 0.9
-    lookahead_time: float = 1.5
-    rotate_to_heading_angular_vel: float = 1.8
-    transform_tolerance: float = 0.1
-    use_velocity_scaled_lookahead_dist: bool = False
-    min_approach_linear_velocity: float = 0.05
-    approach_velocity_scaling_dist: float = 0.6
-    use_collision_detection: bool = True
-    max_allowed_time_to_collision_up_to_carrot: float = 1.0
-    use_regulated_linear_velocity_scaling: bool = True
-    use_fixed_curvature_lookahead: bool = False
-    curvature_lookahead_dist: float = 0.6
-    use_cost_regulated_linear_velocity_scaling: bool = True
-    regulated_linear_scaling_min_radius: float = 0.90
-    regulated_linear_scaling_min_speed: float = 0.25
-    cost_scaling_dist: float = 0.6
-    cost_scaling_gain: float = 1.0
-    inflation_cost_scaling_factor: float = 3.0
-    use_rotate_to_heading: bool = True
-    allow_reversing: bool = False
-    rotate_to_heading_min_angle: float = 0.785
-    max_angular_accel: float = 3.2
-    max_robot_pose_search_dist: float = -1.0  # <= 0: half the local costmap's largest side
-    interpolate_curvature_after_goal: bool = False
-    stateful: bool = True
-    use_cancel_deceleration: bool = False
-    cancel_deceleration: float = 3.2
-    min_distance_to_obstacle: float = 0.0
-    controller_frequency: float = 20.0
-    max_linear_vel: float = P3DX_MAX_LINEAR_VEL
-    max_angular_vel: float = P3DX_MAX_ANGULAR_VEL
+    desired_linear_vel: float = param(0.5, "Cruise speed (m/s)", range=(0.0, 10.0),
+                                      constraints="0 < desired_linear_vel <= max_linear_vel")
+    lookahead_dist: float = param(0.6, "Distance to the carrot on the path (m), without "
+                                       "velocity scaling", range=(0.0, 100.0))
+    min_lookahead_dist: float = param(0.3, "Shortest velocity-scaled lookahead (m)",
+                                      range=(0.0, 100.0),
+                                      constraints="min_lookahead_dist <= max_lookahead_dist")
+    max_lookahead_dist: float = param(0.9, "Longest velocity-scaled lookahead (m)",
+                                      range=(0.0, 100.0))
+    lookahead_time: float = param(1.5, "Lookahead as time at the current speed (s), with "
+                                       "velocity scaling", range=(0.0, 100.0))
+    rotate_to_heading_angular_vel: float = param(1.8, "Turn rate when rotating to a heading "
+                                                      "(rad/s)", range=(0.0, 100.0),
+                                                 constraints="0 < value <= max_angular_vel")
+    transform_tolerance: float = param(0.1, "TF tolerance (s)", range=(0.0, 100.0))
+    use_velocity_scaled_lookahead_dist: bool = param(False, "Scale the lookahead with speed "
+                                                            "(lookahead_time)")
+    min_approach_linear_velocity: float = param(0.05, "Lowest speed when approaching the goal "
+                                                      "(m/s)", range=(0.0, 10.0))
+    approach_velocity_scaling_dist: float = param(0.6, "Distance to the goal over which the "
+                                                       "robot slows down (m)", range=(0.0, 100.0),
+                                                  constraints="> 0")
+    use_collision_detection: bool = param(True, "Check the commanded arc for collisions up to "
+                                                "the carrot")
+    max_allowed_time_to_collision_up_to_carrot: float = param(
+        1.0, "How far ahead the arc is checked, in time (s)", range=(0.0, 100.0))
+    use_regulated_linear_velocity_scaling: bool = param(True, "Slow down on tight curves")
+    use_fixed_curvature_lookahead: bool = param(False, "Take the curvature at "
+                                                       "curvature_lookahead_dist")
+    curvature_lookahead_dist: float = param(0.6, "Where the curvature is taken with a fixed "
+                                                 "curvature lookahead (m)", range=(0.0, 100.0))
+    use_cost_regulated_linear_velocity_scaling: bool = param(True, "Slow down near obstacles "
+                                                                   "(inflation cost at the robot)")
+    regulated_linear_scaling_min_radius: float = param(0.90, "Turning radius under which the "
+                                                             "robot slows down (m)",
+                                                       range=(0.0, 100.0), constraints="> 0")
+    regulated_linear_scaling_min_speed: float = param(0.25, "Lowest regulated speed (m/s)",
+                                                      range=(0.0, 10.0))
+    cost_scaling_dist: float = param(0.6, "Obstacle distance under which the robot slows down "
+                                          "(m)", range=(0.0, 100.0), constraints="> 0")
+    cost_scaling_gain: float = param(1.0, "Gain of the obstacle slow-down", range=(0.0, 100.0))
+    inflation_cost_scaling_factor: float = param(3.0, "The local costmap's cost_scaling_factor, "
+                                                      "to recover obstacle distances",
+                                                 range=(0.0, 100.0), constraints="> 0")
+    use_rotate_to_heading: bool = param(True, "Turn on the spot to the path's heading and to the "
+                                              "goal's", constraints="not with allow_reversing")
+    allow_reversing: bool = param(False, "Drive backwards along reversing path segments",
+                                  constraints="not with use_rotate_to_heading")
+    rotate_to_heading_min_angle: float = param(0.785, "Heading error above which the robot "
+                                                      "turns on the spot (rad)",
+                                               range=(0.0, math.pi))
+    max_angular_accel: float = param(3.2, "Angular acceleration limit when turning on the spot "
+                                          "(rad/s²)", range=(0.0, 100.0))
+    max_robot_pose_search_dist: float = param(-1.0, "How far along the plan the robot's nearest "
+                                                    "pose is searched (m); <= 0: half the local "
+                                                    "costmap's largest side",
+                                              range=(-1.0, 10_000.0))
+    interpolate_curvature_after_goal: bool = param(False, "Extrapolate past the goal for the "
+                                                          "fixed curvature lookahead")
+    stateful: bool = param(True, "Once within the goal's xy tolerance, only rotate")
+    use_cancel_deceleration: bool = param(False, "Decelerate to a stop on cancel")
+    cancel_deceleration: float = param(3.2, "Deceleration on cancel (m/s²)", range=(0.0, 100.0))
+    min_distance_to_obstacle: float = param(0.0, "Check the arc at least this far ahead (m); 0: "
+                                                 "off", range=(0.0, 100.0))
+    max_linear_vel: float = param(P3DX_MAX_LINEAR_VEL, "navlab: the robot's hard speed limit "
+                                                       "(m/s); commands are scaled within it",
+                                  range=(0.01, P3DX_MAX_LINEAR_VEL))
+    max_angular_vel: float = param(P3DX_MAX_ANGULAR_VEL, "navlab: the robot's hard turn-rate "
+                                                         "limit (rad/s)",
+                                   range=(0.01, P3DX_MAX_ANGULAR_VEL))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None, where: str = "FollowPath") -> "RPPParams":
-        p = read_params(cls, params, where)
-        p.validate(where)
-        return p
+        """Values from a dict, checked as the controller_server checks them."""
+        return parameters_from(cls, params, cls.problem, where)
+
+    def problem(self) -> tuple[str, str] | None:
+        """``(parameter, reason)`` for a combination Nav2 or the robot cannot take."""
+        if self.use_rotate_to_heading and self.allow_reversing:
+            return "allow_reversing", ("use_rotate_to_heading and allow_reversing cannot both be "
+                                       "true (as in Nav2)")
+        if not 0.0 < self.desired_linear_vel <= self.max_linear_vel:
+            return "desired_linear_vel", (f"expected 0 < v <= {self.max_linear_vel} (max_linear_vel, "
+                                          f"the robot limit), got {self.desired_linear_vel}")
+        if not 0.0 < self.rotate_to_heading_angular_vel <= self.max_angular_vel:
+            return "rotate_to_heading_angular_vel", (
+                f"expected 0 < w <= {self.max_angular_vel:.3f} (max_angular_vel, the robot limit), "
+                f"got {self.rotate_to_heading_angular_vel}")
+        for name in ("approach_velocity_scaling_dist", "regulated_linear_scaling_min_radius",
+                     "cost_scaling_dist", "inflation_cost_scaling_factor"):
+            if not getattr(self, name) > 0.0:
+                return name, f"expected > 0, got {getattr(self, name)}"
+        return at_most("min_lookahead_dist", self.min_lookahead_dist, "max_lookahead_dist",
+                       self.max_lookahead_dist)
 
     def validate(self, where: str = "FollowPath") -> None:
         """Raise ValueError naming the parameter when the set is inconsistent."""
-        if self.use_rotate_to_heading and self.allow_reversing:
-            raise ValueError(f"{where}: use_rotate_to_heading and allow_reversing cannot both be true (as in Nav2)")
-        if not 0.0 < self.desired_linear_vel <= self.max_linear_vel:
-            raise ValueError(f"{where}: parameter 'desired_linear_vel': expected 0 < v <= {self.max_linear_vel} "
-                             f"(robot limit), got {self.desired_linear_vel}")
-        if not 0.0 < self.rotate_to_heading_angular_vel <= self.max_angular_vel:
-            raise ValueError(f"{where}: parameter 'rotate_to_heading_angular_vel': expected 0 < w <= "
-                             f"{self.max_angular_vel:.3f} (robot limit), got {self.rotate_to_heading_angular_vel}")
-        if self.min_lookahead_dist > self.max_lookahead_dist:
-            raise ValueError(f"{where}: min_lookahead_dist ({self.min_lookahead_dist}) exceeds "
-                             f"max_lookahead_dist ({self.max_lookahead_dist})")
-        if self.controller_frequency <= 0.0:
-            raise ValueError(f"{where}: parameter 'controller_frequency': expected > 0, got {self.controller_frequency}")
+        problem = self.problem()
+        if problem is not None:
+            raise ValueError(f"{where}: parameter '{problem[0]}': {problem[1]}")
 
 
 def _pose_xyyaw(p: Pose) -> tuple[float, float, float]:
@@ -153,13 +201,14 @@ def circle_segment_intersection(p1: tuple[float, float], p2: tuple[float, float]
 class RegulatedPurePursuitController:
     """Nav2's FollowPath plugin: ``set_plan(path)`` then ``compute_velocity_commands(...)``."""
 
+    Params = RPPParams
+
     def __init__(self, costmap: LayeredCostmap, params: RPPParams | None = None,
-                 transform_pose: TransformPose | None = None) -> None:
+                 transform_pose: TransformPose | None = None, controller_frequency: float = 20.0) -> None:
         self.costmap = costmap
-        self.params = params or RPPParams()
-        self.params.validate()
         self.transform_pose = transform_pose
-        self.base_desired_linear_vel = self.params.desired_linear_vel
+        self.controller_frequency = controller_frequency  # controller_server's, for dt
+        self.set_params(params or RPPParams())
         self.global_plan = Path()
         self.goal_dist_tol = 0.25
         self.has_reached_xy_tolerance = False
@@ -171,6 +220,13 @@ class RegulatedPurePursuitController:
         self.transformed_plan: np.ndarray = np.zeros((0, 3))
 
     # --- plugin API -------------------------------------------------------------------------
+
+    def set_params(self, params: RPPParams) -> None:
+        """New parameters (checked), in effect from the next cycle; the speed limit is lifted
+        (Nav2's dynamic parameter callback sets the base speed too)."""
+        params.validate()
+        self.params = dataclasses.replace(params)  # set_speed_limit changes its own copy
+        self.base_desired_linear_vel = params.desired_linear_vel
 
     def set_plan(self, path: Path) -> None:
         """A new global plan (Nav2 ``setPlan``); resets the rotate-to-goal latch."""
@@ -301,7 +357,7 @@ class RegulatedPurePursuitController:
         p = self.params
         sign = 1.0 if angle > 0.0 else -1.0
         w = sign * p.rotate_to_heading_angular_vel
-        dt = 1.0 / p.controller_frequency
+        dt = 1.0 / self.controller_frequency
         w = min(max(w, speed.angular.z - p.max_angular_accel * dt), speed.angular.z + p.max_angular_accel * dt)
         stop = math.sqrt(2.0 * p.max_angular_accel * abs(angle))  # do not overshoot the heading
         if abs(w) > stop:
@@ -398,6 +454,7 @@ class RegulatedPurePursuitController:
         if goal_checker is not None:
             tol_pose, _ = goal_checker.get_tolerances()
             self.goal_dist_tol = tol_pose.position.x
+        self.local_trajectory = []
         plan = self.transform_global_plan(pose)
         self.transformed_plan = plan
         lookahead = self.lookahead_distance(velocity)
@@ -414,7 +471,7 @@ class RegulatedPurePursuitController:
         sign = (1.0 if cx >= 0.0 else -1.0) if p.allow_reversing else 1.0
         angle_to_path = math.atan2(rot_y, rot_x)
         if sign < 0.0:
-            angle_to_path = math.atan2(math.sin(angle_to_path + math.pi), math.cos(angle_to_path + math.pi))
+            angle_to_path = normalize_angle(angle_to_path + math.pi)
         if self._should_rotate_to_goal(cx, cy):
             v, w = self._rotate_to_heading(float(plan[-1, 2]), velocity)
         elif p.use_rotate_to_heading and abs(angle_to_path) > p.rotate_to_heading_min_angle:
@@ -423,7 +480,7 @@ class RegulatedPurePursuitController:
             robot_cost = self.costmap.costmap.cost_at_world(pose.pose.position.x, pose.pose.position.y)
             v = self._apply_constraints(curvature, robot_cost, plan, sign)
             if self.cancelling:
-                v = velocity.linear.x - sign * p.cancel_deceleration / p.controller_frequency
+                v = velocity.linear.x - sign * p.cancel_deceleration / self.controller_frequency
                 if v * sign <= 0.0:
                     v = 0.0
                     self.finished_cancelling = True

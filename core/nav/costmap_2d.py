@@ -5,15 +5,13 @@ position of its lower-left corner (``origin_x``, ``origin_y``) in frame ``frame_
 array ``data`` has shape ``(size_y, size_x)``: row ``my``, column ``mx``, as an OccupancyGrid's
 row-major data. The cost values are Nav2's (nav2_costmap_2d/cost_values.hpp).
 
-The module also holds :func:`read_params`, the small helper every navlab Nav2 plugin uses to read
-its parameters (Nav2 names and defaults) from a dict and report a bad one by name.
+Nodes declare their parameters through core.parameters (see core.nav.node_utils).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from typing import Any, Mapping, TypeVar
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -178,66 +176,12 @@ class Costmap2D:
 
     def to_occupancy_grid(self, stamp: Time | None = None) -> OccupancyGrid:
         """The costmap as Nav2 publishes it (``/global_costmap/costmap``): an OccupancyGrid whose
-        values are the costs through Nav2's translation table."""
+        values are the costs through Nav2's translation table. ``data`` is a new int8 numpy
+        array (one table lookup over the grid, no Python lists), so a message already
+        published never changes under its subscribers."""
         info = MapMetaData(map_load_time=stamp or Time(), resolution=self.resolution,
                            width=self.size_x, height=self.size_y,
                            origin=Pose(position=Point(x=self.origin_x, y=self.origin_y)))
+        data = np.take(COST_TRANSLATION_TABLE, self.data.reshape(-1))
         return OccupancyGrid(header=Header(stamp=stamp or Time(), frame_id=self.frame_id), info=info,
-                             data=COST_TRANSLATION_TABLE[self.data].reshape(-1))
-
-
-# --- parameters ---------------------------------------------------------------------------
-
-P = TypeVar("P")
-
-
-def flatten_params(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Nested parameter dicts as flat dotted names (``{"scan": {"topic": ..}}`` ->
-    ``{"scan.topic": ..}``), the form ROS 2 and :class:`core.io.params.ParameterSet` use."""
-    out: dict[str, Any] = {}
-    for key, value in params.items():
-        name = f"{prefix}{key}"
-        if isinstance(value, Mapping):
-            out.update(flatten_params(value, name + "."))
-        else:
-            out[name] = value
-    return out
-
-
-def sub_params(params: Mapping[str, Any], prefix: str) -> dict[str, Any]:
-    """The flat parameters under ``prefix.``, with the prefix removed."""
-    head = prefix + "."
-    return {k[len(head):]: v for k, v in flatten_params(params).items() if k.startswith(head)}
-
-
-def _coerce(value: Any, default: Any, name: str, where: str) -> Any:
-    expected = type(default)
-    if expected is bool:
-        if isinstance(value, bool):
-            return value
-    elif expected is float:
-        if isinstance(value, (int, float)) and not isinstance(value, bool):
-            return float(value)
-    elif expected is int:
-        if isinstance(value, int) and not isinstance(value, bool):
-            return value
-    elif expected is str:
-        if isinstance(value, str):
-            return value
-    else:
-        return value
-    kind = {bool: "bool", float: "double", int: "integer", str: "string"}[expected]
-    raise ValueError(f"{where}: parameter '{name}': expected {kind}, got {value!r}")
-
-
-def read_params(cls: type[P], params: Mapping[str, Any] | None, where: str) -> P:
-    """Build parameter dataclass ``cls`` from ``params`` (flat or nested dict; unknown keys are
-    ignored as Nav2 ignores undeclared ones). A value of the wrong type raises ``ValueError``
-    naming ``where`` and the parameter."""
-    flat = flatten_params(params or {})
-    kwargs = {}
-    for f in fields(cls):  # type: ignore[arg-type]
-        if f.name in flat:
-            default = getattr(cls(), f.name)  # type: ignore[call-arg]
-            kwargs[f.name] = _coerce(flat[f.name], default, f.name, where)
-    return cls(**kwargs)  # type: ignore[call-arg]
+                             data=data)

@@ -41,8 +41,9 @@ def p3dx_footprint() -> np.ndarray:
 
 
 def footprint_to_string(footprint: np.ndarray) -> str:
-    """The Nav2 ``footprint`` parameter string for a polygon."""
-    return "[" + ", ".join(f"[{x:.4g}, {y:.4g}]" for x, y in footprint) + "]"
+    """The Nav2 ``footprint`` parameter string for a polygon (exact: it parses back to the
+    same floats)."""
+    return "[" + ", ".join(f"[{float(x)!r}, {float(y)!r}]" for x, y in footprint) + "]"
 
 
 def parse_footprint(value: str | Sequence[Sequence[float]], where: str = "footprint") -> np.ndarray:

@@ -4,9 +4,12 @@
 - :class:`ObstacleLayer` marks laser hits as lethal and clears the cells each beam passes through
   (ray tracing), keeping its marks between updates as Nav2's obstacle layer does.
 - :class:`InflationLayer` spreads Nav2's exponential cost around lethal cells.
-- :class:`LayeredCostmap` is the costmap node without topics (Nav2 ``Costmap2DROS`` +
-  ``LayeredCostmap``): Nav2 parameters in, a master :class:`Costmap2D` out; inputs (map, scan
-  points, robot pose) are handed in by the caller.
+- :class:`LayeredCostmap` is the costmap without topics (Nav2 ``LayeredCostmap``): a master
+  :class:`Costmap2D` the layers write into in order; inputs (map, scan points, robot pose) are
+  handed in by the caller.
+- :func:`declare_layered_costmap` declares a costmap node's parameters (Nav2 names, defaults
+  and ranges), loads its ``plugins`` and ``filters`` through :data:`LAYERS` (the one plugin
+  loader for costmap layers) and builds the :class:`LayeredCostmap`.
 
 Everything is numpy; no clocks, no topics.
 """
@@ -20,26 +23,30 @@ from typing import Any, Mapping, Protocol
 import numpy as np
 from scipy.ndimage import distance_transform_edt
 
+from core.io.params import ParameterSet
+from core.laser_geometry import beam_angles, project_laser
 from core.messages import LaserScan, OccupancyGrid
 from core.nav.costmap_2d import (
     FREE_SPACE,
     INSCRIBED_INFLATED_OBSTACLE,
     LETHAL_OBSTACLE,
+    MAX_COSTMAP_CELLS,
     NO_INFORMATION,
     Costmap2D,
-    flatten_params,
-    read_params,
-    sub_params,
 )
 from core.nav.footprint import (
     circumscribed_radius,
     footprint_cells,
     footprint_from_radius,
+    footprint_to_string,
     inscribed_radius,
     pad_footprint,
     parse_footprint,
 )
-
+from core.nav.node_utils import (NodeParameterGroups, at_most, declare_plugin, finish,
+                                 first_problem, load_plugin, parameter_set, stand_in_prefixes)
+from core.parameters import NodeParameters, param
+from core.plugins import ClassLoader, LoadedPlugin
 
 class Layer(Protocol):
     """What the layered costmap asks of a layer (Nav2 ``Layer``)."""
@@ -59,21 +66,25 @@ class Layer(Protocol):
 
 @dataclass
 class StaticLayerParams:
-    """StaticLayer parameters; the last five are read from the costmap node, as in Nav2."""
+    """StaticLayer's own parameters (``static_layer.*``); how map values become costs is read
+    from the costmap node (:class:`CostmapParams`), as in Nav2."""
 
-    enabled: bool = True
-    map_topic: str = "map"
-    footprint_clearing_enabled: bool = False
-    track_unknown_space: bool = False
-    use_maximum: bool = False
-    lethal_cost_threshold: int = 100
-    unknown_cost_value: int = 255
-    trinary_costmap: bool = True
+    enabled: bool = param(True, "Whether the layer writes into the costmap")
+    map_topic: str = param("map", "Topic of the map (nav_msgs/OccupancyGrid); navlab's map "
+                                  "is /map", read_only=True)
+    map_subscribe_transient_local: bool = param(True, "Take the map with transient-local "
+                                                      "(latched) QoS; /map is latched in navlab",
+                                                read_only=True)
+    footprint_clearing_enabled: bool = param(False, "Clear the map's cells under the robot's "
+                                                    "footprint")
 
 
-def occupancy_to_costs(grid: OccupancyGrid, params: StaticLayerParams, where: str = "OccupancyGrid") -> np.ndarray:
+def occupancy_to_costs(grid: OccupancyGrid, params: "CostmapParams",
+                       where: str = "OccupancyGrid") -> np.ndarray:
     """An OccupancyGrid's data (-1 unknown, 0..100) as costs, shape (height, width), following
-    Nav2 ``StaticLayer::interpretValue``. Raises ``ValueError`` for malformed grids."""
+    Nav2 ``StaticLayer::interpretValue`` with the costmap node's ``track_unknown_space``,
+    ``lethal_cost_threshold``, ``unknown_cost_value`` and ``trinary_costmap``. Raises
+    ``ValueError`` for malformed grids."""
     w, h = int(grid.info.width), int(grid.info.height)
     raw = np.asarray(grid.data)
     if raw.size != w * h:
@@ -103,20 +114,29 @@ class StaticLayer:
     """The map as costs. Not clearable (Nav2)."""
 
     clearable = False
+    Params = StaticLayerParams
 
-    def __init__(self, name: str = "static_layer", params: StaticLayerParams | None = None) -> None:
+    def __init__(self, name: str = "static_layer", params: StaticLayerParams | None = None,
+                 costmap_params: "CostmapParams | None" = None) -> None:
         self.name = name
-        self.params = params or StaticLayerParams()
-        self.enabled = self.params.enabled
+        self.costmap_params = costmap_params or CostmapParams()
+        self.set_params(params or StaticLayerParams())
         self.grid: Costmap2D | None = None
+        self.footprint: np.ndarray | None = None
+        self.maps_received = 0
+
+    def set_params(self, params: StaticLayerParams) -> None:
+        self.params = params
+        self.enabled = params.enabled
 
     def set_map(self, grid: OccupancyGrid, where: str = "OccupancyGrid") -> None:
         """Take a new map (what Nav2 does on ``/map``)."""
-        costs = occupancy_to_costs(grid, self.params, where)
+        costs = occupancy_to_costs(grid, self.costmap_params, where)
         info = grid.info
         self.grid = Costmap2D(int(info.width), int(info.height), float(info.resolution),
                               float(info.origin.position.x), float(info.origin.position.y),
                               NO_INFORMATION, grid.header.frame_id or "map", costs)
+        self.maps_received += 1
 
     def match_size(self, master: Costmap2D) -> None:
         pass
@@ -142,10 +162,13 @@ class StaticLayer:
             mx, my, inside = g.world_to_map_array(*np.meshgrid(xs, ys))
             layer = np.full(master.data.shape, NO_INFORMATION, dtype=np.uint8)
             layer[inside] = g.data[my[inside], mx[inside]]
-        if self.params.use_maximum:
+        if self.costmap_params.use_maximum:
             _update_with_max(master.data, layer)
         else:
             master.data[...] = layer
+        if self.params.footprint_clearing_enabled and self.footprint is not None:
+            mx, my, _ = footprint_cells(master, self.footprint, *robot_pose)
+            master.data[my, mx] = FREE_SPACE
 
 
 def _update_with_max(master: np.ndarray, layer: np.ndarray) -> None:
@@ -160,32 +183,64 @@ def _update_with_max(master: np.ndarray, layer: np.ndarray) -> None:
 
 @dataclass
 class ObservationSourceParams:
-    """One entry of ``observation_sources`` (Nav2 names and defaults)."""
+    """One entry of ``observation_sources`` (``obstacle_layer.<source>.*``, Nav2 names and
+    defaults)."""
 
-    topic: str = ""
-    sensor_frame: str = ""
-    data_type: str = "LaserScan"
-    marking: bool = True
-    clearing: bool = False
-    inf_is_valid: bool = False
-    obstacle_max_range: float = 2.5
-    obstacle_min_range: float = 0.0
-    raytrace_max_range: float = 3.0
-    raytrace_min_range: float = 0.0
-    min_obstacle_height: float = 0.0
-    max_obstacle_height: float = 2.0
-    observation_persistence: float = 0.0
-    expected_update_rate: float = 0.0
+    topic: str = param("", "Topic of the source's sensor_msgs/LaserScan (relative names are "
+                           "taken from the root: 'scan' is /scan); empty: /<source name>",
+                       read_only=True)
+    sensor_frame: str = param("", "Frame of the sensor; empty: the scan's header.frame_id",
+                              read_only=True)
+    data_type: str = param("LaserScan", "Message type of the source; navlab reads LaserScan",
+                           read_only=True)
+    marking: bool = param(True, "Mark the cells where the beams end as lethal")
+    clearing: bool = param(False, "Clear the cells each beam passes through (ray tracing)")
+    inf_is_valid: bool = param(False, "Take +inf readings as free space out to range_max "
+                                      "(clearing rays)")
+    obstacle_max_range: float = param(2.5, "Mark hits closer than this (m)", range=(0.0, 100.0))
+    obstacle_min_range: float = param(0.0, "Mark hits at least this far (m)", range=(0.0, 100.0))
+    raytrace_max_range: float = param(3.0, "Clear along beams up to this distance (m)",
+                                      range=(0.0, 100.0))
+    raytrace_min_range: float = param(0.0, "Clear along beams from this distance on (m)",
+                                      range=(0.0, 100.0))
+    min_obstacle_height: float = param(0.0, "Lowest obstacle height marked (m); navlab's "
+                                            "scans are planar, so heights are not used",
+                                       range=(-100.0, 100.0))
+    max_obstacle_height: float = param(2.0, "Highest obstacle height marked (m); not used "
+                                            "(planar scans)", range=(-100.0, 100.0))
+    observation_persistence: float = param(0.0, "How long an observation is kept (s); navlab "
+                                                "uses each scan once (0)", range=(0.0, 3600.0))
+    expected_update_rate: float = param(0.0, "Expected time between readings (s), 0: no "
+                                             "check; not checked by navlab", range=(0.0, 3600.0))
+
+    def problem(self) -> tuple[str, str] | None:
+        """A combination Nav2 would not accept (or navlab cannot read)."""
+        if self.data_type != "LaserScan":
+            return "data_type", f"navlab supports 'LaserScan', got {self.data_type!r}"
+        return first_problem(
+            at_most("obstacle_min_range", self.obstacle_min_range, "obstacle_max_range",
+                    self.obstacle_max_range),
+            at_most("raytrace_min_range", self.raytrace_min_range, "raytrace_max_range",
+                    self.raytrace_max_range),
+            at_most("min_obstacle_height", self.min_obstacle_height, "max_obstacle_height",
+                    self.max_obstacle_height))
 
 
 @dataclass
 class ObstacleLayerParams:
-    enabled: bool = True
-    footprint_clearing_enabled: bool = True
-    max_obstacle_height: float = 2.0
-    combination_method: int = 1  # 0 overwrite, 1 max, 2 max without overwriting unknown
-    observation_sources: str = ""
-    track_unknown_space: bool = False  # from the costmap node
+    """ObstacleLayer's own parameters (``obstacle_layer.*``)."""
+
+    enabled: bool = param(True, "Whether the layer writes into the costmap")
+    footprint_clearing_enabled: bool = param(True, "Clear the layer's marks under the robot's "
+                                                   "footprint")
+    max_obstacle_height: float = param(2.0, "Highest obstacle height marked (m); not used "
+                                            "(planar scans)", range=(-100.0, 100.0))
+    combination_method: int = param(1, "How the layer writes into the costmap: 0 overwrite, "
+                                       "1 maximum, 2 maximum without overwriting unknown cells",
+                                    range=(0, 2, 1))
+    observation_sources: str = param("", "Space-separated names of the sources; each one's "
+                                         "parameters are under obstacle_layer.<name>.",
+                                     read_only=True)
 
 
 def scan_to_points(scan: LaserScan, sensor_x: float, sensor_y: float, sensor_yaw: float,
@@ -193,18 +248,22 @@ def scan_to_points(scan: LaserScan, sensor_x: float, sensor_y: float, sensor_yaw
     """A LaserScan as points in the frame the sensor pose is given in, plus a mask of the beams
     that hit something (the others are clearing-only rays at ``range_max``).
 
-    As laser_geometry + Nav2: readings outside [range_min, range_max] or NaN are dropped, except
-    that +inf becomes a clearing ray at ``range_max`` when ``inf_is_valid``."""
-    r = np.asarray(scan.ranges, dtype=float)
-    angles = scan.angle_min + scan.angle_increment * np.arange(r.size) + sensor_yaw
-    hit = np.isfinite(r) & (r >= scan.range_min) & (r <= scan.range_max)
-    ray = hit.copy()
+    The hits are laser_geometry's projection (:func:`core.laser_geometry.project_laser`:
+    finite readings within [range_min, range_max]); with ``inf_is_valid`` each +inf reading
+    adds a clearing ray to ``range_max``, as Nav2's obstacle layer does."""
+    local = project_laser(scan)
+    hits = np.ones(len(local), dtype=bool)
     if inf_is_valid:
-        free = np.isposinf(r)
-        r = np.where(free, scan.range_max, r)
-        ray |= free
-    pts = np.column_stack([sensor_x + r[ray] * np.cos(angles[ray]), sensor_y + r[ray] * np.sin(angles[ray])])
-    return pts, hit[ray]
+        free = np.isposinf(np.asarray(scan.ranges, dtype=float))
+        if free.any():
+            a = beam_angles(scan)[free]
+            rays = scan.range_max * np.column_stack([np.cos(a), np.sin(a)])
+            local = np.vstack([local, rays])
+            hits = np.concatenate([hits, np.zeros(len(rays), dtype=bool)])
+    c, s = math.cos(sensor_yaw), math.sin(sensor_yaw)
+    pts = np.column_stack([sensor_x + c * local[:, 0] - s * local[:, 1],
+                           sensor_y + s * local[:, 0] + c * local[:, 1]])
+    return pts, hits
 
 
 def _clip_to_grid(grid: Costmap2D, ox: float, oy: float, pts: np.ndarray) -> np.ndarray:
@@ -257,16 +316,29 @@ class ObstacleLayer:
     Feed it with :meth:`add_observation` (points already in the costmap frame)."""
 
     clearable = True
+    Params = ObstacleLayerParams
 
     def __init__(self, name: str = "obstacle_layer", params: ObstacleLayerParams | None = None,
-                 sources: dict[str, ObservationSourceParams] | None = None) -> None:
+                 sources: dict[str, ObservationSourceParams] | None = None,
+                 track_unknown_space: bool = False) -> None:
         self.name = name
-        self.params = params or ObstacleLayerParams()
-        self.enabled = self.params.enabled
+        self.set_params(params or ObstacleLayerParams())
         self.sources = sources if sources is not None else {"scan": ObservationSourceParams(clearing=True)}
-        default = NO_INFORMATION if self.params.track_unknown_space else FREE_SPACE
+        default = NO_INFORMATION if track_unknown_space else FREE_SPACE
         self.grid = Costmap2D(0, 0, 1.0, default_value=default)
         self.footprint: np.ndarray | None = None
+
+    def set_params(self, params: ObstacleLayerParams) -> None:
+        self.params = params
+        self.enabled = params.enabled
+
+    def set_source(self, source: str, params: ObservationSourceParams) -> None:
+        self.sources[source] = params
+
+    def topic_of(self, source: str) -> str:
+        """The absolute topic of ``source`` (``scan`` → ``/scan``; empty → ``/<source>``)."""
+        topic = self.sources[source].topic or source
+        return "/" + topic.lstrip("/")
 
     def match_size(self, master: Costmap2D) -> None:
         self.grid = Costmap2D(master.size_x, master.size_y, master.resolution, master.origin_x,
@@ -335,11 +407,17 @@ class ObstacleLayer:
 
 @dataclass
 class InflationLayerParams:
-    enabled: bool = True
-    inflation_radius: float = 0.55
-    cost_scaling_factor: float = 10.0
-    inflate_unknown: bool = False
-    inflate_around_unknown: bool = False
+    """InflationLayer's parameters (``inflation_layer.*``)."""
+
+    enabled: bool = param(True, "Whether the layer writes into the costmap")
+    inflation_radius: float = param(0.55, "Distance from a lethal cell out to which costs are "
+                                          "inflated (m)", range=(0.0, 50.0))
+    cost_scaling_factor: float = param(10.0, "Exponential decay of the inflated cost with "
+                                             "distance (1/m): 252 * exp(-k (d - inscribed))",
+                                       range=(0.0, 100.0))
+    inflate_unknown: bool = param(False, "Inflate into unknown cells too")
+    inflate_around_unknown: bool = param(False, "Inflate around unknown cells as around lethal "
+                                                "ones")
 
 
 def inflation_cost(distance_cells: np.ndarray | float, resolution: float, inscribed_radius: float,
@@ -362,13 +440,17 @@ class InflationLayer:
     """Inflates lethal cells of the master grid; distances by exact Euclidean distance transform."""
 
     clearable = False
+    Params = InflationLayerParams
 
     def __init__(self, name: str = "inflation_layer", params: InflationLayerParams | None = None,
                  inscribed_radius: float = 0.0) -> None:
         self.name = name
-        self.params = params or InflationLayerParams()
-        self.enabled = self.params.enabled
+        self.set_params(params or InflationLayerParams())
         self.inscribed_radius = inscribed_radius
+
+    def set_params(self, params: InflationLayerParams) -> None:
+        self.params = params
+        self.enabled = params.enabled
 
     def match_size(self, master: Costmap2D) -> None:
         pass
@@ -396,121 +478,199 @@ class InflationLayer:
         data[...] = out
 
 
-# --- layered costmap ----------------------------------------------------------------------
+# --- the costmap node's parameters ----------------------------------------------------------
 
 
 @dataclass
 class CostmapParams:
-    """Costmap node parameters (Nav2 ``Costmap2DROS`` names and defaults)."""
+    """Costmap node parameters (Nav2 ``Costmap2DROS`` names, defaults and meaning)."""
 
-    global_frame: str = "map"
-    robot_base_frame: str = "base_link"
-    rolling_window: bool = False
-    width: int = 5
-    height: int = 5
-    resolution: float = 0.1
-    origin_x: float = 0.0
-    origin_y: float = 0.0
-    track_unknown_space: bool = False
-    footprint: str = "[]"
-    robot_radius: float = 0.1
-    footprint_padding: float = 0.01
-    lethal_cost_threshold: int = 100
-    unknown_cost_value: int = 255
-    trinary_costmap: bool = True
-    use_maximum: bool = False
-    update_frequency: float = 5.0
-    publish_frequency: float = 1.0
-    transform_tolerance: float = 0.3
-    always_send_full_costmap: bool = False
+    global_frame: str = param("map", "Frame the costmap is expressed in", read_only=True)
+    robot_base_frame: str = param("base_link", "The robot's base frame", read_only=True)
+    rolling_window: bool = param(False, "Keep the costmap centred on the robot (a local costmap)",
+                                 read_only=True)
+    width: int = param(5, "Width (m) of a rolling window, or of a costmap without a map",
+                       range=(1, 10_000))
+    height: int = param(5, "Height (m) of a rolling window, or of a costmap without a map",
+                        range=(1, 10_000))
+    resolution: float = param(0.1, "Metres per cell (a costmap with a static layer and no "
+                                   "rolling window takes the map's)", range=(0.001, 100.0))
+    origin_x: float = param(0.0, "World x of the lower-left corner (m) without a map or rolling "
+                                 "window", range=(-1e6, 1e6))
+    origin_y: float = param(0.0, "World y of the lower-left corner (m) without a map or rolling "
+                                 "window", range=(-1e6, 1e6))
+    track_unknown_space: bool = param(False, "Keep unknown cells (255) apart from free ones",
+                                      read_only=True)
+    footprint: str = param("[]", "Robot footprint polygon '[[x, y], ...]' in the base frame (m); "
+                                 "'[]': a circle of robot_radius. navlab's default is the robot "
+                                 "description's footprint")
+    robot_radius: float = param(0.1, "Radius of a round robot (m), used when footprint is '[]'",
+                                range=(0.0, 100.0))
+    footprint_padding: float = param(0.01, "Padding added around the footprint (m)",
+                                     range=(0.0, 10.0))
+    lethal_cost_threshold: int = param(100, "Map value (0..100) from which a cell is lethal",
+                                       range=(1, 100), read_only=True)
+    unknown_cost_value: int = param(255, "Map value that means unknown (-1 is read as 255)",
+                                    range=(0, 255), read_only=True)
+    trinary_costmap: bool = param(True, "Map values become free, lethal or unknown only (else "
+                                        "scaled to 0..254)", read_only=True)
+    use_maximum: bool = param(False, "The static layer writes the maximum of its cost and the "
+                                     "costmap's instead of overwriting", read_only=True)
+    update_frequency: float = param(5.0, "Rate of the update cycle (Hz)", range=(0.01, 100.0))
+    publish_frequency: float = param(1.0, "Rate of /<name>/costmap (Hz); 0: not published",
+                                     range=(0.0, 100.0))
+    transform_tolerance: float = param(0.3, "TF tolerance (s); navlab looks transforms up on one "
+                                            "simulated clock", range=(0.0, 100.0))
+    always_send_full_costmap: bool = param(False, "Publish the whole costmap each time (navlab "
+                                                  "always does)")
+    plugins: list[str] = param(["static_layer", "obstacle_layer", "inflation_layer"],
+                               "Layer ids in update order; each one's type is <id>.plugin",
+                               read_only=True)
+    filters: list[str] = param([], "Costmap filter ids (KeepoutFilter, SpeedFilter, ...); "
+                                   "navlab implements none and leaves them out", read_only=True)
+
+    @property
+    def cells(self) -> tuple[int, int]:
+        return int(round(self.width / self.resolution)), int(round(self.height / self.resolution))
 
 
-_DEFAULT_PLUGINS = ["static_layer", "obstacle_layer", "inflation_layer"]
-_DEFAULT_TYPES = {"static_layer": "nav2_costmap_2d::StaticLayer",
-                  "obstacle_layer": "nav2_costmap_2d::ObstacleLayer",
-                  "inflation_layer": "nav2_costmap_2d::InflationLayer"}
+def footprint_from_params(params: CostmapParams) -> np.ndarray:
+    """The padded footprint: the ``footprint`` polygon, or a 16-gon of ``robot_radius``."""
+    if params.footprint.strip() not in ("", "[]"):
+        poly = parse_footprint(params.footprint, "footprint")
+    else:
+        poly = footprint_from_radius(params.robot_radius)
+    return pad_footprint(poly, params.footprint_padding)
+
+
+def costmap_problem(params: CostmapParams) -> tuple[str, str] | None:
+    """What is wrong with a costmap node's values (a geometry over the cell limit, a footprint
+    that does not parse), as ``(parameter, reason)``."""
+    cells_x, cells_y = params.cells
+    if cells_x * cells_y > MAX_COSTMAP_CELLS:
+        side = math.isqrt(MAX_COSTMAP_CELLS)
+        return "resolution", (f"width {params.width} m x height {params.height} m at "
+                              f"{params.resolution} m per cell is {cells_x} x {cells_y} = "
+                              f"{cells_x * cells_y} cells; expected at most {MAX_COSTMAP_CELLS} "
+                              f"({side} x {side})")
+    try:
+        footprint_from_params(params)
+    except ValueError as exc:
+        return "footprint", str(exc).removeprefix("footprint: ")
+    return None
+
+
+# --- the plugin loader for layers -----------------------------------------------------------
+
+LAYERS: ClassLoader = ClassLoader("nav2_costmap_2d::Layer", "costmap layer")
+LAYERS.register("nav2_costmap_2d::StaticLayer", StaticLayer)
+LAYERS.register("nav2_costmap_2d::ObstacleLayer", ObstacleLayer)
+LAYERS.register("nav2_costmap_2d::InflationLayer", InflationLayer)
+LAYERS.stand_in("nav2_costmap_2d::VoxelLayer", "nav2_costmap_2d::ObstacleLayer")  # as 2D
+for _left_out in ("KeepoutFilter", "SpeedFilter", "BinaryFilter", "RangeSensorLayer", "DenoiseLayer"):
+    LAYERS.stand_in(f"nav2_costmap_2d::{_left_out}", None)
+
+DEFAULT_LAYER_TYPES = {"static_layer": "nav2_costmap_2d::StaticLayer",
+                       "obstacle_layer": "nav2_costmap_2d::ObstacleLayer",
+                       "inflation_layer": "nav2_costmap_2d::InflationLayer"}
+
+
+# --- layered costmap ----------------------------------------------------------------------
 
 
 class LayeredCostmap:
     """A Nav2 costmap without topics: layers in order over a master grid.
 
     ``update_map(x, y, yaw)`` is Nav2's update cycle: a rolling window first moves to centre on
-    the robot; the master is reset and each enabled layer writes into it in order."""
+    the robot; the master is reset and each enabled layer writes into it in order. The master
+    as it was before the first inflation layer is kept, so a changed inflation parameter
+    re-inflates (:meth:`reinflate`) without running the layers below it again."""
 
     def __init__(self, params: CostmapParams, layers: list[Any], footprint: np.ndarray | None = None,
                  name: str = "costmap") -> None:
         self.name = name
         self.params = params
         self.layers = layers
-        if footprint is None:
-            footprint = self.footprint_from_params(params, name)
-        self.footprint = footprint
-        self.inscribed_radius = inscribed_radius(footprint)
-        self.circumscribed_radius = circumscribed_radius(footprint)
+        self.warnings: list[str] = []
+        self.parameters: NodeParameters | None = None  # set when built by declare_layered_costmap
         default = NO_INFORMATION if params.track_unknown_space else FREE_SPACE
-        cells_x = int(round(params.width / params.resolution))
-        cells_y = int(round(params.height / params.resolution))
+        cells_x, cells_y = params.cells
         self.costmap = Costmap2D(cells_x, cells_y, params.resolution, params.origin_x, params.origin_y,
                                  default, params.global_frame)
+        self.set_footprint(footprint_from_params(params) if footprint is None else footprint)
         for layer in layers:
-            if isinstance(layer, InflationLayer):
-                layer.inscribed_radius = self.inscribed_radius
-            if isinstance(layer, ObstacleLayer):
-                layer.footprint = footprint
             layer.match_size(self.costmap)
         self.robot_pose: tuple[float, float, float] | None = None
+        self._before_inflation: np.ndarray | None = None
+        self.inflations = 0  # re-inflations on a parameter change (for tests and displays)
+
+    def set_footprint(self, footprint: np.ndarray) -> None:
+        """A new (padded) footprint: radii, the obstacle layers' footprint clearing and the
+        inflation layers' inscribed radius follow."""
+        self.footprint = np.asarray(footprint, dtype=float)
+        self.inscribed_radius = inscribed_radius(self.footprint)
+        self.circumscribed_radius = circumscribed_radius(self.footprint)
+        for layer in self.layers:
+            if isinstance(layer, InflationLayer):
+                layer.inscribed_radius = self.inscribed_radius
+            if isinstance(layer, (ObstacleLayer, StaticLayer)):
+                layer.footprint = self.footprint
 
     @staticmethod
-    def footprint_from_params(params: CostmapParams, where: str) -> np.ndarray:
-        """The padded footprint: the ``footprint`` polygon, or a 16-gon of ``robot_radius``."""
-        if params.footprint.strip() not in ("", "[]"):
-            poly = parse_footprint(params.footprint, f"{where}.footprint")
-        else:
-            poly = footprint_from_radius(params.robot_radius)
-        return pad_footprint(poly, params.footprint_padding)
+    def footprint_from_params(params: CostmapParams, where: str = "") -> np.ndarray:
+        """The padded footprint the parameters describe (see :func:`footprint_from_params`)."""
+        return footprint_from_params(params)
 
     @classmethod
-    def from_params(cls, params: Mapping[str, Any] | None, name: str = "costmap", where: str = "",
-                    footprint: np.ndarray | None = None) -> "LayeredCostmap":
-        """Build from a costmap node's ``ros__parameters`` (flat dotted or nested), e.g. the
-        ``global_costmap`` section of nav2_params.yaml. ``footprint`` (unpadded) overrides the
-        ``footprint``/``robot_radius`` parameters. VoxelLayer is taken as a 2D obstacle layer."""
-        where = where or name
-        flat = flatten_params(params or {})
-        cp = read_params(CostmapParams, flat, where)
-        plugins = flat.get("plugins", _DEFAULT_PLUGINS)
-        if isinstance(plugins, str) or not all(isinstance(p, str) for p in plugins):
-            raise ValueError(f"{where}: parameter 'plugins': expected a list of strings, got {plugins!r}")
-        layers: list[Any] = []
-        for plugin in plugins:
-            sub = sub_params(flat, plugin)
-            kind = sub.get("plugin", _DEFAULT_TYPES.get(plugin, ""))
-            layers.append(cls._make_layer(plugin, str(kind), sub, cp, f"{where}.{plugin}"))
-        if footprint is not None:
-            footprint = pad_footprint(np.asarray(footprint, dtype=float), cp.footprint_padding)
-        return cls(cp, layers, footprint, name)
+    def from_params(cls, params: Mapping[str, Any] | ParameterSet | None, name: str = "costmap",
+                    where: str = "", footprint: np.ndarray | None = None) -> "LayeredCostmap":
+        """Build from a costmap node's ``ros__parameters`` (a file block, or a dict of flat
+        dotted or nested names), e.g. the ``global_costmap`` section of nav2_params.yaml.
+        ``footprint`` (unpadded) is the default of the ``footprint`` parameter. Bad values
+        raise ``ParameterError`` / ``PluginError`` naming ``where`` (file:line for a file)."""
+        node = NodeParameters(f"/{name}/{name}")
+        block = parameter_set(params, node.node_name, where or name)
+        warnings: list[str] = []
+        return declare_layered_costmap(NodeParameterGroups(node), block, name, footprint, warnings)
 
-    @staticmethod
-    def _make_layer(name: str, kind: str, sub: dict[str, Any], cp: CostmapParams, where: str) -> Any:
-        short = kind.split("::")[-1].split("/")[-1]
-        if short == "StaticLayer":
-            common = {"track_unknown_space": cp.track_unknown_space, "use_maximum": cp.use_maximum,
-                      "lethal_cost_threshold": cp.lethal_cost_threshold,
-                      "unknown_cost_value": cp.unknown_cost_value, "trinary_costmap": cp.trinary_costmap}
-            return StaticLayer(name, read_params(StaticLayerParams, {**sub, **common}, where))
-        if short in ("ObstacleLayer", "VoxelLayer"):
-            op = read_params(ObstacleLayerParams, {**sub, "track_unknown_space": cp.track_unknown_space}, where)
-            sources = {}
-            for src in op.observation_sources.split():
-                sp = read_params(ObservationSourceParams, sub_params(sub, src), f"{where}.{src}")
-                if sp.data_type != "LaserScan":
-                    raise ValueError(f"{where}.{src}.data_type: navlab supports 'LaserScan', got {sp.data_type!r}")
-                sources[src] = sp
-            return ObstacleLayer(name, op, sources)
-        if short == "InflationLayer":
-            return InflationLayer(name, read_params(InflationLayerParams, sub, where))
-        raise ValueError(f"{where}.plugin: unsupported costmap layer {kind!r}; navlab provides "
-                         "nav2_costmap_2d::StaticLayer, ObstacleLayer, VoxelLayer (as 2D) and InflationLayer")
+    # --- parameters that change while running -------------------------------------------------
+
+    @property
+    def sized_by_map(self) -> bool:
+        """A costmap with a static layer and no rolling window takes the map's geometry."""
+        return not self.params.rolling_window and any(isinstance(l, StaticLayer) for l in self.layers)
+
+    def resize(self, params: CostmapParams) -> None:
+        """New width / height / resolution / origin (Nav2 ``resizeMap``): every layer matches
+        the new grid; the obstacle layers' marks are dropped (the next scan marks again)."""
+        cells_x, cells_y = params.cells
+        self.params = params
+        self.costmap.resize(cells_x, cells_y, params.resolution, params.origin_x, params.origin_y)
+        for layer in self.layers:
+            layer.match_size(self.costmap)
+        self._before_inflation = None
+        if self.robot_pose is not None:
+            self.update_map(*self.robot_pose)
+
+    def layer_changed(self, layer: Any) -> None:
+        """A layer's parameters changed: an inflation layer re-inflates now; the others take
+        effect on the next update."""
+        if isinstance(layer, InflationLayer):
+            self.reinflate()
+
+    def reinflate(self) -> bool:
+        """Run the inflation layer (and the layers after it) again over the master as it was
+        before inflation; the static map and the obstacle marks are not processed again.
+        False when there is nothing to re-inflate yet (no update so far)."""
+        start = next((i for i, l in enumerate(self.layers) if isinstance(l, InflationLayer)), None)
+        if start is None or self._before_inflation is None or self.robot_pose is None:
+            return False
+        np.copyto(self.costmap.data, self._before_inflation)
+        for layer in self.layers[start:]:
+            if layer.enabled:
+                layer.update_costs(self.costmap, self.robot_pose)
+        self.inflations += 1
+        return True
 
     # --- inputs -------------------------------------------------------------------------------
 
@@ -531,14 +691,18 @@ class LayeredCostmap:
                                 float(info.origin.position.x), float(info.origin.position.y))
             for layer in self.layers:
                 layer.match_size(self.costmap)
+            self._before_inflation = None
+
+    def observation_sources(self) -> list[tuple[ObstacleLayer, str]]:
+        """Every (obstacle layer, source name) of this costmap."""
+        return [(layer, src) for layer in self.layers if isinstance(layer, ObstacleLayer)
+                for src in layer.sources]
 
     def add_observation(self, sensor_origin: tuple[float, float], points: np.ndarray,
                         hits: np.ndarray | None = None) -> None:
         """Pass a scan (points in this costmap's frame) to every obstacle layer."""
-        for layer in self.layers:
-            if isinstance(layer, ObstacleLayer):
-                for source in layer.sources:
-                    layer.add_observation(sensor_origin, points, hits, source)
+        for layer, source in self.observation_sources():
+            layer.add_observation(sensor_origin, points, hits, source)
 
     def update_map(self, robot_x: float, robot_y: float, robot_yaw: float) -> Costmap2D:
         """One Nav2 update cycle with the robot at (x, y, yaw) in this costmap's frame."""
@@ -550,10 +714,21 @@ class LayeredCostmap:
             for layer in self.layers:
                 layer.update_origin(ox, oy)
         self.costmap.reset_map()
+        snapshot_taken = False
         for layer in self.layers:
+            if not snapshot_taken and isinstance(layer, InflationLayer):
+                self._snapshot()
+                snapshot_taken = True
             if layer.enabled:
                 layer.update_costs(self.costmap, self.robot_pose)
         return self.costmap
+
+    def _snapshot(self) -> None:
+        data = self.costmap.data
+        if self._before_inflation is None or self._before_inflation.shape != data.shape:
+            self._before_inflation = data.copy()
+        else:
+            np.copyto(self._before_inflation, data)
 
     # --- clearing (the nav2_costmap_2d ClearCostmap* services) ----------------------------------
 
@@ -571,3 +746,63 @@ class LayeredCostmap:
         for layer in self.layers:
             if layer.clearable:
                 layer.clear_area(robot_x - h, robot_y - h, robot_x + h, robot_y + h, invert)
+
+
+# --- declaring a costmap node -------------------------------------------------------------
+
+
+def declare_layered_costmap(groups: NodeParameterGroups, block: ParameterSet, name: str,
+                            robot_footprint: np.ndarray | None, warnings: list[str]) -> LayeredCostmap:
+    """Declare a costmap node's parameters on ``groups.node`` from its file block, load its
+    layers (``plugins``, then ``filters``) through :data:`LAYERS` and build the costmap.
+
+    ``robot_footprint`` (unpadded; the robot description's) is the default of ``footprint``.
+    Layer parameters stay live: a layer's post-set hands it its new values, and an inflation
+    layer re-inflates at once. The costmap-level group has no ``apply`` here: the node
+    (:class:`core.nav.costmap_2d_ros.Costmap2DROS`) sets one."""
+    node = groups.node
+    if robot_footprint is not None and "footprint" not in block:
+        block = block.merged(ParameterSet(block.node, {"footprint": footprint_to_string(robot_footprint)}))
+    cp = groups.declare(CostmapParams, block, check=costmap_problem)
+    layers: list[Any] = []
+    loaded_all: list[tuple[str, LoadedPlugin]] = []
+    for list_name in ("plugins", "filters"):
+        for pid in getattr(cp, list_name):
+            default = DEFAULT_LAYER_TYPES.get(pid, "") if list_name == "plugins" else ""
+            loaded = load_plugin(node, LAYERS, block, pid, default, list_name, warnings)
+            loaded_all.append((pid, loaded))
+            if loaded.factory is not None:
+                layers.append(_declare_layer(groups, block, pid, loaded, cp, warnings))
+    costmap = LayeredCostmap(cp, layers, None, name)
+    costmap.parameters = node
+    costmap.warnings = warnings
+    for layer in layers:
+        layer.changed = costmap.layer_changed
+    finish(node, block, stand_in_prefixes(loaded_all), warnings)
+    return costmap
+
+
+def _declare_layer(groups: NodeParameterGroups, block: ParameterSet, pid: str, loaded: LoadedPlugin,
+                   cp: CostmapParams, warnings: list[str]) -> Any:
+    cls = loaded.factory
+    if cls is StaticLayer:
+        layer: Any = StaticLayer(pid, None, cp)
+    elif cls is ObstacleLayer:
+        layer = ObstacleLayer(pid, None, {}, cp.track_unknown_space)
+    else:
+        layer = cls(pid)
+    layer.changed = None
+
+    def apply(old: Any, new: Any) -> None:
+        layer.set_params(new)
+        if layer.changed is not None:
+            layer.changed(layer)
+
+    layer.set_params(declare_plugin(groups, loaded, block, pid, cls.Params, warnings, apply=apply))
+    if isinstance(layer, ObstacleLayer):
+        for src in layer.params.observation_sources.split():
+            sp = groups.declare(ObservationSourceParams, block, f"{pid}.{src}.",
+                                check=ObservationSourceParams.problem,
+                                apply=lambda old, new, src=src: layer.set_source(src, new))
+            layer.set_source(src, sp)
+    return layer

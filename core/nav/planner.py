@@ -29,7 +29,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from core.nav.actions import ComputePathToPoseError
 from core.messages import Header, Path, Point, Pose, PoseStamped, Quaternion, Time
-from core.nav.costmap_2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D, read_params
+from core.nav.costmap_2d import INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
+from core.nav.node_utils import parameters_from
+from core.parameters import param
 
 # nav2_msgs/action/ComputePathToPose result error codes.
 UNKNOWN = ComputePathToPoseError.UNKNOWN
@@ -72,22 +74,29 @@ class NoValidPathCouldBeFound(PlanningError):
 
 @dataclass
 class NavfnParams:
-    """GridBased (NavfnPlanner) parameters; the last five are navlab's."""
+    """GridBased (NavfnPlanner) parameters: Nav2's four, then navlab's search and smoothing
+    constants."""
 
-    tolerance: float = 0.5
-    use_astar: bool = False
-    allow_unknown: bool = True
-    use_final_approach_orientation: bool = False
-    neutral_cost: float = 50.0   # NavFn COST_NEUTRAL
-    cost_factor: float = 0.8     # NavFn COST_FACTOR
-    smooth_path: bool = True
-    w_data: float = 0.2          # Nav2 SimpleSmoother defaults
-    w_smooth: float = 0.3
-    max_its: int = 200
+    tolerance: float = param(0.5, "How far from an unreachable goal the plan may end (m)",
+                             range=(0.0, 100.0))
+    use_astar: bool = param(False, "Search with A* instead of Dijkstra")
+    allow_unknown: bool = param(True, "Plan through unknown cells")
+    use_final_approach_orientation: bool = param(False, "End with the heading of the path's last "
+                                                        "segment instead of the goal's")
+    neutral_cost: float = param(50.0, "navlab: cost of a free cell (NavFn's COST_NEUTRAL)",
+                                range=(1.0, 1000.0))
+    cost_factor: float = param(0.8, "navlab: weight of the costmap cost (NavFn's COST_FACTOR)",
+                               range=(0.0, 100.0))
+    smooth_path: bool = param(True, "navlab: smooth the cell path (SimpleSmoother's terms)")
+    w_data: float = param(0.2, "navlab: smoothing weight of staying near the cell path",
+                          range=(0.0, 1.0))
+    w_smooth: float = param(0.3, "navlab: smoothing weight of straightening", range=(0.0, 0.5))
+    max_its: int = param(200, "navlab: smoothing iterations at most", range=(0, 100_000))
 
     @classmethod
     def from_params(cls, params: Mapping[str, Any] | None, where: str = "GridBased") -> "NavfnParams":
-        return read_params(cls, params, where)
+        """Values from a dict, checked as the planner_server checks them."""
+        return parameters_from(cls, params, None, where)
 
 
 # A robot whose centre sits in an inscribed cell may still leave it: inscribed cells this close
@@ -149,8 +158,14 @@ def _yaw_quaternion(yaw: float) -> Quaternion:
 class NavfnPlanner:
     """``create_plan(costmap, start, goal) -> Path``, as Nav2's GridBased planner plugin."""
 
+    Params = NavfnParams
+
     def __init__(self, params: NavfnParams | None = None) -> None:
         self.params = params or NavfnParams()
+
+    def set_params(self, params: NavfnParams) -> None:
+        """New parameters, used from the next plan."""
+        self.params = params
 
     # --- costs ------------------------------------------------------------------------------
 
@@ -360,8 +375,3 @@ def smooth_points(pts: np.ndarray, costmap: Costmap2D, w_data: float = 0.2, w_sm
             break
     return y
 
-
-def path_length(path: Path) -> float:
-    """Length of a Path's polyline in metres."""
-    xy = np.array([[p.pose.position.x, p.pose.position.y] for p in path.poses])
-    return float(np.hypot(*np.diff(xy, axis=0).T).sum()) if len(xy) > 1 else 0.0

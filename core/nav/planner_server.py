@@ -1,19 +1,46 @@
-"""planner_server: the ComputePathToPose and ComputePathThroughPoses actions over the global costmap."""
+"""planner_server: the ComputePathToPose and ComputePathThroughPoses actions over the global costmap.
+
+The node ``/planner_server`` declares its parameters and each planner's under its id
+(``GridBased.tolerance``); planners are loaded through :data:`PLANNERS` (NavFn; Smac and
+Theta* are stood in for by NavFn). A changed planner parameter applies to the next plan.
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Any, Mapping
 
+from core.io.params import ParameterSet
 from core.messages import Header, Path, PoseStamped, Time
 from core.nav.actions import (ActionServer, ComputePathThroughPosesError, ComputePathThroughPosesGoal,
                               ComputePathToPoseError, ComputePathToPoseGoal, GoalHandle, Result)
-from core.nav.costmap_2d import flatten_params, read_params, sub_params
 from core.nav.costmap_2d_ros import Costmap2DROS
-from core.nav.planner import NavfnParams, NavfnPlanner, PlanningError
+from core.nav.node_utils import (NodeParameterGroups, declare_common, declare_plugin, finish,
+                                 load_plugin, parameter_set, stand_in_prefixes)
+from core.nav.planner import NavfnPlanner, PlanningError
+from core.parameters import NodeParameters, param
+from core.plugins import ClassLoader
 from core.tf import TransformException
 from core.topics import TopicBus
 
-PLANNER_TYPES = ("nav2_navfn_planner::NavfnPlanner", "nav2_navfn_planner/NavfnPlanner")
+NAVFN = "nav2_navfn_planner::NavfnPlanner"
+
+PLANNERS: ClassLoader = ClassLoader("nav2_core::GlobalPlanner", "planner")
+PLANNERS.register(NAVFN, NavfnPlanner)
+for _type in ("nav2_smac_planner::SmacPlanner2D", "nav2_smac_planner::SmacPlannerHybrid",
+              "nav2_smac_planner::SmacPlannerLattice", "nav2_theta_star_planner::ThetaStarPlanner"):
+    PLANNERS.stand_in(_type, NAVFN)
+
+
+@dataclass
+class PlannerServerParams:
+    """planner_server's own parameters (Nav2 names and defaults)."""
+
+    expected_planner_frequency: float = param(1.0, "Rate the planners are expected to keep (Hz); "
+                                                   "navlab plans on request and does not warn",
+                                              range=(0.0, 1000.0))
+    planner_plugins: list[str] = param(["GridBased"], "Planner ids; each one's type is <id>.plugin",
+                                       read_only=True)
 
 
 class PlannerServer:
@@ -24,19 +51,27 @@ class PlannerServer:
 
     name = "planner_server"
 
-    def __init__(self, params: Mapping[str, Any], costmap: Costmap2DROS, topics: TopicBus,
-                 where: str = "planner_server") -> None:
-        flat = flatten_params(params)
+    def __init__(self, params: Mapping[str, Any] | ParameterSet | None, costmap: Costmap2DROS,
+                 topics: TopicBus, where: str = "planner_server") -> None:
+        self.parameters = NodeParameters("/planner_server")
+        self.warnings: list[str] = []
+        block = parameter_set(params, self.parameters.node_name, where)
+        groups = NodeParameterGroups(self.parameters)
+        declare_common(groups, block)
+        self.params: PlannerServerParams = groups.declare(PlannerServerParams, block)
         self.costmap = costmap
         self.topics = topics
         self.planners: dict[str, NavfnPlanner] = {}
-        for pid in flat.get("planner_plugins", ["GridBased"]):
-            sub = sub_params(flat, pid)
-            kind = str(sub.pop("plugin", PLANNER_TYPES[0]))
-            if kind not in PLANNER_TYPES:
-                raise ValueError(f"{where}.{pid}.plugin: navlab provides {PLANNER_TYPES[0]}, "
-                                 f"got {kind!r}")
-            self.planners[pid] = NavfnPlanner(read_params(NavfnParams, sub, f"{where}.{pid}"))
+        loaded = []
+        for pid in self.params.planner_plugins:
+            plugin = load_plugin(self.parameters, PLANNERS, block, pid, NAVFN, "planner_plugins",
+                                 self.warnings)
+            loaded.append((pid, plugin))
+            planner = plugin.factory()
+            planner.set_params(declare_plugin(groups, plugin, block, pid, planner.Params, self.warnings,
+                                              apply=lambda old, new, planner=planner: planner.set_params(new)))
+            self.planners[pid] = planner
+        finish(self.parameters, block, stand_in_prefixes(loaded), self.warnings)
         self.to_pose = _ComputePathToPose(self)
         self.through_poses = _ComputePathThroughPoses(self)
 

@@ -5,6 +5,10 @@ original path (``w_data``) and near the mid-point of its neighbours (``w_smooth`
 an inscribed, lethal or unknown cell, until the change falls under ``tolerance`` or ``max_its``
 (the descent itself is core.nav.planner.smooth_points). With ``check_for_collisions`` a
 smoothed path whose poses touch lethal cells is refused, as Nav2 does.
+
+The node ``/smoother_server`` declares each smoother's parameters under its id
+(``simple_smoother.w_smooth``); smoothers are loaded through :data:`SMOOTHERS`
+(ConstrainedSmoother and SavitzkyGolaySmoother are stood in for by SimpleSmoother).
 """
 
 from __future__ import annotations
@@ -14,13 +18,17 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from core.io.params import ParameterSet
 from core.messages import Duration, Header, Path, PoseStamped, Quaternion
 from core.nav.actions import ActionServer, GoalHandle, Result
-from core.nav.costmap_2d import LETHAL_OBSTACLE, flatten_params, read_params, sub_params
+from core.nav.costmap_2d import LETHAL_OBSTACLE
 from core.nav.costmap_2d_ros import Costmap2DROS
+from core.nav.node_utils import (NodeParameterGroups, declare_common, declare_plugin, finish,
+                                 load_plugin, parameter_set, stand_in_prefixes)
 from core.nav.planner import smooth_points
+from core.parameters import NodeParameters, param
+from core.plugins import ClassLoader
 
-SMOOTHER_TYPES = ("nav2_smoother::SimpleSmoother",)
 # nav2_msgs/action/SmoothPath error codes.
 UNKNOWN, INVALID_SMOOTHER, TIMEOUT, SMOOTHED_PATH_IN_COLLISION, FAILED_TO_SMOOTH_PATH, INVALID_PATH = \
     500, 501, 502, 503, 504, 505
@@ -36,13 +44,43 @@ class SmoothPathGoal:
 
 @dataclass
 class SimpleSmootherParams:
-    tolerance: float = 1e-10
-    max_its: int = 1000
-    w_data: float = 0.2
-    w_smooth: float = 0.3
-    do_refinement: bool = True
-    refinement_num: int = 2
-    enforce_path_inversion: bool = True
+    """SimpleSmoother's parameters (Nav2 names and defaults)."""
+
+    tolerance: float = param(1e-10, "Stop when the path moves less than this in an iteration",
+                             range=(0.0, 1.0))
+    max_its: int = param(1000, "Iterations at most", range=(1, 1_000_000))
+    w_data: float = param(0.2, "Weight of staying near the original path", range=(0.0, 1.0))
+    w_smooth: float = param(0.3, "Weight of straightening", range=(0.0, 0.5))
+    do_refinement: bool = param(True, "Smooth the smoothed path again")
+    refinement_num: int = param(2, "How many times to smooth again", range=(1, 100))
+    enforce_path_inversion: bool = param(True, "Do not smooth across direction reversals")
+
+
+class SimpleSmoother:
+    """nav2_smoother::SimpleSmoother: its parameters (the descent is smooth_points)."""
+
+    Params = SimpleSmootherParams
+
+    def __init__(self) -> None:
+        self.params = SimpleSmootherParams()
+
+    def set_params(self, params: SimpleSmootherParams) -> None:
+        self.params = params
+
+
+SIMPLE = "nav2_smoother::SimpleSmoother"
+SMOOTHERS: ClassLoader = ClassLoader("nav2_core::Smoother", "smoother")
+SMOOTHERS.register(SIMPLE, SimpleSmoother)
+for _type in ("nav2_constrained_smoother::ConstrainedSmoother", "nav2_smoother::SavitzkyGolaySmoother"):
+    SMOOTHERS.stand_in(_type, SIMPLE)
+
+
+@dataclass
+class SmootherServerParams:
+    """smoother_server's own parameters."""
+
+    smoother_plugins: list[str] = param(["simple_smoother"], "Smoother ids; each one's type is "
+                                                             "<id>.plugin", read_only=True)
 
 
 class SmootherServer(ActionServer[SmoothPathGoal]):
@@ -52,27 +90,38 @@ class SmootherServer(ActionServer[SmoothPathGoal]):
     name = "smoother_server"
     rate_hz = 100.0
 
-    def __init__(self, params: Mapping[str, Any], costmap: Costmap2DROS, where: str = "smoother_server") -> None:
+    def __init__(self, params: Mapping[str, Any] | ParameterSet | None, costmap: Costmap2DROS,
+                 where: str = "smoother_server") -> None:
         super().__init__()
-        flat = flatten_params(params)
+        self.parameters = NodeParameters("/smoother_server")
+        self.warnings: list[str] = []
+        block = parameter_set(params, self.parameters.node_name, where)
+        groups = NodeParameterGroups(self.parameters)
+        declare_common(groups, block)
+        self.params: SmootherServerParams = groups.declare(SmootherServerParams, block)
         self.costmap = costmap
-        self.smoothers: dict[str, SimpleSmootherParams] = {}
-        for sid in flat.get("smoother_plugins", ["simple_smoother"]):
-            sub = sub_params(flat, sid)
-            kind = str(sub.pop("plugin", SMOOTHER_TYPES[0])).replace("/", "::")
-            if kind not in SMOOTHER_TYPES:
-                raise ValueError(f"{where}.{sid}.plugin: navlab provides {SMOOTHER_TYPES[0]}, got {kind!r}")
-            self.smoothers[sid] = read_params(SimpleSmootherParams, sub, f"{where}.{sid}")
+        self.smoothers: dict[str, SimpleSmoother] = {}
+        loaded = []
+        for sid in self.params.smoother_plugins:
+            plugin = load_plugin(self.parameters, SMOOTHERS, block, sid, SIMPLE, "smoother_plugins",
+                                 self.warnings)
+            loaded.append((sid, plugin))
+            smoother = plugin.factory()
+            smoother.set_params(declare_plugin(groups, plugin, block, sid, smoother.Params, self.warnings,
+                                               apply=lambda old, new, s=smoother: s.set_params(new)))
+            self.smoothers[sid] = smoother
+        finish(self.parameters, block, stand_in_prefixes(loaded), self.warnings)
 
     def cycle(self, handle: GoalHandle[SmoothPathGoal], now_ns: int) -> Result:
         goal = handle.goal
         sid = goal.smoother_id or (next(iter(self.smoothers)) if len(self.smoothers) == 1 else "")
-        params = self.smoothers.get(sid)
-        if params is None:
+        smoother = self.smoothers.get(sid)
+        if smoother is None:
             return Result(INVALID_SMOOTHER, f"smoother id '{goal.smoother_id}' is not one of "
                                             f"{sorted(self.smoothers)}")
         if len(goal.path.poses) < 2:
             return Result(INVALID_PATH, "Requested path to smooth is empty or has one pose")
+        params = smoother.params
         grid = self.costmap.costmap
         pts = np.array([(p.pose.position.x, p.pose.position.y) for p in goal.path.poses])
         for _ in range(params.refinement_num if params.do_refinement else 1):

@@ -1,9 +1,12 @@
 """The Nav2 servers of one session, built from a Nav2 parameter file (nav2_params.yaml).
 
-global_costmap + planner_server, local_costmap + controller_server, behavior_server, and the
-bt_navigator on top. Each node reads its own section (``planner_server: ros__parameters: …``,
-``local_costmap: local_costmap: ros__parameters: …``), so a user's Nav2 file loads unmodified;
-nodes missing from the file run on Nav2's defaults.
+global_costmap + planner_server, local_costmap + controller_server, smoother_server,
+behavior_server and waypoint_follower; the bt_navigator (built by the session) sits on top.
+Each node reads its own block (``planner_server: ros__parameters: …``,
+``local_costmap: local_costmap: ros__parameters: …``, wildcards merged), so a user's Nav2 file
+loads unmodified; nodes missing from the file run on Nav2's defaults. Each node declares its
+parameters (``node.parameters``, a :class:`core.parameters.NodeParameters`); bad values are
+refused with file:line, names a node does not declare are gathered in :attr:`Nav2Stack.warnings`.
 """
 
 from __future__ import annotations
@@ -13,45 +16,60 @@ from pathlib import Path
 import numpy as np
 
 from core.component import Component
-from core.io.params import load_params, parameters_for
+from core.io.params import ParameterSet, load_params, parameters_for
 from core.nav.behavior_server import BehaviorServer
 from core.nav.controller_server import ControllerServer
 from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.planner_server import PlannerServer
 from core.nav.smoother_server import SmootherServer
+from core.nav.waypoint_follower import WaypointFollower
+from core.parameters import NodeParameters
 from core.tf import Buffer
 from core.topics import TopicBus
 
 
 class Nav2Stack:
-    """Costmaps and servers; ``components()`` lists what the session loop must schedule."""
+    """Costmaps and servers; ``components()`` lists what the session loop must schedule and
+    ``parameter_nodes()`` the nodes' parameter interfaces."""
 
     def __init__(self, params_file: str | Path, topics: TopicBus, tf: Buffer,
                  footprint: np.ndarray) -> None:
         self.params_file = Path(params_file)
-        file_warnings: list[str] = []  # duplicate keys, file:line
-        self.sets = load_params(self.params_file, file_warnings)
+        self.file_warnings: list[str] = []  # duplicate keys, file:line
+        self.sets = load_params(self.params_file, self.file_warnings)
         self.topics, self.tf = topics, tf
+        self.global_costmap = Costmap2DROS("global_costmap", self.block("/global_costmap/global_costmap"),
+                                           topics, tf, footprint)
+        self.local_costmap = Costmap2DROS("local_costmap", self.block("/local_costmap/local_costmap"),
+                                          topics, tf, footprint)
+        self.planner_server = PlannerServer(self.block("/planner_server"), self.global_costmap, topics)
+        self.controller_server = ControllerServer(self.block("/controller_server"), self.local_costmap,
+                                                  topics, tf)
+        self.smoother_server = SmootherServer(self.block("/smoother_server"), self.global_costmap)
+        self.behavior_server = BehaviorServer(self.block("/behavior_server"), self.local_costmap,
+                                              topics, tf)
+        # NavigateToPose is the bt_navigator's: it binds itself (waypoint_follower.navigate_to_pose).
+        self.waypoint_follower = WaypointFollower(None, self.block("/waypoint_follower"))
+        self.bt_navigator_block = self.block("/bt_navigator")
+        self.bt_navigator_params = self.bt_navigator_block.nested()
 
-        def section(node: str) -> dict:
-            return parameters_for(self.sets, node).nested()
+    def block(self, node: str) -> ParameterSet:
+        """What node ``node`` (``/planner_server``) receives from the file, wildcards merged."""
+        return parameters_for(self.sets, node)
 
-        where = str(self.params_file)
-        self.global_costmap = Costmap2DROS("global_costmap", section("/global_costmap/global_costmap"),
-                                           topics, tf, footprint, f"{where}: global_costmap")
-        self.local_costmap = Costmap2DROS("local_costmap", section("/local_costmap/local_costmap"),
-                                          topics, tf, footprint, f"{where}: local_costmap")
-        self.planner_server = PlannerServer(section("/planner_server"), self.global_costmap, topics,
-                                            f"{where}: planner_server")
-        self.controller_server = ControllerServer(section("/controller_server"), self.local_costmap,
-                                                  topics, tf, f"{where}: controller_server")
-        self.smoother_server = SmootherServer(section("/smoother_server"), self.global_costmap,
-                                              f"{where}: smoother_server")
-        self.behavior_server = BehaviorServer(section("/behavior_server"), self.local_costmap, topics,
-                                              tf, f"{where}: behavior_server")
-        self.bt_navigator_params = section("/bt_navigator")
-        self.warnings = (file_warnings + self.controller_server.warnings
-                         + self.behavior_server.warnings)
+    def nodes(self) -> list:
+        """The Nav2 nodes of this stack, in the order they are built."""
+        return [self.global_costmap, self.local_costmap, self.planner_server, self.controller_server,
+                self.smoother_server, self.behavior_server, self.waypoint_follower]
+
+    def parameter_nodes(self) -> list[NodeParameters]:
+        """Every node's parameter interface (``/planner_server``, ``/local_costmap/local_costmap``, ...)."""
+        return [node.parameters for node in self.nodes()]
+
+    @property
+    def warnings(self) -> list[str]:
+        """The file's warnings, then each node's (undeclared names, stand-ins, left-out plugins)."""
+        return self.file_warnings + [w for node in self.nodes() for w in node.warnings]
 
     def components(self) -> list[Component]:
         return [self.global_costmap, self.local_costmap, *self.planner_server.components(),
