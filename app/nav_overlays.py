@@ -29,13 +29,11 @@ import numpy as np
 import viser
 
 from core.geometry import Pose2D
-from core.messages import OccupancyGrid, Path, PolygonStamped, Time
+from core.messages import OccupancyGrid, Path, PolygonStamped
 from core.session import Session
-from core.tf import TransformException
 
-from app.scene import grid_centre, node_name, yaw_wxyz
+from app.scene import FIXED_FRAME, frame_pose, grid_centre, node_name, yaw_wxyz
 
-FIXED_FRAME = "map"
 PLAN_TOPIC = "/plan"
 LOCAL_PLAN_TOPIC = "/local_plan"
 LOOKAHEAD_TOPIC = "/lookahead_point"
@@ -237,17 +235,6 @@ class OverlayVisibility:
     footprint: bool = True
     local_costmap: bool = True
     global_costmap: bool = False
-
-
-def frame_pose(session: Session, frame_id: str) -> Pose2D | None:
-    """Where ``frame_id`` is in the fixed frame (latest TF), or None."""
-    if frame_id in ("", FIXED_FRAME):
-        return Pose2D()
-    try:
-        t = session.tf.lookup_transform(FIXED_FRAME, frame_id, Time())
-    except TransformException:
-        return None
-    return Pose2D.from_transform(t.transform)
 
 
 class TfFrames:

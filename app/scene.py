@@ -60,6 +60,17 @@ def grid_centre(info: MapMetaData) -> Pose2D:
     return origin.compose(half)
 
 
+def frame_pose(session: Session, frame_id: str) -> Pose2D | None:
+    """Where ``frame_id`` is in the fixed frame (latest TF), or None while TF cannot say."""
+    if frame_id in ("", FIXED_FRAME):
+        return Pose2D()
+    try:
+        t = session.tf.lookup_transform(FIXED_FRAME, frame_id, Time())
+    except TransformException:
+        return None
+    return Pose2D.from_transform(t.transform)
+
+
 def marker_rgb(marker: Marker) -> tuple[int, int, int]:
     """A marker's std_msgs/ColorRGBA (0..1) as 8-bit RGB."""
     c = marker.color
@@ -244,7 +255,7 @@ class SceneView:
             else:
                 frame_id = marker.header.frame_id
                 if frame_id not in frames:
-                    frames[frame_id] = self._frame_pose(session, frame_id)
+                    frames[frame_id] = frame_pose(session, frame_id)
                 self._place_person(key, marker, frames[frame_id])
 
     def _place_person(self, key: tuple[str, int], marker: Marker, frame: Pose2D | None) -> None:
@@ -272,12 +283,6 @@ class SceneView:
         for key in list(self._people):
             self._remove_person(key)
         self._people_msg = None
-
-    def _frame_pose(self, session: Session, frame_id: str) -> Pose2D | None:
-        if frame_id in ("", FIXED_FRAME):
-            return Pose2D()
-        t = self._lookup(session, FIXED_FRAME, frame_id)
-        return Pose2D.from_transform(t.transform) if t is not None else None
 
     @property
     def people_positions(self) -> dict[str, tuple[float, float, float]]:
