@@ -149,7 +149,9 @@ class Costmap2DROS(Component):
         self._topics.publish(f"/{self.name}/published_footprint", self.published_footprint(robot, stamp),
                              self.name)
         if self._publish_period_ns and now_ns >= self._next_publish_ns:
-            self._next_publish_ns = now_ns + self._publish_period_ns
+            # on a timer of publish_frequency (as Nav2's publisher), not update-rate multiples
+            self._next_publish_ns = max(self._next_publish_ns + self._publish_period_ns,
+                                        now_ns - self._publish_period_ns // 2)
             self._topics.publish(f"/{self.name}/costmap", self.costmap.to_occupancy_grid(stamp), self.name)
 
     def published_footprint(self, robot: Pose2D, stamp: Time) -> PolygonStamped:
