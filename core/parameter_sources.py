@@ -7,10 +7,11 @@
 
 In each file a node's block is every matching entry, wildcards included (core.io.params); a
 later source wins. A node built by the session itself (robot_state_publisher, the wheel
-odometry) declares its parameters from :meth:`ParameterSources.block_for` (all three merged).
-The Nav2 nodes are built from the nav2_params file by the Nav2 stack; the later sources reach
-them through :meth:`ParameterSources.apply_later`, one atomic set per source, checked as a live
-set is (what a node refuses stops the session from starting, naming file, line and parameter).
+odometry) and every Nav2 node (through :class:`ScenarioNav2Stack`) declares its parameters
+from :meth:`ParameterSources.block_for`, all three merged, so read-only parameters take them
+too and a bad value is refused with the file and line it came from. A node built from one file
+only takes the later sources through :meth:`ParameterSources.apply_later`, one atomic set per
+source, checked as a live set is.
 
 Names in a parameter file that a node does not declare are warnings (Nav2 ignores them); in
 the scenario's ``parameters`` they are errors, as every other scenario field is strict.
@@ -21,7 +22,10 @@ from __future__ import annotations
 import difflib
 import re
 
+from typing import Any
+
 from core.io.params import ParameterSet, load_params, parameters_for
+from core.nav.stack import Nav2Stack
 from core.parameters import NodeParameters, ParameterError, ParameterRegistry, undeclared_in
 from core.scenario import Scenario, ScenarioError, override_sets
 
@@ -64,7 +68,8 @@ class ParameterSources:
             override = block is self.overrides.get(node.node_name)
             if not override:
                 warnings += undeclared_in(node, block)
-            values = {n: block[n] for n in block.names() if node.has_parameter(n)}
+            values = {n: block[n] for n in block.names()
+                      if node.has_parameter(n) and node.get_parameter(n) != block[n]}
             if not values:
                 continue
             result = node.set_parameters_atomically(values)
@@ -89,6 +94,18 @@ class ParameterSources:
                     raise ScenarioError(
                         f"{scenario.where(f'parameters.{written}.{name}')}: node '{fqn}' has no "
                         f"parameter '{name}'{_closest(name, node.list_parameters())}")
+
+
+class ScenarioNav2Stack(Nav2Stack):
+    """The Nav2 stack of a session: each node's block comes from every parameter source of
+    the scenario (the nav2_params file, the later files, the overrides), not the file alone."""
+
+    def __init__(self, sources: ParameterSources, topics: Any, tf: Any, footprint: Any) -> None:
+        self.sources = sources
+        super().__init__(sources.scenario.nav2_params, topics, tf, footprint)
+
+    def block(self, node: str) -> ParameterSet:
+        return self.sources.block_for(node)
 
 
 def _named_in(reason: str, values: dict) -> str:

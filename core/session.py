@@ -38,7 +38,7 @@ from core.nav.bt_context import NavContext
 from core.nav.bt_navigator import BtNavigator
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
-from core.parameter_sources import ParameterSources
+from core.parameter_sources import ParameterSources, ScenarioNav2Stack
 from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, ParameterNotDeclaredError,
                              ParameterRegistry, SetParametersResult)
 from core.parameters.rcl_interfaces import ParameterValue
@@ -167,7 +167,8 @@ class Session(SimpleCommander):
         self.nav: Nav2Stack | None = None
         context = None
         if scenario.navigation:
-            self.nav = Nav2Stack(scenario.nav2_params, self.topics, self.tf, np.asarray(desc.footprint))
+            self.nav = ScenarioNav2Stack(self.parameter_sources, self.topics, self.tf,
+                                         np.asarray(desc.footprint))
             for component in self.nav.components():
                 self.scheduler.add(component)
             params = self.nav.bt_navigator_params
@@ -181,27 +182,21 @@ class Session(SimpleCommander):
             self.scheduler.add(component)
 
     def _build_parameters(self) -> None:
-        """``self.parameters``: every node's parameters, as ``ros2 param`` reaches them. The
-        nodes built from the nav2_params file then take the later parameter files and the
-        scenario's overrides (see core.parameter_sources)."""
+        """``self.parameters``: every node's parameters, as ``ros2 param`` reaches them. Each
+        node took its values from every parameter source at construction (see
+        core.parameter_sources); the bt_navigator, built from the nav2_params file, takes the
+        later ones here."""
         self.parameters = ParameterRegistry()
         for node in (self.robot_state_publisher, self.wheel_odometry):
             self.parameters.add(node.parameters)
             self.node_warnings += node.warnings
-        for interface in self._navigation_parameters():
+        for interface in (self.nav.parameter_nodes() if self.nav is not None else []):
             self.parameters.add(interface)
-            self.parameter_sources.apply_later(interface, self.node_warnings)
-        self.parameter_sources.check_overrides(self.parameters)
-
-    def _navigation_parameters(self) -> list[NodeParameters]:
-        """The Nav2 nodes' and the bt_navigator's parameter interfaces."""
-        out: list[NodeParameters] = []
-        if self.nav is not None:
-            out += getattr(self.nav, "parameter_nodes", lambda: [])()  # DEV: until Nav2Stack has it
         bt = getattr(self.bt_navigator, "parameters", None)  # DEV: until BtNavigator has it
         if isinstance(bt, NodeParameters):
-            out.append(bt)
-        return out
+            self.parameters.add(bt)
+            self.parameter_sources.apply_later(bt, self.node_warnings)
+        self.parameter_sources.check_overrides(self.parameters)
 
     def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
         for transform in msg.transforms:
