@@ -31,10 +31,12 @@ from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
 from core.io.map_server import load_map
+from core.io.params import parameters_for
 from core.laser_geometry import project_laser
 from core.messages import NANOS_PER_SEC, TFMessage, Time, Twist, Vector3
 from core.nav.actions import GoalHandle
-from core.nav.bt_context import NavContext
+from core.nav.behavior_tree import NavContext
+from core.nav.behavior_tree.teaching import TopicRobot
 from core.nav.bt_navigator import BtNavigator
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
@@ -171,13 +173,13 @@ class Session(SimpleCommander):
                                          np.asarray(desc.footprint))
             for component in self.nav.components():
                 self.scheduler.add(component)
-            params = self.nav.bt_navigator_params
-            context = NavContext(self.topics, self.tf, self.now_ns, self.nav,
-                                 global_frame=params.get("global_frame", "map"),
-                                 robot_base_frame=params.get("robot_base_frame", "base_footprint"),
-                                 odom_topic=params.get("odom_topic", "/RosAria/pose"))
-        self.bt_navigator = BtNavigator(context, self.nav.bt_navigator_params if self.nav else {},
-                                        robot=self, clock=self.now_ns)
+            context = NavContext(self.topics, self.tf, self.now_ns, self.nav)
+        nav2_file = self.parameter_sources.nav2_file  # the frames etc. come from /bt_navigator
+        self.bt_navigator = BtNavigator(
+            context, parameters_for(nav2_file, "/bt_navigator"),
+            robot=TopicRobot(self.topics, self.now_ns), clock=self.now_ns,
+            waypoint_follower_params=parameters_for(nav2_file, "/waypoint_follower"))
+        self.node_warnings += self.bt_navigator.warnings
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
 
@@ -305,10 +307,12 @@ class Session(SimpleCommander):
         """Validate ``xml`` in full and make it the running tree (a transaction).
 
         Raises core.bt.BTError (every diagnostic: file, line, column, node) and keeps the
-        running tree if anything is wrong. Otherwise the new tree replaces the old one between
-        two ticks: mid-navigation it takes over the task with its goal; a tree that reads no
-        ``{goal}``/``{goals}`` starts running on its own (teaching trees); a navigation tree
-        becomes the tree the next goal runs.
+        running tree if anything is wrong. Otherwise the bt_navigator decides where the tree
+        belongs, from the blackboard keys its ports read (``BtNavigator.navigator_for``): a
+        NavigateThroughPoses tree (``goals``) or a NavigateToPose tree (``goal``) becomes its
+        navigator's tree, taking over a running task of that navigator between two ticks;
+        a tree that reads neither starts running on its own (teaching trees), which is refused
+        (CommandError) while a navigation task runs.
         """
         xml = validate.text("load_tree", "xml", xml)
         file_name = validate.text("load_tree", "file_name", file_name)
@@ -323,17 +327,7 @@ class Session(SimpleCommander):
         self._install(self.bt_navigator.host.load_file(path))
 
     def _install(self, loaded) -> None:
-        nav = self.bt_navigator
-        active = nav.active_navigator()
-        if active is not None:
-            active.replace_tree(loaded)
-            return
-        if "{goal}" in loaded.xml or "{goals}" in loaded.xml:
-            nav.runner.halt()
-            nav.runner.loaded = None
-            nav.navigate_to_pose.replace_tree(loaded)
-        else:
-            nav.runner.start(loaded)
+        self.bt_navigator.install(loaded)
 
     @property
     def behavior_tree(self):

@@ -25,6 +25,7 @@ from core.bt.limits import (MAX_DIAGNOSTICS, MAX_MESSAGE_CHARS, MAX_SCRIPT_CHARS
                             MAX_SCRIPT_DEPTH, MAX_TREE_DEPTH, MAX_TREE_NODES, MAX_XML_CHARS,
                             TICK_VISIT_BUDGET)
 from core.bt.xml_doc import DocumentReader
+from core.nav.behavior_tree import register_nav2_nodes
 
 TREES = Path(__file__).resolve().parents[1] / "trees"
 V4 = '<root BTCPP_format="4">\n'
@@ -104,7 +105,9 @@ LOOPS = [
 @pytest.mark.parametrize("header,body,path,message", [c[1:] for c in LOOPS],
                          ids=[c[0] for c in LOOPS])
 def test_a_loop_that_never_yields_is_halted_with_the_node_and_why(header, body, path, message):
-    tree = BehaviorTreeFactory().create_tree_from_text(tree_xml(body, header))
+    factory = BehaviorTreeFactory()
+    register_nav2_nodes(factory)  # RecoveryNode is Nav2's
+    tree = factory.create_tree_from_text(tree_xml(body, header))
     for _ in range(2):  # halted, it can be ticked again and fails the same way
         with bounded(), pytest.raises(TickBudgetError) as err:
             tree.tick_once()

@@ -7,7 +7,7 @@ import math
 
 from core.bt import BehaviorTreeFactory, NodeStatus
 from core.bt.monitor import StatusChangeLog, TreeStatistics
-from core.bt.robot_nodes import register_robot_nodes
+from core.nav.behavior_tree.teaching import register_teaching_nodes
 from core.bt.snapshot import SCHEMA
 from core.bt.testing import LeafScripts
 from core.messages import LaserScan, Odometry, Quaternion
@@ -116,7 +116,7 @@ class FakeRobot:
 def robot_tree(body):
     robot = FakeRobot()
     f = BehaviorTreeFactory(clock=robot.now_ns)
-    register_robot_nodes(f, robot)
+    register_teaching_nodes(f, robot)
     tree = f.create_tree_from_text(f'<root BTCPP_format="4"><BehaviorTree ID="T">{body}'
                                    f'</BehaviorTree></root>')
     return robot, tree

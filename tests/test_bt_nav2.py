@@ -8,13 +8,15 @@ import pytest
 
 from core.bt import BehaviorTreeFactory, BTRuntimeError, NodeStatus
 from core.bt.testing import LeafScripts
+from core.nav.behavior_tree import register_nav2_nodes
 
 L = {"S": NodeStatus.SUCCESS, "F": NodeStatus.FAILURE, "R": NodeStatus.RUNNING,
      "I": NodeStatus.IDLE, "K": NodeStatus.SKIPPED}
 
 
 def make(body: str, distro: str = "main", fmt: str = ' BTCPP_format="4"'):
-    f = BehaviorTreeFactory(nav2_distro=distro)
+    f = BehaviorTreeFactory()
+    register_nav2_nodes(f, distro)
     book = LeafScripts(f)
     tree = f.create_tree_from_text(f'<root{fmt}><BehaviorTree ID="T">{body}</BehaviorTree>'
                                    f'</root>')
@@ -239,6 +241,7 @@ def test_pitfall_same_tick_recovery_nav2_shape():
     """bt_semantics §2.7.3: FollowPath=F, GoalUpdated=F, Clear=S, ComputePath=S, FollowPath=R,
     all within the second tick."""
     f = BehaviorTreeFactory()
+    register_nav2_nodes(f)
     book = LeafScripts(f)
     tree = f.create_tree_from_text(
         '<root BTCPP_format="4"><BehaviorTree ID="T">'

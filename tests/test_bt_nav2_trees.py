@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 
 from core.bt import BehaviorTreeFactory, NodeStatus, input_port
-from core.bt.nav2 import register_placeholders_from_model
+from core.bt.tree_nodes_model import register_placeholders_from_model
+from core.nav.behavior_tree import register_libraries
 
 REF = Path("/work/shared/reference/nav2_trees")
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,8 +25,18 @@ FILES = [(d, p) for d in DISTROS for p in sorted((REF / d).glob("*.xml"))
 EXTRA = {"humble": {"Spin": [input_port("is_recovery")]}}
 
 
+# The Nav2 nodes that need no navigation data run for real; the model's other nodes are
+# placeholders.
+GENERIC_LIBRARIES = ["nav2_pipeline_sequence_bt_node", "nav2_recovery_node_bt_node",
+                     "nav2_round_robin_node_bt_node", "nav2_single_trigger_bt_node",
+                     "nav2_rate_controller_bt_node", "nav2_goal_updated_controller_bt_node",
+                     "nav2_goal_updated_condition_bt_node",
+                     "nav2_globally_updated_goal_condition_bt_node"]
+
+
 def nav2_factory(distro: str) -> BehaviorTreeFactory:
-    f = BehaviorTreeFactory(nav2_distro=distro)
+    f = BehaviorTreeFactory()
+    register_libraries(f, GENERIC_LIBRARIES, distro)
     register_placeholders_from_model(f, REF / distro / "nav2_tree_nodes.xml",
                                      EXTRA.get(distro))
     return f
@@ -72,7 +83,7 @@ OUR_TREES = sorted((ROOT / "trees").glob("*.xml"))
 
 @pytest.mark.parametrize("path", OUR_TREES, ids=lambda p: p.name)
 def test_project_trees_parse(path):
-    from core.bt.robot_nodes import register_robot_nodes
+    from core.nav.behavior_tree.teaching import register_teaching_nodes
 
     class Robot:
         def send_cmd_vel(self, v, w):
@@ -85,7 +96,7 @@ def test_project_trees_parse(path):
             return 0
 
     f = nav2_factory("main")
-    register_robot_nodes(f, Robot())
+    register_teaching_nodes(f, Robot())
     tree = f.create_tree_from_file(path)
     tree.root_blackboard().set("patrol_waypoints", ["wp1", "wp2"])
     tree.root_blackboard().set("goal", "g")

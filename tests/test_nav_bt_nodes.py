@@ -1,5 +1,5 @@
-"""Nav2 conditions, decorators and server-less actions (core.nav.bt_conditions,
-bt_decorators, bt_utility_nodes), tick by tick against Nav2 main's behaviour, with a
+"""Nav2 conditions, decorators and server-less actions (core.nav.behavior_tree.plugins),
+tick by tick against Nav2 main's behaviour, with a
 NavContext over a real TopicBus and TF buffer and a fake Nav2 stack; the battery model; and
 every node of the reference trees being registered."""
 
@@ -20,13 +20,13 @@ from core.geometry import Pose2D
 from core.messages import (BatteryState, Goals, Header, Odometry, Path, Point, PoseStamped,
                            Time)
 from core.nav.actions import GoalHandle, GoalStatus
-from core.nav.bt_context import NavContext
-from core.nav.bt_conversions import (String, TrackingFeedback, WaypointStatus, goals_from_string,
-                                     path_from_string, point_from_string,
-                                     pose_stamped_from_string, quaternion_from_string,
-                                     waypoint_statuses_from_string)
-from core.nav.bt_conditions import tracking_feedback_from_path
-from core.nav.bt_utility_nodes import register_nav2_support_nodes
+from core.nav.behavior_tree import NavContext, register_nav2_nodes
+from core.nav.behavior_tree.conversions import (String, TrackingFeedback, WaypointStatus,
+                                                goals_from_string, path_from_string,
+                                                point_from_string, pose_stamped_from_string,
+                                                quaternion_from_string,
+                                                waypoint_statuses_from_string)
+from core.nav.behavior_tree.plugins.action.follow_path import tracking_feedback_from_path
 from core.sim.battery import Battery, open_circuit_voltage
 from core.tf import Buffer
 from core.topics import TopicBus
@@ -36,6 +36,11 @@ S, F, R = NodeStatus.SUCCESS, NodeStatus.FAILURE, NodeStatus.RUNNING
 # tick_once() resets a completed root to IDLE, which re-activates a lone condition each tick.
 REF = FsPath("/work/shared/reference/nav2_trees")
 SEC = 1_000_000_000
+
+
+def register_nav2_support_nodes(factory, distro="main"):
+    """The Nav2 nodes that need no Nav2 server (the servers' clients are left to placeholders)."""
+    return register_nav2_nodes(factory, distro, server_clients=False)
 
 
 # --- fixtures --------------------------------------------------------------------------------
@@ -59,7 +64,7 @@ class FakeServer:
 class World:
     """A NavContext over real topics/TF, a manual clock and a fake stack, plus a factory."""
 
-    def __init__(self, cost=lambda x, y: 0):
+    def __init__(self, cost=lambda x, y: 0, distro="main"):
         self.clock = ManualClock()
         self.topics, self.tf = TopicBus(), Buffer()
         self.servers = {n: FakeServer() for n in ("follow_path", "spin", "backup", "wait")}
@@ -73,7 +78,7 @@ class World:
         self.ctx = NavContext(self.topics, self.tf, self.clock, stack)
         self.factory = BehaviorTreeFactory(clock=self.clock)
         self.book = LeafScripts(self.factory)
-        register_nav2_support_nodes(self.factory)
+        register_nav2_support_nodes(self.factory, distro)
         self.robot(0.0, 0.0)
 
     def robot(self, x, y, yaw=0.0):
@@ -679,11 +684,10 @@ def test_battery_feeds_is_battery_low():
                          ids=lambda p: f"{p.parent.name}/{p.name}")
 def test_reference_trees_tick_with_our_nodes(path):
     """Each non-route reference tree builds with our nodes (the lead's actions as the
-    placeholders of core.bt.nav2) and ticks against a NavContext without errors."""
+    placeholders of core.bt.tree_nodes_model) and ticks against a NavContext without errors."""
     from core.bt import input_port
-    from core.bt.nav2 import register_placeholders_from_model
-    w = World()
-    w.factory.nav2_distro = path.parent.name
+    from core.bt.tree_nodes_model import register_placeholders_from_model
+    w = World(distro=path.parent.name)
     extra = {"Spin": [input_port("is_recovery")]} if path.parent.name == "humble" else None
     register_placeholders_from_model(w.factory, REF / path.parent.name / "nav2_tree_nodes.xml",
                                      extra)

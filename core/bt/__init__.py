@@ -1,5 +1,7 @@
-"""core.bt — a behavior-tree engine with BehaviorTree.CPP semantics (v4, and v3 where Nav2
-Humble differs), Nav2's control nodes, monitoring and JSON snapshots.
+"""core.bt — a behavior-tree engine with BehaviorTree.CPP semantics (v4, and v3 where it
+differs), monitoring and JSON snapshots. It is BehaviorTree.CPP and nothing else: it imports
+nothing of navigation, simulation or the session. Nav2's node library lives in
+core.nav.behavior_tree, as nav2_behavior_tree does beside BehaviorTree.CPP.
 
 Quick start::
 

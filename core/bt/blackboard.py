@@ -77,6 +77,23 @@ class Blackboard:
                 return self.parent.get_entry(key)
         return None
 
+    def resolve(self, key: str) -> tuple["Blackboard", str]:
+        """The blackboard and key where ``key`` lives after ``@``, remapping and autoremap
+        (where ``create_entry`` would put it)."""
+        bb = self
+        while True:
+            if key[:1] == "@":
+                return bb.root(), key[1:]
+            if key in bb._entries or bb.parent is None:
+                return bb, key
+            ext = bb._remap.get(key)
+            if ext is not None:
+                bb, key = bb.parent, ext
+            elif bb.autoremap and key[:1] != "_":
+                bb = bb.parent
+            else:
+                return bb, key
+
     def create_entry(self, key: str, typ: type | None = None) -> Entry:
         """Create (or return) the entry where ``key`` lives after remapping."""
         if key[:1] == "@":

@@ -94,21 +94,16 @@ class BehaviorTreeFactory:
     """Registry of node types and tree definitions; creates :class:`Tree` objects.
 
     ``clock`` is a callable returning simulated nanoseconds (default: a :class:`ManualClock`
-    at 0, available as ``factory.clock``). ``nav2_distro`` picks the Nav2 branch semantics of
-    RoundRobin/RecoveryNode/RateController ("main", "jazzy", "humble", ...).
+    at 0, available as ``factory.clock``). A new factory knows BehaviorTree.CPP's built-in
+    nodes only; node libraries (Nav2's, a robot's) register theirs on it.
     """
 
-    def __init__(self, clock: Callable[[], int] | None = None, nav2_distro: str = "main",
-                 register_nav2: bool = True):
+    def __init__(self, clock: Callable[[], int] | None = None):
         self.clock = clock if clock is not None else ManualClock()
-        self.nav2_distro = nav2_distro
         self._manifests: dict[str, NodeManifest] = {}
         self._docs = DocumentSet()
         self.enums: dict[str, int] = {}
         self._register_builtins()
-        if register_nav2:
-            from core.bt.nav2 import register_nav2_nodes
-            register_nav2_nodes(self)
         for m in self._manifests.values():
             m.builtin = True
 
@@ -412,7 +407,7 @@ class _TreeBuilder:
         bb = blackboard if blackboard is not None else Blackboard(name=tree_id)
         if bb.clock is None:
             bb.clock = self.f.clock
-        self.ctx = TreeContext(self.f.clock, td.doc.version, self.f.enums, self.f.nav2_distro)
+        self.ctx = TreeContext(self.f.clock, td.doc.version, self.f.enums)
         self.built_ids.add(tree_id)
         main = SubtreeInfo(tree_id, tree_id, "", bb)
         self.subtrees.append(main)

@@ -32,18 +32,16 @@ class TreeContext:
     """State shared by all nodes of one tree: clock, wake-up flag (and the node that last
     emitted it), format version, enums, and the node visits left in the current tick."""
 
-    __slots__ = ("clock", "wake_up", "waker", "version", "enums", "nav2_distro", "tree",
-                 "visits_left")
+    __slots__ = ("clock", "wake_up", "waker", "version", "enums", "tree", "visits_left")
 
     def __init__(self, clock: Callable[[], int], version: int = 4,
-                 enums: dict[str, int] | None = None, nav2_distro: str = "main"):
+                 enums: dict[str, int] | None = None):
         self.clock = clock
         self.wake_up = False
         self.waker: TreeNode | None = None
         self.visits_left = UNBOUNDED_VISITS
         self.version = version
         self.enums = enums if enums is not None else {}
-        self.nav2_distro = nav2_distro
         self.tree = None
 
 
@@ -390,11 +388,16 @@ class SyncActionNode(ActionNodeBase):
         return s
 
 
-class ConditionNode(SyncActionNode):
-    """A leaf that checks something and returns SUCCESS or FAILURE."""
+class ConditionNode(TreeNode):
+    """A leaf that checks something: SUCCESS or FAILURE, and, as in BT.CPP (whose
+    ``ConditionNode`` is a plain ``LeafNode``), RUNNING is allowed too; only
+    :class:`SyncActionNode` forbids it. Halting a condition just resets it to IDLE."""
 
     __slots__ = ()
     kind = NodeType.CONDITION
+
+    def halt(self) -> None:
+        self.reset_status()
 
 
 class StatefulActionNode(ActionNodeBase):

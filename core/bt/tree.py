@@ -10,6 +10,7 @@ from core.bt.blackboard import Blackboard
 from core.bt.errors import BTRuntimeError, TickBudgetError
 from core.bt.limits import tick_budget_for
 from core.bt.node import UNBOUNDED_VISITS, TreeContext, TreeNode
+from core.bt.ports import blackboard_key
 from core.bt.status import FAILURE, IDLE, RUNNING, SUCCESS, NodeStatus
 
 StatusObserver = Callable[[TreeNode, NodeStatus, NodeStatus], None]
@@ -164,6 +165,20 @@ class Tree:
     # --- access ---------------------------------------------------------------------------
     def root_blackboard(self) -> Blackboard:
         return self._bb
+
+    def root_keys_read(self) -> set[str]:
+        """The root-blackboard keys the tree's input ports read (``goal="{goal}"``, after
+        SubTree remapping): what a caller must provide before the tree can run."""
+        keys = set()
+        for node in self.nodes:
+            for pname, text in node.config.input_ports.items():
+                key = blackboard_key(text)
+                if key is None:
+                    continue
+                bb, where = node.config.blackboard.resolve(pname if key == "=" else key)
+                if bb is self._bb:
+                    keys.add(where)
+        return keys
 
     def __iter__(self) -> Iterator[TreeNode]:
         return iter(self.nodes)

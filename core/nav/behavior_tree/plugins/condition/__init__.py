@@ -1,0 +1,1 @@
+"""nav2_behavior_tree/plugins/condition."""
