@@ -7,11 +7,10 @@
 
 In each file a node's block is every matching entry, wildcards included (core.io.params); a
 later source wins. A node built by the session itself (robot_state_publisher, the wheel
-odometry) and every Nav2 node (through :class:`ScenarioNav2Stack`) declares its parameters
-from :meth:`ParameterSources.block_for`, all three merged, so read-only parameters take them
-too and a bad value is refused with the file and line it came from. A node built from one file
-only takes the later sources through :meth:`ParameterSources.apply_later`, one atomic set per
-source, checked as a live set is.
+odometry), every Nav2 node (through :class:`ScenarioNav2Stack`) and the bt_navigator declare
+their parameters from :meth:`ParameterSources.block_for`, all three merged, as ROS 2 gives a
+node its parameter overrides: read-only parameters take them too, and a bad value is refused
+with the file and line it came from before anything runs.
 
 Names in a parameter file that a node does not declare are warnings (Nav2 ignores them); in
 the scenario's ``parameters`` they are errors, as every other scenario field is strict.
@@ -20,13 +19,11 @@ the scenario's ``parameters`` they are errors, as every other scenario field is 
 from __future__ import annotations
 
 import difflib
-import re
-
 from typing import Any
 
 from core.io.params import ParameterSet, load_params, parameters_for
 from core.nav.stack import Nav2Stack
-from core.parameters import NodeParameters, ParameterError, ParameterRegistry, undeclared_in
+from core.parameters import ParameterRegistry
 from core.scenario import Scenario, ScenarioError, override_sets
 
 
@@ -60,24 +57,6 @@ class ParameterSources:
             blocks.append(self.overrides[fqn])
         return [b for b in blocks if len(b)]
 
-    def apply_later(self, node: NodeParameters, warnings: list[str]) -> None:
-        """Set what the later sources give a node built from the nav2_params file (one atomic
-        set per source). Raises ParameterError naming file, line and parameter when the node
-        refuses a value; undeclared names in files become ``warnings``."""
-        for block in self.later_blocks(node.node_name):
-            override = block is self.overrides.get(node.node_name)
-            if not override:
-                warnings += undeclared_in(node, block)
-            values = {n: block[n] for n in block.names()
-                      if node.has_parameter(n) and node.get_parameter(n) != block[n]}
-            if not values:
-                continue
-            result = node.set_parameters_atomically(values)
-            if not result.successful:
-                name = _named_in(result.reason, values)
-                raise ParameterError(f"{block.where(name)}: node '{node.node_name}': parameter "
-                                     f"'{name}' could not be set: {result.reason}")
-
     def check_overrides(self, registry: ParameterRegistry) -> None:
         """Every node and parameter the scenario's ``parameters`` name must exist. Raises
         ScenarioError naming the scenario file, line and the closest name."""
@@ -106,15 +85,6 @@ class ScenarioNav2Stack(Nav2Stack):
 
     def block(self, node: str) -> ParameterSet:
         return self.sources.block_for(node)
-
-
-def _named_in(reason: str, values: dict) -> str:
-    """The parameter a refusal names (``{name}`` or ``'name'`` in rclcpp's wording), or the
-    first one set."""
-    for name in sorted(values, key=len, reverse=True):
-        if re.search(r"[{'\s]" + re.escape(name) + r"[}'\s:]", f" {reason} "):
-            return name
-    return next(iter(values))
 
 
 def _closest(name: str, known: list[str]) -> str:

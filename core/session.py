@@ -31,7 +31,6 @@ from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
 from core.io.map_server import load_map
-from core.io.params import parameters_for
 from core.laser_geometry import project_laser
 from core.messages import NANOS_PER_SEC, TFMessage, Time, Twist, Vector3
 from core.nav.actions import GoalHandle
@@ -174,30 +173,30 @@ class Session(SimpleCommander):
             for component in self.nav.components():
                 self.scheduler.add(component)
             context = NavContext(self.topics, self.tf, self.now_ns, self.nav)
-        nav2_file = self.parameter_sources.nav2_file  # the frames etc. come from /bt_navigator
+        sources = self.parameter_sources  # the frames etc. come from /bt_navigator
         self.bt_navigator = BtNavigator(
-            context, parameters_for(nav2_file, "/bt_navigator"),
+            context, sources.block_for("/bt_navigator"),
             robot=TopicRobot(self.topics, self.now_ns), clock=self.now_ns,
-            waypoint_follower_params=parameters_for(nav2_file, "/waypoint_follower"))
+            waypoint_follower_params=sources.block_for("/waypoint_follower"))
         self.node_warnings += self.bt_navigator.warnings
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
 
     def _build_parameters(self) -> None:
         """``self.parameters``: every node's parameters, as ``ros2 param`` reaches them. Each
-        node took its values from every parameter source at construction (see
-        core.parameter_sources); the bt_navigator, built from the nav2_params file, takes the
-        later ones here."""
+        node took its values from every parameter source when it was built (see
+        core.parameter_sources); the scenario's overrides must name nodes and parameters
+        that exist."""
         self.parameters = ParameterRegistry()
         for node in (self.robot_state_publisher, self.wheel_odometry):
-            self.parameters.add(node.parameters)
             self.node_warnings += node.warnings
-        for interface in (self.nav.parameter_nodes() if self.nav is not None else []):
+        running: dict[str, NodeParameters] = {}  # by name: the waypoint_follower that runs wins
+        for interface in (self.robot_state_publisher.parameters, self.wheel_odometry.parameters,
+                          *(self.nav.parameter_nodes() if self.nav is not None else []),
+                          self.bt_navigator.parameters, self.bt_navigator.waypoint_follower.parameters):
+            running[interface.node_name] = interface
+        for interface in running.values():
             self.parameters.add(interface)
-        bt = getattr(self.bt_navigator, "parameters", None)  # DEV: until BtNavigator has it
-        if isinstance(bt, NodeParameters):
-            self.parameters.add(bt)
-            self.parameter_sources.apply_later(bt, self.node_warnings)
         self.parameter_sources.check_overrides(self.parameters)
 
     def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
