@@ -24,6 +24,7 @@ from app.drive_panel import DrivePanel
 from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
+from app.params_panel import ParamsPanel
 from app.scene import SceneView
 from app.security import (WILDCARD_HOSTS, HandshakeGuard, is_loopback, new_token,
                           normalize_origin, start_viser)
@@ -35,7 +36,8 @@ PANEL_WIDTH_PX = 470  # room for the TF table's four columns
 
 
 class Workbench:
-    """The page for ``session``: the 3D scene, the TF / Drive / Sim tabs and a status line.
+    """The page for ``session``: the 3D scene, the TF / Drive / Sim / BT / Nav / Params tabs
+    and a status line.
 
     ``allow_origins``: more origins whose pages may connect (``navlab serve --allow-origin``).
     ``require_token``: None (the default) requires one when ``host`` is not a loopback
@@ -82,6 +84,8 @@ class Workbench:
         with tabs.add_tab("Nav", viser.Icon.NAVIGATION):
             self.nav_overlays = NavOverlays(self.server)
             self.nav_panel = NavPanel(gui, self.server, self.loop, self.nav_overlays)
+        with tabs.add_tab("Params", viser.Icon.ADJUSTMENTS_HORIZONTAL):
+            self.params_panel = ParamsPanel(gui, self.loop, self.gate)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
@@ -92,6 +96,7 @@ class Workbench:
             self.bt_panel.refresh(session)
             self.nav_overlays.refresh(session)
             self.nav_panel.refresh(session)
+            self.params_panel.refresh(session)
             self.status.refresh(session)
 
     @property
