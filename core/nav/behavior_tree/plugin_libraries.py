@@ -220,6 +220,9 @@ NOT_IMPLEMENTED: dict[str, str] = {
     "opennav_follow_action_bt_node": "FollowObject",
     "check_stop_status_action_bt_node": "CheckStopStatus",
     "check_pose_occupancy_action_bt_node": "CheckPoseOccupancy",
+    # nav2_docking/opennav_docking_bt (not built in: listed in plugin_lib_names to be used)
+    "opennav_dock_action_bt_node": "DockRobot",
+    "opennav_undock_action_bt_node": "UndockRobot",
 }
 
 #: Older names of the same libraries (Nav2 Humble/Jazzy spelling → Nav2 main's).
