@@ -23,6 +23,7 @@ from core.nav.actions import ComputePathToPoseError, ComputePathToPoseGoal, Goal
 from core.nav.costmap_2d import COST_TRANSLATION_TABLE, LETHAL_OBSTACLE
 from core.nav.footprint import p3dx_footprint
 from core.nav.stack import Nav2Stack
+from core.nav.waypoint_follower import WaypointFollower
 from core.parameters import ParameterError, ParameterRegistry, ParameterType
 from core.plugins import PluginError
 from core.scenario import Scenario
@@ -37,8 +38,20 @@ NODES = ["/global_costmap/global_costmap", "/local_costmap/local_costmap", "/pla
 needs_full = pytest.mark.skipif(not NAV2_FULL.exists(), reason="shared reference parameters not present")
 
 
-def stack(path: Path) -> Nav2Stack:
-    return Nav2Stack(path, TopicBus(), Buffer(), p3dx_footprint())
+class Nodes(Nav2Stack):
+    """The Nav2 servers of a file and its waypoint_follower (the session has the bt_navigator
+    build that one)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path, TopicBus(), Buffer(), p3dx_footprint())
+        self.waypoint_follower = WaypointFollower(None, self.block("/waypoint_follower"))
+
+    def nodes(self) -> list:
+        return super().nodes() + [self.waypoint_follower]
+
+
+def stack(path: Path) -> Nodes:
+    return Nodes(path)
 
 
 def edited(tmp_path: Path, edit, source: Path = NAVLAB) -> Path:

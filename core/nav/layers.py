@@ -49,11 +49,16 @@ from core.parameters import NodeParameters, param
 from core.plugins import ClassLoader, LoadedPlugin
 
 class Layer(Protocol):
-    """What the layered costmap asks of a layer (Nav2 ``Layer``)."""
+    """What the layered costmap asks of a layer (Nav2 ``Layer``). ``Params`` is the dataclass
+    of the layer's own parameters (declared under ``<layer name>.``); ``set_params`` takes new
+    values while running."""
 
     name: str
     enabled: bool
     clearable: bool
+    Params: type
+
+    def set_params(self, params: Any) -> None: ...
 
     def match_size(self, master: Costmap2D) -> None: ...
     def update_origin(self, origin_x: float, origin_y: float) -> None: ...

@@ -1,7 +1,8 @@
 """The Nav2 servers of one session, built from a Nav2 parameter file (nav2_params.yaml).
 
-global_costmap + planner_server, local_costmap + controller_server, smoother_server,
-behavior_server and waypoint_follower; the bt_navigator (built by the session) sits on top.
+global_costmap + planner_server, local_costmap + controller_server, smoother_server and
+behavior_server; the bt_navigator and its waypoint_follower (built by the session from
+:meth:`Nav2Stack.block` ``("/bt_navigator")`` and ``("/waypoint_follower")``) sit on top.
 Each node reads its own block (``planner_server: ros__parameters: …``,
 ``local_costmap: local_costmap: ros__parameters: …``, wildcards merged), so a user's Nav2 file
 loads unmodified; nodes missing from the file run on Nav2's defaults. Each node declares its
@@ -22,7 +23,6 @@ from core.nav.controller_server import ControllerServer
 from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.planner_server import PlannerServer
 from core.nav.smoother_server import SmootherServer
-from core.nav.waypoint_follower import WaypointFollower
 from core.parameters import NodeParameters
 from core.tf import Buffer
 from core.topics import TopicBus
@@ -48,8 +48,6 @@ class Nav2Stack:
         self.smoother_server = SmootherServer(self.block("/smoother_server"), self.global_costmap)
         self.behavior_server = BehaviorServer(self.block("/behavior_server"), self.local_costmap,
                                               topics, tf)
-        # NavigateToPose is the bt_navigator's: it binds itself (waypoint_follower.navigate_to_pose).
-        self.waypoint_follower = WaypointFollower(None, self.block("/waypoint_follower"))
         self.bt_navigator_block = self.block("/bt_navigator")
         self.bt_navigator_params = self.bt_navigator_block.nested()
 
@@ -60,7 +58,7 @@ class Nav2Stack:
     def nodes(self) -> list:
         """The Nav2 nodes of this stack, in the order they are built."""
         return [self.global_costmap, self.local_costmap, self.planner_server, self.controller_server,
-                self.smoother_server, self.behavior_server, self.waypoint_follower]
+                self.smoother_server, self.behavior_server]
 
     def parameter_nodes(self) -> list[NodeParameters]:
         """Every node's parameter interface (``/planner_server``, ``/local_costmap/local_costmap``, ...)."""

@@ -45,7 +45,8 @@ class WaitAtWaypointParams:
 
 
 class WaitAtWaypoint:
-    """Pause at a reached waypoint: ``process`` is True while the pause lasts."""
+    """Pause at a reached waypoint (Nav2's WaitAtWaypoint): ``busy`` is True while the pause
+    lasts, on the simulated clock."""
 
     Params = WaitAtWaypointParams
 
