@@ -246,6 +246,9 @@ def test_small_world_loads(tmp_path: Path) -> None:
     ("{x: 1.0, y: 1.0, yaw_deg: 0}", "{x: 1.0}", 2, r"start_pose: expected the required field 'y'"),
     ("objects:\n", "objects: 3\nold:\n", 4, r"field 'old'"),
     ("  - kind: door\n", "  - 7\n  - kind: door\n", 7, r"objects\[1\]: expected a mapping"),
+    ("{x: 1.0, y: 1.0, yaw_deg: 0}", "3", 2, r"world: field 'start_pose': expected a mapping, got 3"),
+    ("    size: [1.2, 0.6]\n", "    size: [1.2, 0.6]\n    top_thickness: 1.0\n", 13,
+     r"objects\[2\] \(table\): field 'top_thickness': expected less than the table height 0\.75, got 1\.0"),
 ])
 def test_validation_errors_name_line_and_field(tmp_path: Path, old: str, new: str, line: int,
                                                pattern: str) -> None:
@@ -253,6 +256,21 @@ def test_validation_errors_name_line_and_field(tmp_path: Path, old: str, new: st
     with pytest.raises(WorldError, match=pattern) as err:
         load_text(tmp_path, GOOD.replace(old, new, 1))
     assert f"w.yaml:{line}:" in str(err.value), str(err.value)
+
+
+def test_the_first_problem_in_reading_order_is_reported(tmp_path: Path) -> None:
+    """The file's typed description (WorldFile) finds every problem; the one reported is the
+    first a reader meets: objects in order, and in one mapping its unknown fields first."""
+    two = GOOD.replace("    width: 0.9\n", "    width: -1\n").replace(
+        "    size: [1.2, 0.6]\n", "    size: [1.2, 0.6]\n    legs: 4\n")
+    with pytest.raises(WorldError) as err:
+        load_text(tmp_path, two)
+    assert "w.yaml:9: objects[1] (door): field 'width': expected a number > 0, got -1" in str(err.value)
+    same = GOOD.replace("    width: 0.9\n", "    width: -1\n    wide: yes\n")
+    with pytest.raises(WorldError) as err:
+        load_text(tmp_path, same)
+    assert ("w.yaml:10: objects[1] (door): field 'wide': expected one of the fields kind, name, "
+            "height, color, center, width (unknown field)") in str(err.value)
 
 
 def test_file_level_errors(tmp_path: Path) -> None:

@@ -191,7 +191,7 @@ class RobotStatePublisherNode(Component):
         topics.subscribe("/joint_states", self._on_joint_states)
 
     def _description_value(self, urdf_text: str, block: Mapping[str, Any]) -> str:
-        if "robot_description" in block:
+        if "robot_description" in block and block["robot_description"] != urdf_text:
             where = getattr(block, "where", lambda _n: "")("robot_description")
             self.warnings.append(f"{where + ': ' if where else ''}node '/{self.name}': parameter "
                                  f"'robot_description' comes from the scenario's robot file; "
