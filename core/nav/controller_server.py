@@ -28,7 +28,7 @@ from core.messages import (Header, Path, Point, PointStamped, Pose, PoseStamped,
 from core.nav.actions import (ActionServer, FollowPathError, FollowPathGoal, GoalHandle, GoalStatus,
                               Result)
 from core.nav.checkers import SimpleGoalChecker, SimpleProgressChecker, StoppedGoalChecker
-from core.nav.controller import ControllerError, RegulatedPurePursuitController, RPPParams
+from core.nav.controller import ControllerError, RegulatedPurePursuitController
 from core.nav.costmap_2d_ros import Costmap2DROS
 from core.nav.node_utils import (NodeParameterGroups, declare_common, declare_plugin, finish,
                                  load_plugin, parameter_set, stand_in_prefixes)

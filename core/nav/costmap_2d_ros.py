@@ -30,9 +30,8 @@ from core.messages import (Header, LaserScan, OccupancyGrid, Point32, Polygon, P
                            Time)
 from core.nav.costmap_2d import Costmap2D
 from core.nav.footprint import transform_footprint
-from core.nav.layers import (CostmapParams, LayeredCostmap, ObstacleLayer, StaticLayer,
-                             costmap_problem, declare_layered_costmap, footprint_from_params,
-                             scan_to_points)
+from core.nav.layers import (CostmapParams, StaticLayer, costmap_problem, declare_layered_costmap,
+                             footprint_from_params, scan_to_points)
 from core.nav.node_utils import NodeParameterGroups, declare_common, parameter_set
 from core.parameters import NodeParameters
 from core.tf import Buffer, TransformException
