@@ -38,7 +38,7 @@ _PYDANTIC_WORDS = {"model_type": "a mapping", "model_attributes_type": "a mappin
 class FileModel(BaseModel):
     """A mapping of a navlab file: known fields only, typed, checked by :func:`check`s."""
 
-    model_config = ConfigDict(extra="forbid", arbitrary_types_allowed=True)
+    model_config = ConfigDict(extra="forbid")
 
 
 def expected(what: str, got: Any = NO_VALUE, *, at: tuple[str | int, ...] = ()) -> PydanticCustomError:

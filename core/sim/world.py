@@ -52,6 +52,7 @@ MAX_PERSON_RADIUS = 5.0  # m
 MAX_OBJECTS = 2000  # walls, doors and furniture in one world (the lab has 60)
 MAX_PEOPLE = 100
 MAX_POINTS = 1000  # points of one wall or one person's path
+MAX_SHOWN = 200  # characters of a wrong value quoted in an error
 
 
 class WorldError(ValueError):
@@ -703,7 +704,8 @@ def _problem_message(path: str, data: YamlMap, problem: FieldProblem) -> str:
         key = None
     fld = f" field '{key}':" if key else ""
     got = problem.got
-    tail = f", got {got!r}" if got is not NO_VALUE and got is not None and problem.kind == "invalid" else ""
+    shown = repr(got) if len(repr(got)) <= MAX_SHOWN else repr(got)[:MAX_SHOWN] + "..."
+    tail = f", got {shown}" if got is not NO_VALUE and got is not None and problem.kind == "invalid" else ""
     return f"{path}:{problem.line}: {what}:{fld} expected {wanted}{tail}"
 
 
