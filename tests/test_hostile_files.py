@@ -371,8 +371,9 @@ def nav2_params_with(tmp_path: Path, old: str, new: str, count: int = 1) -> Path
 
 @pytest.mark.parametrize("old, new, parts", [
     ("      width: 3\n", "      width: 100000\n",
-     ["local_costmap: parameters 'width' 100000 m x 'height' 3 m at 'resolution' 0.05 m: "
-      "2000000 x 60 = 120000000 cells; costmaps are limited to 4194304 cells (2048 x 2048)"]),
+     ["node '/local_costmap/local_costmap': parameter 'width': 'width' 100000 m x 'height' 3 m at "
+      "'resolution' 0.05 m is 2000000 x 60 = 120000000 cells; costmaps are limited to 4194304 cells "
+      "(2048 x 2048)"]),
     ("      resolution: 0.05\n      footprint_padding: 0.01\n      plugins",
      "      resolution: 0.05\n      footprint_padding: 0.01\n      plugins", []),  # unchanged: loads
 ])
@@ -392,9 +393,10 @@ def test_a_tiny_global_resolution_is_refused(tmp_path: Path) -> None:
     tail = tail.replace("resolution: 0.05", "resolution: 1.0e-9", 1)
     params = write(tmp_path, "nav2.yaml", head + "global_costmap:\n  global_costmap:" + tail)
     scenario = write(tmp_path, "s.yaml", f"nav2_params: {params}\n")
-    refused(ValueError, lambda: Session(scenario), f"{params}: global_costmap: parameters",
-            "at 'resolution' 1e-09 m", "costmaps are limited to 4194304 cells", seconds=3.0,
-            traced_mb=60.0)
+    refused(ValueError, lambda: Session(scenario), f"{params}:",
+            "node '/global_costmap/global_costmap': parameter 'resolution' could not be set: "
+            "Parameter {resolution} doesn't comply with floating point range. (expected 0.001 to "
+            "100.0, got 1e-09)", seconds=3.0, traced_mb=60.0)
 
 
 def test_a_costmap_refuses_a_resize_over_the_limit_and_keeps_its_grid() -> None:

@@ -196,14 +196,16 @@ NODE_CHECKS = [
     (LOCAL + ("obstacle_layer", "scan"), "data_type", "PointCloud2", "/local_costmap/local_costmap",
      "obstacle_layer.scan.data_type", "navlab supports 'LaserScan', got 'PointCloud2'"),
     (LOCAL, "resolution", 0.001, "/local_costmap/local_costmap", "resolution",
-     "width 3 m x height 3 m at 0.001 m per cell is 3000 x 3000 = 9000000 cells; expected at most "
-     "4194304 (2048 x 2048)"),
+     "'width' 3 m x 'height' 3 m at 'resolution' 0.001 m is 3000 x 3000 = 9000000 cells; costmaps "
+     "are limited to 4194304 cells (2048 x 2048)"),
+    (LOCAL, "width", 100_000, "/local_costmap/local_costmap", "width",
+     "'width' 100000 m x 'height' 3 m at 'resolution' 0.05 m is 2000000 x 60 = 120000000 cells"),
 ]
 
 
 @pytest.mark.parametrize("keys, name, value, node, reported, reason", NODE_CHECKS,
                          ids=["lookahead min > max", "speed over the robot limit", "spin min > max",
-                              "not a laser scan", "too many cells"])
+                              "not a laser scan", "too fine", "too wide"])
 def test_the_nodes_own_checks_refuse_file_values_too(tmp_path, keys, name, value, node, reported, reason):
     path = edited(tmp_path, _set(*keys, name, value))
     with pytest.raises(ParameterError) as err:

@@ -495,9 +495,10 @@ class CostmapParams:
     rolling_window: bool = param(False, "Keep the costmap centred on the robot (a local costmap)",
                                  read_only=True)
     width: int = param(5, "Width (m) of a rolling window, or of a costmap without a map",
-                       range=(1, 10_000))
+                       range=(1, 1_000_000), constraints="width / resolution x height / "
+                                                         "resolution at most 4194304 cells")
     height: int = param(5, "Height (m) of a rolling window, or of a costmap without a map",
-                        range=(1, 10_000))
+                        range=(1, 1_000_000))
     resolution: float = param(0.1, "Metres per cell (a costmap with a static layer and no "
                                    "rolling window takes the map's)", range=(0.001, 100.0))
     origin_x: float = param(0.0, "World x of the lower-left corner (m) without a map or rolling "
@@ -550,14 +551,16 @@ def footprint_from_params(params: CostmapParams) -> np.ndarray:
 
 def costmap_problem(params: CostmapParams) -> tuple[str, str] | None:
     """What is wrong with a costmap node's values (a geometry over the cell limit, a footprint
-    that does not parse), as ``(parameter, reason)``."""
+    that does not parse), as ``(parameter, reason)``. The cell limit names the side that is
+    over :data:`MAX_COSTMAP_CELLS`' square, or ``resolution`` when both are."""
     cells_x, cells_y = params.cells
     if cells_x * cells_y > MAX_COSTMAP_CELLS:
         side = math.isqrt(MAX_COSTMAP_CELLS)
-        return "resolution", (f"width {params.width} m x height {params.height} m at "
-                              f"{params.resolution} m per cell is {cells_x} x {cells_y} = "
-                              f"{cells_x * cells_y} cells; expected at most {MAX_COSTMAP_CELLS} "
-                              f"({side} x {side})")
+        name = ("resolution" if min(cells_x, cells_y) > side else
+                "width" if cells_x >= cells_y else "height")
+        return name, (f"'width' {params.width} m x 'height' {params.height} m at 'resolution' "
+                      f"{params.resolution} m is {cells_x} x {cells_y} = {cells_x * cells_y} cells; "
+                      f"costmaps are limited to {MAX_COSTMAP_CELLS} cells ({side} x {side})")
     try:
         footprint_from_params(params)
     except ValueError as exc:
