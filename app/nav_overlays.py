@@ -12,11 +12,13 @@ sim-loop thread, holding the loop lock, like the rest of the scene.
 Frames: as RViz transforms each message from its ``header.frame_id`` into the fixed frame
 (``map``), each overlay is drawn under a scene frame ``/nav/tf/<frame>`` that sits at TF
 ``map → frame`` (latest); only those frame nodes move each refresh, and a polyline or image
-is re-sent only when a new message brings new content. The controller's topics are drawn
-while they are fresh (a message within ``STALE_AFTER_S`` of simulated time): when the
-controller stops, its local plan and carrot go. Each costmap is checked at most every
-``COSTMAP_EVERY`` refreshes (~2 Hz) and re-encoded only when its cells or geometry changed,
-into buffers it reuses.
+is re-sent only when a new message brings new content. The footprint, which Nav2 sends
+already placed at the robot in the costmap's frame, is brought into the robot's frame
+through TF at its stamp and drawn there: it then moves with the robot like the robot model
+and is re-sent only when its shape changes. The controller's topics are drawn while they
+are fresh (a message within ``STALE_AFTER_S`` of simulated time). Each costmap is checked at
+most every ``COSTMAP_EVERY`` refreshes (~2 Hz) and re-encoded only when its cells or
+geometry changed, into buffers it reuses.
 """
 
 from __future__ import annotations
@@ -29,8 +31,10 @@ import numpy as np
 import viser
 
 from core.geometry import Pose2D
-from core.messages import OccupancyGrid, Path, PolygonStamped
+from core.messages import Header, OccupancyGrid, Path, PolygonStamped, Time
 from core.session import Session
+from core.tf import TransformException
+from core.tf.transforms import transform_to_matrix
 
 from app.scene import FIXED_FRAME, frame_pose, grid_centre, node_name, yaw_wxyz
 
@@ -40,6 +44,7 @@ LOOKAHEAD_TOPIC = "/lookahead_point"
 FOOTPRINT_TOPIC = "/local_costmap/published_footprint"
 LOCAL_COSTMAP_TOPIC = "/local_costmap/costmap"
 GLOBAL_COSTMAP_TOPIC = "/global_costmap/costmap"
+FOOTPRINT_TOLERANCE_M = 0.002  # a footprint outline that moved less than this is not re-sent
 STALE_AFTER_S = 0.5       # sim seconds without a new /local_plan or /lookahead_point: hidden
 COSTMAP_EVERY = 10        # GUI refreshes (~20 Hz) between costmap checks: ~2 Hz
 MAX_IMAGE_PX = 1024       # upsampled costmap images stay at most this wide / high
@@ -184,6 +189,24 @@ def path_points(path: Path) -> np.ndarray:
     """A nav_msgs/Path's positions as (N, 2)."""
     return np.array([(p.pose.position.x, p.pose.position.y) for p in path.poses],
                     dtype=float).reshape(-1, 2)
+
+
+def points_in_frame(session: Session, points: np.ndarray, header: Header,
+                    target: str) -> np.ndarray | None:
+    """(N, 2) points given in ``header.frame_id`` expressed in ``target``, through TF at
+    ``header.stamp`` (the latest transform where TF has none at that time); None while TF
+    cannot say."""
+    if header.frame_id == target:
+        return points
+    try:
+        t = session.tf.lookup_transform(target, header.frame_id, header.stamp)
+    except TransformException:
+        try:
+            t = session.tf.lookup_transform(target, header.frame_id, Time())
+        except TransformException:
+            return None
+    m = transform_to_matrix(t.transform)
+    return points @ m[:2, :2].T + m[:2, 3]
 
 
 def polygon_points(msg: PolygonStamped) -> np.ndarray:
@@ -533,18 +556,26 @@ class NavOverlays:
             handle.visible = True
 
     def _refresh_footprint(self, session: Session) -> None:
-        """geometry_msgs/PolygonStamped as a closed outline in its frame."""
-        msg, handle = self._placed(session, FOOTPRINT_TOPIC, self.footprint, self.show.footprint)
-        if msg is None:
+        """geometry_msgs/PolygonStamped: Nav2 sends the footprint placed at the robot, in the
+        costmap's frame. It is drawn in the robot's frame, brought there through TF at the
+        message's stamp: so it moves with the robot between two messages (one small pose
+        message, as the robot model) and is re-sent only when its shape changes."""
+        msg = session.latest(FOOTPRINT_TOPIC) if self.show.footprint else None
+        base = session.robot_description.root_frame
+        parent = self.frames.node(session, base) if msg is not None else None
+        local = (points_in_frame(session, polygon_points(msg), msg.header, base)
+                 if parent is not None else None)
+        if local is None or len(local) < 2:
+            self.footprint.hide()
             return
         overlay = self.footprint
-        if msg is not overlay.drawn:
-            overlay.drawn = msg
-            points = polygon_points(msg)
-            overlay.empty = len(points) < 2
-            if not overlay.empty:
-                handle.points = polygon_segments(points, Z_FOOTPRINT)
-        handle.visible = not overlay.empty
+        handle = overlay.under(parent)
+        drawn = overlay.drawn
+        if not (isinstance(drawn, np.ndarray) and drawn.shape == local.shape
+                and np.allclose(drawn, local, atol=FOOTPRINT_TOLERANCE_M)):
+            overlay.drawn = local
+            handle.points = polygon_segments(local, Z_FOOTPRINT)
+        handle.visible = True
 
     def _refresh_obstacles(self, session: Session) -> None:
         polygons = session.obstacles()

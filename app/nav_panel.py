@@ -393,6 +393,10 @@ class NavPanel:
     # --- per refresh (loop thread) --------------------------------------------------------------
 
     def refresh(self, session: Session) -> None:
+        for name, box in self.checkboxes.items():  # a script may have toggled an overlay
+            shown = getattr(self.overlays.show, name)
+            if box.value != shown:
+                box.value = shown
         task = session.current_task
         if id(task) != self._task_id:
             self._task_id = id(task)

@@ -279,11 +279,18 @@ def test_a_path_in_an_unknown_frame_is_not_drawn(bare):
 
 def test_carrot_and_footprint_follow_their_topics(bare):
     session, overlays = bare.session, bare.nav_overlays
+    session.send_cmd_vel(0.5, 0.0)   # away from the odom origin, so the frames differ
+    run(bare, 1.0)
     session.topics.publish("/lookahead_point", PointStamped(
         header=stamped(session, "base_footprint"), point=Point(0.6, -0.1, 0.0)), "test")
-    corners = [(0.3, 0.2), (-0.3, 0.2), (-0.3, -0.2), (0.3, -0.2)]   # in odom (Nav2 sends the
-    session.topics.publish("/local_costmap/published_footprint", PolygonStamped(  # oriented one)
-        header=stamped(session, "odom"), polygon=Polygon([Point32(x, y) for x, y in corners])),
+    # Nav2 sends the footprint placed at the robot, in the costmap's frame (odom)
+    robot = Pose2D.from_transform(session.tf.lookup_transform(
+        "odom", "base_footprint", session.clock.now()).transform)
+    assert robot.x > 0.05
+    corners = [(0.3, 0.2), (-0.3, 0.2), (-0.3, -0.2), (0.3, -0.2)]
+    placed = [robot.compose(Pose2D(x, y)) for x, y in corners]
+    session.topics.publish("/local_costmap/published_footprint", PolygonStamped(
+        header=stamped(session, "odom"), polygon=Polygon([Point32(p.x, p.y) for p in placed])),
         "test")
     bare.loop._refresh()
     carrot = overlays.carrot.handle
@@ -291,9 +298,20 @@ def test_carrot_and_footprint_follow_their_topics(bare):
     assert carrot.position == pytest.approx((0.6, -0.1, ov.Z_TRAJECTORY))
     base = tf_pose(session, "base_footprint")
     assert overlays.frames.handles["base_footprint"].position[:2] == pytest.approx((base.x, base.y))
+    # ... drawn in the robot's frame (brought there through TF at its stamp), it moves with
+    # the robot between two messages and is re-sent only when its shape changes
     footprint = overlays.footprint.handle
-    assert footprint.name == "/nav/tf/odom/footprint" and footprint.visible
-    assert np.allclose(footprint.points[:, 0, :2], corners) and len(footprint.points) == 4
+    assert footprint.name == "/nav/tf/base_footprint/footprint" and footprint.visible
+    assert np.allclose(footprint.points[:, 0, :2], corners, atol=1e-9)
+    assert len(footprint.points) == 4
+    sent = footprint.points.copy()
+    footprint.points = np.zeros((1, 2, 3))   # what the page would show if it were sent again
+    session.topics.publish("/local_costmap/published_footprint", PolygonStamped(
+        header=stamped(session, "odom"), polygon=Polygon([Point32(p.x + 1e-4, p.y)
+                                                          for p in placed])), "test")
+    bare.loop._refresh()
+    assert len(footprint.points) == 1        # the same outline within 2 mm: not re-sent
+    footprint.points = sent
     overlays.set_visibility(footprint=False, trajectory=False)
     bare.loop._refresh()
     assert not overlays.footprint.visible and not overlays.carrot.visible
@@ -337,9 +355,11 @@ def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
     run(bare, 0.0)
     assert overlays.local_costmap.sends == sends + 1 and overlays.local_costmap.handle is image
     assert image.image is buffer and image.image[40, 80, 3] == 0
+    assert bare.nav_panel.checkboxes["global_costmap"].value  # the panel shows what is drawn
     overlays.set_visibility(local_costmap=False, global_costmap=False)
     bare.loop._refresh()
     assert not image.visible and not glob.visible
+    assert not bare.nav_panel.checkboxes["local_costmap"].value
     overlays.set_visibility(local_costmap=True)
 
 
@@ -388,20 +408,23 @@ def test_goal_tool_sends_a_goal_and_overlays_follow(workbench):
     assert overlays.plan.visible and overlays.plan.handle.name == "/nav/tf/map/plan"
     assert np.allclose(overlays.plan.handle.points[0, 0, :2], ov.path_points(plan)[0], atol=1e-5)
     assert np.allclose(overlays.plan.handle.points[-1, 1, :2], ov.path_points(plan)[-1], atol=1e-5)
-    # the footprint is /local_costmap/published_footprint, under the node of its frame
+    # the footprint is /local_costmap/published_footprint (in odom), drawn in the robot frame:
+    # brought back to its frame through TF at its stamp, it is the published polygon
     footprint = session.latest("/local_costmap/published_footprint")
-    frame = footprint.header.frame_id
-    assert overlays.footprint.handle.name == f"/nav/tf/{frame}/footprint"
-    assert np.allclose(overlays.footprint.handle.points[:, 0, :2], ov.polygon_points(footprint),
-                       atol=1e-6)
-    placed = overlays.frame_pose(session, frame)
-    assert overlays.frames.handles[frame].position[:2] == pytest.approx((placed.x, placed.y))
-    # ... and it surrounds the robot, which is where TF says it is
+    assert footprint.header.frame_id == "odom"
+    drawn = overlays.footprint.handle
+    assert drawn.name == "/nav/tf/base_footprint/footprint" and drawn.visible
+    t = session.tf.lookup_transform("odom", "base_footprint", footprint.header.stamp)
+    back = [Pose2D.from_transform(t.transform).compose(Pose2D(x, y))
+            for x, y in drawn.points[:, 0, :2]]
+    assert np.allclose([(p.x, p.y) for p in back], ov.polygon_points(footprint), atol=2e-3)
     robot = session.ground_truth_pose()
-    at_robot = overlays.frame_pose(session, frame).inverse().compose(robot)
-    corners = ov.polygon_points(footprint)
-    assert corners.min(axis=0)[0] < at_robot.x < corners.max(axis=0)[0]
-    assert corners.min(axis=0)[1] < at_robot.y < corners.max(axis=0)[1]
+    base = overlays.frames.handles["base_footprint"]
+    assert base.position[:2] == pytest.approx((robot.x, robot.y), abs=1e-6)
+    # ... it surrounds the robot's origin, with the P3DX's front 0.21 m ahead and rear 0.301 m
+    # behind, plus the costmap's footprint_padding
+    xs = drawn.points[:, 0, 0]
+    assert 0.21 <= xs.max() < 0.25 and -0.34 < xs.min() <= -0.301
     # the local costmap image is the /local_costmap/costmap grid, centred on it in odom
     grid = session.latest("/local_costmap/costmap")
     image = overlays.local_costmap.handle
@@ -413,10 +436,10 @@ def test_goal_tool_sends_a_goal_and_overlays_follow(workbench):
     if len(lethal):
         my, mx = lethal[0]
         assert tuple(image.image[4 * my, 4 * mx, :3]) == (255, 0, 255)
-    # ... a rolling window: its centre is near the robot
-    odom = overlays.frame_pose(session, "odom")
-    in_odom = odom.inverse().compose(robot)
-    assert math.hypot(in_odom.x - centre.x, in_odom.y - centre.y) < 2 * grid.info.resolution
+    # ... a rolling window: its centre is near where the robot was when it was published
+    then = session.tf.lookup_transform("odom", "base_footprint", grid.header.stamp)
+    at = Pose2D.from_transform(then.transform)
+    assert math.hypot(at.x - centre.x, at.y - centre.y) < 2 * grid.info.resolution
     # the local plan and the carrot are /local_plan and /lookahead_point
     local = session.latest("/local_plan")
     assert overlays.local_plan.visible

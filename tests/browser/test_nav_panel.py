@@ -154,6 +154,10 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     poll(lambda: node_shown(page, "/nav/tf/map/plan"))
     poll(lambda: node_points(page, "/nav/tf/map/plan") > 0)
     poll(lambda: node_shown(page, "/nav/tf/odom/local_costmap"))
+    # ... and what the controller and the local costmap publish while it drives
+    for node in ("/nav/tf/odom/local_plan", "/nav/tf/base_footprint/carrot",
+                 "/nav/tf/base_footprint/footprint"):
+        poll(lambda node=node: node_shown(page, node))
     page.screenshot(path="/tmp/navlab_nav_driving.png")  # plan, trajectory, footprint, costmap
     poll(lambda: TaskResult.of(task(workbench)) is TaskResult.SUCCEEDED, timeout=30)
     with workbench.loop.lock:
@@ -161,6 +165,9 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     assert math.hypot(robot.x - GOAL[0], robot.y - GOAL[1]) < 0.3
     poll(lambda: "Result SUCCEEDED" in page.inner_text("body"))
     page.screenshot(path="/tmp/navlab_nav_arrived.png")
+    # arrived: the controller's empty /local_plan hides the local plan, the carrot goes stale
+    poll(lambda: not node_shown(page, "/nav/tf/odom/local_plan"))
+    poll(lambda: not node_shown(page, "/nav/tf/base_footprint/carrot"))
     # ... and the Nav2 tree in the BT tab has turned green: its root ended in SUCCESS
     page.get_by_role("tab", name="BT").click()
     root = """() => { const g = document.querySelector('.bt-diagram g.bt-node');
