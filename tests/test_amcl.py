@@ -32,6 +32,8 @@ from core.session import Session
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ros_params"
 NAV2_FILES = [REFERENCE / f"nav2_params__amcl_section__{d}.yaml" for d in ("humble", "jazzy", "main")]
+GLOBAL_SEED, KIDNAP_SEED = 1, 3  # deterministic runs; bench/localization.py has the statistics
+KIDNAP_TO = (10.0, 1.2, 2.0)
 
 
 # --- helpers --------------------------------------------------------------------------------
@@ -691,3 +693,84 @@ def test_a_new_map_reinitialises_the_filter_and_first_map_only_ignores_it():
     first = only_first.map
     session2.topics.publish("/map", session2.map, "map_server")
     assert only_first.map is first
+
+
+# --- against the simulator's ground truth ---------------------------------------------------
+
+
+def test_converges_from_half_a_metre_and_20_degrees_off_while_driving_and_kld_shrinks():
+    session, node = lab(3, LAB_PROFILE)
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x + 0.4, gt.y - 0.3, gt.yaw + math.radians(20))  # 0.5 m / 20° off
+    session.step(0.15)
+    counts = [node.pf.sample_count]  # after the first resample of the wide cloud
+    errors = []
+    for t in drive(session, 30.0, Wanderer(3)):
+        counts.append(node.pf.sample_count)
+        if t > 15.0:
+            errors.append(estimate_error(session, node))
+    pos = np.array([e[0] for e in errors])
+    yaw = np.degrees([e[1] for e in errors])
+    assert counts[0] > 0.9 * node.params.max_particles  # a wide cloud fills many KLD bins
+    assert counts[-1] <= 600  # converged: about min_particles + 1
+    assert pos.max() < 0.12 and yaw.max() < 3.0
+    assert math.sqrt((pos ** 2).mean()) < 0.07 and math.sqrt((yaw ** 2).mean()) < 1.5
+
+
+def settled(session: Session, node: AmclNode, seconds: float, driver: Wanderer,
+            pos: float = 0.3, yaw: float = math.radians(10), hold: float = 5.0) -> float | None:
+    """Drive; the time from which the error stayed below (pos, yaw) for ``hold`` seconds."""
+    since = None
+    for t in drive(session, seconds, driver):
+        e = estimate_error(session, node) if node.map_to_odom is not None else (math.inf, math.inf)
+        good = e[0] < pos and e[1] < yaw
+        since = (since if since is not None else t) if good else None
+        if since is not None and t - since >= hold:
+            return since
+    return None
+
+
+def test_global_localization_converges_within_a_bounded_drive():
+    session, node = lab(GLOBAL_SEED, LAB_PROFILE)
+    session.step(0.1)
+    node.reinitialize_global_localization()
+    assert node.pf.sample_count == node.params.max_particles and node.initial_pose_known
+    spread = node.pf.poses[:, :2].std(axis=0)
+    assert (spread > 2.0).all()  # all over the lab's free space
+    start = session.time
+    t = settled(session, node, 40.0, Wanderer(GLOBAL_SEED))
+    assert t is not None and t - start < 30.0
+    assert node.pf.sample_count <= 2 * node.params.min_particles  # KLD: the set shrank
+
+
+def test_kidnapped_robot_recovers_with_recovery_alphas_and_not_without():
+    outcomes = []
+    for recovery in (True, False):
+        params = dict(LAB_PROFILE) if recovery else {**LAB_PROFILE, "recovery_alpha_slow": 0.0,
+                                                      "recovery_alpha_fast": 0.0}
+        session, node = lab(KIDNAP_SEED, params)
+        gt = session.ground_truth_pose()
+        initial_pose(session, gt.x, gt.y, gt.yaw, (0.01, 0.01, 0.01))
+        driver = Wanderer(KIDNAP_SEED)
+        assert settled(session, node, 15.0, driver, 0.1, math.radians(3), 3.0) is not None
+        session.set_robot_pose(*KIDNAP_TO)  # odometry does not notice
+        assert estimate_error(session, node)[0] > 3.0
+        start = session.time
+        t = settled(session, node, 40.0, driver)
+        outcomes.append(None if t is None else t - start)
+        if not recovery:
+            assert estimate_error(session, node)[0] > 1.0  # still lost
+    assert outcomes[0] is not None and outcomes[0] < 30.0
+    assert outcomes[1] is None
+
+
+@pytest.mark.parametrize("model", ["likelihood_field_prob", "beam"])
+def test_other_laser_models_track_in_the_lab(model):
+    params = {**LAB_PROFILE, "laser_model_type": model, "max_particles": 300, "min_particles": 100}
+    if model == "beam":
+        params["laser_max_range"] = 6.0  # shorter rays: the ray-cast model is the slow one
+    session, node = lab(4, params)
+    gt = session.ground_truth_pose()
+    initial_pose(session, gt.x + 0.15, gt.y - 0.1, gt.yaw + 0.1, (0.04, 0.04, 0.02))
+    errors = [estimate_error(session, node) for t in drive(session, 8.0, Wanderer(4)) if t > 4.0]
+    assert max(e[0] for e in errors) < 0.15 and max(e[1] for e in errors) < math.radians(4)

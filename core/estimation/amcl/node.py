@@ -447,7 +447,8 @@ class AmclNode:
             hyp = self.pf.best_cluster()
             if hyp is not None:
                 self._publish_amcl_pose(scan.header.stamp, hyp.mean)
-                self.map_to_odom = Pose2D(*hyp.mean).compose(Pose2D(*odom_pose).inverse())
+                mean = Pose2D(*(float(v) for v in hyp.mean))
+                self.map_to_odom = mean.compose(Pose2D(*(float(v) for v in odom_pose)).inverse())
                 self._send_map_to_odom(scan.header.stamp)
             else:
                 self.warnings.append("No pose!")
@@ -557,7 +558,7 @@ class AmclNode:
             return
         saved = copy.deepcopy(self.last_published_pose)
         saved.header.stamp = stamp
-        saved.pose.pose = self.map_to_odom.compose(Pose2D(*odom_pose)).to_pose()
+        saved.pose.pose = self.map_to_odom.compose(Pose2D(*(float(v) for v in odom_pose))).to_pose()
         self.saved_pose, self._last_save_ns = saved, ns
 
     # --- reading -------------------------------------------------------------------------------
@@ -566,6 +567,13 @@ class AmclNode:
         """The last published pose (map → base at its scan), None before the first."""
         msg = self.last_published_pose if self._first_pose_sent else None
         return Pose2D.from_pose(msg.pose.pose) if msg is not None else None
+
+    def likelihood_field(self) -> tuple[np.ndarray, float, float, float] | None:
+        """The likelihood field for an overlay: (occ_dist [j, i] in metres, capped at
+        laser_likelihood_max_dist; origin x, origin y; resolution). Cell (i, j)'s reference point
+        is origin + (i, j)·res (AMCL's corner convention). None before a map."""
+        m = self.map
+        return None if m is None else (m.occ_dist, m.origin_x, m.origin_y, m.resolution)
 
     def status(self) -> AmclStatus:
         pf = self.pf

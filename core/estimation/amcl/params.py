@@ -159,11 +159,19 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
     return ""
 
 
-# Overrides of Nav2's defaults for navlab's lab and P3DX (bench/localization.py, issue 11):
-# the simulated encoders drift ~0.2° per 0.25 m, far below what alpha 0.2 (≈45 % of the
-# translation as one standard deviation) assumes; updates every 0.1 m / 0.1 rad; recovery on.
+# Overrides of Nav2's defaults for navlab's lab and P3DX (measured in bench/localization.py):
+# * alpha1..4 0.005: the simulated encoders drift about 0.2° and 1 mm per 0.25 m, far below what
+#   Nav2's 0.2 assumes (one standard deviation of about 45 % of each translation);
+# * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
+# * max_particles 20000 and resample_interval 2 for global localization: the lab is nearly
+#   symmetric under a 180° turn, the cube-sum likelihood field rates the mirrored pose almost as
+#   well as the true one (≈ 8 against 9), so the true pose must hold enough particles, and
+#   survive two updates between resamplings, to win;
+# * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
+#   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
     "alpha1": 0.005, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
-    "recovery_alpha_slow": 0.001, "recovery_alpha_fast": 0.1,
+    "max_particles": 20000, "resample_interval": 2,
+    "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
 }

@@ -161,25 +161,38 @@ class LikelihoodFieldProbModel(LaserModel):
 
     type_name = LIKELIHOOD_FIELD_PROB
 
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._log_cache: tuple[float, np.ndarray] | None = None
+
     def beam_step(self, count: int) -> int:
         return max(1, math.ceil(count / self.params.max_beams))
+
+    def log_pz_field(self, range_max: float) -> np.ndarray:
+        """log pz of every cell (padded: off-map cells get z_hit·exp(−cap²/2σ²) + z_rand/max),
+        cached per range_max."""
+        if self._log_cache is None or self._log_cache[0] != range_max:
+            p, m = self.params, self.map
+            pz = lambda z: p.z_hit * np.exp(-(z * z) / (2 * p.sigma_hit ** 2)) + p.z_rand / range_max
+            with np.errstate(divide="ignore"):
+                field = m.padded(np.log(pz(m.occ_dist)), float(np.log(pz(m.max_occ_dist))))
+            self._log_cache = (range_max, field)
+        return self._log_cache[1]
 
     def weights(self, poses: np.ndarray, data: LaserData, converged: bool = False) -> np.ndarray:
         p, m = self.params, self.map
         idx = self.used_beams(data)
         r, b = data.ranges[idx], data.bearings[idx]
-        keep = (r < data.range_max) & ~np.isnan(r)
-        i, j = self.end_point_cells(poses, np.where(keep, r, 0.0), b)
-        on_map = m.valid(i, j)
-        z = m.padded(m.occ_dist, m.max_occ_dist)[m.padded_index(i, j)]
-        pz = p.z_hit * np.exp(-(z * z) / (2 * p.sigma_hit ** 2)) + p.z_rand / data.range_max
-        log_pz = np.where(keep[None, :], np.log(pz), 0.0)
+        keep = (r < data.range_max) & ~np.isnan(r)  # max-range readings and NaN are ignored
         self.last_skipped_beams, self.last_skip_error = 0, False
+        cells = self.end_point_indices(poses, r[keep], b[keep])
+        log_pz = self.log_pz_field(data.range_max).take(cells)
         if not (p.do_beamskip and converged):  # beam skipping only once the set has converged
             return np.exp(log_pz.sum(axis=1))
-        agree = (on_map & (z < p.beam_skip_distance) & keep[None, :]).sum(axis=0)
-        integrate = agree / len(poses) > p.beam_skip_threshold
-        # slots max_beams .. used count are never filled, and count as skipped (as in nav2)
+        # a beam "agrees" where its end point is on the map within beam_skip_distance of a wall
+        near = m.padded(m.occ_dist < p.beam_skip_distance, 0.0).take(cells) > 0.5
+        integrate = near.sum(axis=0) / len(poses) > p.beam_skip_threshold
+        # slots up to max_beams that no beam fills count as skipped (as in nav2)
         skipped = p.max_beams - int(integrate.sum())
         self.last_skipped_beams = skipped
         if skipped >= p.max_beams * p.beam_skip_error_threshold:
