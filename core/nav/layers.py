@@ -120,6 +120,7 @@ class StaticLayer:
 
     clearable = False
     Params = StaticLayerParams
+    changed: Any = None  # the layered costmap's callback after a parameter change
 
     def __init__(self, name: str = "static_layer", params: StaticLayerParams | None = None,
                  costmap_params: "CostmapParams | None" = None) -> None:
@@ -322,6 +323,7 @@ class ObstacleLayer:
 
     clearable = True
     Params = ObstacleLayerParams
+    changed: Any = None  # the layered costmap's callback after a parameter change
 
     def __init__(self, name: str = "obstacle_layer", params: ObstacleLayerParams | None = None,
                  sources: dict[str, ObservationSourceParams] | None = None,
@@ -446,6 +448,7 @@ class InflationLayer:
 
     clearable = False
     Params = InflationLayerParams
+    changed: Any = None  # the layered costmap's callback after a parameter change
 
     def __init__(self, name: str = "inflation_layer", params: InflationLayerParams | None = None,
                  inscribed_radius: float = 0.0) -> None:
@@ -799,7 +802,6 @@ def _declare_layer(groups: NodeParameterGroups, block: ParameterSet, pid: str, l
         layer = ObstacleLayer(pid, None, {}, cp.track_unknown_space)
     else:
         layer = cls(pid)
-    layer.changed = None
 
     def apply(old: Any, new: Any) -> None:
         layer.set_params(new)
