@@ -190,12 +190,10 @@ class Session(SimpleCommander):
         self.parameters = ParameterRegistry()
         for node in (self.robot_state_publisher, self.wheel_odometry):
             self.node_warnings += node.warnings
-        running: dict[str, NodeParameters] = {}  # by name: the waypoint_follower that runs wins
+        nav2 = self.nav.parameter_nodes() if self.nav is not None else []
         for interface in (self.robot_state_publisher.parameters, self.wheel_odometry.parameters,
-                          *(self.nav.parameter_nodes() if self.nav is not None else []),
-                          self.bt_navigator.parameters, self.bt_navigator.waypoint_follower.parameters):
-            running[interface.node_name] = interface
-        for interface in running.values():
+                          *nav2, self.bt_navigator.parameters,
+                          self.bt_navigator.waypoint_follower.parameters):
             self.parameters.add(interface)
         self.parameter_sources.check_overrides(self.parameters)
 
