@@ -289,11 +289,11 @@ class TfFrames:
 
     def _place(self, session: Session, frame_id: str) -> None:
         pose = frame_pose(session, frame_id)
-        self.poses[frame_id] = pose
-        if pose is not None:
+        if pose is not None and pose != self.poses.get(frame_id):  # map, odom mostly stand still
             handle = self.handles[frame_id]
             handle.position = (pose.x, pose.y, 0.0)
             handle.wxyz = yaw_wxyz(pose.yaw)
+        self.poses[frame_id] = pose
 
     def clear(self) -> None:
         """Forget every frame (a reset: the frames drawn under them go too)."""
@@ -446,6 +446,7 @@ class NavOverlays:
         self._obstacle_key: tuple = ()
         self._waypoint_labels: list[viser.LabelHandle] = []
         self._topics: object | None = None  # the session's TopicBus: a new one means a reset
+        self._footprint_msg: PolygonStamped | None = None
         self._local_plan_fresh = _Freshness(LOCAL_PLAN_TOPIC)
         self._carrot_fresh = _Freshness(LOOKAHEAD_TOPIC)
         self._count = 0
@@ -519,6 +520,7 @@ class NavOverlays:
     def _forget(self) -> None:
         for overlay in (self.plan, self.local_plan, self.footprint, self.carrot):
             overlay.forget()
+        self._footprint_msg = None
         self._local_plan_fresh = _Freshness(LOCAL_PLAN_TOPIC)
         self._carrot_fresh = _Freshness(LOOKAHEAD_TOPIC)
         self.local_costmap.forget()
@@ -563,12 +565,18 @@ class NavOverlays:
         msg = session.latest(FOOTPRINT_TOPIC) if self.show.footprint else None
         base = session.robot_description.root_frame
         parent = self.frames.node(session, base) if msg is not None else None
-        local = (points_in_frame(session, polygon_points(msg), msg.header, base)
-                 if parent is not None else None)
-        if local is None or len(local) < 2:
-            self.footprint.hide()
-            return
         overlay = self.footprint
+        if parent is None:
+            overlay.hide()
+            self._footprint_msg = None
+            return
+        if msg is self._footprint_msg and parent == overlay.parent:
+            return  # drawn already: its frame node carries it along
+        self._footprint_msg = msg
+        local = points_in_frame(session, polygon_points(msg), msg.header, base)
+        if local is None or len(local) < 2:
+            overlay.hide()
+            return
         handle = overlay.under(parent)
         drawn = overlay.drawn
         if not (isinstance(drawn, np.ndarray) and drawn.shape == local.shape

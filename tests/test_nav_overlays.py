@@ -316,6 +316,8 @@ def test_carrot_and_footprint_follow_their_topics(bare):
     bare.loop._refresh()
     assert not overlays.footprint.visible and not overlays.carrot.visible
     overlays.set_visibility(footprint=True, trajectory=True)
+    bare.loop._refresh()
+    assert overlays.footprint.visible and overlays.carrot.visible   # the same messages again
 
 
 def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
