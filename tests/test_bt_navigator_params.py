@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from core.bt import BTError, ManualClock, NodeStatus
+from core.bt import ManualClock, NodeStatus
 from core.io.params import load_params, parameters_for
 from core.nav.actions import TaskResult
 from core.nav.behavior_tree import BT_NODE_LIBRARIES, BUILTIN_PLUGIN_LIBS
@@ -251,8 +251,9 @@ def test_teaching_leaves_need_a_robot():
     ("plugin_lib_names: nav2_spin_action_bt_node", "parameter 'plugin_lib_names' could not be "
                                                    "set: Wrong parameter type"),
     ("global_frame: ''", "parameter 'global_frame': expected a non-empty name"),
-    ("error_code_names: [compute_path]", "parameter 'error_code_names': expected blackboard "
-                                         "keys ending in '_error_code'"),
+    ("error_code_names: [compute_path]", "parameter 'error_code_names': expected a list of "
+                                         "blackboard keys ending in '_error_code' (Nav2 Jazzy's "
+                                         "form), got ['compute_path']"),
     ("navigators: [navigate_to_pose, navigate_to_pose]", "plugin id 'navigate_to_pose' is given "
                                                          "twice"),
 ])
@@ -296,9 +297,16 @@ def test_nav2_mains_own_bt_navigator_block_loads_with_no_warning():
     assert "smoother" in nav._error_prefixes()
 
 
-def test_jazzy_error_code_names_stand_for_the_prefixes():
-    nav = navigator({"error_code_names": ["compute_path_error_code", "follow_path_error_code"]})
-    assert nav._error_prefixes() == ["compute_path", "follow_path"]
+def test_jazzy_error_code_names_stand_for_the_prefixes(tmp_path):
+    path = write(tmp_path, "    bt_loop_duration: 10\n"
+                           "    error_code_names: [compute_path_error_code, follow_path_error_code]\n")
+    nav = from_file(path)
+    assert nav.parameters.get_parameter("error_code_name_prefixes") == ["compute_path",
+                                                                        "follow_path"]
+    assert nav.warnings == [f"{path}:4: 'error_code_names' is Nav2 Jazzy's parameter (Nav2 main "
+                            f"refuses it); read as error_code_name_prefixes: ['compute_path', "
+                            f"'follow_path']"]
+    assert not nav.parameters.has_parameter("error_code_names")  # a dump Nav2 main accepts
 
 
 def test_a_navigator_left_out_of_navigators_refuses_its_goals():

@@ -1,389 +1,44 @@
-"""bt_navigator: NavigateToPose and NavigateThroughPoses run as behavior trees, plus free runs.
-
-As Nav2's bt_navigator, each navigator is an action server that, on a goal, loads its tree
-(the goal's ``behavior_tree`` or the default), seeds the blackboard (``node``,
-``server_timeout``, ``bt_loop_duration``, ``wait_for_service_timeout``, the goal under
-``goal_blackboard_id`` / ``goals_blackboard_id``, ``number_recoveries``), and ticks the tree
-every ``bt_loop_duration`` ms until it returns. A new goal for the same tree preempts: the
-blackboard goal is replaced and the tree carries on (its GoalUpdated conditions fire); a goal
-asking for another tree is rejected while one runs. The result on FAILURE carries the lowest
-non-zero ``<prefix>_error_code`` found on the blackboard (``error_code_name_prefixes``).
+"""bt_navigator (nav2_bt_navigator): NavigateToPose and NavigateThroughPoses run as behavior
+trees, plus free runs.
 
 The node's factory holds BehaviorTree.CPP's built-ins, Nav2's node libraries loaded the way
-``plugin_lib_names`` loads them (core.nav.behavior_tree), and navlab's teaching leaves.
-:meth:`BtNavigator.navigator_for` says which navigator a tree belongs to, from the blackboard
-keys its ports read; :class:`TreeRunner` ticks a tree that belongs to neither (teaching trees).
-The node's parameters are ``BtNavigator.parameters`` (``/bt_navigator``, see
-core.nav.bt_navigator_params), live where that makes sense.
+``plugin_lib_names`` loads them (core.nav.behavior_tree), and navlab's teaching leaves. The
+navigators are in core.nav.navigators; :meth:`BtNavigator.navigator_for` says which one a tree
+belongs to, from the blackboard keys its ports read; :class:`TreeRunner` ticks a tree that
+belongs to neither (teaching trees). The node's parameters are ``BtNavigator.parameters``
+(``/bt_navigator``, see core.nav.bt_navigator_params), live where that makes sense:
+``bt_loop_duration`` changes the tick rate at the next tick; a new default tree file is loaded
+and checked at once and runs from the next goal on (the running task keeps its tree).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
 from pathlib import Path as FilePath
 from typing import Any, Callable, Mapping
 
-import numpy as np
-
 from core import paths
-from core.bt import BehaviorTreeFactory, Blackboard, BTError, NodeStatus
+from core.bt import BTError, NodeStatus
 from core.bt.errors import BTRuntimeError
-from core.bt.monitor import StatusChangeLog
 from core.bt.tree import Tree
-from core.bt.xml_doc import read_tree_text
 from core.component import Component
 from core.io.params import ParameterSet
-from core.messages import Duration, Goals, Header, Path, PoseStamped
-from core.nav.actions import (ActionServer, GoalHandle, GoalStatus, NavigateThroughPosesError,
-                              NavigateToPoseError, Result)
+from core.nav.behavior_tree.behavior_tree_engine import make_factory
 from core.nav.behavior_tree.nav_context import NavContext
-from core.nav.behavior_tree.plugin_libraries import load_plugin_libraries
-from core.nav.behavior_tree.teaching import RobotInterface, register_teaching_nodes
-from core.nav.bt_navigator_params import (DEFAULT_NAVIGATORS, NAVIGATE_THROUGH_POSES_TYPE,
-                                          NAVIGATE_TO_POSE_TYPE, BtNavigatorParams,
-                                          NavigateThroughPosesParams, NavigateToPoseParams)
+from core.nav.behavior_tree.teaching import RobotInterface
+from core.nav.bt_action_server import (NS_PER_MS, SCHEDULED_RATE_HZ, LoadedTree, LoopTimer,
+                                       TreeHost)
+from core.nav.bt_navigator_params import DEFAULT_NAVIGATORS, BtNavigatorParams
+from core.nav.navigators import (NAVIGATORS, NavigateFeedback, NavigateThroughPoses,
+                                 NavigateThroughPosesGoal, NavigateToPose, NavigateToPoseGoal,
+                                 Navigator)
 from core.nav.node_utils import (NodeParameterGroups, declare_common, finish, load_plugin,
                                  parameter_set)
 from core.nav.waypoint_follower import WaypointFollower
 from core.parameters import NodeParameters, ParameterError, SetParametersResult
-from core.plugins import ClassLoader
-from core.tf import TransformException
 from core.validate import CommandError
 
 DEFAULT_NAV_TO_POSE_TREE = paths.TREES / "navigate_w_replanning_and_recovery.xml"
 DEFAULT_NAV_THROUGH_POSES_TREE = paths.TREES / "navigate_through_poses_w_replanning_and_recovery.xml"
-FEEDBACK_EVERY = 10  # BT ticks between feedback updates (10 Hz at Nav2's 10 ms loop)
-#: The navigators and the free runner are called at every physics step (the scheduler cannot
-#: call them more often) and tick when ``bt_loop_duration`` has elapsed, so the period can
-#: change while they run.
-SCHEDULED_RATE_HZ = 1000.0
-NS_PER_MS = 1_000_000
-
-
-def make_factory(clock: Callable[[], int], robot: RobotInterface | None = None,
-                 nav2_distro: str = "main", plugin_lib_names: list[str] | tuple = (),
-                 where: str = "", warnings: list[str] | None = None) -> BehaviorTreeFactory:
-    """A factory with the BT.CPP built-ins, Nav2's node libraries (the built-in ones and
-    ``plugin_lib_names``, whose ``file:line`` is ``where``) and, with a ``robot``, navlab's
-    teaching leaves. Raises core.plugins.PluginError for an unknown library."""
-    factory = BehaviorTreeFactory(clock=clock)
-    loaded = load_plugin_libraries(factory, plugin_lib_names, where, nav2_distro)
-    if warnings is not None:
-        warnings.extend(loaded.warnings)
-    if robot is not None:
-        register_teaching_nodes(factory, robot)
-    return factory
-
-
-@dataclass
-class LoadedTree:
-    """A tree with its source, ready to tick."""
-
-    tree: Tree
-    xml: str
-    source: str
-    log: StatusChangeLog
-    error: str = ""  # the last tick-time error (a node raised), shown by viewers
-
-
-@dataclass
-class NavigateFeedback:
-    """nav2_msgs NavigateToPose / NavigateThroughPoses feedback."""
-
-    current_pose: PoseStamped = field(default_factory=PoseStamped)
-    navigation_time: Duration = field(default_factory=Duration)
-    estimated_time_remaining: Duration = field(default_factory=Duration)
-    number_of_recoveries: int = 0
-    distance_remaining: float = 0.0
-    number_of_poses_remaining: int = 0
-
-
-@dataclass
-class NavigateToPoseGoal:
-    pose: PoseStamped
-    behavior_tree: str = ""
-
-
-@dataclass
-class NavigateThroughPosesGoal:
-    poses: list[PoseStamped]
-    behavior_tree: str = ""
-
-
-class PathLength:
-    """Length of a path from the pose nearest a point to its end, cached per path object
-    (the feedback asks every BT tick; the path changes about once a second)."""
-
-    def __init__(self) -> None:
-        self._path: Path | None = None
-        self._pts = np.zeros((0, 2))
-        self._suffix = np.zeros(0)
-
-    def __call__(self, path: Path, x: float, y: float) -> float:
-        if path is not self._path:
-            self._path = path
-            self._pts = np.array([(p.pose.position.x, p.pose.position.y) for p in path.poses],
-                                 dtype=float).reshape(-1, 2)
-            steps = np.hypot(*np.diff(self._pts, axis=0).T) if len(self._pts) > 1 else np.zeros(0)
-            self._suffix = np.concatenate([np.cumsum(steps[::-1])[::-1], [0.0]])
-        if len(self._pts) == 0:
-            return 0.0
-        d = np.hypot(self._pts[:, 0] - x, self._pts[:, 1] - y)
-        i = int(np.argmin(d))
-        return float(d[i] + self._suffix[i])
-
-
-class LoopTimer:
-    """Nav2's BT loop rate on the simulated clock: ``due(now_ns)`` is True once per
-    ``period_ns``; the period may change between calls."""
-
-    def __init__(self, period_ns: int) -> None:
-        self.period_ns = period_ns
-        self._next_ns: int | None = None
-
-    def due(self, now_ns: int) -> bool:
-        if self._next_ns is not None and now_ns < self._next_ns:
-            return False
-        self._next_ns = (now_ns if self._next_ns is None else self._next_ns) + self.period_ns
-        if self._next_ns <= now_ns:  # fell behind (a period shorter than the physics step)
-            self._next_ns = now_ns + self.period_ns
-        return True
-
-
-class TreeHost:
-    """Loads trees from XML with the shared factory and seeds Nav2's blackboard keys."""
-
-    def __init__(self, factory: BehaviorTreeFactory, context: NavContext | None,
-                 params: Callable[[], BtNavigatorParams]) -> None:
-        self.factory = factory
-        self.context = context
-        self.params = params
-
-    def load(self, xml: str, source: str) -> LoadedTree:
-        """Parse and build in full (raises BTError with every diagnostic; nothing half-built)."""
-        base_dir = FilePath(source).parent if source and not source.startswith("<") else paths.TREES
-        blackboard = Blackboard.create()
-        self.seed(blackboard)
-        tree = self.factory.create_tree_from_text(xml, blackboard=blackboard, file_name=source,
-                                                  base_dir=base_dir)
-        return LoadedTree(tree, xml, source, StatusChangeLog(tree))
-
-    def load_file(self, path: str | FilePath) -> LoadedTree:
-        """``load`` from a file: unreadable, non-UTF-8 or oversized files raise BTError."""
-        path = FilePath(path)
-        return self.load(read_tree_text(path), str(path))
-
-    def seed(self, bb: Blackboard) -> None:
-        """Nav2's seeded keys: node, server_timeout, bt_loop_duration,
-        wait_for_service_timeout, number_recoveries."""
-        p = self.params()
-        if self.context is not None:
-            bb.set("node", self.context)
-        bb.set("server_timeout", float(p.default_server_timeout))
-        bb.set("bt_loop_duration", float(p.bt_loop_duration))
-        bb.set("wait_for_service_timeout", float(p.wait_for_service_timeout))
-        bb.set("number_recoveries", 0)
-
-
-class _Navigator(ActionServer):
-    """Shared NavigateToPose / NavigateThroughPoses logic."""
-
-    errors: Any = NavigateToPoseError
-    Params: type = NavigateToPoseParams
-
-    def __init__(self, host: TreeHost, default_tree: FilePath, timer: LoopTimer,
-                 error_prefixes: Callable[[], list[str]]) -> None:
-        super().__init__()
-        self.host = host
-        self.rate_hz = SCHEDULED_RATE_HZ
-        self.timer = timer
-        self.error_prefixes = error_prefixes
-        self.params = self.Params()
-        self.enabled = True  # False when bt_navigator's ``navigators`` leaves it out
-        self.always_reload = False
-        self.default_tree_file = default_tree
-        self.default_tree: LoadedTree | None = None
-        self.loaded: LoadedTree | None = None
-        self._tree_name = ""
-        self._ticks = 0
-        self._remaining = PathLength()
-
-    @property
-    def goal_key(self) -> str:
-        """The blackboard key this navigator writes its goal to."""
-        raise NotImplementedError
-
-    def update(self, now_ns: int) -> None:
-        if self.timer.due(now_ns):
-            super().update(now_ns)
-
-    # --- trees ---------------------------------------------------------------------------------
-    def tree_for(self, behavior_tree: str) -> LoadedTree:
-        if behavior_tree:
-            if behavior_tree.lstrip().startswith("<"):
-                return self.host.load(behavior_tree, "<goal>")
-            return self.host.load_file(behavior_tree)
-        if self.default_tree is None or self.always_reload:
-            self.default_tree = self.host.load_file(self.default_tree_file)
-        return self.default_tree
-
-    def replace_tree(self, loaded: LoadedTree) -> None:
-        """Live swap: the new tree becomes the default and, mid-task, takes over between ticks
-        with the task's goal and recovery count."""
-        self.default_tree = loaded
-        if self.current is not None and self.loaded is not None and self.loaded is not loaded:
-            old = self.loaded
-            old.tree.halt_tree()
-            bb_old, bb_new = old.tree.root_blackboard(), loaded.tree.root_blackboard()
-            for key in (self.goal_key, "number_recoveries"):
-                if bb_old.contains(key):
-                    bb_new.set(key, bb_old.get(key))
-            self.loaded = loaded
-
-    # --- the action ----------------------------------------------------------------------------
-    def start(self, handle: GoalHandle, now_ns: int) -> Result | None:
-        if not self.enabled:
-            return Result(self.errors.UNKNOWN, f"bt_navigator: the navigator '{self.action_name}'"
-                                               f" is not in the parameter 'navigators'")
-        try:
-            loaded = self.tree_for(handle.goal.behavior_tree)
-        except BTError as exc:
-            return Result(self.errors.FAILED_TO_LOAD_BEHAVIOR_TREE, f"Error loading XML file: {exc}")
-        loaded.tree.halt_tree()
-        loaded.error = ""
-        self.loaded = loaded
-        self._tree_name = handle.goal.behavior_tree
-        bb = loaded.tree.root_blackboard()
-        self.host.seed(bb)
-        try:
-            self.set_goal(bb, handle.goal)
-        except TransformException as exc:
-            return Result(self.errors.TF_ERROR, str(exc))
-        handle.feedback = NavigateFeedback()
-        return None
-
-    def preempt(self, running: GoalHandle, new: GoalHandle, now_ns: int) -> bool:
-        if new.goal.behavior_tree not in ("", self._tree_name):
-            self._finish(new, Result(self.errors.UNKNOWN,
-                                     "a preemption asking for a different behavior tree is rejected "
-                                     "while navigating"), GoalStatus.STATUS_ABORTED)
-            return True
-        self._finish(running, Result(error_msg="preempted by a new goal"), GoalStatus.STATUS_ABORTED)
-        self.current = new
-        new.status = GoalStatus.STATUS_EXECUTING
-        new.started_ns = running.started_ns
-        new.feedback = running.feedback
-        try:
-            self.set_goal(self.loaded.tree.root_blackboard(), new.goal)
-        except TransformException as exc:
-            self._end(new, Result(self.errors.TF_ERROR, str(exc)), now_ns)
-        return True
-
-    def cycle(self, handle: GoalHandle, now_ns: int) -> Result | None:
-        tree = self.loaded.tree
-        try:
-            status = tree.tick_once()
-        except BTRuntimeError as exc:  # a node failed at tick time: the task fails, the loop lives
-            tree.halt_tree()
-            self.loaded.error = str(exc)
-            return Result(self.errors.UNKNOWN, f"behavior tree error: {exc}")
-        if status is NodeStatus.RUNNING:
-            self._ticks += 1
-            if self._ticks % FEEDBACK_EVERY == 1:
-                self.update_feedback(handle, now_ns)
-            return None
-        self.update_feedback(handle, now_ns)
-        tree.halt_tree()
-        if status is NodeStatus.SUCCESS:
-            return Result()
-        return self.failure_result(tree.root_blackboard())
-
-    def on_cancel(self, handle: GoalHandle) -> None:
-        if self.loaded is not None:
-            self.loaded.tree.halt_tree()
-
-    def failure_result(self, bb: Blackboard) -> Result:
-        """The lowest non-zero ``<prefix>_error_code`` on the blackboard, with its message."""
-        best: tuple[int, str] | None = None
-        for prefix in self.error_prefixes():
-            key = f"{prefix}_error_code"
-            code = bb.get(key, None) if bb.contains(key) else None
-            if isinstance(code, (int, float)) and code and (best is None or code < best[0]):
-                msg = bb.get(f"{prefix}_error_msg", "") if bb.contains(f"{prefix}_error_msg") else ""
-                best = (int(code), str(msg or f"{prefix} failed with error code {int(code)}"))
-        if best is None:
-            return Result(self.errors.UNKNOWN, "the behavior tree returned FAILURE")
-        return Result(best[0], best[1])
-
-    def update_feedback(self, handle: GoalHandle, now_ns: int) -> None:
-        fb: NavigateFeedback = handle.feedback
-        ctx = self.host.context
-        bb = self.loaded.tree.root_blackboard()
-        fb.navigation_time = Duration.from_seconds((now_ns - handle.started_ns) * 1e-9)
-        fb.number_of_recoveries = int(bb.get("number_recoveries", 0) or 0)
-        pose = ctx.try_robot_pose()
-        if pose is None:
-            return
-        fb.current_pose = pose
-        key = self.params.path_blackboard_id
-        path = bb.get(key, None) if bb.contains(key) else None
-        if isinstance(path, Path) and path.poses:
-            fb.distance_remaining = self._remaining(path, pose.pose.position.x, pose.pose.position.y)
-            speed, _ = ctx.robot_speed()
-            if speed > 0.01:
-                fb.estimated_time_remaining = Duration.from_seconds(fb.distance_remaining / speed)
-
-    def set_goal(self, bb: Blackboard, goal: Any) -> None:  # pragma: no cover - interface
-        raise NotImplementedError
-
-
-class NavigateToPose(_Navigator):
-    """nav2_bt_navigator::NavigateToPoseNavigator."""
-
-    action_name = "navigate_to_pose"
-    name = "bt_navigator/navigate_to_pose"
-    Params = NavigateToPoseParams
-
-    @property
-    def goal_key(self) -> str:
-        return self.params.goal_blackboard_id
-
-    def set_goal(self, bb: Blackboard, goal: NavigateToPoseGoal) -> None:
-        ctx = self.host.context
-        bb.set("number_recoveries", 0)
-        bb.set(self.goal_key, ctx.transform_pose(goal.pose, ctx.global_frame))
-
-
-class NavigateThroughPoses(_Navigator):
-    """nav2_bt_navigator::NavigateThroughPosesNavigator."""
-
-    action_name = "navigate_through_poses"
-    name = "bt_navigator/navigate_through_poses"
-    errors = NavigateThroughPosesError
-    Params = NavigateThroughPosesParams
-
-    @property
-    def goal_key(self) -> str:
-        return self.params.goals_blackboard_id
-
-    def set_goal(self, bb: Blackboard, goal: NavigateThroughPosesGoal) -> None:
-        ctx = self.host.context
-        bb.set("number_recoveries", 0)
-        poses = [ctx.transform_pose(p, ctx.global_frame) for p in goal.poses]
-        bb.set(self.goal_key, Goals(header=Header(frame_id=ctx.global_frame), goals=poses))
-
-    def update_feedback(self, handle: GoalHandle, now_ns: int) -> None:
-        super().update_feedback(handle, now_ns)
-        bb = self.loaded.tree.root_blackboard()
-        goals = bb.get(self.goal_key, None) if bb.contains(self.goal_key) else None
-        if isinstance(goals, Goals):
-            handle.feedback.number_of_poses_remaining = len(goals.goals)
-
-
-#: Navigator plugin types (nav2_core::NavigatorBase), as bt_navigator's ``<id>.plugin`` names them.
-NAVIGATORS: ClassLoader[type] = ClassLoader("nav2_core::NavigatorBase", "navigator")
-NAVIGATORS.register(NAVIGATE_TO_POSE_TYPE, NavigateToPose)
-NAVIGATORS.register(NAVIGATE_THROUGH_POSES_TYPE, NavigateThroughPoses)
 
 
 class TreeRunner(Component):
@@ -464,7 +119,8 @@ class BtNavigator:
         self.context = context
         self.parameters = NodeParameters("/bt_navigator")
         self.warnings: list[str] = []
-        block = parameter_set(params, self.parameters.node_name, where)
+        block = jazzy_error_code_names(parameter_set(params, self.parameters.node_name, where),
+                                       self.warnings)
         groups = NodeParameterGroups(self.parameters)
         declare_common(groups, block)
         self.params: BtNavigatorParams = groups.declare(BtNavigatorParams, block,
@@ -495,9 +151,6 @@ class BtNavigator:
         return LoopTimer(self.params.bt_loop_duration * NS_PER_MS)
 
     def _error_prefixes(self) -> list[str]:
-        """error_code_name_prefixes, or Jazzy's error_code_names when a file sets them."""
-        if self.params.error_code_names:
-            return [n[:-len("_error_code")] for n in self.params.error_code_names]
         return list(self.params.error_code_name_prefixes)
 
     def _declare_navigators(self, groups: NodeParameterGroups, block: ParameterSet) -> None:
@@ -536,7 +189,7 @@ class BtNavigator:
             if old is None:
                 nav.default_tree_file = tree_file(value, default, search)
 
-    def _default_trees(self, p: BtNavigatorParams) -> list[tuple[_Navigator, str, FilePath]]:
+    def _default_trees(self, p: BtNavigatorParams) -> list[tuple[Navigator, str, FilePath]]:
         return [(self.navigate_to_pose, p.default_nav_to_pose_bt_xml, DEFAULT_NAV_TO_POSE_TREE),
                 (self.navigate_through_poses, p.default_nav_through_poses_bt_xml,
                  DEFAULT_NAV_THROUGH_POSES_TREE)]
@@ -571,7 +224,7 @@ class BtNavigator:
         return [self.navigate_to_pose, self.navigate_through_poses, self.runner,
                 self.waypoint_follower]
 
-    def navigator_for(self, tree: Tree) -> _Navigator | None:
+    def navigator_for(self, tree: Tree) -> Navigator | None:
         """The navigator a tree belongs to, from the root-blackboard keys its ports read: the
         NavigateThroughPoses goals key (``goals``, e.g. ComputePathThroughPoses' ``goals``
         port), else the NavigateToPose goal key (``goal``); None for a tree that reads neither
@@ -582,7 +235,7 @@ class BtNavigator:
                 return nav
         return None
 
-    def install(self, loaded: LoadedTree) -> _Navigator | None:
+    def install(self, loaded: LoadedTree) -> Navigator | None:
         """Make a loaded tree the one that runs, as its kind asks: a navigation tree becomes its
         navigator's tree (taking over a running task of that navigator between two ticks, else
         run by the next goal); a tree that belongs to no navigator runs on its own at once.
@@ -603,7 +256,7 @@ class BtNavigator:
         target.replace_tree(loaded)
         return target
 
-    def active_navigator(self) -> _Navigator | None:
+    def active_navigator(self) -> Navigator | None:
         for nav in (self.navigate_to_pose, self.navigate_through_poses):
             if nav.current is not None:
                 return nav
@@ -620,17 +273,52 @@ class BtNavigator:
         return self.navigate_to_pose.default_tree
 
 
+JAZZY_ERROR_CODE_NAMES = "error_code_names"
+
+
+def jazzy_error_code_names(block: ParameterSet, warnings: list[str]) -> ParameterSet:
+    """Nav2 Jazzy's ``error_code_names`` (full keys, ``compute_path_error_code``), which Nav2
+    main refuses, read as main's ``error_code_name_prefixes`` (unless the file also sets those),
+    with a warning; the node does not declare it, so a dump is one Nav2 main accepts."""
+    name = JAZZY_ERROR_CODE_NAMES
+    if name not in block:
+        return block
+    names, where = block[name], block.where(name)
+    suffix = "_error_code"
+    if (not isinstance(names, list) or not all(isinstance(n, str) and n.endswith(suffix)
+                                               and n != suffix for n in names)):
+        raise ParameterError(f"{where}: node '/bt_navigator': parameter '{name}': expected a list "
+                             f"of blackboard keys ending in '{suffix}' (Nav2 Jazzy's form), "
+                             f"got {names!r}")
+    values, lines = dict(block.values), dict(block.lines)
+    values.pop(name)
+    line = lines.pop(name, None)
+    prefixes = "error_code_name_prefixes"
+    if prefixes in values:
+        warnings.append(f"{where}: '{name}' is Nav2 Jazzy's parameter (Nav2 main refuses it); "
+                        f"'{prefixes}' is set too and is used; ignored")
+    else:
+        values[prefixes] = [n[:-len(suffix)] for n in names]
+        if line is not None:
+            lines[prefixes] = line
+        warnings.append(f"{where}: '{name}' is Nav2 Jazzy's parameter (Nav2 main refuses it); "
+                        f"read as {prefixes}: {values[prefixes]}")
+    return ParameterSet(block.node, values, lines, block.source)
+
+
 def _check_params(p: BtNavigatorParams) -> tuple[str, str] | None:
     """bt_navigator's own validation of its values (file or live set)."""
     for name in ("global_frame", "robot_base_frame", "odom_topic"):
         if not getattr(p, name).strip():
             return name, "expected a non-empty name"
-    bad = [n for n in p.error_code_names if not n.endswith("_error_code") or n == "_error_code"]
-    if bad:
-        return "error_code_names", (f"expected blackboard keys ending in '_error_code' (Jazzy's "
-                                    f"form), got {bad[0]!r}")
     if any(not n.strip() for n in p.error_code_name_prefixes):
         return "error_code_name_prefixes", "expected non-empty prefixes"
     if not p.navigators:
         return "navigators", "expected at least one navigator id"
     return None
+
+
+
+__all__ = ["BtNavigator", "LoadedTree", "NavigateFeedback", "NavigateThroughPoses",
+           "NavigateThroughPosesGoal", "NavigateToPose", "NavigateToPoseGoal", "TreeRunner",
+           "make_factory"]

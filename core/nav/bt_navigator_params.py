@@ -73,10 +73,6 @@ class BtNavigatorParams:
     error_code_name_prefixes: list[str] = param(
         list(DEFAULT_ERROR_CODE_NAME_PREFIXES), "Blackboard <prefix>_error_code keys whose lowest "
                                                 "non-zero value a failed task reports")
-    error_code_names: list[str] = param([], "Nav2 Jazzy's name of the error-code keys (full "
-                                            "names, e.g. compute_path_error_code); when set it is "
-                                            "used instead of error_code_name_prefixes (Nav2 main "
-                                            "refuses it)", read_only=True)
     goal_reached_tol: float = param(0.25, "GoalReached's tolerance (m)", range=(0.0, 100.0))
     introspection_mode: str = param("disabled", "Action introspection" + _NO_EFFECT,
                                     read_only=True)

@@ -307,6 +307,39 @@ class LoadedLibraries:
     warnings: list[str] = field(default_factory=list)
 
 
+def _builtin_libraries() -> list[tuple[str, NodeLibrary]]:
+    """The built-in libraries navlab implements, in Nav2's order, each once."""
+    out: list[tuple[str, NodeLibrary]] = []
+    for name in BUILTIN_PLUGIN_LIBS:
+        library = BT_NODE_LIBRARIES.load(name, "").factory
+        if library is not None and all(library is not other for _, other in out):
+            out.append((name, library))
+    return out
+
+
+def _user_libraries(names: Iterable[str], place: str, out: LoadedLibraries
+                    ) -> list[tuple[str, NodeLibrary]]:
+    """The libraries ``plugin_lib_names`` adds: built-ins listed again are gathered into one
+    warning, left-out ones warn, unknown ones raise PluginError naming ``place``."""
+    plan: list[tuple[str, NodeLibrary]] = []
+    builtin_again = []
+    for name in names:
+        if ALIASES.get(name, name) in BUILTIN_PLUGIN_LIBS:
+            builtin_again.append(name)
+            continue
+        loaded = BT_NODE_LIBRARIES.load(name, place)
+        if loaded.warning:
+            out.warnings.append(loaded.warning)
+        if loaded.factory is not None and all(loaded.factory is not lib for _, lib in plan):
+            plan.append((name, loaded.factory))
+    if builtin_again:
+        n = len(builtin_again)
+        out.warnings.append(f"{place}: {n} {'library is' if n == 1 else 'libraries are'} built "
+                            f"in and loaded already (Nav2 loads its built-in libraries itself "
+                            f"since Iron): {', '.join(builtin_again)}; ignored")
+    return plan
+
+
 def load_plugin_libraries(factory: "BehaviorTreeFactory", plugin_lib_names: Iterable[str] = (),
                           where: str = "", distro: str = "main") -> LoadedLibraries:
     """Register the built-in libraries, then those of ``plugin_lib_names`` (bt_navigator's
@@ -314,31 +347,8 @@ def load_plugin_libraries(factory: "BehaviorTreeFactory", plugin_lib_names: Iter
     calls ``registerFromPlugin`` for each. Raises :class:`core.plugins.PluginError` for an
     unknown library name; nothing is registered then."""
     out = LoadedLibraries()
-    done: set[int] = set()
-    plan: list[tuple[str, NodeLibrary]] = []
-    for name in BUILTIN_PLUGIN_LIBS:
-        library = BT_NODE_LIBRARIES.load(name, where).factory
-        if library is not None and id(library) not in done:
-            done.add(id(library))
-            plan.append((name, library))
-    builtin_again = []
     place = f"{where}: plugin_lib_names" if where else "plugin_lib_names"
-    for name in plugin_lib_names:
-        if ALIASES.get(name, name) in BUILTIN_PLUGIN_LIBS:
-            builtin_again.append(name)
-            continue
-        loaded = BT_NODE_LIBRARIES.load(name, place)
-        if loaded.warning:
-            out.warnings.append(loaded.warning)
-        if loaded.factory is not None and id(loaded.factory) not in done:
-            done.add(id(loaded.factory))
-            plan.append((name, loaded.factory))
-    if builtin_again:
-        out.warnings.append(
-            f"{place}: {len(builtin_again)} "
-            f"{'library is' if len(builtin_again) == 1 else 'libraries are'} built in and "
-            f"loaded already (Nav2 loads its built-in libraries itself since Iron): "
-            f"{', '.join(builtin_again)}; ignored")
+    plan = _builtin_libraries() + _user_libraries(plugin_lib_names, place, out)
     register_nav2_converters()
     for name, library in plan:
         library(factory, distro)
@@ -365,17 +375,9 @@ def register_nav2_nodes(factory: "BehaviorTreeFactory", distro: str = "main",
     semantics of Nav2 branch ``distro``; ``server_clients=False`` leaves out the nodes that call
     the Nav2 servers (ComputePathToPose, FollowPath, Spin, the costmap services, ...), for
     trees ticked without a Nav2 stack. Returns the node IDs registered."""
-    before = set(factory.manifests)
-    register_nav2_converters()
-    seen: set[int] = set()
-    for name in BUILTIN_PLUGIN_LIBS:
-        library = BT_NODE_LIBRARIES.load(name, "").factory
-        if library is None or id(library) in seen:
-            continue
-        seen.add(id(library))
-        if server_clients or name not in SERVER_CLIENT_LIBS:
-            library(factory, distro)
-    return sorted(set(factory.manifests) - before)
+    names = [name for name, _ in _builtin_libraries()
+             if server_clients or name not in SERVER_CLIENT_LIBS]
+    return register_libraries(factory, names, distro)
 
 
 __all__ = ["ALIASES", "BT_NODE_LIBRARIES", "BUILTIN_PLUGIN_LIBS", "LoadedLibraries",
