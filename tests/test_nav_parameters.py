@@ -518,6 +518,7 @@ def test_controller_and_costmaps_publish_what_rviz_shows():
     controller = s.nav.controller_server.controllers["FollowPath"]
     assert [(p.pose.position.x, p.pose.position.y) for p in plan.poses] == \
         [(x, y) for x, y, _ in controller.local_trajectory]
+    assert plan.header.stamp.nanoseconds() > s.clock.now_ns - 60_000_000  # stamped this cycle
     carrot = s.latest("/lookahead_point")
     assert isinstance(carrot, PointStamped) and carrot.header.frame_id == "base_footprint"
     assert (carrot.point.x, carrot.point.y) == controller.carrot

@@ -454,7 +454,7 @@ class RegulatedPurePursuitController:
         if goal_checker is not None:
             tol_pose, _ = goal_checker.get_tolerances()
             self.goal_dist_tol = tol_pose.position.x
-        self.local_trajectory = []
+        self.local_trajectory, self.carrot = [], None
         plan = self.transform_global_plan(pose)
         self.transformed_plan = plan
         lookahead = self.lookahead_distance(velocity)

@@ -240,9 +240,9 @@ class ControllerServer(ActionServer[FollowPathGoal]):
         try:
             cmd = controller.compute_velocity_commands(pose, velocity, goal_checker)
             self._failing_since_ns = None
-            self._publish_local_plan(controller, pose.header.stamp)
+            self._publish_local_plan(controller, Time.from_nanoseconds(now_ns))
         except ControllerError as exc:
-            self._publish_local_plan(controller, pose.header.stamp)
+            self._publish_local_plan(controller, Time.from_nanoseconds(now_ns))
             tolerance = self.params.failure_tolerance
             if self._failing_since_ns is None:
                 self._failing_since_ns = now_ns
