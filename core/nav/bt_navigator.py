@@ -131,8 +131,8 @@ class BtNavigator:
         self.host = TreeHost(self.factory, context, lambda: self.params)
         self.navigate_to_pose = NavigateToPose(self.host, DEFAULT_NAV_TO_POSE_TREE,
                                                self._timer(), self._error_prefixes)
-        self.navigate_through_poses = NavigateThroughPoses(self.host, DEFAULT_NAV_THROUGH_POSES_TREE,
-                                                           self._timer(), self._error_prefixes)
+        self.navigate_through_poses = NavigateThroughPoses(
+            self.host, DEFAULT_NAV_THROUGH_POSES_TREE, self._timer(), self._error_prefixes)
         self._declare_navigators(groups, block)
         self.runner = TreeRunner(self._timer())
         self._pending_trees: dict[str, LoadedTree] = {}
@@ -164,8 +164,8 @@ class BtNavigator:
                                  DEFAULT_NAVIGATORS.get(nid, ""), "navigators", self.warnings)
             cls = loaded.factory
             if cls in taken:
-                raise ParameterError(f"{block.where('navigators')}: node '/bt_navigator': parameter "
-                                     f"'navigators': '{taken[cls]}' and '{nid}' are both "
+                raise ParameterError(f"{block.where('navigators')}: node '/bt_navigator': "
+                                     f"parameter 'navigators': '{taken[cls]}' and '{nid}' are both "
                                      f"{loaded.provided}; expected one navigator of each type")
             taken[cls] = nid
             by_type[cls].params = groups.declare(cls.Params, block, prefix=f"{nid}.")

@@ -9,8 +9,9 @@ reach TF, topics and servers through the :class:`NavContext` the bt_navigator se
 blackboard under ``node``. ``teaching`` holds navlab's own teaching leaves.
 
 The bt_navigator registers the nodes by Nav2 library name, as its ``plugin_lib_names`` does
-(:func:`load_plugin_libraries`); :func:`register_nav2_nodes` registers every built-in library
-at once (tests, tools).
+(:func:`load_plugin_libraries`, used by ``behavior_tree_engine.make_factory``);
+:func:`register_nav2_nodes` registers every built-in library at once and
+:func:`register_libraries` a chosen few (tests, tools).
 """
 
 from core.nav.behavior_tree.nav_context import NavContext, nav_context

@@ -1,5 +1,6 @@
 """PlannerSelector, ControllerSelector, SmootherSelector, GoalCheckerSelector,
-ProgressCheckerSelector, PathHandlerSelector (nav2_behavior_tree/plugins/action/*_selector_node.cpp)."""
+ProgressCheckerSelector, PathHandlerSelector (nav2_behavior_tree/plugins/action/
+*_selector_node.cpp)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""InitialPoseReceived (nav2_behavior_tree/plugins/condition/initial_pose_received_condition.cpp)."""
+"""InitialPoseReceived (nav2_behavior_tree/plugins/condition/
+initial_pose_received_condition.cpp)."""
 
 from __future__ import annotations
 

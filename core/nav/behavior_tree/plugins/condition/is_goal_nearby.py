@@ -54,5 +54,5 @@ class IsGoalNearby(ConditionNode):
             end = first_after_integrated_distance(poses, self._begin, end, search)
         idx = closest_index(poses, self._begin, end, lambda ps: euclidean_distance(robot, ps))
         self._begin = idx
-        return SUCCESS if calculate_path_length(poses, idx) < self.get_input("proximity_threshold") \
-            else FAILURE
+        remaining = calculate_path_length(poses, idx)
+        return SUCCESS if remaining < self.get_input("proximity_threshold") else FAILURE

@@ -40,7 +40,8 @@ class PathLongerOnApproach(DecoratorNode):
             self._first = True
         self.set_status(RUNNING)
         if (self.path_updated(new, old) and calculate_path_length(old.poses) < prox
-                and calculate_path_length(new.poses) > factor * calculate_path_length(old.poses) and not self._first):
+                and calculate_path_length(new.poses) > factor * calculate_path_length(old.poses)
+                and not self._first):
             s = self.tick_child()
             if s is RUNNING or s is SKIPPED:
                 return s
