@@ -36,17 +36,16 @@ import numpy as np
 
 from core.estimation.amcl.amcl_map import AmclMap, AmclMapError
 from core.estimation.amcl.messages import ParticleArray, ParticleCloud
-from core.estimation.amcl.motion_model import MOTION_MODEL_NAMES, MotionNoise, angle_diff, create_motion_model
-from core.estimation.amcl.params import (INITIAL_POSE_PREFIX, MAX_PARTICLES_LIMIT, AmclParams,
-                                         InitialPose, live_refusal)
+from core.estimation.amcl.motion_model import MotionNoise, angle_diff, create_motion_model
+from core.estimation.amcl.params import (INITIAL_POSE_PREFIX, AmclParams, InitialPose,
+                                         declare_amcl_parameters, live_refusal)
 from core.estimation.amcl.particle_filter import ParticleFilter
-from core.estimation.amcl.sensor_model import (LASER_MODEL_TYPES, LIKELIHOOD_FIELD, LaserData,
-                                               LaserModel, LaserModelParams, create_laser_model)
+from core.estimation.amcl.sensor_model import (LaserData, LaserModel, LaserModelParams,
+                                               create_laser_model)
 from core.geometry import Pose2D
 from core.messages import (NANOS_PER_SEC, Header, LaserScan, OccupancyGrid, PoseWithCovarianceStamped,
                            Quaternion, TFMessage, Time)
-from core.parameters import (NodeParameters, ParameterError, SetParametersResult, dataclass_from,
-                             declare_dataclass)
+from core.parameters import NodeParameters, SetParametersResult, dataclass_from
 from core.tf import Buffer
 from core.tf.exceptions import TransformException
 from core.tf.transforms import quat_multiply
@@ -147,56 +146,8 @@ class AmclNode:
     # --- parameters ----------------------------------------------------------------------------
 
     def _declare(self, block: Mapping[str, Any]) -> None:
-        where = getattr(block, "where", None)
-        self.params: AmclParams = declare_dataclass(self.parameters, AmclParams, block, where=where)
-        self.initial_pose: InitialPose = declare_dataclass(self.parameters, InitialPose, block,
-                                                           prefix=INITIAL_POSE_PREFIX, where=where)
-        place = lambda name: (f"{where(name)}: " if callable(where) and where(name) else "")
-        p = self.params
-        if p.robot_model_type not in MOTION_MODEL_NAMES:
-            raise ParameterError(f"{place('robot_model_type')}node '{self.parameters.node_name}': "
-                                 f"parameter 'robot_model_type': expected one of "
-                                 f"{', '.join(MOTION_MODEL_NAMES)}, got {p.robot_model_type!r}")
-        for name in ("min_particles", "max_particles"):
-            if getattr(p, name) > MAX_PARTICLES_LIMIT:
-                raise ParameterError(f"{place(name)}node '{self.parameters.node_name}': parameter "
-                                     f"'{name}': expected at most {MAX_PARTICLES_LIMIT}, got {getattr(p, name)}")
-        fixes: dict[str, Any] = {}
-        warn = lambda name, text: self.warnings.append(f"{place(name)}{text}")
-        if p.laser_likelihood_max_dist < 0:
-            warn("laser_likelihood_max_dist", "You've set laser_likelihood_max_dist to be negtive, "
-                 "this isn't allowed so it will be set to default value 2.0.")
-            fixes["laser_likelihood_max_dist"] = 2.0
-        if p.max_particles < 0:
-            warn("max_particles", "You've set max_particles to be negtive, this isn't allowed so "
-                 "it will be set to default value 2000.")
-            fixes["max_particles"] = 2000
-        if p.min_particles < 0:
-            warn("min_particles", "You've set min_particles to be negtive, this isn't allowed so "
-                 "it will be set to default value 500.")
-            fixes["min_particles"] = 500
-        lo, hi = fixes.get("min_particles", p.min_particles), fixes.get("max_particles", p.max_particles)
-        if lo > hi:
-            warn("min_particles", "You've set min_particles to be greater than max particles, this "
-                 "isn't allowed so max_particles will be set to min_particles.")
-            fixes["max_particles"] = lo
-        if p.resample_interval <= 0:
-            warn("resample_interval", "You've set resample_interval to be zero or negtive, this "
-                 "isn't allowed so it will be set to default value to 1.")
-            fixes["resample_interval"] = 1
-        if p.max_beams < 0:
-            warn("max_beams", f"max_beams {p.max_beams} < 0: no sensor update will be done")
-            fixes["max_beams"] = 0
-        if p.laser_model_type not in LASER_MODEL_TYPES:
-            warn("laser_model_type", f"laser_model_type {p.laser_model_type!r} is not one of "
-                 f"{', '.join(LASER_MODEL_TYPES)}: using likelihood_field (as nav2_amcl does)")
-        if p.initialize_at_saved_pose:
-            warn("initialize_at_saved_pose", "initialize_at_saved_pose: navlab does not read pose "
-                 "files; set_initial_pose / initial_pose.* start the filter at a known pose")
-        if fixes:
-            result = self.parameters.set_parameters_atomically(fixes)
-            assert result.successful, result.reason
-            self.params = dataclass_from(self.parameters, AmclParams)
+        self.params, self.initial_pose, warnings = declare_amcl_parameters(self.parameters, block)
+        self.warnings.extend(warnings)
 
     def _validate_set(self, changes: dict[str, Any]) -> SetParametersResult:
         for name, value in changes.items():

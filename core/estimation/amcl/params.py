@@ -16,10 +16,11 @@ names). A refused set changes nothing.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Mapping
 
 from core.estimation.amcl.motion_model import MOTION_MODEL_NAMES, DIFFERENTIAL
 from core.estimation.amcl.sensor_model import LASER_MODEL_TYPES, LIKELIHOOD_FIELD
-from core.parameters import param
+from core.parameters import NodeParameters, ParameterError, dataclass_from, declare_dataclass, param
 
 MAX_PARTICLES_LIMIT = 1_000_000  # navlab's bound (memory): nav2 has none
 INITIAL_POSE_PREFIX = "initial_pose."
@@ -130,6 +131,67 @@ class InitialPose:
     yaw: float = param(0.0, "Yaw of the initial robot pose in the map frame (rad)")
 
 
+def declare_amcl_parameters(node: NodeParameters, block: Mapping[str, Any]
+                            ) -> tuple[AmclParams, InitialPose, list[str]]:
+    """Declare every parameter on ``node`` with ``block``'s values (a ParameterSet names file and
+    line in errors); apply nav2's start-up semantic checks. Returns the values and the warnings.
+    Raises ParameterError for a value that cannot be used (type, range, unknown motion model)."""
+    where = getattr(block, "where", None)
+    params = declare_dataclass(node, AmclParams, block, where=where)
+    initial = declare_dataclass(node, InitialPose, block, prefix=INITIAL_POSE_PREFIX, where=where)
+    place = lambda name: f"{where(name)}: " if callable(where) and where(name) else ""
+    if params.robot_model_type not in MOTION_MODEL_NAMES:
+        raise ParameterError(f"{place('robot_model_type')}node '{node.node_name}': parameter "
+                             f"'robot_model_type': expected one of {', '.join(MOTION_MODEL_NAMES)}, "
+                             f"got {params.robot_model_type!r}")
+    for name in ("min_particles", "max_particles"):
+        if getattr(params, name) > MAX_PARTICLES_LIMIT:
+            raise ParameterError(f"{place(name)}node '{node.node_name}': parameter '{name}': "
+                                 f"expected at most {MAX_PARTICLES_LIMIT}, got {getattr(params, name)}")
+    fixes, warnings = startup_fixes(params)
+    if fixes:
+        result = node.set_parameters_atomically(fixes)
+        assert result.successful, result.reason
+        params = dataclass_from(node, AmclParams)
+    return params, initial, [f"{place(name)}{text}" for name, text in warnings]
+
+
+def startup_fixes(p: AmclParams) -> tuple[dict[str, Any], list[tuple[str, str]]]:
+    """nav2_amcl's initParameters checks: the values to replace, and (parameter, warning)."""
+    fixes: dict[str, Any] = {}
+    warnings: list[tuple[str, str]] = []
+    if p.laser_likelihood_max_dist < 0:
+        warnings.append(("laser_likelihood_max_dist", "You've set laser_likelihood_max_dist to be "
+                         "negtive, this isn't allowed so it will be set to default value 2.0."))
+        fixes["laser_likelihood_max_dist"] = 2.0
+    if p.max_particles < 0:
+        warnings.append(("max_particles", "You've set max_particles to be negtive, this isn't "
+                         "allowed so it will be set to default value 2000."))
+        fixes["max_particles"] = 2000
+    if p.min_particles < 0:
+        warnings.append(("min_particles", "You've set min_particles to be negtive, this isn't "
+                         "allowed so it will be set to default value 500."))
+        fixes["min_particles"] = 500
+    if fixes.get("min_particles", p.min_particles) > fixes.get("max_particles", p.max_particles):
+        warnings.append(("min_particles", "You've set min_particles to be greater than max "
+                         "particles, this isn't allowed so max_particles will be set to min_particles."))
+        fixes["max_particles"] = fixes.get("min_particles", p.min_particles)
+    if p.resample_interval <= 0:
+        warnings.append(("resample_interval", "You've set resample_interval to be zero or negtive, "
+                         "this isn't allowed so it will be set to default value to 1."))
+        fixes["resample_interval"] = 1
+    if p.max_beams < 0:
+        warnings.append(("max_beams", f"max_beams {p.max_beams} < 0: no sensor update will be done"))
+        fixes["max_beams"] = 0
+    if p.laser_model_type not in LASER_MODEL_TYPES:
+        warnings.append(("laser_model_type", f"laser_model_type {p.laser_model_type!r} is not one "
+                         f"of {', '.join(LASER_MODEL_TYPES)}: using likelihood_field (as nav2_amcl does)"))
+    if p.initialize_at_saved_pose:
+        warnings.append(("initialize_at_saved_pose", "initialize_at_saved_pose: navlab does not read "
+                         "pose files; set_initial_pose / initial_pose.* start the filter at a known pose"))
+    return fixes, warnings
+
+
 def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
     """Why nav2's parameter callback (plus navlab's checks) refuses ``name = value``, or ""."""
     if "." in name:
@@ -160,8 +222,10 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 
 
 # Overrides of Nav2's defaults for navlab's lab and P3DX (measured in bench/localization.py):
-# * alpha1..4 0.005: the simulated encoders drift about 0.2° and 1 mm per 0.25 m, far below what
-#   Nav2's 0.2 assumes (one standard deviation of about 45 % of each translation);
+# * alpha2..4 0.005: the simulated encoders drift about 0.2° and 1 mm per 0.25 m, far below what
+#   Nav2's 0.2 assumes (one standard deviation of about 45 % of each translation); alpha1 (turn
+#   noise from turning) 0.05, so that a wheel slipping while the robot turns against a person or
+#   an obstacle does not lose the filter;
 # * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
 # * max_particles 20000 and resample_interval 2 for global localization: the lab is nearly
 #   symmetric under a 180° turn, the cube-sum likelihood field rates the mirrored pose almost as
@@ -170,7 +234,7 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
-    "alpha1": 0.005, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
+    "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
     "max_particles": 20000, "resample_interval": 2,
     "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
