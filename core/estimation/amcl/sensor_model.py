@@ -222,45 +222,49 @@ class BeamModel(LaserModel):
 
 
 def map_calc_range(amcl_map: AmclMap, ox: np.ndarray, oy: np.ndarray, angles: np.ndarray,
-                   max_range: float, chunk: int = 16) -> np.ndarray:
+                   max_range: float, chunk: int = 24) -> np.ndarray:
     """nav2's ``map_calc_range`` for rays from (ox[k], oy[k]) at ``angles[k, :]``.
 
     Bresenham from the start cell (rounded, the map quirk) towards the cell of the point at
     ``max_range``; the range is the cell distance × resolution of the first cell that is not
-    free or off the map, or ``max_range`` if the line ends in free space. The k-th step of a
-    Bresenham line with error 0 and test 2·err ≥ dx moves the minor axis
-    ``floor((2·k·dy + dx) / (2·dx))`` cells, so rays march ``chunk`` cells at a time, dropping
-    the finished ones."""
+    free or off the map (0 when the start is), or ``max_range`` if the line ends in free space.
+    The k-th step of a Bresenham line with error 0 and test 2·err ≥ dx moves the minor axis
+    ``floor((2·k·dy + dx) / (2·dx))`` cells, so a ray's k-th cell is a flat index into the
+    padded grid, start + k·major stride + minor·minor stride; each step reaches a neighbour
+    cell, so a ray leaving the map stops on the padding. Rays march ``chunk`` cells at a time
+    and the finished ones drop out."""
     m = amcl_map
+    row = m.size_x + 2
     ox = np.broadcast_to(np.asarray(ox, dtype=float)[:, None], angles.shape).reshape(-1)
     oy = np.broadcast_to(np.asarray(oy, dtype=float)[:, None], angles.shape).reshape(-1)
     a = angles.reshape(-1)
     x0, y0 = m.world_to_grid(ox, oy)
     x1, y1 = m.world_to_grid(ox + max_range * np.cos(a), oy + max_range * np.sin(a))
-    steep = np.abs(y1 - y0) > np.abs(x1 - x0)
-    a0, b0 = np.where(steep, y0, x0), np.where(steep, x0, y0)  # major, minor axis
-    a1, b1 = np.where(steep, y1, x1), np.where(steep, x1, y1)
-    dx, dy = np.abs(a1 - a0), np.abs(b1 - b0)
-    astep, bstep = np.where(a0 < a1, 1, -1), np.where(b0 < b1, 1, -1)
+    ddx, ddy = np.abs(x1 - x0), np.abs(y1 - y0)
+    steep = ddy > ddx
+    dx, dy = np.where(steep, ddy, ddx), np.where(steep, ddx, ddy)  # along the major, minor axis
+    xstep, ystep = np.where(x0 < x1, 1, -1), np.where(y0 < y1, 1, -1)
+    major = np.where(steep, row * ystep, xstep)  # flat strides
+    minor_stride = np.where(steep, xstep, row * ystep)
     out = np.full(a.shape, float(max_range))
-    blocked = m.padded(m.occ_state != FREE, 1.0) > 0.5  # off-map (the border) stops a ray too
-    active = np.arange(a.size)
-    start = 0
+    on_map = m.valid(x0, y0)
+    out[~on_map] = 0.0
+    blocked = m.padded(m.occ_state != FREE, 1.0) > 0.5
+    start = (y0 + 1) * row + (x0 + 1)
+    active = np.nonzero(on_map)[0]
+    k0 = 0
     while active.size:
-        k = np.arange(start, start + chunk)[None, :]  # steps k (0 = the start cell)
-        aa = a0[active, None] + k * astep[active, None]
-        ddx, ddy = dx[active, None], dy[active, None]
-        minor = np.where(ddx > 0, (2 * k * ddy + ddx) // np.maximum(2 * ddx, 1), k)
-        bb = b0[active, None] + minor * bstep[active, None]
-        st = steep[active, None]
-        i, j = np.where(st, bb, aa), np.where(st, aa, bb)
-        hit = blocked[m.padded_index(i, j)] & (k <= ddx + 1)
+        k = np.arange(k0, k0 + chunk)[None, :]  # step k (0 = the start cell)
+        dxa, dya = dx[active, None], dy[active, None]
+        minor = np.where(dxa > 0, (2 * k * dya + dxa) // np.maximum(2 * dxa, 1), k)
+        cells = start[active, None] + k * major[active, None] + minor * minor_stride[active, None]
+        # past a ray's first blocked cell the indices may leave the grid: clip (never read)
+        hit = blocked[np.clip(cells, 0, blocked.size - 1)] & (k <= dxa + 1)
         first = hit.argmax(axis=1)
         found = hit[np.arange(len(active)), first]
-        ka = first[found] + start
-        out[active[found]] = np.hypot(ka, minor[found, first[found]]) * m.resolution
-        start += chunk
-        active = active[~found & (start <= dx[active] + 1)]
+        out[active[found]] = np.hypot(first[found] + k0, minor[found, first[found]]) * m.resolution
+        k0 += chunk
+        active = active[~found & (k0 <= dx[active] + 1)]
     return out.reshape(angles.shape)
 
 
