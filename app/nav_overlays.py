@@ -122,6 +122,8 @@ def _occupancy_palette(unknown_visible: bool) -> np.ndarray:
 
 COSTMAP_PALETTE = _occupancy_palette(unknown_visible=False)
 COSTMAP_PALETTE_UNKNOWN_GREY = _occupancy_palette(unknown_visible=True)
+PALETTE_PIXELS = COSTMAP_PALETTE.view(np.uint32).ravel()   # one uint32 an RGBA pixel
+PALETTE_PIXELS_UNKNOWN_GREY = COSTMAP_PALETTE_UNKNOWN_GREY.view(np.uint32).ravel()
 
 
 def upsample_factor(size_x: int, size_y: int, max_px: int = MAX_IMAGE_PX, limit: int = 4) -> int:
@@ -157,12 +159,15 @@ def costmap_rgba(cells: np.ndarray, upsample: int = 1, unknown_visible: bool = F
         raise ValueError(f"costmap_rgba: upsample must be >= 1, got {upsample}")
     h, w = cells.shape
     shape = (h * upsample, w * upsample, 4)
-    if out is None or out.shape != shape or out.dtype != np.uint8:
+    if out is None or out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
         out = np.empty(shape, dtype=np.uint8)
-    palette = COSTMAP_PALETTE_UNKNOWN_GREY if unknown_visible else COSTMAP_PALETTE
+    palette = PALETTE_PIXELS_UNKNOWN_GREY if unknown_visible else PALETTE_PIXELS
     index = cells.view(np.uint8) if cells.dtype == np.int8 else cells.astype(np.uint8)
-    # One gather, broadcast over the u × u block of each cell: no per-cell Python.
-    out.reshape(h, upsample, w, upsample, 4)[...] = palette[index][:, None, :, None, :]
+    # Each RGBA pixel as one uint32: gather the first pixel row of each cell row (cells
+    # repeated u times across), then copy it down the other u - 1 rows. No per-cell Python.
+    pixels = out.view(np.uint32).reshape(h, upsample, w * upsample)
+    np.take(palette, np.repeat(index, upsample, axis=1), out=pixels[:, 0])
+    pixels[:, 1:] = pixels[:, :1]
     return out
 
 

@@ -15,7 +15,7 @@ from app.scene import grid_centre
 from app.server import Workbench
 from core.geometry import Pose2D
 from core.messages import (Header, MapMetaData, OccupancyGrid, Path, Point, Point32, PointStamped,
-                           Polygon, PolygonStamped, Pose, PoseStamped, Quaternion, Time)
+                           Polygon, PolygonStamped, Pose, PoseStamped, Time)
 from core.nav.actions import GoalHandle, GoalStatus, Result
 from core.nav.costmap_2d import (COST_TRANSLATION_TABLE, INSCRIBED_INFLATED_OBSTACLE,
                                  LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D)
