@@ -68,6 +68,13 @@ class Run:
         gt = self.session.ground_truth_pose()
         return math.hypot(est.x - gt.x, est.y - gt.y), abs(normalize_angle(est.yaw - gt.yaw))
 
+    def offset(self) -> tuple[float, float]:
+        """Signed position error (x, y) of the estimate, in map."""
+        odom = self.session.tf.lookup_transform("odom", "base_footprint")
+        est = self.node.map_to_odom.compose(Pose2D.from_transform(odom.transform))
+        gt = self.session.ground_truth_pose()
+        return est.x - gt.x, est.y - gt.y
+
     def drive(self, seconds: float):
         """Drive for ``seconds``, yielding (time, error) every 0.1 s."""
         for _ in range(int(round(seconds * 10))):
@@ -102,19 +109,24 @@ def settle_time(samples, pos: float, yaw: float, hold: float) -> float | None:
     return None
 
 
-def bench_tracking(seed: int, params: dict) -> tuple[float | None, float, float]:
+def bench_tracking(seed: int, params: dict) -> tuple[float | None, float, float, np.ndarray]:
+    """(convergence time, RMS position, RMS yaw, signed (x, y) offsets after convergence)."""
     run = start(seed, params)
     initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
                  (0.25, 0.25, (math.pi / 12) ** 2))
     t0 = run.session.time
-    samples = list(run.drive(90.0))
+    samples, offsets = [], []
+    for t, e in run.drive(90.0):
+        samples.append((t, e))
+        offsets.append(run.offset() if e is not None else (math.nan, math.nan))
     conv = settle_time(samples, 0.15, math.radians(5), 3.0)
-    after = [e for t, e in samples if conv is not None and t >= conv]
-    if not after:
-        return None, math.nan, math.nan
+    keep = [k for k, (t, e) in enumerate(samples) if conv is not None and t >= conv]
+    if not keep:
+        return None, math.nan, math.nan, np.zeros((0, 2))
+    after = [samples[k][1] for k in keep]
     pos = math.sqrt(sum(e[0] ** 2 for e in after) / len(after))
     yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
-    return conv - t0, pos, yaw
+    return conv - t0, pos, yaw, np.array([offsets[k] for k in keep])
 
 
 def bench_global(seed: int, params: dict, seconds: float = 60.0) -> float | None:
@@ -197,9 +209,15 @@ def main() -> None:
         if ok:
             pos = math.sqrt(statistics.mean(r[1] ** 2 for r in ok))
             yaw = math.degrees(math.sqrt(statistics.mean(r[2] ** 2 for r in ok)))
+            offsets = np.vstack([r[3] for r in ok])
+            bias = offsets.mean(axis=0)
+            spread = math.sqrt(((offsets - bias) ** 2).sum(axis=1).mean())
             print(f"[tracking] from 0.5 m / 20°: {len(ok)}/{len(rows)} converged, median "
                   f"{statistics.median(r[0] for r in ok):.1f} s, max {max(r[0] for r in ok):.1f} s; "
                   f"RMS after convergence {pos * 100:.1f} cm / {yaw:.2f}° (target <= 5 cm / 2°)")
+            print(f"[tracking] of which a constant offset ({bias[0] * 100:+.1f}, {bias[1] * 100:+.1f}) cm "
+                  f"(AMCL's half-cell map lookup: expected (-2.5, -2.5)) and {spread * 100:.1f} cm RMS "
+                  f"about it")
     if "global" in parts:
         times = [bench_global(s, params) for s in seeds]
         for s, t in zip(seeds, times):
