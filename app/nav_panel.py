@@ -212,6 +212,7 @@ class NavPanel:
                 box.on_update(lambda _, name=name, box=box: self._post(
                     lambda s: self.overlays.set_visibility(**{name: box.value})))
                 self.checkboxes[name] = box
+            self._shown = {name: getattr(self.overlays.show, name) for name in displays}
         with gui.add_folder("Help", expand_by_default=False):
             gui.add_markdown(HELP)
 
@@ -395,8 +396,10 @@ class NavPanel:
     def refresh(self, session: Session) -> None:
         for name, box in self.checkboxes.items():  # a script may have toggled an overlay
             shown = getattr(self.overlays.show, name)
-            if box.value != shown:
-                box.value = shown
+            if shown != self._shown[name]:  # changed since the last refresh, by anyone
+                self._shown[name] = shown
+                if box.value != shown:
+                    box.value = shown
         task = session.current_task
         if id(task) != self._task_id:
             self._task_id = id(task)

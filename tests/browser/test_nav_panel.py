@@ -147,18 +147,23 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     assert abs(goal.orientation.yaw()) < math.radians(4)  # dragged east
     assert workbench.nav_panel.tool == "Orbit"  # the tool is one-shot, as in RViz
     poll(lambda: "distance remaining" in page.inner_text("body"))
-    # the page draws the /plan the planner published, in the map frame's node
+    # Paused mid-way (SwiftShader may lag the server by seconds): the page draws the /plan
+    # the planner published, the local costmap, and what the controller and the local
+    # costmap publish while it drives
+    workbench.set_speed(0.0)
     with workbench.loop.lock:
         plan = workbench.session.latest("/plan")
+        driving = TaskResult.of(task(workbench)) is TaskResult.UNKNOWN
     assert plan is not None and len(plan.poses) > 10
     poll(lambda: node_shown(page, "/nav/tf/map/plan"))
     poll(lambda: node_points(page, "/nav/tf/map/plan") > 0)
-    poll(lambda: node_shown(page, "/nav/tf/odom/local_costmap"))
-    # ... and what the controller and the local costmap publish while it drives
-    for node in ("/nav/tf/odom/local_plan", "/nav/tf/base_footprint/carrot",
-                 "/nav/tf/base_footprint/footprint"):
+    nodes = ["/nav/tf/odom/local_costmap", "/nav/tf/base_footprint/footprint"]
+    if driving:  # (on a very slow machine the robot may have arrived already)
+        nodes += ["/nav/tf/odom/local_plan", "/nav/tf/base_footprint/carrot"]
+    for node in nodes:
         poll(lambda node=node: node_shown(page, node))
     page.screenshot(path="/tmp/navlab_nav_driving.png")  # plan, trajectory, footprint, costmap
+    workbench.set_speed(2.0)
     poll(lambda: TaskResult.of(task(workbench)) is TaskResult.SUCCEEDED, timeout=30)
     with workbench.loop.lock:
         robot = workbench.session.ground_truth_pose()
