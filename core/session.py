@@ -247,6 +247,23 @@ class Session(SimpleCommander):
         self.topics.publish("/cmd_vel", Twist(linear=Vector3(linear_x, 0.0, 0.0),
                                               angular=Vector3(0.0, 0.0, angular_z)), "teleop")
 
+    def drive(self, linear_x: float, angular_z: float, seconds: float) -> None:
+        """Drive with (linear_x, angular_z) for ``seconds`` of simulated time, then stop.
+
+        RosAria stops the robot 0.6 s after the last /cmd_vel (its watchdog), so a single
+        ``send_cmd_vel`` moves it only briefly; like a teleop node this re-sends the Twist every
+        0.1 s (10 Hz), runs the session meanwhile, and ends with one zero Twist. The robot's
+        acceleration limits still apply: it ramps up, and it is still braking when this returns."""
+        linear_x = validate.speed("drive", "linear_x", linear_x, "m/s")
+        angular_z = validate.speed("drive", "angular_z", angular_z, "rad/s")
+        seconds = validate.duration("drive", "seconds", seconds)
+        period_ticks = PHYSICS_RATE_HZ // 10
+        ticks = int(round(seconds * PHYSICS_RATE_HZ))
+        for start in range(0, ticks, period_ticks):
+            self.send_cmd_vel(linear_x, angular_z)
+            self.step(min(period_ticks, ticks - start) / PHYSICS_RATE_HZ)
+        self.send_cmd_vel(0.0, 0.0)
+
     def emergency_stop(self) -> None:
         """Stop the motors at once (the drive panel's red button)."""
         self.sim.robot.stop()
