@@ -33,7 +33,7 @@ from typing import Any, Mapping
 import numpy as np
 from PIL import Image
 
-from core.io.map_server import grid_array
+from core.io.map_server import MapError, grid_array
 from core.messages import OccupancyGrid
 from core.parameters import NodeParameters, declare_dataclass, param
 from core.topics import TopicBus
@@ -46,8 +46,9 @@ DEFAULT_OCCUPIED, DEFAULT_FREE = 0.65, 0.25
 TRINARY_YAML_OCCUPIED, TRINARY_YAML_FREE = 0.65, 0.196  # ≈ 205/255: the saved pixels' thresholds
 
 
-class MapSaveError(ValueError):
-    """A map that cannot be saved as asked; the message names the argument and expectation."""
+class MapSaveError(MapError):
+    """A map that cannot be saved as asked; the message names the argument and expectation
+    (a core.io.map_server.MapError, which map_server's ``save_map`` raises too)."""
 
 
 @dataclass
@@ -75,12 +76,14 @@ def check_save_parameters(mode: str, free_thresh: float, occupied_thresh: float,
         free_thresh = DEFAULT_FREE
         warnings.append(f"Free threshold unspecified. Setting it to default value: {DEFAULT_FREE}")
     if occupied_thresh > 1.0:
-        raise MapSaveError(f"save_map: occupied_thresh: Threshold_occupied must be 1.0 or less, got {occupied_thresh}")
+        raise MapSaveError(f"save_map: occupied_thresh must be 1.0 or less (nav2: "
+                           f"Threshold_occupied must be 1.0 or less), got {occupied_thresh}")
     if free_thresh < 0.0:
-        raise MapSaveError(f"save_map: free_thresh: Free threshold must be 0.0 or greater, got {free_thresh}")
+        raise MapSaveError(f"save_map: free_thresh must be 0.0 or greater (nav2: Free threshold "
+                           f"must be 0.0 or greater), got {free_thresh}")
     if occupied_thresh <= free_thresh:
         raise MapSaveError(f"save_map: Threshold_free must be smaller than threshold_occupied "
-                           f"(free_thresh {free_thresh}, occupied_thresh {occupied_thresh})")
+                           f"(free_thresh {free_thresh} must be smaller than occupied_thresh {occupied_thresh})")
     fmt = (image_format or "").lower()
     if not fmt:
         fmt = "png" if mode == "scale" else "pgm"

@@ -15,7 +15,7 @@ shared/reference/localization.md §4):
 * image row 0 is the top of the map (largest y); OccupancyGrid row 0 is at the origin, so rows
   are flipped.
 
-Saving writes what ``map_saver`` writes: trinary 254 free / 0 occupied / 205 unknown, scale grey
+Saving goes through core.io.map_saver (one implementation), which writes what ``map_saver`` writes: trinary 254 free / 0 occupied / 205 unknown, scale grey
 (100 − v)/100 with transparent unknown, raw v with 255 unknown, and the YAML with 3-decimal
 numbers (trinary always writes ``occupied_thresh: 0.65`` and ``free_thresh: 0.196``).
 
@@ -40,7 +40,6 @@ from core.messages import Header, MapMetaData, OccupancyGrid, Point, Pose, Quate
 MODES = ("trinary", "scale", "raw")
 FREE_PIXEL, OCCUPIED_PIXEL, UNKNOWN_PIXEL = 254, 0, 205
 # map_saver writes these fixed thresholds for trinary maps (Jazzy map_io.cpp, localization.md §4)
-TRINARY_SAVED_OCCUPIED, TRINARY_SAVED_FREE = 0.65, 0.196
 DEFAULT_OCCUPIED_THRESH, DEFAULT_FREE_THRESH = 0.65, 0.25
 
 MAX_MAP_CELLS = 2048 * 2048  # 4 Mi cells; the lab map has 44 196
@@ -236,82 +235,25 @@ def grid_array(grid: OccupancyGrid) -> np.ndarray:
 # --- saving ---------------------------------------------------------------------------------
 
 
-def _check_thresholds(occupied: float, free: float) -> tuple[float, float]:
-    occupied = DEFAULT_OCCUPIED_THRESH if occupied == 0.0 else occupied  # map_saver's defaulting
-    free = DEFAULT_FREE_THRESH if free == 0.0 else free
-    if occupied > 1.0:
-        raise MapError(f"save_map: occupied_thresh must be 1.0 or less, got {occupied}")
-    if free < 0.0:
-        raise MapError(f"save_map: free_thresh must be 0.0 or greater, got {free}")
-    if occupied <= free:
-        raise MapError(f"save_map: free_thresh ({free}) must be smaller than occupied_thresh "
-                       f"({occupied})")
-    return occupied, free
-
-
-def pixels_from_occupancy(cells: np.ndarray, mode: str, occupied_thresh: float,
-                          free_thresh: float) -> np.ndarray:
-    """Image pixels for cells (same layout) as map_saver writes them: (h, w) uint8, or
-    (h, w, 2) grey + alpha for scale mode."""
-    v = cells.astype(np.int16)
-    known = (v >= 0) & (v <= 100)
-    if mode == "trinary":
-        free_pct, occ_pct = round(free_thresh * 100), round(occupied_thresh * 100)
-        out = np.full(v.shape, UNKNOWN_PIXEL, dtype=np.uint8)
-        out[known & (v >= occ_pct)] = OCCUPIED_PIXEL
-        out[known & (v <= free_pct)] = FREE_PIXEL
-        return out
-    if mode == "scale":
-        grey = np.where(known, np.rint(255.0 * (100 - v) / 100.0), 0).astype(np.uint8)
-        alpha = np.where(known, 255, 0).astype(np.uint8)
-        return np.stack([grey, alpha], axis=-1)
-    if mode == "raw":
-        return np.where(known, v, 255).astype(np.uint8)
-    raise MapError(f"save_map: mode: expected one of {', '.join(MODES)}, got {mode!r}")
-
-
 def save_map(grid: OccupancyGrid, yaml_path: str | Path, image_format: str | None = None,
              mode: str = "trinary", occupied_thresh: float = DEFAULT_OCCUPIED_THRESH,
              free_thresh: float = DEFAULT_FREE_THRESH) -> Path:
-    """Write ``grid`` as map_saver does: the image next to ``yaml_path`` (same stem, suffix
-    ``image_format``) and the YAML. Returns the image path.
+    """Write ``grid`` as ``NAME.yaml`` + ``NAME.<image_format>`` through the one map saver
+    (:func:`core.io.map_saver.save_map`, ``map_saver_cli -f NAME``); ``yaml_path`` is
+    ``NAME.yaml``. Returns the image path.
 
-    ``image_format`` defaults to pgm (png in scale mode, as map_saver). Scale mode needs
-    transparency, so it refuses pgm/bmp (map_saver only warns and loses the unknown cells)."""
-    mode = mode.lower()
-    if mode not in MODES:
-        raise MapError(f"save_map: mode: expected one of {', '.join(MODES)}, got {mode!r}")
-    occupied_thresh, free_thresh = _check_thresholds(occupied_thresh, free_thresh)
-    fmt = (image_format or ("png" if mode == "scale" else "pgm")).lower()
+    Stricter than map_saver, for files written by navlab itself: an image format other than
+    pgm, png or bmp is refused (map_saver falls back to png), and so is scale mode in a format
+    without transparency (map_saver only warns and loses the unknown cells). Raises MapError
+    (nothing is written then)."""
+    from core.io.map_saver import save_map as map_saver_cli  # map_saver imports this module
+
+    fmt = (image_format or ("png" if str(mode).lower() == "scale" else "pgm")).lower()
     if fmt not in ("pgm", "png", "bmp"):
         raise MapError(f"save_map: image_format: expected pgm, png or bmp, got {fmt!r}")
-    if mode == "scale" and fmt != "png":
+    if str(mode).lower() == "scale" and fmt != "png":
         raise MapError(f"save_map: image_format {fmt!r} cannot store the transparency that "
                        f"scale mode uses for unknown cells: expected png")
-    cells = grid_array(grid)[::-1]  # image row 0 is the top
-    pixels = pixels_from_occupancy(cells, mode, occupied_thresh, free_thresh)
     yaml_path = Path(yaml_path)
-    image_path = yaml_path.with_suffix("." + fmt)
-    img = Image.fromarray(pixels, mode="LA" if pixels.ndim == 3 else "L")
-    try:
-        img.save(image_path, format={"pgm": "PPM"}.get(fmt, fmt.upper()))
-        yaml_path.write_text(_map_yaml_text(grid, image_path.name, mode, occupied_thresh,
-                                            free_thresh), encoding="utf-8")
-    except OSError as exc:
-        raise MapError(f"save_map: cannot write {yaml_path}: {exc}") from exc
-    return image_path
-
-
-def _map_yaml_text(grid: OccupancyGrid, image_name: str, mode: str, occupied: float,
-                   free: float) -> str:
-    if mode == "trinary":
-        occupied, free = TRINARY_SAVED_OCCUPIED, TRINARY_SAVED_FREE
-    o = grid.info.origin
-    yaw = o.orientation.yaw()
-    return (f"image: {image_name}\n"
-            f"mode: {mode}\n"
-            f"resolution: {grid.info.resolution:.3f}\n"
-            f"origin: [{o.position.x:.3f}, {o.position.y:.3f}, {float(yaw)!r}]\n"
-            f"negate: 0\n"
-            f"occupied_thresh: {occupied:.3f}\n"
-            f"free_thresh: {free:.3f}\n")
+    name = yaml_path.with_suffix("") if yaml_path.suffix == ".yaml" else yaml_path
+    return map_saver_cli(grid, name, mode, free_thresh, occupied_thresh, fmt).image_path

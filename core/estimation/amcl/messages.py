@@ -1,4 +1,5 @@
-"""nav2_msgs/ParticleCloud and nav2_msgs/Particle (core/messages.py does not have them yet).
+"""nav2_msgs/ParticleCloud with its particles held in numpy arrays (core.messages has the
+plain nav2_msgs/Particle and ParticleCloud; this cloud is one of those).
 
 A cloud of 2000 particles published ten times a second would cost more to build as 2000
 ``Pose`` dataclasses than the filter update itself, so ``ParticleCloud.particles`` is a
@@ -14,15 +15,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from core.messages import Header, Point, Pose, Quaternion
-
-
-@dataclass
-class Particle:
-    """nav2_msgs/Particle: a pose and its weight."""
-
-    pose: Pose = field(default_factory=Pose)
-    weight: float = 0.0
+from core import messages
+from core.messages import Header, Particle, Point, Pose, Quaternion
 
 
 class ParticleArray(Sequence):
@@ -51,11 +45,12 @@ class ParticleArray(Sequence):
 
 
 @dataclass
-class ParticleCloud:
-    """nav2_msgs/ParticleCloud: the particle set in ``header.frame_id`` (the global frame)."""
+class ParticleCloud(messages.ParticleCloud):
+    """nav2_msgs/ParticleCloud: the particle set in ``header.frame_id`` (the global frame);
+    ``particles`` is a :class:`ParticleArray` (a read-only sequence of core.messages.Particle)."""
 
     header: Header = field(default_factory=Header)
-    particles: ParticleArray = field(default_factory=ParticleArray)
+    particles: ParticleArray = field(default_factory=ParticleArray)  # type: ignore[assignment]
 
     def poses_array(self) -> np.ndarray:
         """(n, 3) x, y, yaw of every particle (a copy)."""
