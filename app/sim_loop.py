@@ -5,6 +5,11 @@ fast as the CPU allows), applies the commands the GUI queued with ``session.post
 ticks, republishes the teleop command at 10 Hz of simulated time, and calls the page's refresh
 functions at about 20 Hz of wall time. Everything that touches the session runs in this thread
 while holding ``lock``; other threads (tests, the CLI) take the lock to read it.
+
+The page's controls never wait for that lock: a speed change or a step request is recorded at
+once and taken up by the loop before its next tick (it cuts a running batch of steps short),
+and one batch of steps spends at most ``STEP_BUDGET_S`` of wall time, after which the loop
+sleeps ``MAX_SPEED_SLEEP_S`` at "max" so the web server's thread gets the interpreter too.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from core.session import Session
 TICK_S = 0.01                 # one physics tick of Session.step()
 REFRESH_PERIOD_S = 0.05       # GUI refresh, ~20 Hz wall
 STEP_BUDGET_S = 0.04          # wall time spent stepping before the GUI gets its turn
+MAX_SPEED_SLEEP_S = 0.008     # at "max": the web server's share of the interpreter per batch
 MAX_LAG_S = 0.25              # sim time we may fall behind before giving up on catching up
 TELEOP_PERIOD_NS = NANOS_PER_SEC // 10  # teleop_twist_keyboard-like 10 Hz republish
 STEP_BUTTON_S = 0.1           # what one press of "Step" advances while paused
@@ -73,6 +79,10 @@ class SimLoop:
         self._speed = max(0.0, speed)
         self._anchor: tuple[float, float] | None = None  # (wall, sim) pacing reference
         self._pending_steps = 0
+        self._requested_speed: float | None = None  # set by any thread, taken by the loop
+        self._requested_steps = 0
+        self._request_lock = threading.Lock()  # guards only the two fields above (never waits)
+        self._poke = threading.Event()  # wakes the loop thread early
         self._history: collections.deque[tuple[float, float]] = collections.deque()
         self._thread: threading.Thread | None = None
         self._stop = threading.Event()
@@ -85,22 +95,45 @@ class SimLoop:
 
     @property
     def speed(self) -> float:
-        """0 = paused, ``math.inf`` = as fast as possible, else the target real-time factor."""
-        return self._speed
+        """0 = paused, ``math.inf`` = as fast as possible, else the target real-time factor
+        (a change asked for but not yet taken up by the loop counts already)."""
+        requested = self._requested_speed
+        return self._speed if requested is None else requested
 
     def set_speed(self, speed: float) -> None:
-        """Change the speed factor (0 pauses)."""
+        """Change the speed factor (0 pauses). Does not wait for the loop: the loop takes it
+        up before its next tick, cutting a running batch of steps short."""
         if speed < 0 or math.isnan(speed):
             raise ValueError(f"speed must be >= 0 (0 = pause, inf = max), got {speed}")
-        with self.lock:
-            self._speed = speed
-            self._anchor = None
-            self.session.paused = speed == 0.0
+        with self._request_lock:
+            self._requested_speed = speed
+        self._poke.set()
+        if self.lock.acquire(blocking=False):  # the loop is idle (or this is its thread)
+            try:
+                self._take_requests()
+            finally:
+                self.lock.release()
 
     def request_step(self, seconds: float = STEP_BUTTON_S) -> None:
         """Advance ``seconds`` of sim time at once (meant for when paused)."""
-        with self.lock:
-            self._pending_steps += max(1, int(round(seconds / TICK_S)))
+        with self._request_lock:
+            self._requested_steps += max(1, int(round(seconds / TICK_S)))
+        self._poke.set()
+
+    def _take_requests(self) -> None:
+        """Apply the speed change and step requests other threads made (holding ``lock``)."""
+        with self._request_lock:
+            speed, self._requested_speed = self._requested_speed, None
+            steps, self._requested_steps = self._requested_steps, 0
+        if speed is not None:
+            self._speed = speed
+            self._anchor = None
+            self.session.paused = speed == 0.0
+        self._pending_steps += steps
+
+    def _interrupted(self) -> bool:
+        """Whether another thread asked for something the running batch must not delay."""
+        return self._requested_speed is not None
 
     def real_time_factor(self) -> float:
         """Sim seconds per wall second over the last second or so (0 when paused)."""
@@ -121,6 +154,7 @@ class SimLoop:
 
     def stop(self) -> None:
         self._stop.set()
+        self._poke.set()
         if self._thread is not None:
             self._thread.join(timeout=5.0)
             self._thread = None
@@ -128,16 +162,18 @@ class SimLoop:
     def _run(self) -> None:
         while not self._stop.is_set():
             self.iterate(time.monotonic())
-            self._stop.wait(self._sleep_time())
+            self._poke.wait(self._sleep_time())
+            self._poke.clear()
 
     def _sleep_time(self) -> float:
         if math.isinf(self._speed):
-            return 0.001  # just yield to the server threads
+            return MAX_SPEED_SLEEP_S  # the server threads' turn
         return min(TICK_S / max(self._speed, 1.0), 0.01)
 
     def iterate(self, now: float) -> None:
         """One pass: step as far as pacing allows, then refresh the GUI if it is due."""
         with self.lock:
+            self._take_requests()
             try:
                 self._advance(now)
             except Exception as exc:  # keep the page alive: pause and show what broke
@@ -168,7 +204,7 @@ class SimLoop:
                 return
         deadline = time.monotonic() + STEP_BUDGET_S
         if math.isinf(self._speed):
-            while time.monotonic() < deadline:
+            while time.monotonic() < deadline and not self._interrupted():
                 self._tick()
             return
         if self._anchor is None:
@@ -178,7 +214,8 @@ class SimLoop:
         if target - session.time > MAX_LAG_S * self._speed:  # the CPU can't keep up: re-anchor
             self._anchor = (now, session.time)
             target = session.time + TICK_S
-        while session.time + TICK_S / 2 <= target and time.monotonic() < deadline:
+        while (session.time + TICK_S / 2 <= target and time.monotonic() < deadline
+               and not self._interrupted()):
             self._tick()
         if session.time + TICK_S / 2 > target:
             return
