@@ -180,6 +180,12 @@ class TwistWithCovariance:
 
 
 @dataclass
+class TwistWithCovarianceStamped:
+    header: Header = field(default_factory=Header)
+    twist: TwistWithCovariance = field(default_factory=TwistWithCovariance)
+
+
+@dataclass
 class Transform:
     translation: Vector3 = field(default_factory=Vector3)
     rotation: Quaternion = field(default_factory=Quaternion)

@@ -13,6 +13,8 @@ Example::
     seed: 0
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
     localization: ground_truth        # where map → odom comes from
+    odometry: ekf                     # where odom → base comes from: ekf | ukf | wheel | lidar | ground_truth
+    ekf: params/ekf.yaml              # the odometry stack's ROS 2 parameter file (robot_localization's shape)
     navigation: true                  # run the Nav2 servers and the bt_navigator
     nav2_params: params/nav2_params.yaml  # a Nav2 parameter file (ROS 2 YAML), loaded unmodified
     parameter_files: [params/slow.yaml]   # more ROS 2 parameter files, read after nav2_params
@@ -52,6 +54,9 @@ if TYPE_CHECKING:
     from core.sim.world import World
 
 LOCALIZATION_MODES = ("ground_truth",)
+# Where odom → base_footprint comes from: the fused estimate of ekf_filter_node (the seed's
+# setup) or ukf_filter_node, the wheel odometry alone, the laser scan matcher alone, or truth.
+ODOMETRY_MODES = ("ekf", "ukf", "wheel", "lidar", "ground_truth")
 MAX_COORDINATE = 1e5  # m: a start pose further out than 100 km is a typo, and breaks the physics
 MAX_PARAMETER_FILES = 16
 MAX_OVERRIDES = 10_000  # parameters in a scenario's ``parameters`` (Nav2's file has ~300)
@@ -74,6 +79,8 @@ class Scenario:
     seed: int = 0
     start: tuple[float, float, float] | None = None  # x, y, yaw (radians)
     localization: str = "ground_truth"
+    odometry: str = "ekf"
+    ekf: Path = paths.SCENARIOS / "params" / "ekf.yaml"  # the odometry nodes' parameter file
     navigation: bool = True
     nav2_params: Path = paths.SCENARIOS / "params" / "nav2_params.yaml"
     parameter_files: list[Path] = field(default_factory=list)  # read after nav2_params, in order
@@ -213,6 +220,8 @@ class ScenarioFile(FileModel):
     seed: Annotated[int, check(_seed)] | None = None
     start: Annotated[tuple[float, float, float], check(_start)] | None = None
     localization: Annotated[str, check(_choice(list(LOCALIZATION_MODES)))] | None = None
+    odometry: Annotated[str, check(_choice(list(ODOMETRY_MODES)))] | None = None
+    ekf: Annotated[Path, check(_file)] | None = None
     navigation: Annotated[bool, check(_flag)] | None = None
     nav2_params: Annotated[Path, check(_file)] | None = None
     parameter_files: Annotated[list[Path], check(_files)] | None = None

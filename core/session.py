@@ -28,11 +28,13 @@ from core import validate
 from core.clock import SimClock
 from core.component import Scheduler
 from core.estimation.ground_truth_localization import GroundTruthLocalization
+from core.estimation.odometry_stack import OdometryStack, odometry_sets, wheel_block
 from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
 from core.io.map_server import load_map
 from core.laser_geometry import project_laser
-from core.messages import NANOS_PER_SEC, TFMessage, Time, Twist, Vector3
+from core.messages import (NANOS_PER_SEC, Header, PoseWithCovarianceStamped, TFMessage, Time,
+                           Twist, Vector3)
 from core.nav.actions import GoalHandle
 from core.nav.behavior_tree import NavContext
 from core.nav.behavior_tree.teaching import TopicRobot
@@ -100,6 +102,7 @@ class Session(SimpleCommander):
         self.robot_description = load_robot_description(scenario.robot)
         self._urdf_text = Path(scenario.robot).read_text(encoding="utf-8", errors="replace")
         self.parameter_sources = ParameterSources(scenario, self.file_warnings)
+        self.odometry_sets = odometry_sets(scenario, self.file_warnings)  # the ekf file
         self._commands: collections.deque[tuple[Callable[..., Any], tuple]] = collections.deque()
         self.paused = False
         self._build()
@@ -148,10 +151,13 @@ class Session(SimpleCommander):
         self.laser_frame_offset = laser_offset
         CmdVelSubscriber(self.topics, self.sim, self.clock)
         self.wheel_odometry = WheelOdometry(
-            self.topics, sources.block_for("/wheel_odometry"),
+            self.topics, wheel_block(self.odometry_sets, sources, scenario.odometry),
             defaults={"wheel_radius": desc.wheel_radius, "wheel_separation": desc.wheel_separation})
+        self.odometry = OdometryStack(scenario, sources, self.odometry_sets, self.topics, self.tf,
+                                      self.now_ns)  # odom → base_footprint (scenario.odometry)
+        self.node_warnings += self.odometry.warnings
         if scenario.localization == "ground_truth":
-            GroundTruthLocalization(self.topics)
+            GroundTruthLocalization(self.topics, odom_topic=self.odometry.odom_topic)
         for component in (
             GroundTruthPublisher(self.topics, self.sim),
             JointStatePublisher(self.topics, self.sim),
@@ -160,6 +166,8 @@ class Session(SimpleCommander):
             BumperPublisher(self.topics, self.sim),
             Battery(self.topics),
         ):
+            self.scheduler.add(component)
+        for component in self.odometry.components():  # after the sensors it fuses
             self.scheduler.add(component)
 
     def _build_navigation(self) -> None:
@@ -192,7 +200,7 @@ class Session(SimpleCommander):
             self.node_warnings += node.warnings
         nav2 = self.nav.parameter_nodes() if self.nav is not None else []
         for interface in (self.robot_state_publisher.parameters, self.wheel_odometry.parameters,
-                          *nav2, self.bt_navigator.parameters,
+                          *self.odometry.parameter_nodes(), *nav2, self.bt_navigator.parameters,
                           self.bt_navigator.waypoint_follower.parameters):
             self.parameters.add(interface)
         self.parameter_sources.check_overrides(self.parameters)
@@ -459,6 +467,35 @@ class Session(SimpleCommander):
         except ParameterNotDeclaredError as exc:
             raise CommandError(f"{command}: {exc}") from None
         return interface
+
+    # --- the odometry filter (robot_localization's services) -----------------------------------
+
+    def set_filter_pose(self, x: float, y: float, yaw: float,
+                        variance: float = 1e-6) -> None:
+        """robot_localization's ``set_pose`` service: the filter's pose becomes (x, y, yaw) in
+        its world frame (odom), with ``variance`` on x, y and yaw; velocities are kept.
+        Refused when the scenario's ``odometry`` runs no filter."""
+        x, y, yaw = validate.pose("set_filter_pose", x, y, yaw)
+        variance = validate.number("set_filter_pose", "variance", variance, 0.0, 1e6, "m², rad²")
+        node = self._filter_node("set_filter_pose")
+        msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(),
+                                                      frame_id=node.config.world_frame))
+        msg.pose.pose = Pose2D(x, y, yaw).to_pose()
+        for i in (0, 7, 35):
+            msg.pose.covariance[i] = variance
+        node.set_pose(msg)
+
+    def reset_filter(self) -> None:
+        """robot_localization's ``reset`` service: the filter forgets its estimate and starts
+        again from the next measurement."""
+        self._filter_node("reset_filter").reset()
+
+    def _filter_node(self, command: str):
+        node = self.odometry.filter
+        if node is None:
+            raise CommandError(f"{command}: odometry '{self.scenario.odometry}' runs no filter "
+                               f"(scenario field 'odometry': ekf or ukf)")
+        return node
 
     # --- reading --------------------------------------------------------------------------
 

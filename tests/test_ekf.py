@@ -17,7 +17,7 @@ import pytest
 
 from core.estimation.robot_localization import EkfFilterNode, UkfFilterNode
 from core.estimation.robot_localization.ekf import Ekf
-from core.estimation.robot_localization.messages import Imu, TwistWithCovarianceStamped
+from core.messages import Imu, TwistWithCovarianceStamped
 from core.estimation.robot_localization.motion_model import (control_acceleration, propagate,
                                                              transfer_function, transfer_jacobian)
 from core.estimation.robot_localization.state import STATE_SIZE, Measurement, matrix_parameter

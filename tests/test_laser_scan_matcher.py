@@ -61,7 +61,9 @@ class Run:
 
 
 def lab(**kw) -> Scenario:
-    return Scenario(navigation=False, **kw)
+    """The lab without Nav2, and without the session's own odometry stack (odometry: wheel):
+    each test builds the matcher it studies."""
+    return Scenario(navigation=False, **{"odometry": "wheel", **kw})
 
 
 def test_straight_run_follows_ground_truth():

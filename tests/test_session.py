@@ -37,7 +37,7 @@ def test_tf_tree_is_map_odom_base_footprint_base_link_laser():
     assert frames["base_link"].parent == "base_footprint"
     assert frames["laser"].parent == "base_link"
     assert frames["laser"].is_static and not frames["base_footprint"].is_static
-    assert frames["base_footprint"].broadcaster == "wheel_odometry"
+    assert frames["base_footprint"].broadcaster == "ekf_filter_node"  # odometry: ekf (default)
     assert frames["odom"].broadcaster == "ground_truth_localization"
 
 

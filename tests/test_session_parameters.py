@@ -20,8 +20,8 @@ from core.scenario import Scenario, ScenarioError, load_scenario
 from core.session import Session
 from core.validate import CommandError
 
-ISSUE_NODES = ["/behavior_server", "/bt_navigator", "/controller_server",
-               "/global_costmap/global_costmap", "/local_costmap/local_costmap", "/planner_server",
+ISSUE_NODES = ["/behavior_server", "/bt_navigator", "/controller_server", "/ekf_filter_node",
+               "/global_costmap/global_costmap", "/laser_scan_matcher", "/local_costmap/local_costmap", "/planner_server",
                "/robot_state_publisher", "/smoother_server", "/waypoint_follower", "/wheel_odometry"]
 SPEED = "FollowPath.desired_linear_vel"
 
@@ -43,7 +43,7 @@ def write(tmp_path: Path, name: str, text: str) -> Path:
 def test_every_node_of_the_issue_is_listed(lab):
     assert lab.list_nodes() == ISSUE_NODES
     assert Session(Scenario(navigation=False)).list_nodes() == [
-        "/bt_navigator", "/robot_state_publisher", "/waypoint_follower", "/wheel_odometry"]
+        "/bt_navigator", "/ekf_filter_node", "/laser_scan_matcher", "/robot_state_publisher", "/waypoint_follower", "/wheel_odometry"]
 
 
 def test_every_declared_parameter_of_every_node_has_a_descriptor(lab):
@@ -75,7 +75,8 @@ def test_the_non_nav2_nodes_declare_what_their_ros_nodes_do(lab):
     odom = lab.get_parameters("/wheel_odometry", ["wheel_radius", "wheel_separation", "odom_frame",
                                                   "base_link_frame", "publish_tf"])
     desc = lab.robot_description
-    assert odom == [desc.wheel_radius, desc.wheel_separation, "odom", "base_footprint", True]
+    # odometry: ekf (the default): ekf_filter_node publishes odom → base_footprint, not the wheels
+    assert odom == [desc.wheel_radius, desc.wheel_separation, "odom", "base_footprint", False]
     assert lab.list_parameters("/controller_server", ["FollowPath"])[:2] == [
         "FollowPath.allow_reversing", "FollowPath.approach_velocity_scaling_dist"]
 
@@ -227,7 +228,8 @@ def test_wheel_odometry_parameters_change_the_published_odometry():
     covariance = [1e-3, 1e-3, 1e-6, 1e-6, 1e-6, 4e-3]
     radius = s.robot_description.wheel_radius
     assert s.set_parameters_atomically("/wheel_odometry", {"wheel_radius": 2 * radius,
-                                                           "pose_covariance_diagonal": covariance}).successful
+                                                           "pose_covariance_diagonal": covariance,
+                                                           "pose_covariance_per_metre": [0.0] * 6}).successful
     truth0 = s.ground_truth_pose().x
     for _ in range(5):
         s.send_cmd_vel(0.3, 0.0)

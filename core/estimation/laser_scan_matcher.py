@@ -65,6 +65,9 @@ class LaserScanMatcherParameters:
                              read_only=True)
     publish_odom: str = param("", "Topic for nav_msgs/Odometry ('' = none)", read_only=True)
     publish_tf: bool = param(False, "Publish odom_frame → base_frame on /tf")
+    use_sim_time: bool = param(True, "rclcpp: take time from /clock. navlab always runs on the "
+                               "simulated clock; the value is kept for files that set it",
+                               read_only=True)
     max_range: float = param(0.0, "Farthest range used (m); 0 = the scan's range_max",
                              range=(0.0, 1000.0), read_only=True)
     min_range: float = param(0.0, "Nearest range used (m); 0 = the scan's range_min",

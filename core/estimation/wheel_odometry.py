@@ -9,7 +9,9 @@ The node ``/wheel_odometry`` declares its parameters as ROS 2 parameters, named 
 names its own where it has them (``odom_frame``, ``base_link_frame``): the wheel radius and
 separation used for dead reckoning (by default the URDF's; set them off the true values to see
 odometry drift), the frames, whether to broadcast the TF, and the covariance diagonals of the
-published pose and twist (robot_localization needs non-zero ones). All may be set live.
+published pose and twist (robot_localization needs non-zero ones: a zero variance is clamped to
+1e-9 and the filter then believes the wheels over every other input), plus a pose variance
+that grows with the distance driven. All may be set live.
 """
 
 from __future__ import annotations
@@ -50,6 +52,10 @@ class WheelOdometryParams:
         [0.0] * 6, "Variances of x, y, z, roll, pitch, yaw in the published pose (m², rad²); "
         "RosAria leaves them at zero", range=(0.0, COVARIANCE_LIMIT),
         constraints="six values")
+    pose_covariance_per_metre: list[float] = param(
+        [0.0] * 6, "Variance added to each pose variance per metre driven (m²/m, rad²/m): a "
+        "covariance that grows with the distance, as dead reckoning's error does; RosAria has "
+        "none", range=(0.0, COVARIANCE_LIMIT), constraints="six values")
     twist_covariance_diagonal: list[float] = param(
         [0.0] * 6, "Variances of vx, vy, vz, wx, wy, wz in the published twist ((m/s)², "
         "(rad/s)²)", range=(0.0, COVARIANCE_LIMIT), constraints="six values")
@@ -82,11 +88,13 @@ class WheelOdometry:
         self.parameters.add_on_set_parameters_callback(self._validate)
         self.parameters.add_post_set_parameters_callback(self._apply)
         self.pose = Pose2D()
+        self.distance = 0.0  # metres driven (either way) since the start or reset
         self._last: tuple[float, float, int] | None = None
         topics.subscribe("/joint_states", self._on_joint_states)
 
     def _validate(self, changes: dict[str, Any]) -> SetParametersResult:
-        for name in ("pose_covariance_diagonal", "twist_covariance_diagonal"):
+        for name in ("pose_covariance_diagonal", "pose_covariance_per_metre",
+                     "twist_covariance_diagonal"):
             if name in changes and len(changes[name]) != 6:
                 return SetParametersResult(False, f"parameter '{name}': expected six variances, "
                                                   f"got {len(changes[name])}")
@@ -97,6 +105,7 @@ class WheelOdometry:
 
     def reset(self, pose: Pose2D = Pose2D()) -> None:
         self.pose = pose
+        self.distance = 0.0
         self._last = None
 
     def _on_joint_states(self, msg: JointState) -> None:
@@ -117,6 +126,7 @@ class WheelOdometry:
         distance = (d_left + d_right) / 2.0
         d_yaw = (d_right - d_left) / p.wheel_separation
         self.pose = _integrate_arc(self.pose, distance, d_yaw)
+        self.distance += abs(distance)
         dt = (stamp_ns - last_ns) * 1e-9
         self._publish(msg, distance / dt if dt > 0 else 0.0, d_yaw / dt if dt > 0 else 0.0)
 
@@ -127,7 +137,8 @@ class WheelOdometry:
         odom.pose.pose = self.pose.to_pose()
         odom.twist.twist = Twist(linear=Vector3(v, 0.0, 0.0), angular=Vector3(0.0, 0.0, w))
         for i in range(6):
-            odom.pose.covariance[i * 7] = p.pose_covariance_diagonal[i]
+            odom.pose.covariance[i * 7] = (p.pose_covariance_diagonal[i]
+                                           + self.distance * p.pose_covariance_per_metre[i])
             odom.twist.covariance[i * 7] = p.twist_covariance_diagonal[i]
         self._topics.publish(ODOMETRY_TOPIC, odom)
         if p.publish_tf:
@@ -142,7 +153,8 @@ def _values_of(block: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _check_covariances(p: WheelOdometryParams, where: Any) -> None:
-    for name in ("pose_covariance_diagonal", "twist_covariance_diagonal"):
+    for name in ("pose_covariance_diagonal", "pose_covariance_per_metre",
+                 "twist_covariance_diagonal"):
         value = getattr(p, name)
         if len(value) != 6:
             place = where(name) if callable(where) else ""

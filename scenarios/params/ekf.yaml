@@ -49,3 +49,14 @@ laser_scan_matcher:
     laser_frame: laser
     publish_odom: /laser_odom
     publish_tf: false             # the EKF publishes odom → base_footprint
+
+# The wheel odometry feeding odom0 (/RosAria/pose). RosAria publishes zero covariances; a zero
+# variance is clamped to 1e-9 and the filter then believes the wheels over the scan matcher,
+# so navlab's stack gives them what the medium slip preset shows at 0.5 m/s: 1 cm/s and
+# 0.03 rad/s on the twist, 5 cm / 0.05 rad on the pose, growing with the distance driven.
+wheel_odometry:
+  ros__parameters:
+    publish_tf: false             # the EKF publishes odom → base_footprint
+    pose_covariance_diagonal: [2.5e-3, 2.5e-3, 1.0e-6, 1.0e-6, 1.0e-6, 2.5e-3]
+    pose_covariance_per_metre: [1.0e-4, 1.0e-4, 0.0, 0.0, 0.0, 1.0e-4]
+    twist_covariance_diagonal: [1.0e-4, 1.0e-4, 1.0e-6, 1.0e-6, 1.0e-6, 9.0e-4]

@@ -31,13 +31,13 @@ from typing import Callable
 
 import numpy as np
 
-from core.estimation.robot_localization.messages import Imu, TwistWithCovarianceStamped
 from core.estimation.robot_localization.rotations import (block_rotation, matrix_to_rpy,
                                                           quaternion_matrix, rotate_mask,
                                                           rpy_to_matrix)
 from core.estimation.robot_localization.state import (STATE_SIZE, TWO_D_FORCED, TWO_D_VARIANCE,
                                                       Measurement)
-from core.messages import Odometry, Pose, PoseWithCovarianceStamped, Time, Twist
+from core.messages import (Imu, Odometry, Pose, PoseWithCovarianceStamped, Time, Twist,
+                           TwistWithCovarianceStamped)
 from core.tf import Buffer, TransformException
 from core.tf.transforms import transform_to_matrix
 

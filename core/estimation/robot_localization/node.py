@@ -34,8 +34,6 @@ from core.estimation.robot_localization.ekf import Ekf
 from core.estimation.robot_localization.filter_base import FilterBase
 from core.estimation.robot_localization.measurement import (Diagnostics, FrameSettings,
                                                             InputConfig, MeasurementQueue)
-from core.estimation.robot_localization.messages import (Accel, AccelWithCovariance,
-                                                         AccelWithCovarianceStamped)
 from core.estimation.robot_localization.parameters import (INPUT_PARAMETERS,
                                                            FilterConfig, FilterNodeParameters,
                                                            UkfParameters, build_config,
@@ -43,7 +41,8 @@ from core.estimation.robot_localization.parameters import (INPUT_PARAMETERS,
 from core.estimation.robot_localization.rotations import rpy_to_matrix
 from core.estimation.robot_localization.ukf import Ukf
 from core.io.params import load_params, parameters_for
-from core.messages import (Header, Odometry, Point, Pose, PoseWithCovarianceStamped, Quaternion,
+from core.messages import (Accel, AccelWithCovariance, AccelWithCovarianceStamped, Header,
+                           Odometry, Point, Pose, PoseWithCovarianceStamped, Quaternion,
                            TFMessage, Time, Transform, TransformStamped, Twist, Vector3)
 from core.parameters import (NodeParameters, ParameterDescriptor, ParameterError,
                              ParameterType, SetParametersResult, declare_dataclass, undeclared_in)

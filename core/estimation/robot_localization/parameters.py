@@ -46,6 +46,9 @@ class FilterNodeParameters:
     transform_timeout: float = param(0.0, "How long a tf lookup may wait (s); navlab's single "
                                      "loop never waits", range=(0.0, 3600.0))
     print_diagnostics: bool = param(False, "Publish diagnostics")
+    use_sim_time: bool = param(True, "rclcpp: take time from /clock. navlab always runs on the "
+                               "simulated clock; the value is kept for files that set it",
+                               read_only=True)
     debug: bool = param(False, "Write a debug file (navlab writes none)")
     debug_out_file: str = param("robot_localization_debug.txt", "Debug file name (unused)")
     publish_tf: bool = param(True, "Publish world_frame → base_link_frame_output on /tf")
