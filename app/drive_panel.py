@@ -1,9 +1,20 @@
-"""The Drive tab: teleop buttons, v / ω sliders and a red emergency stop.
+"""The Drive tab: hold-to-drive buttons, v / ω sliders, a red emergency stop, and the measured
+velocity beside the command.
 
-A pressed direction stays active (republished at 10 Hz of sim time by :class:`Teleop`) until
-Stop, another direction, or the emergency stop. Every action is queued with ``session.post``."""
+Hold-to-drive: while a direction button is held, the page sends viser's button-hold message at
+10 Hz and the loop's :class:`Teleop` republishes that direction's Twist on /cmd_vel at 10 Hz of
+simulated time; releasing the button (viser's click, which comes on pointer-up) sends one zero
+Twist. Should the release be lost (a closed tab, a dropped connection), the command lapses
+``HOLD_LEASE_S`` of wall time after the last hold message; RosAria's 0.6 s watchdog on the robot
+still applies to whatever was sent. Every action is queued with ``session.post``.
+
+Keyboard teleop is not offered: viser 1.1 sends no key events to the server, and in the 3D
+view it uses W/A/S/D, Q/E and the arrows to move the camera."""
 
 from __future__ import annotations
+
+import math
+import time
 
 import viser
 
@@ -14,6 +25,8 @@ from app.sim_loop import SimLoop
 MAX_V = 1.2           # m/s, the P3DX's top speed (p3dx.md)
 MAX_W = 5.2           # rad/s, ≈ 300 °/s
 DEFAULT_V, DEFAULT_W = 0.4, 1.0
+HOLD_HZ = 10.0        # button-hold messages a second while a direction is held (wall time)
+HOLD_LEASE_S = 0.5    # wall seconds without a hold message before a held command lapses
 
 # direction → (sign of v, sign of ω)
 DIRECTIONS = {"Forward": (1, 0), "Back": (-1, 0), "Left": (0, 1), "Right": (0, -1),
@@ -31,15 +44,19 @@ class DrivePanel:
         self.v = gui.add_slider("v (m/s)", min=0.0, max=MAX_V, step=0.05, initial_value=DEFAULT_V)
         self.w = gui.add_slider("ω (rad/s)", min=0.0, max=MAX_W, step=0.1, initial_value=DEFAULT_W)
         self.buttons: dict[str, viser.GuiButtonHandle] = {}
+        self._last_hold = -math.inf     # time.monotonic() of the last hold message
+        self._holding: str | None = None  # the button held now, if any
         for label, icon in ICONS.items():
-            button = gui.add_button(label, icon=icon)
-            button.on_click(lambda _, label=label: self.drive(label))
+            button = gui.add_button(label, icon=icon, hint="hold to drive; release stops")
+            button.on_hold(lambda _, label=label: self.hold(label), callback_hz=HOLD_HZ)
+            button.on_click(lambda _, label=label: self.release(label))
             self.buttons[label] = button
         self.stop_button = gui.add_button("Stop", icon=viser.Icon.PLAYER_STOP, color="gray")
         self.stop_button.on_click(lambda _: self.stop())
         self.estop = gui.add_button("EMERGENCY STOP", icon=viser.Icon.HAND_STOP, color="red")
         self.estop.on_click(lambda _: self.emergency_stop())
         self.state = gui.add_markdown("teleop: stopped")
+        self.measured = gui.add_markdown("measured: –")
         for slider in (self.v, self.w):
             slider.on_update(lambda _: self._retarget())
 
@@ -52,6 +69,18 @@ class DrivePanel:
         v, w = self.command_for(label)
         session = self.loop.session
         session.post(lambda: self.loop.teleop.activate(self.loop.session, v, w, label))
+
+    def hold(self, label: str) -> None:
+        """A hold message for ``label``'s button: drive (or keep driving) that way."""
+        self._last_hold, self._holding = time.monotonic(), label
+        if self.loop.teleop.label != label or self.loop.teleop.command != self.command_for(label):
+            self.drive(label)
+
+    def release(self, label: str) -> None:
+        """The button was let go (viser's click comes on pointer-up): stop if it was driving."""
+        self._last_hold, self._holding = -math.inf, None
+        session = self.loop.session
+        session.post(lambda: self.loop.teleop.label == label and self.loop.teleop.stop(session))
 
     def stop(self) -> None:
         self.loop.session.post(lambda: self.loop.teleop.stop(self.loop.session))
@@ -70,9 +99,26 @@ class DrivePanel:
 
     def refresh(self, session: Session) -> None:
         teleop = self.loop.teleop
+        held = self._holding
+        if held is not None and time.monotonic() - self._last_hold > HOLD_LEASE_S:
+            self._holding = None     # the release was lost: the held command lapses
+            session.post(lambda: self.loop.teleop.label == held and self.loop.teleop.stop(session))
+        self.measured.content = measured_text(session)
         if teleop.command is None:
             text = "teleop: **stopped**"
         else:
             v, w = teleop.command
             text = f"teleop: **{teleop.label}** — cmd_vel v = {v:.2f} m/s, ω = {w:.2f} rad/s"
         self.state.content = text
+
+
+def measured_text(session: Session) -> str:
+    """The velocity the robot reports: the twist of /RosAria/pose (wheel odometry, base_link)
+    and, when it runs, of /odometry/filtered (the EKF)."""
+    parts = []
+    for topic in ("/RosAria/pose", "/odometry/filtered"):
+        msg = session.latest(topic)
+        if msg is not None:
+            twist = msg.twist.twist
+            parts.append(f"`{topic}` v = {twist.linear.x:.2f} m/s, ω = {twist.angular.z:.2f} rad/s")
+    return "measured: " + ("; ".join(parts) if parts else "no odometry yet")

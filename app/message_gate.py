@@ -43,7 +43,7 @@ log = logging.getLogger(__name__)
 ACCEPTED: dict[str, type] = {cls.__name__: cls for cls in (
     vm.ViewerCameraMessage, vm.GuiUpdateMessage, vm.FileTransferStartUpload,
     vm.FileTransferPart, vm.SceneNodeClickMessage, vm.SceneNodeDragMessage,
-    vm.ScenePointerMessage)}
+    vm.ScenePointerMessage, vm.GuiButtonHoldMessage)}
 MAX_WALKED = 100_000         # values looked at for non-finite numbers, per message
 MAX_UPLOADS_IN_FLIGHT = 4    # per connection
 NOTICES_PER_S, NOTICE_BURST = 1.0, 3.0
@@ -224,6 +224,7 @@ class MessageGate:
             "FileTransferStartUpload": self._check_upload_start,
             "FileTransferPart": self._check_upload_part,
             "ScenePointerMessage": self._check_pointer,
+            "GuiButtonHoldMessage": self._check_hold,
         }
 
     def bind(self, server: viser.ViserServer) -> None:
@@ -320,6 +321,14 @@ class MessageGate:
         problem = check_value(handle, message.updates["value"], self.limits)
         if problem is not None:
             raise Refused(f"{handle.label}: {problem}", resync=handle)
+
+    def _check_hold(self, peer: Peer, message: vm.GuiButtonHoldMessage) -> None:
+        """A held button (the Drive tab's hold-to-drive): one the page shows, at a rate it offered."""
+        handle = self._input(message.uuid)
+        if not isinstance(handle, viser.GuiButtonHandle) or handle._impl.removed:
+            raise Refused("a hold for a button this page does not show")
+        if message.frequency not in handle._button_impl.hold_cbs_from_freq:
+            raise Refused(f"{handle.label}: held at {message.frequency:g} Hz, a rate it does not offer")
 
     def _check_upload_start(self, peer: Peer, message: vm.FileTransferStartUpload) -> None:
         handle = self._input(message.source_component_uuid)

@@ -126,34 +126,6 @@ def test_picking_a_frame_highlights_it(page, workbench):
     assert page.evaluate(f"() => window.__viserMutable.nodeRefFromName['{node}'] !== undefined")
 
 
-def test_drive_button_moves_robot(page, workbench):
-    page.get_by_role("tab", name="Drive").click()
-    start = robot_pose(workbench)
-    page_start = np.array(page.evaluate(ROBOT_JS))
-    assert np.hypot(*(page_start[:2] - (start.x, start.y))) < 0.05
-    page.get_by_role("button", name="Forward", exact=True).click()
-    try:
-        moved = poll(lambda: math.hypot(robot_pose(workbench).x - start.x,
-                                        robot_pose(workbench).y - start.y) > 0.3 and True)
-        assert moved
-        # it drove forward, along its heading (the lab's start faces +y)
-        end = robot_pose(workbench)
-        along = (end.x - start.x) * math.cos(start.yaw) + (end.y - start.y) * math.sin(start.yaw)
-        assert along > 0.3
-        # ... and the three.js robot node followed
-        poll(lambda: np.hypot(*(np.array(page.evaluate(ROBOT_JS))[:2] - page_start[:2])) > 0.2)
-        # held for longer than RosAria's 0.6 s watchdog: the teleop keeps republishing
-        assert workbench.loop.teleop.command is not None
-    finally:
-        page.get_by_role("button", name="Stop", exact=True).click()
-    poll(lambda: workbench.loop.teleop.command is None)
-    poll(lambda: workbench.session.sim.robot.linear == 0.0, timeout=5.0)  # ramps down, then rests
-    stopped = robot_pose(workbench)
-    page.wait_for_timeout(1000)
-    after = robot_pose(workbench)
-    assert math.hypot(after.x - stopped.x, after.y - stopped.y) < 1e-3
-
-
 def test_sim_pause_and_step(page, workbench):
     page.get_by_role("tab", name="Sim").click()
     page.get_by_role("button", name="Pause", exact=True).click()
