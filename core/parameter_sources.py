@@ -35,6 +35,8 @@ class ParameterSources:
         self.nav2_file: dict[str, ParameterSet] = {}
         if scenario.navigation:  # the Nav2 stack reports this file's own warnings
             self.nav2_file = load_params(scenario.nav2_params, [])
+        elif scenario.localization == "amcl":  # the file's amcl block, without the stack
+            self.nav2_file = load_params(scenario.nav2_params, warnings)
         self.files: list[dict[str, ParameterSet]] = [load_params(path, warnings)
                                                      for path in scenario.parameter_files]
         self.overrides: dict[str, ParameterSet] = override_sets(scenario)

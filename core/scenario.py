@@ -12,7 +12,7 @@ Example::
     people: true
     seed: 0
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
-    localization: ground_truth        # where map → odom comes from
+    localization: ground_truth        # where map → odom comes from: ground_truth | amcl
     odometry: ekf                     # where odom → base comes from: ekf | ukf | wheel | lidar | ground_truth
     ekf: params/ekf.yaml              # the odometry stack's ROS 2 parameter file (robot_localization's shape)
     navigation: true                  # run the Nav2 servers and the bt_navigator
@@ -53,7 +53,9 @@ if TYPE_CHECKING:
     from core.messages import OccupancyGrid
     from core.sim.world import World
 
-LOCALIZATION_MODES = ("ground_truth",)
+# Where map → odom comes from: the simulator's truth, or nav2_amcl on the scenario's map
+# (its parameters: the amcl block of the parameter files and overrides).
+LOCALIZATION_MODES = ("ground_truth", "amcl")
 # Where odom → base_footprint comes from: the fused estimate of ekf_filter_node (the seed's
 # setup) or ukf_filter_node, the wheel odometry alone, the laser scan matcher alone, or truth.
 ODOMETRY_MODES = ("ekf", "ukf", "wheel", "lidar", "ground_truth")

@@ -31,6 +31,8 @@ from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.odometry_stack import OdometryStack, odometry_sets, wheel_block
 from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
+from core.estimation.amcl import AmclNode
+from core.io.map_saver import SavedMap, save_map as save_map_file
 from core.io.map_server import load_map
 from core.laser_geometry import project_laser
 from core.messages import (NANOS_PER_SEC, Header, PoseWithCovarianceStamped, TFMessage, Time,
@@ -46,7 +48,7 @@ from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, Pa
                              ParameterRegistry, SetParametersResult)
 from core.parameters.rcl_interfaces import ParameterValue
 from core.robot_description import load_robot_description
-from core.scenario import Scenario, load_scenario, start_pose_warnings
+from core.scenario import Scenario, ScenarioError, load_scenario, start_pose_warnings
 from core.sim.battery import Battery
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
@@ -156,8 +158,7 @@ class Session(SimpleCommander):
         self.odometry = OdometryStack(scenario, sources, self.odometry_sets, self.topics, self.tf,
                                       self.now_ns)  # odom → base_footprint (scenario.odometry)
         self.node_warnings += self.odometry.warnings
-        if scenario.localization == "ground_truth":
-            GroundTruthLocalization(self.topics, odom_topic=self.odometry.odom_topic)
+        self._build_localization()
         for component in (
             GroundTruthPublisher(self.topics, self.sim),
             JointStatePublisher(self.topics, self.sim),
@@ -169,6 +170,20 @@ class Session(SimpleCommander):
             self.scheduler.add(component)
         for component in self.odometry.components():  # after the sensors it fuses
             self.scheduler.add(component)
+
+    def _build_localization(self) -> None:
+        """map → odom: the simulator's truth, or nav2_amcl (``self.amcl``) on the scenario's
+        map, its parameters from the amcl block of every parameter source (file:line errors)."""
+        scenario = self.scenario
+        self.amcl: AmclNode | None = None
+        if scenario.localization == "ground_truth":
+            GroundTruthLocalization(self.topics, odom_topic=self.odometry.odom_topic)
+        elif scenario.localization == "amcl":
+            if scenario.map is None:
+                raise ScenarioError(f"{scenario.where('localization')}: localization 'amcl' needs "
+                                    f"a map (field 'map' is null); use ground_truth without one")
+            self.amcl = AmclNode(self.topics, self.tf, self.rng,
+                                 self.parameter_sources.block_for("/amcl"))
 
     def _build_navigation(self) -> None:
         """The Nav2 servers (if the scenario navigates) and the bt_navigator."""
@@ -198,6 +213,9 @@ class Session(SimpleCommander):
         self.parameters = ParameterRegistry()
         for node in (self.robot_state_publisher, self.wheel_odometry):
             self.node_warnings += node.warnings
+        if self.amcl is not None:
+            self.node_warnings += self.amcl.warnings
+            self.parameters.add(self.amcl.parameters)
         nav2 = self.nav.parameter_nodes() if self.nav is not None else []
         for interface in (self.robot_state_publisher.parameters, self.wheel_odometry.parameters,
                           *self.odometry.parameter_nodes(), *nav2, self.bt_navigator.parameters,
@@ -496,6 +514,67 @@ class Session(SimpleCommander):
             raise CommandError(f"{command}: odometry '{self.scenario.odometry}' runs no filter "
                                f"(scenario field 'odometry': ekf or ukf)")
         return node
+
+    # --- localization: nav2_amcl's services, map_server's LoadMap, map_saver ------------------
+
+    def reinitialize_global_localization(self) -> None:
+        """nav2_amcl's ``reinitialize_global_localization`` (std_srvs/Empty): the particles
+        spread uniformly over the map's free space, the filter then finds the robot as it
+        drives. Refused unless the scenario's ``localization`` is amcl."""
+        self._require_amcl("reinitialize_global_localization").reinitialize_global_localization()
+
+    def request_nomotion_update(self) -> None:
+        """nav2_amcl's ``request_nomotion_update`` (std_srvs/Empty): the next scan updates the
+        filter although the robot has not moved ``update_min_d`` / ``update_min_a``."""
+        self._require_amcl("request_nomotion_update").request_nomotion_update()
+
+    def localization_status(self):
+        """The amcl node's AmclStatus (particle count, effective sample size, converged, ...),
+        None when the scenario localizes with ground truth."""
+        return self.amcl.status() if self.amcl is not None else None
+
+    def teleport_robot(self, x: float, y: float, yaw: float) -> None:
+        """The kidnapped robot: put it down at (x, y, yaw) in map without telling odometry or
+        AMCL (``set_robot_pose``'s checks: inside the world, not overlapping anything)."""
+        try:
+            self.set_robot_pose(x, y, yaw)
+        except CommandError as exc:
+            raise CommandError(str(exc).replace("set_robot_pose", "teleport_robot", 1)) from None
+
+    def load_map(self, path: str | Path):
+        """nav2_msgs/LoadMap on map_server: read ``path`` (a map YAML, map_server's rules) and
+        serve it on /map at once; AMCL starts again from its last pose on it (as nav2_amcl's
+        handleMapMessage) and the costmaps' static layers take it. A bad file raises MapError
+        naming file and line, and the served map stays. The world the lidar sees is not
+        changed. Returns the OccupancyGrid."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"load_map: path must be a str or a path, got {validate.shown(path)}")
+        warnings: list[str] = []
+        grid = load_map(path, warnings=warnings)
+        self.file_warnings += warnings
+        grid.header.stamp = self.clock.now()
+        self.map = grid
+        self.topics.publish("/map", grid, "map_server")
+        return grid
+
+    def save_map(self, path: str | Path, mode: str = "trinary", free_thresh: float = 0.25,
+                 occupied_thresh: float = 0.65, image_format: str | None = None) -> SavedMap:
+        """``map_saver_cli -f path``: write the map on /map as ``path.yaml`` + ``path.pgm``
+        (``mode`` trinary, scale or raw; thresholds as map_saver, 0 = its default). Raises
+        MapSaveError (a MapError) and writes nothing when the arguments are wrong."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"save_map: path must be a str or a path, got {validate.shown(path)}")
+        grid = self.topics.latest("/map")
+        if grid is None:
+            raise CommandError("save_map: no map on /map (the scenario has none)")
+        return save_map_file(grid, path, mode, free_thresh, occupied_thresh, image_format)
+
+    def _require_amcl(self, command: str) -> AmclNode:
+        if self.amcl is None:
+            raise CommandError(f"{command}: the scenario's localization is "
+                               f"'{self.scenario.localization}', not 'amcl' (scenario field "
+                               f"'localization')")
+        return self.amcl
 
     # --- reading --------------------------------------------------------------------------
 

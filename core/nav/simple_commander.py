@@ -27,6 +27,9 @@ from core import validate
 if TYPE_CHECKING:
     from core.nav.stack import Nav2Stack
 
+# RViz's 2D Pose Estimate tool: (0.5 m)² on x and y, (π/12)² on yaw.
+INITIAL_POSE_COVARIANCE = {0: 0.25, 7: 0.25, 35: 0.06853891909122467}
+
 
 class SimpleCommander:
     """BasicNavigator's methods over the session's navigation stack (``self.nav``), its
@@ -51,10 +54,14 @@ class SimpleCommander:
                            pose=Pose2D(x, y, yaw).to_pose())
 
     def set_initial_pose(self, x: float, y: float, yaw: float) -> None:
-        """Publish /initialpose (what AMCL listens to), as BasicNavigator.setInitialPose."""
+        """Publish /initialpose (what AMCL listens to), as RViz's 2D Pose Estimate does: with
+        its default covariance, x and y 0.25 m², yaw 0.0685 rad² (BasicNavigator.setInitialPose
+        sends zeros, which would put every particle on one pose)."""
         x, y, yaw = validate.pose("set_initial_pose", x, y, yaw)
         msg = PoseWithCovarianceStamped(header=Header(stamp=self.clock.now(), frame_id="map"))
         msg.pose.pose = Pose2D(x, y, yaw).to_pose()
+        for index, value in INITIAL_POSE_COVARIANCE.items():
+            msg.pose.covariance[index] = value
         self.topics.publish("/initialpose", msg, "simple_commander")
 
     def go_to_pose(self, x: float, y: float, yaw: float = 0.0,

@@ -156,3 +156,45 @@ global_costmap:
         cost_scaling_factor: 3.0
         inflation_radius: 0.55
       always_send_full_costmap: true
+
+# nav2_amcl (localization: amcl): Nav2 jazzy's amcl block, with navlab's lab profile where
+# marked (core/estimation/amcl/params.py LAB_PROFILE says why; bench/localization.py measures it).
+amcl:
+  ros__parameters:
+    alpha1: 0.05  # Nav2: 0.2 (navlab's lab profile)
+    alpha2: 0.005  # Nav2: 0.2 (navlab's lab profile)
+    alpha3: 0.005  # Nav2: 0.2 (navlab's lab profile)
+    alpha4: 0.005  # Nav2: 0.2 (navlab's lab profile)
+    alpha5: 0.2
+    base_frame_id: "base_footprint"
+    beam_skip_distance: 0.5
+    beam_skip_error_threshold: 0.9
+    beam_skip_threshold: 0.3
+    do_beamskip: false
+    global_frame_id: "map"
+    lambda_short: 0.1
+    laser_likelihood_max_dist: 2.0
+    laser_max_range: 100.0
+    laser_min_range: -1.0
+    laser_model_type: "likelihood_field"
+    max_beams: 60
+    max_particles: 20000  # Nav2: 2000 (navlab's lab profile)
+    min_particles: 500
+    odom_frame_id: "odom"
+    pf_err: 0.05
+    pf_z: 0.99
+    recovery_alpha_fast: 0.5  # Nav2: 0.0 (navlab's lab profile)
+    recovery_alpha_slow: 0.05  # Nav2: 0.0 (navlab's lab profile)
+    resample_interval: 2  # Nav2: 1 (navlab's lab profile)
+    robot_model_type: "nav2_amcl::DifferentialMotionModel"
+    save_pose_rate: 0.5
+    sigma_hit: 0.2
+    tf_broadcast: true
+    transform_tolerance: 1.0
+    update_min_a: 0.1  # Nav2: 0.2 (navlab's lab profile)
+    update_min_d: 0.1  # Nav2: 0.25 (navlab's lab profile)
+    z_hit: 0.5
+    z_max: 0.05
+    z_rand: 0.5
+    z_short: 0.05
+    scan_topic: scan
