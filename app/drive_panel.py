@@ -8,11 +8,17 @@ Twist. Should the release be lost (a closed tab, a dropped connection), the comm
 ``HOLD_LEASE_S`` of wall time after the last hold message; RosAria's 0.6 s watchdog on the robot
 still applies to whatever was sent. Every action is queued with ``session.post``.
 
-Keyboard teleop is not offered: viser 1.1 sends no key events to the server, and in the 3D
-view it uses W/A/S/D, Q/E and the arrows to move the camera."""
+Keyboard teleop, as teleop_twist_keyboard: W/↑ forward, S/↓ back, A/← left, D/→ right while
+held, space stops. viser 1.1 sends the server no key events, so a small script in the tab's
+HTML (see :func:`keyboard_html`) turns a key press into a press of the matching button (the
+same hold messages, through the same message gate) and its release into the button's release.
+It takes those keys from viser's keyboard camera moves, and leaves them alone while a text
+field or slider has the focus."""
 
 from __future__ import annotations
 
+import html
+import json
 import math
 import time
 
@@ -27,6 +33,11 @@ MAX_W = 5.2           # rad/s, ≈ 300 °/s
 DEFAULT_V, DEFAULT_W = 0.4, 1.0
 HOLD_HZ = 10.0        # button-hold messages a second while a direction is held (wall time)
 HOLD_LEASE_S = 0.5    # wall seconds without a hold message before a held command lapses
+
+KEYS = {"KeyW": "Forward", "ArrowUp": "Forward", "KeyS": "Back", "ArrowDown": "Back",
+        "KeyA": "Left", "ArrowLeft": "Left", "KeyD": "Right", "ArrowRight": "Right"}
+KEYS_HELP = ("**Keyboard** (outside text fields): hold **W**/↑ forward, **S**/↓ back, "
+             "**A**/← left, **D**/→ right; **space** stops.")
 
 # direction → (sign of v, sign of ω)
 DIRECTIONS = {"Forward": (1, 0), "Back": (-1, 0), "Left": (0, 1), "Right": (0, -1),
@@ -57,6 +68,10 @@ class DrivePanel:
         self.estop.on_click(lambda _: self.emergency_stop())
         self.state = gui.add_markdown("teleop: stopped")
         self.measured = gui.add_markdown("measured: –")
+        gui.add_markdown(KEYS_HELP)
+        self.keyboard = gui.add_html(keyboard_html(
+            {code: self.buttons[label]._impl.uuid for code, label in KEYS.items()},
+            self.stop_button._impl.uuid))
         for slider in (self.v, self.w):
             slider.on_update(lambda _: self._retarget())
 
@@ -103,13 +118,16 @@ class DrivePanel:
         if held is not None and time.monotonic() - self._last_hold > HOLD_LEASE_S:
             self._holding = None     # the release was lost: the held command lapses
             session.post(lambda: self.loop.teleop.label == held and self.loop.teleop.stop(session))
-        self.measured.content = measured_text(session)
+        measured = measured_text(session)
+        if measured != self.measured.content:
+            self.measured.content = measured
         if teleop.command is None:
             text = "teleop: **stopped**"
         else:
             v, w = teleop.command
             text = f"teleop: **{teleop.label}** — cmd_vel v = {v:.2f} m/s, ω = {w:.2f} rad/s"
-        self.state.content = text
+        if text != self.state.content:
+            self.state.content = text
 
 
 def measured_text(session: Session) -> str:
@@ -122,3 +140,47 @@ def measured_text(session: Session) -> str:
             twist = msg.twist.twist
             parts.append(f"`{topic}` v = {twist.linear.x:.2f} m/s, ω = {twist.angular.z:.2f} rad/s")
     return "measured: " + ("; ".join(parts) if parts else "no odometry yet")
+
+
+_KEYBOARD_JS = """(() => {
+  if (window.__navlabTeleop) return;
+  window.__navlabTeleop = true;
+  const keys = KEYS, stop = STOP, held = new Map();
+  const typing = (t) => t instanceof Element && (t.closest("input, textarea, select, [contenteditable]") !== null
+      || t.getAttribute("role") === "slider");
+  const send = (id, type) => {
+    const b = document.getElementById(id);
+    if (!b) return;
+    b.dispatchEvent(new PointerEvent(type, {bubbles: true, button: 0, pointerId: 7, isPrimary: true}));
+    if (type === "pointerup") b.click();
+  };
+  const releaseAll = () => { for (const id of held.values()) send(id, "pointerup"); held.clear(); };
+  window.addEventListener("keydown", (e) => {
+    if (typing(e.target) || e.ctrlKey || e.metaKey || e.altKey) return;
+    if (e.code === "Space") {
+      e.preventDefault(); e.stopImmediatePropagation();
+      releaseAll(); const b = document.getElementById(stop); if (b) b.click();
+      return;
+    }
+    const id = keys[e.code];
+    if (!id) return;
+    e.preventDefault(); e.stopImmediatePropagation();
+    if (e.repeat || held.has(e.code)) return;
+    releaseAll(); held.set(e.code, id); send(id, "pointerdown");
+  }, true);
+  window.addEventListener("keyup", (e) => {
+    const id = held.get(e.code);
+    if (!id) return;
+    e.preventDefault(); e.stopImmediatePropagation();
+    held.delete(e.code); send(id, "pointerup");
+  }, true);
+  window.addEventListener("blur", releaseAll);
+})()"""
+
+
+def keyboard_html(keys: dict[str, str], stop_uuid: str) -> str:
+    """A hidden element whose error handler installs the keyboard teleop (viser's HTML widget
+    runs no <script>; an <img> with an empty source fires ``error`` at once, without a request).
+    ``keys`` maps KeyboardEvent.code to the uuid of the button it holds."""
+    js = _KEYBOARD_JS.replace("KEYS", json.dumps(keys)).replace("STOP", json.dumps(stop_uuid))
+    return f'<img src="" alt="" style="display:none" onerror="{html.escape(js, quote=True)}">'

@@ -26,7 +26,8 @@ def test_held_button_drives_and_release_stops(page, workbench):
     page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
     page.mouse.down()
     try:
-        page.wait_for_timeout(2500)      # held well past the 0.6 s watchdog
+        poll(lambda: workbench.loop.teleop.label == "Forward", timeout=5.0)
+        page.wait_for_timeout(2000)      # held well past the 0.6 s watchdog
         pose, v = robot(workbench)
         assert v > 0.3                   # still accelerating or at 0.4 m/s: not timed out
         assert math.hypot(pose.x - start.x, pose.y - start.y) > 0.3
@@ -79,3 +80,25 @@ def test_the_gate_passes_holds_only_for_offered_buttons_and_rates(workbench):
         gate.screen(Peer(gate.limits), hold(forward._impl.uuid, 1000.0))
     with pytest.raises(Refused, match="a button this page does not show"):
         gate.screen(Peer(gate.limits), hold(workbench.drive_panel.v._impl.uuid, 10.0))
+
+
+def test_keyboard_teleop_drives_while_a_key_is_held(page, workbench):
+    page.get_by_role("tab", name="Drive").click()
+    page.mouse.move(300, 450)                     # over the 3D view
+    start, _ = robot(workbench)
+    page.keyboard.down("ArrowUp")
+    try:
+        poll(lambda: workbench.loop.teleop.label == "Forward", timeout=5.0)
+        page.wait_for_timeout(2000)                   # held past the 0.6 s watchdog
+        pose, v = robot(workbench)
+        assert v > 0.3 and workbench.loop.teleop.label == "Forward"
+        assert math.hypot(pose.x - start.x, pose.y - start.y) > 0.2
+    finally:
+        page.keyboard.up("ArrowUp")
+    poll(lambda: workbench.loop.teleop.command is None, timeout=3.0)
+    page.keyboard.down("KeyA")                    # turn left in place, then space stops
+    poll(lambda: workbench.loop.teleop.label == "Left", timeout=3.0)
+    page.keyboard.press("Space")
+    page.keyboard.up("KeyA")
+    poll(lambda: workbench.loop.teleop.command is None, timeout=3.0)
+    poll(lambda: workbench.session.sim.robot.angular == 0.0, timeout=5.0)
