@@ -204,7 +204,8 @@ class PlanarIcpOdometry:
         self.pose = Pose2D()  # the base in odom
         self.pose_covariance = np.zeros((3, 3))
         self.laser_offset = Pose2D()  # base ← laser
-        self._previous: tuple[np.ndarray, np.ndarray] | None = None  # base-frame points, normals
+        # the previous scan's base-frame points, normals and their k-d tree (built once a scan)
+        self._previous: tuple[np.ndarray, np.ndarray, cKDTree | None] | None = None
         self.frames = 0
 
     @staticmethod
@@ -252,12 +253,13 @@ class PlanarIcpOdometry:
         normals, valid = scan_normals(points)
         pts, nrm = points[valid], normals[valid]
         residual, dynamic = self._against_previous(pts, nrm, step)
-        self._previous = (pts, nrm)
+        tree = cKDTree(pts) if len(pts) else None
+        self._previous = (pts, nrm, tree)
         q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
         info = np.zeros((3, 3))
         if len(pts) >= 3 and len(source):
             # the information of what ICP used: each registered point with its surface normal
-            _, nearest = cKDTree(pts).query(self._to_base(source))
+            _, nearest = tree.query(self._to_base(source))
             info = information_matrix(pts[nearest], nrm[nearest])
             q.points = len(source)
         sigma2 = max(p.range_sigma, residual) ** 2
@@ -276,11 +278,11 @@ class PlanarIcpOdometry:
         """RMS point-to-line residual to the previous scan, and the share of moved points."""
         if self._previous is None or len(pts) == 0 or len(self._previous[0]) == 0:
             return 0.0, 0.0
-        prev_pts, prev_nrm = self._previous
+        prev_pts, prev_nrm, prev_tree = self._previous
         c, s = math.cos(step.yaw), math.sin(step.yaw)
         rot = np.array([[c, -s], [s, c]])
         current = pts @ rot.T + (step.x, step.y)  # into the previous base frame
-        distance, index = cKDTree(prev_pts).query(current, distance_upper_bound=0.5)
+        distance, index = prev_tree.query(current, distance_upper_bound=0.5)
         matched = np.isfinite(distance)
         if not matched.any():
             return 0.0, 0.0

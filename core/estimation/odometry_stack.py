@@ -3,7 +3,8 @@
 ``ekf`` (the seed report's setup, the default): the laser scan matcher (KISS-ICP) publishes
 ``/laser_odom``, robot_localization's ``ekf_filter_node`` fuses it with the wheel odometry
 (``/RosAria/pose``) and publishes ``/odometry/filtered`` and odom → base_footprint; ``ukf`` the
-same with ``ukf_filter_node``; ``wheel``: the wheel odometry alone publishes the TF (no scan
+same with ``ukf_filter_node`` (its block of the file, or the ``ekf_filter_node`` block when the
+file has none, as navlab's own has not); ``wheel``: the wheel odometry alone publishes the TF (no scan
 matcher, no filter: the cheapest loop); ``lidar``: the scan matcher alone; ``ground_truth``:
 :class:`GroundTruthOdometry`, the simulator's truth relative to the start pose.
 
@@ -102,8 +103,16 @@ class OdometryStack:
             self.laser_scan_matcher = LaserScanMatcher(topics, tf, lsm)
         if mode in ("ekf", "ukf"):
             cls = UkfFilterNode if mode == "ukf" else EkfFilterNode
-            self.filter = cls(topics, tf, block(sets, sources, cls.default_name), now_ns=now_ns,
-                              name=cls.default_name)
+            name = cls.default_name
+            if mode == "ukf" and not len(parameters_for(sets, name)):
+                # a file written for the EKF (navlab's own): the UKF takes its inputs as they are
+                params = parameters_for(sets, EkfFilterNode.default_name)
+                for later in sources.later_blocks(name):
+                    params = params.merged(later)
+                params.node = "/" + name
+            else:
+                params = block(sets, sources, name)
+            self.filter = cls(topics, tf, params, now_ns=now_ns, name=name)
         if mode == "ground_truth":
             self.ground_truth = GroundTruthOdometry(topics)
 
