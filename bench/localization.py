@@ -46,7 +46,8 @@ from core.estimation.amcl import AmclNode  # noqa: E402
 from core.estimation.amcl.params import LAB_PROFILE  # noqa: E402
 from core.geometry import Pose2D, normalize_angle  # noqa: E402
 from core.messages import Header, PoseWithCovarianceStamped  # noqa: E402
-from core.scenario import Scenario  # noqa: E402
+from core import paths  # noqa: E402
+from core.scenario import Scenario, load_scenario  # noqa: E402
 from core.session import Session  # noqa: E402
 from sim import close_outer_doors, wander  # noqa: E402
 
@@ -176,6 +177,33 @@ def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
     return statistics.median(times)
 
 
+def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float]:
+    """Real-time factor of scenarios/lab_amcl.yaml navigating to (8.0, 1.5) with
+    ``localization`` (amcl or ground_truth), and AMCL's share of the wall time."""
+    scenario = load_scenario(paths.SCENARIOS / "lab_amcl.yaml")
+    scenario.localization = localization
+    if localization != "amcl":
+        scenario.parameters = {}
+    session = Session(scenario)
+    session.run(1.0)
+    spent = [0.0]
+    if session.amcl is not None:
+        inner = session.amcl.laser_received
+
+        def timed(*args):
+            t = time.perf_counter()
+            try:
+                return inner(*args)
+            finally:
+                spent[0] += time.perf_counter() - t
+        session.amcl.laser_received = timed
+    session.go_to_pose(8.0, 1.5, 0.0)
+    t = time.perf_counter()
+    session.run(seconds)
+    wall = time.perf_counter() - t
+    return seconds / wall, spent[0] / wall
+
+
 def parse_sets(items: list[str]) -> dict:
     out = {}
     for item in items:
@@ -193,7 +221,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--profile", choices=("lab", "nav2"), default="lab")
     parser.add_argument("--set", nargs="*", default=[], help="name=value overrides (JSON values)")
-    parser.add_argument("--only", default="tracking,global,kidnap,timing")
+    parser.add_argument("--only", default="tracking,global,kidnap,timing,rtf")
     parser.add_argument("--cprofile", action="store_true", help="cProfile the 2000-particle update")
     args = parser.parse_args()
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
@@ -238,6 +266,11 @@ def main() -> None:
             ms = bench_timing(n, params, profile=args.cprofile and n == 2000) * 1e3
             print(f"[timing] {n} particles: {ms:.2f} ms per filter update (median of 200)"
                   + (" (target <= 5 ms)" if n == 2000 else ""))
+    if "rtf" in parts:
+        for localization in ("ground_truth", "amcl"):
+            rtf, share = bench_rtf(localization)
+            print(f"[rtf] lab_amcl.yaml navigating, localization {localization}: real-time factor "
+                  f"{rtf:.2f}" + (f", AMCL {100 * share:.0f} % of the wall time" if share else ""))
 
 
 if __name__ == "__main__":

@@ -56,6 +56,7 @@ class SetStats:
     mean: np.ndarray = field(default_factory=lambda: np.zeros(3))
     cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
+_FIRST_BATCH = 1024  # candidates drawn at once by resample() before it draws more
 
 def resample_limit(k: np.ndarray | int, min_samples: int, max_samples: int, pop_err: float,
                    pop_z: float) -> np.ndarray:
@@ -214,16 +215,26 @@ class ParticleFilter:
         return max(0.0, 1.0 - self.w_fast / self.w_slow)
 
     def resample(self) -> None:
-        """pf_update_resample: multinomial draw with random injection, KLD-limited."""
+        """pf_update_resample: multinomial draws with random injection, KLD-limited.
+
+        pf.c draws one candidate at a time until n > limit(bins so far) or max_samples. The
+        same sequence is drawn here in growing batches (the first about twice the current set,
+        then doubling): the stop depends only on the draws before it, so extending the batch
+        until it holds the stop gives pf.c's result, without drawing max_samples candidates
+        when the converged filter keeps a few hundred."""
         w_diff = self.injection_probability()
         m = self.max_samples
         cdf = np.concatenate([[0.0], np.cumsum(self.weights)])
-        picks = np.searchsorted(cdf, self.rng.random(m), side="right") - 1
-        candidates = self.poses[np.clip(picks, 0, len(self.poses) - 1)]
-        inject = self.rng.random(m) < w_diff
-        if inject.any():
-            candidates[inject] = self.random_pose_fn(int(inject.sum()))
-        count = self._kld_count(bin_keys(candidates))
+        batch = min(m, max(2 * len(self.poses), 2 * self.min_samples, _FIRST_BATCH))
+        candidates, inject = self._draw(batch, cdf, w_diff)
+        while True:
+            count = self._kld_stop(bin_keys(candidates))
+            if count is not None or len(candidates) >= m:
+                break
+            more, more_inject = self._draw(min(m - len(candidates), len(candidates)), cdf, w_diff)
+            candidates = np.concatenate([candidates, more])
+            inject = np.concatenate([inject, more_inject])
+        count = len(candidates) if count is None else count
         self.poses = candidates[:count].copy()
         self.last_injected = int(inject[:count].sum())
         self.weights = np.full(count, 1.0 / count)
@@ -231,8 +242,19 @@ class ParticleFilter:
             self.w_slow = self.w_fast = 0.0
         self._set_statistics()
 
-    def _kld_count(self, keys: np.ndarray) -> int:
-        """How many of the candidates pf.c keeps: the first n with n > limit(bins so far)."""
+    def _draw(self, n: int, cdf: np.ndarray, w_diff: float) -> tuple[np.ndarray, np.ndarray]:
+        """n candidates: a particle drawn by weight, or (with probability w_diff) a random pose;
+        and which were random."""
+        picks = np.searchsorted(cdf, self.rng.random(n), side="right") - 1
+        candidates = self.poses[np.clip(picks, 0, len(self.poses) - 1)]
+        inject = self.rng.random(n) < w_diff
+        if inject.any():
+            candidates[inject] = self.random_pose_fn(int(inject.sum()))
+        return candidates, inject
+
+    def _kld_stop(self, keys: np.ndarray) -> int | None:
+        """How many of the candidates pf.c keeps: the first n with n > limit(bins so far);
+        None when no n among these candidates stops it."""
         lo = keys.min(axis=0)
         codes = _codes(keys, lo, keys.max(axis=0) - lo + 1)
         first = np.zeros(len(codes), dtype=bool)
@@ -241,7 +263,7 @@ class ParticleFilter:
         n = np.arange(1, len(codes) + 1)
         stop = np.nonzero(n > resample_limit(k, self.min_samples, self.max_samples,
                                              self.pop_err, self.pop_z))[0]
-        return int(stop[0]) + 1 if stop.size else len(codes)
+        return int(stop[0]) + 1 if stop.size else None
 
     def limit(self, k: int) -> int:
         """pf_resample_limit(k)."""
