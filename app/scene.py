@@ -3,8 +3,12 @@
 As RViz does, the scene reads topics and TF only: ``/map`` (nav_msgs/OccupancyGrid),
 ``/joint_states``, ``/scan`` (through laser_geometry's projection, placed with TF at the
 scan's stamp), ``/people_markers`` (visualization_msgs/MarkerArray) and the TF buffer.
-Static things (walls, furniture, the robot's meshes) are sent once. Each refresh only moves
-nodes and replaces the scan points; the occupancy image is re-encoded only when ``/map``
+Static things (walls, furniture, the robot's meshes) are sent once; the static world goes as
+one mesh per material (a few objects, not one per box), which software WebGL (SwiftShader,
+what many laptops and every CI browser have) draws fluidly; so does the lighting: plain lights
+without shadows or an environment map unless the Sim tab turns them on. The robot's frames
+share one label (the TF tab can label every frame). Each refresh only moves nodes that moved
+and replaces the scan points; the occupancy image is re-encoded only when ``/map``
 changes, people only when a new marker array arrives. All refresh methods run in the
 sim-loop thread.
 """
@@ -35,6 +39,58 @@ TF_AXES = (0.22, 0.008)           # length, radius
 TF_AXES_HIGHLIGHT = (0.45, 0.02)
 HIGHLIGHT_COLOR = (255, 200, 0)
 NORMAL_ORIGIN_COLOR = (236, 236, 0)
+HEADING_COLOR = (255, 255, 255)
+HEADING_Z = 0.245     # m above base_link: just over the top plate (0.234 m)
+MOVE_EPS = 1e-4       # m / quaternion units: a node closer than this to where it is stays put
+
+
+def box_mesh(boxes: list) -> tuple[np.ndarray, np.ndarray]:
+    """Vertices (8 a box) and triangles (12 a box) of ``boxes`` (core.sim.world.VisualBox:
+    centre, size, yaw), in one mesh."""
+    unit = np.array([(x, y, z) for z in (-0.5, 0.5) for y in (-0.5, 0.5) for x in (-0.5, 0.5)])
+    faces = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
+                      [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
+    vertices, triangles = [], []
+    for k, box in enumerate(boxes):
+        c, s = math.cos(box.yaw), math.sin(box.yaw)
+        local = unit * np.asarray(box.size, dtype=float)
+        rotated = np.column_stack([c * local[:, 0] - s * local[:, 1],
+                                   s * local[:, 0] + c * local[:, 1], local[:, 2]])
+        vertices.append(rotated + np.asarray(box.center, dtype=float))
+        triangles.append(faces + 8 * k)
+    return (np.concatenate(vertices).astype(np.float32),
+            np.concatenate(triangles).astype(np.uint32))
+
+
+def heading_arrow() -> tuple[np.ndarray, np.ndarray]:
+    """A flat arrow (a thin prism) pointing along +x, centred on the robot's rotation axis."""
+    outline = [(0.2, 0.0), (0.02, 0.13), (0.02, 0.05), (-0.16, 0.05), (-0.16, -0.05),
+               (0.02, -0.05), (0.02, -0.13)]
+    n = len(outline)
+    vertices = np.array([(x, y, z) for z in (0.0, 0.012) for x, y in outline], np.float32)
+    fan = [(0, 1, 2), (0, 2, 5), (0, 5, 6), (2, 3, 4), (2, 4, 5)]
+    faces = [f for a, b, c in fan for f in ((a, c, b), (a + n, b + n, c + n))]
+    for i in range(n):
+        j = (i + 1) % n
+        faces += [(i, j, j + n), (i, j + n, i + n)]
+    return vertices, np.array(faces, np.uint32)
+
+
+def robot_frames(session: Session) -> set[str]:
+    """The frames fixed to the robot: its root frame and everything below it in TF."""
+    root = session.robot_description.root_frame
+    frames = session.tf.frames()
+    out = set()
+    for frame_id in session.tf.all_frame_names():
+        chain, f = set(), frame_id
+        while f and f not in chain:
+            chain.add(f)
+            if f == root:
+                out.add(frame_id)
+                break
+            info = frames.get(f)
+            f = info.parent if info is not None else ""
+    return out
 
 
 def yaw_wxyz(yaw: float) -> tuple[float, float, float, float]:
@@ -98,6 +154,7 @@ class _TfNode:
     frame: viser.FrameHandle
     label: viser.LabelHandle
     highlighted: bool = False
+    key: tuple | None = None  # the pose last sent
 
 
 class SceneView:
@@ -107,6 +164,7 @@ class SceneView:
         self.server = server
         self.show_tf = True
         self.show_map = True
+        self.label_all_frames = False  # False: the robot's frames share one label
         self.highlighted: set[str] = set()
         self._map_key: tuple | None = None
         self._map_msg: OccupancyGrid | None = None
@@ -130,8 +188,15 @@ class SceneView:
                        cell_size=0.5, section_size=1.0, plane_color=(238, 238, 233),
                        plane_opacity=1.0, cell_color=(215, 215, 210), section_color=(185, 185, 180))
         self._add_world(world)
+        self.set_fancy_lighting(False)
         self.robot_frame = scene.add_frame("/robot", show_axes=False)
         self.urdf = ViserUrdf(self.server, session.robot_description.path, root_node_name="/robot")
+        vertices, faces = heading_arrow()
+        self.heading = scene.add_mesh_simple("/robot/heading", vertices, faces,
+                                             color=HEADING_COLOR, flat_shading=True,
+                                             position=(0.0, 0.0, HEADING_Z), cast_shadow=False)
+        self._robot_key: tuple | None = None
+        self._robot_root = session.robot_description.root_frame
         self._joint_index = {n: i for i, n in enumerate(self.urdf.get_actuated_joint_names())}
         self.scan = scene.add_point_cloud("/scan", np.zeros((0, 3), np.float32),
                                           colors=SCAN_COLOR, point_size=0.05,
@@ -144,11 +209,35 @@ class SceneView:
         self.server.initial_camera.up = (0.0, 0.0, 1.0)
 
     def _add_world(self, world: World) -> None:
+        """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
         scene = self.server.scene
         scene.add_frame("/lab", show_axes=False)
+        by_colour: dict[tuple, list] = {}
         for box in world.visual_boxes():
-            scene.add_box(f"/lab/{box.kind}/{node_name(box.name)}", color=box.color,
-                          dimensions=box.size, position=box.center, wxyz=yaw_wxyz(box.yaw))
+            by_colour.setdefault(tuple(box.color), []).append(box)
+        self.world_meshes: dict[str, int] = {}  # node name → boxes in it (for tests)
+        for k, (colour, boxes) in enumerate(by_colour.items()):
+            kinds = "_".join(sorted({b.kind for b in boxes}))
+            name = f"/lab/{kinds}_{k}"
+            vertices, faces = box_mesh(boxes)
+            scene.add_mesh_simple(name, vertices, faces, color=colour, flat_shading=True,
+                                  cast_shadow=True, receive_shadow=True)
+            self.world_meshes[name] = len(boxes)
+
+    def set_fancy_lighting(self, on: bool) -> None:
+        """Shadows and the environment map (costly in software WebGL) or plain lights."""
+        scene = self.server.scene
+        self.fancy_lighting = on
+        scene.configure_environment_map("warehouse" if on else None)
+        scene.configure_default_lights(True, cast_shadow=on)
+        if not on and not hasattr(self, "_plain_lights"):
+            self._plain_lights = (
+                scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
+                                           ground_color=(120, 120, 110), intensity=1.6),
+                scene.add_light_directional("/lights/sun", color=(255, 255, 255),
+                                            intensity=1.2, wxyz=(0.92, 0.2, 0.3, 0.0)))
+        for light in getattr(self, "_plain_lights", ()):
+            light.visible = not on
 
     # --- per refresh ----------------------------------------------------------------------
 
@@ -208,7 +297,10 @@ class SceneView:
             self.robot_pose_source = "ground truth"
             pose = session.ground_truth_pose()
             wxyz, xyz = yaw_wxyz(pose.yaw), (pose.x, pose.y, 0.0)
-        self.robot_frame.wxyz, self.robot_frame.position = wxyz, xyz
+        key = tuple(round(v / MOVE_EPS) for v in (*wxyz, *xyz))
+        if key != self._robot_key:
+            self._robot_key = key
+            self.robot_frame.wxyz, self.robot_frame.position = wxyz, xyz
         joints = session.latest("/joint_states")
         if joints is None:
             return
@@ -291,6 +383,7 @@ class SceneView:
 
     def _refresh_tf(self, session: Session) -> None:
         names = session.tf.all_frame_names()
+        on_robot = robot_frames(session) if not self.label_all_frames else set()
         placed: list[tuple[str, tuple]] = []
         for frame_id in names:
             node = self._tf_nodes.get(frame_id) or self._add_tf_node(frame_id)
@@ -304,14 +397,34 @@ class SceneView:
             if t is None:
                 node.frame.visible = node.label.visible = False
                 continue
-            node.frame.wxyz, node.frame.position = transform_wxyz_xyz(t)
-            node.frame.visible = node.label.visible = True
-            placed.append((frame_id, node.frame.position))
+            wxyz, xyz = transform_wxyz_xyz(t)
+            key = tuple(round(v / MOVE_EPS) for v in (*wxyz, *xyz))
+            if key != node.key:  # only what moved goes to the browser
+                node.key = key
+                node.frame.wxyz, node.frame.position = wxyz, xyz
+            node.frame.visible = True
+            shown = highlight or frame_id not in on_robot or frame_id == self._robot_root
+            text = self._label_text(frame_id, highlight, on_robot)
+            if node.label.text != text:
+                node.label.text = text
+            node.label.visible = shown
+            if shown:
+                placed.append((frame_id, xyz))
         self._stack_labels(placed)
         for frame_id in [f for f in self._tf_nodes if f not in names]:  # gone after a reset
             node = self._tf_nodes.pop(frame_id)
             node.frame.remove()
             node.label.remove()
+
+    def _label_text(self, frame_id: str, highlight: bool, on_robot: set[str]) -> str:
+        """A frame's label; the robot's root frame speaks for the frames it hides."""
+        text = f"▶ {frame_id}" if highlight else frame_id
+        if frame_id == self._robot_root and len(on_robot) > 1:
+            text += f" (+{len(on_robot) - 1} robot frames)"
+        return text
+
+    def set_label_all_frames(self, on: bool) -> None:
+        self.label_all_frames = on  # applied on the next refresh
 
     def _stack_labels(self, placed: list[tuple[str, tuple]]) -> None:
         """Labels of frames that sit close together (the robot's links) go in a column
@@ -319,7 +432,10 @@ class SceneView:
         for i, (frame_id, (x, y, z)) in enumerate(placed):
             k = sum(1 for _, (x2, y2, _z) in placed[:i]
                     if (x - x2) ** 2 + (y - y2) ** 2 < LABEL_CROWD_RADIUS ** 2)
-            self._tf_nodes[frame_id].label.position = (x, y, z + 0.05 + LABEL_STEP * k)
+            position = (x, y, z + 0.05 + LABEL_STEP * k)
+            label = self._tf_nodes[frame_id].label
+            if np.abs(np.asarray(label.position) - position).max() > MOVE_EPS:
+                label.position = position
 
     def _add_tf_node(self, frame_id: str) -> _TfNode:
         scene = self.server.scene
@@ -336,7 +452,6 @@ class SceneView:
         length, radius = TF_AXES_HIGHLIGHT if highlight else TF_AXES
         node.frame.axes_length, node.frame.axes_radius = length, radius
         node.frame.origin_color = HIGHLIGHT_COLOR if highlight else NORMAL_ORIGIN_COLOR
-        node.label.text = f"▶ {frame_id}" if highlight else frame_id
         node.label.font_screen_scale = 1.0 if highlight else 0.7
         node.highlighted = highlight
 

@@ -23,7 +23,7 @@
 -->
 <robot name="pioneer3dx">
 
-  <material name="p3dx_red"><color rgba="0.72 0.07 0.05 1.0"/></material>
+  <material name="p3dx_red"><color rgba="0.86 0.08 0.06 1.0"/></material>
   <material name="black"><color rgba="0.04 0.04 0.04 1.0"/></material>
   <material name="dark_grey"><color rgba="0.18 0.18 0.19 1.0"/></material>
   <material name="grey"><color rgba="0.62 0.62 0.64 1.0"/></material>
@@ -105,7 +105,8 @@
     <visual name="plate">
       <origin xyz="0 0 0" rpy="0 0 0"/>
       <geometry><mesh filename="meshes/top_plate.stl"/></geometry>
-      <material name="dark_grey"/>
+      <!-- red, not the real robot's black: the robot must stand out from above in the GUI -->
+      <material name="p3dx_red"/>
     </visual>
   </link>
 
