@@ -20,6 +20,7 @@ from __future__ import annotations
 import collections
 import html
 import json
+import math
 from dataclasses import dataclass
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -34,6 +35,7 @@ STATUS_COLOURS: dict[str, tuple[str, str]] = {
 FADED_OPACITY = 0.35  # fill opacity of an IDLE box's last result
 
 LAYOUTS = ("outline", "top-down")
+TD_MAX_HEIGHT_VH = 60  # the top-down diagram's scrolling box, in viewport heights
 
 # outline layout (one row per node, indented by depth): fits the narrow side panel
 OUTLINE_WIDTH = 440
@@ -273,7 +275,7 @@ def diagram_svg(snapshot: dict, layout: str = "outline", limit: int = MAX_DIAGRA
     """The tree of ``snapshot`` as an inline SVG, coloured by status, with tick counts.
 
     ``layout`` is ``"outline"`` (indented rows, for the narrow side panel) or ``"top-down"``
-    (layered, Groot's look; scaled to the panel width). Over ``limit`` nodes, only the
+    (layered, Groot's look; drawn at its own size in a box that scrolls both ways). Over ``limit`` nodes, only the
     outline nearest the root is drawn (:func:`outline_view`). A caller that cut the tree
     itself passes the snapshot of the outline, ``hidden`` (nodes hidden under each box) and
     ``total`` (the whole tree's node count)."""
@@ -296,10 +298,17 @@ def diagram_svg(snapshot: dict, layout: str = "outline", limit: int = MAX_DIAGRA
              for uid, box in boxes.items()]
     note = _outline_note(total, len(boxes)) if total > len(boxes) else ""
     tree_id = esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))
+    if compact:  # the outline fits the panel's width
+        size, box = f'width="100%" style="max-width:{width:.0f}px;', ""
+    else:  # top-down at its own size, scrolled in both directions (never shrunk to the panel)
+        size = f'width="{width:.0f}" height="{height:.0f}" style="'
+        box = (f' style="overflow:auto;max-height:{TD_MAX_HEIGHT_VH}vh;'
+               'border:1px solid #e0e0e0;border-radius:4px"')
     return (f'<div class="bt-diagram" data-tree="{tree_id}" data-nodes="{total}">{note}'
+            f'<div class="bt-diagram-scroll"{box}>'
             f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {width:.0f} {height:.0f}" '
-            f'width="100%" style="max-width:{width:.0f}px;font-family:sans-serif;font-size:11px">'
-            + "".join(edges) + "".join(nodes) + "</svg></div>")
+            f'{size}font-family:sans-serif;font-size:11px;display:block">'
+            + "".join(edges) + "".join(nodes) + "</svg></div></div>")
 
 
 def status_badge(status: str) -> str:
@@ -313,7 +322,7 @@ def header_html(snapshot: dict | None, source: str | None) -> str:
     """One line: tree ID, file, root status and tick count."""
     if snapshot is None:
         return '<div class="bt-header"><em>no behavior tree loaded</em></div>'
-    return (f'<div class="bt-header" style="font-size:0.85em">'
+    return (f'<div class="bt-header" style="font-size:0.85em;overflow-wrap:anywhere">'
             f'<b>{esc(clip(str(snapshot["tree_id"]), MAX_TEXT_CHARS))}</b> from '
             f'<code>{esc(clip(source or "?", MAX_TEXT_CHARS))}</code> · '
             f'root {status_badge(snapshot["root_status"])} · '
@@ -321,8 +330,65 @@ def header_html(snapshot: dict | None, source: str | None) -> str:
             f't {snapshot["stamp_ns"] / 1e9:.2f} s</div>')
 
 
+def _pose_text(pose: Any) -> str | None:
+    """"x 1.20, y 3.40, yaw 90.0°" for a geometry_msgs Pose (or PoseStamped) as a dict."""
+    frame = ""
+    if isinstance(pose, dict) and isinstance(pose.get("pose"), dict) and "header" in pose:
+        frame = f" ({pose['header'].get('frame_id', '')})" if isinstance(pose["header"], dict) else ""
+        pose = pose["pose"]
+    try:
+        p, q = pose["position"], pose["orientation"]
+        x, y = float(p["x"]), float(p["y"])
+        qx, qy, qz, qw = (float(q[k]) for k in "xyzw")
+    except (TypeError, KeyError, ValueError):
+        return None
+    yaw = math.degrees(math.atan2(2 * (qw * qz + qx * qy), 1 - 2 * (qy * qy + qz * qz)))
+    return f"x {x:.2f}, y {y:.2f}, yaw {yaw:.1f}°{frame}"
+
+
+def _readable(value: Any) -> str | None:
+    """Poses as x, y, yaw; a Path as its length and ends; a list of poses as its count and
+    ends; floats rounded. None when ``value`` is none of these."""
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    if isinstance(value, dict):
+        if (text := _pose_text(value)) is not None:
+            return text
+        poses = value.get("poses")
+        if isinstance(poses, list) and "header" in value:
+            return _poses_text(poses, " (" + str(value["header"].get("frame_id", "")) + ")"
+                               if isinstance(value["header"], dict) else "")
+    if isinstance(value, list) and value and _pose_text(value[0]) is not None:
+        return _poses_text(value, "")
+    return None
+
+
+def _poses_text(poses: list, frame: str) -> str:
+    if not poses:
+        return f"0 poses{frame}"
+    first, last = _pose_text(poses[0]), _pose_text(poses[-1])
+    if first is None or last is None:
+        return f"{len(poses)} poses{frame}"
+    ends = first.split(", yaw")[0], last.split(", yaw")[0]
+    length = 0.0
+    points = []
+    for pose in poses:
+        inner = pose.get("pose", pose) if isinstance(pose, dict) else pose
+        try:
+            points.append((float(inner["position"]["x"]), float(inner["position"]["y"])))
+        except (TypeError, KeyError, ValueError):
+            break
+    for (ax, ay), (bx, by) in zip(points, points[1:]):
+        length += math.hypot(bx - ax, by - ay)
+    return f"{len(poses)} poses{frame}, {length:.2f} m: from {ends[0]} to {ends[1]}"
+
+
 def format_value(value: Any, max_chars: int = 80) -> str:
-    """A blackboard value (already JSON-ready) as short text."""
+    """A blackboard value (already JSON-ready) as short text: poses as x, y, yaw, paths as
+    their length and ends, floats to 4 significant digits, anything else as compact JSON."""
+    readable = _readable(value)
+    if readable is not None:
+        return clip(readable, max_chars)
     if isinstance(value, str):
         text = value
     else:
@@ -371,7 +437,7 @@ def _blackboard_title(bb: dict) -> str:
 def _blackboard_table(entries: list[tuple[str, dict]]) -> str:
     rows = [f'<tr style="border-top:1px solid #e0e0e0">'
             f"<td><code>{esc(clip(str(key), MAX_TEXT_CHARS))}</code></td>"
-            f'<td style="word-break:break-all">{esc(format_value(entry["value"]))}</td>'
+            f'<td style="overflow-wrap:anywhere">{esc(format_value(entry["value"], 160))}</td>'
             f"<td>{esc(clip(str(entry['type']), 80))}</td></tr>" for key, entry in entries]
     return ('<table style="width:100%;border-collapse:collapse">'
             "<tr><th align=left>key</th><th align=left>value</th><th align=left>type</th></tr>"
@@ -439,11 +505,35 @@ def diagnostics_html(diagnostics: Iterable[Any], xml: str = "", source: str | No
     if more:
         items.append(f"<li><em>… and {more} more problem{'s' if more > 1 else ''}</em></li>")
     n = len(diagnostics) + unlisted
+    marked = {int(d.line) for d in diagnostics[:limit]
+              if d.line and (source is None or d.file == source)}
+    listing = numbered_listing_html(lines, marked) if lines and marked else ""
     return ('<div class="bt-errors" style="color:#b71c1c;background:#ffebee;'
-            'border:1px solid #ef9a9a;border-radius:4px;padding:4px 6px;font-size:0.8em">'
+            'border:1px solid #ef9a9a;border-radius:4px;padding:4px 6px;font-size:0.8em;'
+            'overflow-wrap:anywhere;box-sizing:border-box;max-width:100%;overflow-x:auto">'
             f"<b>Not applied</b> — the running tree is unchanged. {n} "
             f"problem{'s' if n > 1 else ''}:<ul style=\"margin:2px 0;padding-left:18px\">"
-            + "".join(items) + "</ul></div>")
+            + "".join(items) + "</ul>" + listing + "</div>")
+
+
+LISTING_CONTEXT = 12  # lines listed before the first and after the last marked line
+
+
+def numbered_listing_html(lines: Sequence[str], marked: set[int], height_px: int = 260) -> str:
+    """The lines around the ``marked`` ones (1-based), numbered, in a monospaced box that
+    scrolls, the marked lines highlighted (plain markup: no script scrolls it)."""
+    first = max(1, min(marked) - LISTING_CONTEXT)
+    last = min(len(lines), max(marked) + LISTING_CONTEXT)
+    rows = [f'<div class="bt-listing-note" style="color:#616161">lines {first}–{last} of '
+            f"{len(lines)}</div>"]
+    for number in range(first, last + 1):
+        style = ' class="bt-err-line" style="background:#ffcdd2;font-weight:bold"' \
+            if number in marked else ""
+        rows.append(f'<div{style}><span style="color:#9e9e9e;user-select:none">{number:4d} '
+                    f"</span>{esc(clip(lines[number - 1].expandtabs(4), EXCERPT_CHARS))}</div>")
+    return (f'<div class="bt-listing" style="font-family:monospace;white-space:pre;color:#212121;'
+            f'background:#fff;border:1px solid #ef9a9a;margin-top:4px;max-height:{height_px}px;'
+            f'overflow:auto;font-size:0.95em;line-height:1.4">' + "".join(rows) + "</div>")
 
 
 def message_html(text: str, ok: bool = True) -> str:

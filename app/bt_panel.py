@@ -22,7 +22,7 @@ import viser
 
 from core.bt import BTError, Diagnostic
 from core.bt.monitor import StatusChangeLog, TreeStatistics
-from core.paths import TREES
+from core.paths import ROOT, TREES
 from core.session import Session
 
 from app import bt_diagram as markup
@@ -37,6 +37,7 @@ PICK_PROMPT = "(pick a file)"
 EDITOR_FILE = "<editor>"
 MAX_TREE_BYTES = Limits().max_text_bytes  # editor text and uploads: 1 MB
 MAX_LABEL_CHARS = 60
+EDITOR_ROWS = 24       # the XML editor's height in lines
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +63,28 @@ def download_name(source: str | None) -> str:
     if source and source.startswith("<upload ") and source.endswith(">"):
         return source[len("<upload "):-1] or "tree.xml"
     return Path(source).name if source and not source.startswith("<") else "tree.xml"
+
+
+def shown_source(source: str | None) -> str | None:
+    """A tree's source as the header shows it: a file inside the project relative to it
+    (``trees/x.xml``), any other path by its name, labels (``<editor>``) as they are."""
+    if not source or source.startswith("<"):
+        return source
+    path = Path(source)
+    try:
+        return path.resolve().relative_to(ROOT).as_posix()
+    except (ValueError, OSError):
+        return path.name
+
+
+def editor_style(uuid: str, rows: int = EDITOR_ROWS) -> str:
+    """CSS for viser's multiline text input ``uuid`` (found by its label's ``for``): a
+    monospaced XML editor ``rows`` lines high that scrolls (viser's own caps it at 6 rows)."""
+    return (f'<style>.mantine-Flex-root:has(label[for="{uuid}"]) textarea {{'
+            "font-family: ui-monospace, 'DejaVu Sans Mono', Menlo, Consolas, monospace !important;"
+            f"font-size: 12px !important; line-height: 1.35 !important; white-space: pre !important;"
+            f"min-height: {rows * 1.35:.1f}em !important; overflow: auto !important;"
+            "tab-size: 2;}</style>")
 
 
 def too_big(text: str, what: str) -> str | None:
@@ -135,6 +158,7 @@ class BtPanel:
                                        initial_value=PICK_PROMPT)
         self.picker.on_update(self._on_pick)
         self.editor = gui.add_text("XML", initial_value="", multiline=True)
+        self.editor_css = gui.add_html(editor_style(self.editor._impl.uuid))
         self.apply = gui.add_button("Apply", icon=viser.Icon.CHECK,
                                     hint="validate in full, then swap the running tree")
         self.revert = gui.add_button("Revert", icon=viser.Icon.ARROW_BACK_UP,
@@ -297,7 +321,7 @@ class BtPanel:
         else:
             snapshot, events = watch.snapshot(), watch.log.events
         self._set("header", self.header,
-                  markup.header_html(snapshot, session.behavior_tree_source))
+                  markup.header_html(snapshot, shown_source(session.behavior_tree_source)))
         self._set("diagram", self.diagram,
                   watch.diagram(snapshot, self.layout.value) if snapshot and watch else "")
         self._set("blackboard", self.blackboard, markup.blackboard_html(snapshot))

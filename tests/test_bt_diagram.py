@@ -3,6 +3,7 @@ everything that comes from a user's file, blackboard table, status log, error di
 
 from __future__ import annotations
 
+import math
 import re
 
 import lxml.html
@@ -257,3 +258,25 @@ def test_diagnostics_count_the_problems_the_loader_did_not_list():
     assert f"{exc.total} problems" in html and exc.total >= 20_000
     assert f"… and {exc.total - markup.MAX_DIAGNOSTICS_SHOWN} more problems" in html
     assert len(html) < 50_000
+
+
+def test_poses_and_paths_are_shown_as_x_y_yaw():
+    q = {"x": 0.0, "y": 0.0, "z": math.sin(math.pi / 4), "w": math.cos(math.pi / 4)}  # yaw 90°
+    stamped = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": "map"},
+               "pose": {"position": {"x": 4.6, "y": 3.9, "z": 0.0}, "orientation": q}}
+    assert markup.format_value(stamped) == "x 4.60, y 3.90, yaw 90.0° (map)"
+    path = {"header": {"frame_id": "map"}, "poses": [
+        {"header": {}, "pose": {"position": {"x": 0.0, "y": 0.0, "z": 0.0}, "orientation": q}},
+        {"header": {}, "pose": {"position": {"x": 3.0, "y": 4.0, "z": 0.0}, "orientation": q}}]}
+    assert markup.format_value(path, 160) == \
+        "2 poses (map), 5.00 m: from x 0.00, y 0.00 to x 3.00, y 4.00"
+    assert markup.format_value(0.123456) == "0.1235"
+
+
+def test_the_header_shows_a_project_file_relative_to_the_project():
+    from app.bt_panel import shown_source
+    from core.paths import TREES
+
+    assert shown_source(str(TREES / "a.xml")) == "trees/a.xml"
+    assert shown_source("/somewhere/else/b.xml") == "b.xml"
+    assert shown_source("<editor>") == "<editor>"

@@ -173,3 +173,41 @@ def test_picker_loads_a_file_of_trees(page, workbench, square):
     poll(lambda: any(b["name"] == "DriveWhileClear" and b["status"] == "RUNNING"
                      for b in boxes(page)))
     page.screenshot(path="/tmp/navlab_bt_picker.png")
+
+
+def test_top_down_layout_is_readable_and_the_editor_monospaced(page, workbench, square):
+    """Nav2's default tree top-down: boxes at their own size (not shrunk to the panel), in a box
+    that scrolls; the header names the file relative to the project; the editor is monospaced
+    and tall; a refused text is listed with numbers and its error line highlighted."""
+    open_bt_tab(page)
+    workbench.bt_panel.pick("navigate_w_replanning_and_recovery.xml")
+    poll(lambda: shown_tree(page) == "NavigateWReplanningAndRecovery")
+    layout = workbench.bt_panel.layout
+    layout.value = "top-down"
+    workbench.bt_panel._invalidate()
+    try:
+        poll(lambda: page.locator(".bt-diagram-scroll svg[height]").count() == 1)
+        sizes = page.evaluate("""() => Array.from(document.querySelectorAll('.bt-diagram g.bt-node rect'))
+            .map(r => { const b = r.getBoundingClientRect(); return [b.width, b.height]; })""")
+        assert len(sizes) > 20
+        assert min(w for w, _ in sizes) >= 100 and min(h for _, h in sizes) >= 28
+        scroll = page.evaluate("""() => { const d = document.querySelector('.bt-diagram-scroll');
+            return [d.scrollWidth, d.clientWidth]; }""")
+        assert scroll[0] > scroll[1] > 200          # wider than the panel: it scrolls
+        header = page.locator(".bt-header").inner_text()
+        assert "trees/navigate_w_replanning_and_recovery.xml" in header and "/work" not in header
+        font = page.evaluate("() => getComputedStyle(document.querySelector("
+                             "'textarea.mantine-Textarea-input')).fontFamily")
+        height = page.locator("textarea.mantine-Textarea-input").bounding_box()["height"]
+        assert "mono" in font.lower() and height > 300
+        page.locator(".bt-diagram-scroll").scroll_into_view_if_needed()
+        page.screenshot(path="/tmp/m2shots/bt_top_down.png")
+        apply_xml(page, workbench, BAD_XML)
+        marked = page.locator(".bt-errors .bt-err-line")
+        marked.wait_for(timeout=10_000)
+        assert marked.inner_text().strip().startswith(f"{BAD_LINE} ")
+        page.locator(".bt-errors").scroll_into_view_if_needed()
+        page.screenshot(path="/tmp/m2shots/bt_error.png")
+    finally:
+        layout.value = "outline"
+        workbench.bt_panel._invalidate()
