@@ -21,6 +21,7 @@ from core.session import Session
 
 from app.bt_panel import BtPanel
 from app.drive_panel import DrivePanel
+from app.ekf_panel import EkfPanel
 from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
@@ -86,6 +87,8 @@ class Workbench:
             self.nav_panel = NavPanel(gui, self.server, self.loop, self.nav_overlays)
         with tabs.add_tab("Params", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.params_panel = ParamsPanel(gui, self.loop, self.gate)
+        with tabs.add_tab("EKF", viser.Icon.CHART_LINE):
+            self.ekf_panel = EkfPanel(gui, self.loop)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
@@ -97,6 +100,7 @@ class Workbench:
             self.nav_overlays.refresh(session)
             self.nav_panel.refresh(session)
             self.params_panel.refresh(session)
+            self.ekf_panel.refresh(session)
             self.status.refresh(session)
 
     @property

@@ -141,7 +141,7 @@ def test_workbench_without_a_browser(lab_session):
         assert set(wb.scene.tf_node_names()) >= {"map", "odom", "base_footprint", "base_link",
                                                   "laser"}
         assert wb.scene.tf_nodes_highlighted() == {"map", "base_link"}
-        assert "wheel_odometry" in wb.tf_panel.table.content
+        assert "ekf_filter_node" in wb.tf_panel.table.content  # odom → base_footprint (odometry: ekf)
         assert "translation" in wb.tf_panel.lookup.content
         # drive through the panel's own handler, then the emergency stop
         start = lab_session.ground_truth_pose()
