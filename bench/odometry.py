@@ -31,8 +31,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from core.estimation.laser_scan_matcher import LaserScanMatcher  # noqa: E402
-from core.estimation.robot_localization import EkfFilterNode, UkfFilterNode  # noqa: E402
+from core.estimation.robot_localization import UkfFilterNode  # noqa: E402
 from core.geometry import Pose2D, normalize_angle  # noqa: E402
 from core.io.params import load_params, parameters_for  # noqa: E402
 from core.scenario import Scenario  # noqa: E402
@@ -42,10 +41,6 @@ TOUR = [(0.5, 1.0), (8.4, 1.0), (8.4, 3.3), (0.5, 3.3)]  # a closed loop, counte
 EKF_YAML = ROOT / "scenarios" / "params" / "ekf.yaml"
 SOURCES = {"wheel": "/RosAria/pose", "lidar": "/laser_odom", "ekf": "/odometry/filtered",
            "ukf": "/odometry/ukf"}
-# The wheel odometry's covariance (RosAria leaves it at zero; the fusion needs one): 1 cm/s and
-# 0.03 rad/s on the twist, as the medium slip preset gives at 0.5 m/s; 5 cm / 0.05 rad on pose.
-WHEEL_TWIST_COVARIANCE = (1e-4, 1e-4, 1e-6, 1e-6, 1e-6, 9e-4)
-WHEEL_POSE_COVARIANCE = (2.5e-3, 2.5e-3, 1e-6, 1e-6, 1e-6, 2.5e-3)
 
 XYZ_VYAW = [True, True, True, False, False, False, False, False, False, False, False, True,
             False, False, False]
@@ -101,27 +96,25 @@ def _blocked(scan) -> bool:
 
 
 def build(seed: int, noise: str, variant: str) -> tuple[Session, dict]:
-    """A session with the odometry stack wired as the lead's Session will wire it."""
+    """The session's own odometry stack (scenario odometry: ekf, scenarios/params/ekf.yaml:
+    laser_scan_matcher, ekf_filter_node, the wheel odometry's covariances), the variant set
+    live on ekf_filter_node, and a ukf_filter_node beside it on the same inputs."""
     s = Session(Scenario(navigation=False, seed=seed, encoder_noise=noise,
-                         start=(TOUR[0][0], TOUR[0][1], 0.0)))
-    wheel = s.wheel_odometry.params
-    wheel.publish_tf = False  # the EKF publishes odom → base_footprint
-    wheel.twist_covariance_diagonal = WHEEL_TWIST_COVARIANCE
-    wheel.pose_covariance_diagonal = WHEEL_POSE_COVARIANCE
-    sets = load_params(EKF_YAML)
-    lsm = LaserScanMatcher(s.topics, s.tf, parameters_for(sets, "laser_scan_matcher"))
-    block = parameters_for(sets, "ekf_filter_node")
-    overrides = {**block.values, **VARIANTS[variant]}
-    ekf = EkfFilterNode(s.topics, s.tf, overrides, now_ns=s.now_ns)
-    ukf = UkfFilterNode(s.topics, s.tf, {**overrides, "publish_tf": False}, now_ns=s.now_ns,
+                         start=(TOUR[0][0], TOUR[0][1], 0.0), odometry="ekf", ekf=EKF_YAML))
+    ekf = s.odometry.filter
+    if VARIANTS[variant]:
+        result = s.set_parameters_atomically("/ekf_filter_node", VARIANTS[variant])
+        assert result.successful, result.reason
+    block = parameters_for(load_params(EKF_YAML), "ekf_filter_node")
+    overrides = {**block.values, **VARIANTS[variant], "publish_tf": False}
+    ukf = UkfFilterNode(s.topics, s.tf, overrides, now_ns=s.now_ns,
                         remappings={"/odometry/filtered": SOURCES["ukf"],
                                     "/accel/filtered": "/accel/ukf"})
-    s.scheduler.add(ekf)
     s.scheduler.add(ukf)
     fused: list = []  # every measurement the EKF fuses, for the replay timing
     process = ekf.filter.process_measurement
     ekf.filter.process_measurement = lambda m: (fused.append(m), process(m))
-    return s, {"lsm": lsm, "ekf": ekf, "ukf": ukf, "fused": fused}
+    return s, {"lsm": s.odometry.laser_scan_matcher, "ekf": ekf, "ukf": ukf, "fused": fused}
 
 
 def replay_us(node, measurements: list, repeats: int = 3) -> float:
@@ -149,7 +142,7 @@ def run(seed: int, distance_m: float, noise: str, variant: str) -> dict:
         s.topics.subscribe(topic, lambda m, key=key: records[key].append(
             (m.header.stamp.nanoseconds(), Pose2D.from_pose(m.pose.pose))))
     driver = PurePursuit(tour_points(laps))
-    wall, driven, last = time.perf_counter(), 0.0, s.ground_truth_pose()
+    wall, cpu, driven, last = time.perf_counter(), time.process_time(), 0.0, s.ground_truth_pose()
     while driven < distance_m and s.time < laps * 120:
         cmd = driver.command(s.ground_truth_pose(), s.latest("/scan"))
         if cmd is None:
@@ -160,12 +153,12 @@ def run(seed: int, distance_m: float, noise: str, variant: str) -> dict:
             pose = s.ground_truth_pose()
             truth[s.now_ns()] = pose
             driven, last = driven + math.hypot(pose.x - last.x, pose.y - last.y), pose
-    wall = time.perf_counter() - wall
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
     stamps = sorted(truth)
     distance = sum(math.hypot(truth[b].x - truth[a].x, truth[b].y - truth[a].y)
                    for a, b in zip(stamps, stamps[1:]))
     start = truth[stamps[0]]
-    out = {"distance": distance, "sim_s": s.time, "wall_s": wall,
+    out = {"distance": distance, "sim_s": s.time, "wall_s": wall, "cpu_s": cpu,
            "collisions": s.sim.collisions.total}
     for key, samples in records.items():
         errors = [_error(start, truth[t], est) for t, est in samples if t in truth]
@@ -212,7 +205,8 @@ def main() -> None:
         r = run(seed, args.distance, args.noise, args.variant)
         rows.append(r)
         print(f"seed {seed}: {r['distance']:.1f} m in {r['sim_s']:.0f} s sim ({r['wall_s']:.1f} s "
-              f"wall), {r['collisions']} collisions")
+              f"wall, {r['sim_s'] / r['cpu_s']:.1f}x real time on CPU time, the UKF beside it), "
+              f"{r['collisions']} collisions")
         for key in SOURCES:
             m = r[key]
             print(f"  {key:6s} drift {m['drift']:6.2f} %  ATE {m['ate']:.3f} m  final yaw "
