@@ -22,6 +22,7 @@ from core.session import Session
 from app.bt_panel import BtPanel
 from app.drive_panel import DrivePanel
 from app.ekf_panel import EkfPanel
+from app.localization_panel import LocalizationPanel
 from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
@@ -85,6 +86,9 @@ class Workbench:
         with tabs.add_tab("Nav", viser.Icon.NAVIGATION):
             self.nav_overlays = NavOverlays(self.server)
             self.nav_panel = NavPanel(gui, self.server, self.loop, self.nav_overlays)
+        with tabs.add_tab("Localization", viser.Icon.CURRENT_LOCATION):  # refreshes itself
+            self.localization_panel = LocalizationPanel(gui, self.server, self.loop,
+                                                        self.nav_overlays, self.nav_panel)
         with tabs.add_tab("Params", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.params_panel = ParamsPanel(gui, self.loop, self.gate)
         with tabs.add_tab("EKF", viser.Icon.CHART_LINE):

@@ -1,0 +1,312 @@
+"""The Localization tab: nav2_amcl made visible (scenario ``localization: amcl``).
+
+* **2D Pose Estimate** — as RViz's tool: press on the floor where the robot is, drag toward
+  its heading, release; the session publishes ``/initialpose`` with RViz's covariance
+  (``Session.set_initial_pose``). The tool then goes back to *Orbit*.
+* **Kidnap robot** — press-drag the same way to put the real robot somewhere else without
+  telling AMCL (``Session.teleport_robot``): the filter must notice and recover.
+* **Global localization** / **No-motion update** — nav2_amcl's two services.
+* The particle cloud from ``/particle_cloud`` as points coloured by weight (blue light,
+  red heavy; at most :data:`MAX_DRAWN` drawn), the AMCL pose from ``/amcl_pose`` as an orange
+  arrow with its 2σ position ellipse, the true pose as a green arrow beside it.
+* A status table: particle count (KLD at work), effective sample size, clusters, converged,
+  filter updates, and the estimate's error against the simulator's truth.
+
+The floor gestures reuse the Nav tab's helpers (app.nav_panel.finite_vector,
+app.nav_overlays.floor_point_through / heading, its preview arrow): a press-drag on this
+tab's own invisible surface, every point checked (finite, on the floor) before anything is
+posted to the session; a refused gesture is shown and changes nothing. Everything the page
+sends passes app.message_gate (the button group offers only :data:`TOOLS`).
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import threading
+from typing import Any, Callable
+
+import numpy as np
+import viser
+
+from core.geometry import Pose2D, normalize_angle
+from core.session import Session
+
+from app import nav_overlays as ov
+from app.nav_panel import MIN_DRAG, SURFACE_MARGIN, finite_vector
+from app.sim_loop import SimLoop
+
+TOOLS = ("Orbit", "2D Pose Estimate", "Kidnap robot")
+TOOL_SURFACE = "/localization/tool_surface"
+TOOL_SURFACE_Z = -0.003
+MAX_DRAWN = 5000          # particles drawn (a stride through the set beyond that)
+Z_PARTICLES = 0.03
+PARTICLE_SIZE = 0.04
+AMCL_COLOR, TRUTH_COLOR = (240, 130, 20), (40, 160, 60)
+ELLIPSE_POINTS = 48
+
+log = logging.getLogger(__name__)
+
+
+def weight_colors(weights: np.ndarray) -> np.ndarray:
+    """(n, 3) uint8: blue for the lightest particle, red for the heaviest (equal: blue)."""
+    w = np.asarray(weights, dtype=float)
+    span = float(w.max() - w.min()) if len(w) else 0.0
+    t = (w - w.min()) / span if span > 0 else np.zeros(len(w))
+    return np.stack([40 + 215 * t, 60 + 20 * (1 - t), 230 - 200 * t], axis=1).astype(np.uint8)
+
+
+def ellipse_segments(x: float, y: float, cov: np.ndarray, sigmas: float = 2.0,
+                     z: float = Z_PARTICLES) -> np.ndarray:
+    """The ``sigmas``-σ ellipse of a 2×2 position covariance as (ELLIPSE_POINTS, 2, 3) line
+    segments round (x, y)."""
+    values, vectors = np.linalg.eigh(np.asarray(cov, dtype=float))
+    radii = sigmas * np.sqrt(np.maximum(values, 0.0))
+    t = np.linspace(0.0, 2 * math.pi, ELLIPSE_POINTS + 1)
+    ring = (vectors @ (radii[:, None] * np.stack([np.cos(t), np.sin(t)]))).T + (x, y)
+    pts = np.column_stack([ring, np.full(len(ring), z)])
+    return np.stack([pts[:-1], pts[1:]], axis=1)
+
+
+class LocalizationPanel:
+    """The Localization tab's widgets, tools and drawings. Build it inside a tab holding the
+    loop lock; it refreshes itself from the loop thread."""
+
+    def __init__(self, gui: viser.GuiApi, server: viser.ViserServer, loop: SimLoop,
+                 overlays: ov.NavOverlays, nav_panel: Any = None) -> None:
+        self.server, self.loop, self.overlays, self.nav_panel = server, loop, overlays, nav_panel
+        self._lock = threading.Lock()
+        self.tool = "Orbit"
+        self.last_error = ""
+        self._surface: viser.MeshHandle | None = None
+        self._drag_start: tuple[float, float] | None = None
+        self._cloud_msg: Any = None
+        self._pose_msg: Any = None
+        self._bounds = loop.session.world.bounds
+        self._build(gui)
+        self._build_scene()
+        loop.refreshers.append(self._refresh)
+
+    # --- widgets ------------------------------------------------------------------------------
+
+    def _build(self, gui: viser.GuiApi) -> None:
+        self.tools = gui.add_button_group("Tool", TOOLS, hint="what a press-drag on the floor does")
+        self.tools.on_click(lambda _: self.set_tool(self.tools.value))
+        self.tool_line = gui.add_markdown(self._tool_text())
+        self.global_button = gui.add_button(
+            "Global localization", icon=viser.Icon.WORLD,
+            hint="reinitialize_global_localization: particles all over the free space")
+        self.global_button.on_click(lambda _: self._post(
+            lambda s: s.reinitialize_global_localization()))
+        self.nomotion_button = gui.add_button(
+            "No-motion update", icon=viser.Icon.REFRESH,
+            hint="request_nomotion_update: the next scan updates the filter without motion")
+        self.nomotion_button.on_click(lambda _: self._post(lambda s: s.request_nomotion_update()))
+        self.show_cloud = gui.add_checkbox("Particle cloud", initial_value=True,
+                                           hint="draw /particle_cloud, coloured by weight")
+        self.show_cloud.on_update(lambda _: self._post(lambda s: self._force_redraw()))
+        self.status = gui.add_markdown(self._mode_text(self.loop.session))
+
+    def _tool_text(self) -> str:
+        hints = {"Orbit": "left-drag turns the view",
+                 "2D Pose Estimate": "press where the robot is, drag its heading, release",
+                 "Kidnap robot": "press where to put the robot, drag its heading, release"}
+        return f"Active tool: **{self.tool}** — {hints[self.tool]}"
+
+    @staticmethod
+    def _mode_text(session: Session) -> str:
+        if session.amcl is None:
+            return (f"localization: **{session.scenario.localization}** — map → odom is the "
+                    "simulator's truth; start `scenarios/lab_amcl.yaml` for AMCL")
+        return "localization: **amcl**"
+
+    def _build_scene(self) -> None:
+        scene = self.server.scene
+        self.cloud = scene.add_point_cloud("/localization/particles", np.zeros((1, 3), np.float32),
+                                           colors=(40, 60, 230), point_size=PARTICLE_SIZE,
+                                           point_shape="circle", visible=False)
+        self.amcl_arrow = scene.add_arrows("/localization/amcl_pose", ov.pose_arrows([(0, 0, 0)], 0.08),
+                                           colors=AMCL_COLOR, shaft_radius=0.03, head_radius=0.08,
+                                           head_length=0.15, visible=False)
+        self.truth_arrow = scene.add_arrows("/localization/true_pose", ov.pose_arrows([(0, 0, 0)], 0.07),
+                                            colors=TRUTH_COLOR, shaft_radius=0.02, head_radius=0.06,
+                                            head_length=0.12, visible=False)
+        self.ellipse = scene.add_line_segments("/localization/covariance",
+                                               ellipse_segments(0, 0, np.eye(2) * 0.01),
+                                               colors=AMCL_COLOR, thickness=0.02, visible=False)
+
+    # --- tools (any thread) ---------------------------------------------------------------------
+
+    def set_tool(self, tool: str) -> None:
+        """Pick a floor tool (one of :data:`TOOLS`); the Nav tab's tool goes back to Orbit."""
+        if tool not in TOOLS:
+            raise ValueError(f"unknown tool {tool!r}; expected one of {TOOLS}")
+        if tool != "Orbit" and self.nav_panel is not None and self.nav_panel.tool != "Orbit":
+            self.nav_panel.set_tool("Orbit")  # one tool surface takes the floor at a time
+        with self._lock:
+            self.tool = tool
+            self._drag_start = None
+            if tool == "Orbit":
+                if self._surface is not None:
+                    self._surface.remove()
+                    self._surface = None
+            elif self._surface is None:
+                self._surface = self._add_surface()
+        self.overlays.hide_preview()
+        self.tool_line.content = self._tool_text()
+
+    def _add_surface(self) -> viser.MeshHandle:
+        x0, y0, x1, y1 = self._bounds
+        m = SURFACE_MARGIN
+        vertices = np.array([(x0 - m, y0 - m, TOOL_SURFACE_Z), (x1 + m, y0 - m, TOOL_SURFACE_Z),
+                             (x1 + m, y1 + m, TOOL_SURFACE_Z), (x0 - m, y1 + m, TOOL_SURFACE_Z)],
+                            dtype=np.float32)
+        faces = np.array([(0, 1, 2), (0, 2, 3)], dtype=np.uint32)
+        surface = self.server.scene.add_mesh_simple(
+            TOOL_SURFACE, vertices, faces, color=(255, 255, 255), opacity=0.0, side="double",
+            cast_shadow=False, receive_shadow=False)
+        surface.on_drag("left")(self._on_drag)
+        return surface
+
+    async def _on_drag(self, event: viser.SceneNodeDragEvent) -> None:
+        try:
+            eye = finite_vector(event.client.camera.position, "the camera position")
+            if event.phase == "start":
+                start = finite_vector(event.start_position, "the press point")
+                self._drag_start = ov.floor_point_through(eye, start)
+                if self._drag_start is not None:
+                    self.overlays.show_preview(self._drag_start, None)
+                return
+            start = self._drag_start
+            end = ov.floor_point_through(eye, finite_vector(event.end_position, "the pointer"))
+            if start is None or end is None:
+                return
+            yaw = ov.heading(start, end, MIN_DRAG)
+            if event.phase == "update":
+                self.overlays.show_preview(start, yaw)
+                return
+            self._drag_start = None  # "end"
+            self.overlays.hide_preview()
+            self.apply_tool(start, end if yaw is not None else None)
+        except ValueError as exc:
+            self._drag_start = None
+            self.overlays.hide_preview()
+            self.refuse(str(exc), event.client)
+
+    def refuse(self, reason: str, client: viser.ClientHandle | None = None) -> None:
+        """Show why a gesture was refused (in the tab, and to ``client``)."""
+        self.last_error = f"refused: {reason}"
+        log.warning("localization tool %s", self.last_error)
+        if client is not None:
+            client.add_notification("navlab refused a gesture", self.last_error, color="red",
+                                    auto_close_seconds=10.0)
+
+    def check_point(self, point: tuple[float, float], what: str) -> tuple[float, float]:
+        """``point`` if it is finite and on the tool surface; else ValueError saying why."""
+        x, y = finite_vector(point, what, size=2)
+        x0, y0, x1, y1 = self._bounds
+        m = SURFACE_MARGIN
+        if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
+            raise ValueError(f"{what} ({x:.6g}, {y:.6g}) is off the floor "
+                             f"(x {x0 - m:g} to {x1 + m:g}, y {y0 - m:g} to {y1 + m:g} m)")
+        return x, y
+
+    def apply_tool(self, start: tuple[float, float], end: tuple[float, float] | None) -> None:
+        """What the active tool does with a press at ``start`` released at ``end`` (None: no
+        heading dragged, the estimate faces +x / the kidnapped robot keeps its heading).
+        Raises ValueError (and changes nothing) for a point not finite or off the floor."""
+        start = self.check_point(start, "the press point")
+        end = self.check_point(end, "the release point") if end is not None else None
+        yaw = ov.heading(start, end, 0.0) if end is not None else None
+        if self.tool == "2D Pose Estimate":
+            self._post(lambda s: s.set_initial_pose(start[0], start[1], yaw or 0.0))
+        elif self.tool == "Kidnap robot":
+            self._post(lambda s: s.teleport_robot(
+                start[0], start[1], yaw if yaw is not None else s.ground_truth_pose().yaw))
+        else:
+            return
+        self.set_tool("Orbit")  # one gesture per pick, as RViz's tools
+
+    def _post(self, command: Callable[[Session], Any]) -> None:
+        """Run ``command(session)`` between two steps; an error shows in the tab."""
+        def apply() -> None:
+            try:
+                command(self.loop.session)
+                self.last_error = ""
+            except Exception as exc:  # noqa: BLE001 - shown to the user, the loop goes on
+                self.last_error = f"{type(exc).__name__}: {exc}"
+                log.warning("localization command failed: %s", self.last_error)
+        self.loop.session.post(apply)
+
+    def _force_redraw(self) -> None:
+        self._cloud_msg = self._pose_msg = None
+
+    # --- per refresh (loop thread) --------------------------------------------------------------
+
+    def _refresh(self, session: Session) -> None:
+        with self.server.atomic():
+            self.refresh(session)
+
+    def refresh(self, session: Session) -> None:
+        """Redraw what changed: the cloud and pose when AMCL published new ones, the true
+        pose, the status table."""
+        amcl = session.amcl
+        truth = session.ground_truth_pose()
+        cloud = session.latest("/particle_cloud") if amcl is not None else None
+        pose = session.latest("/amcl_pose") if amcl is not None else None
+        if cloud is not self._cloud_msg:
+            self._cloud_msg = cloud
+            self._draw_cloud(cloud)
+        if pose is not self._pose_msg:
+            self._pose_msg = pose
+            self._draw_pose(pose)
+        self.truth_arrow.visible = amcl is not None
+        if amcl is not None:
+            self.truth_arrow.points = ov.pose_arrows([(truth.x, truth.y, truth.yaw)], 0.07)
+        self.status.content = self.status_text(session, truth)
+
+    def _draw_cloud(self, cloud: Any) -> None:
+        if cloud is None or not self.show_cloud.value or not len(cloud.particles):
+            self.cloud.visible = False
+            return
+        poses, weights = cloud.poses_array(), cloud.weights_array()
+        if len(poses) > MAX_DRAWN:
+            keep = np.linspace(0, len(poses) - 1, MAX_DRAWN).astype(np.int64)
+            poses, weights = poses[keep], weights[keep]
+        points = np.column_stack([poses[:, :2], np.full(len(poses), Z_PARTICLES)]).astype(np.float32)
+        self.cloud.points = points
+        self.cloud.colors = weight_colors(weights)
+        self.cloud.visible = True
+
+    def _draw_pose(self, pose: Any) -> None:
+        if pose is None:
+            self.amcl_arrow.visible = self.ellipse.visible = False
+            return
+        p = Pose2D.from_pose(pose.pose.pose)
+        c = pose.pose.covariance
+        self.amcl_arrow.points = ov.pose_arrows([(p.x, p.y, p.yaw)], 0.08)
+        self.ellipse.points = ellipse_segments(p.x, p.y, np.array([[c[0], c[1]], [c[6], c[7]]]))
+        self.amcl_arrow.visible = self.ellipse.visible = True
+
+    def status_text(self, session: Session, truth: Pose2D) -> str:
+        """The filter's state as a markdown table (and the last refusal)."""
+        lines = [self._mode_text(session)]
+        status = session.localization_status()
+        if status is not None:
+            rows = [("particles", str(status.particle_count)),
+                    ("effective sample size", f"{status.effective_sample_size:.0f}"),
+                    ("clusters", str(status.cluster_count)),
+                    ("converged", "yes" if status.converged else "no"),
+                    ("initial pose known", "yes" if status.initial_pose_known else "no"),
+                    ("filter updates / resamples", f"{status.filter_updates} / {status.resamples}"),
+                    ("random injection", f"{status.injection_probability:.2f}")]
+            estimate = session.amcl.estimate()
+            if estimate is not None:
+                error = math.hypot(estimate.x - truth.x, estimate.y - truth.y)
+                yaw = math.degrees(abs(normalize_angle(estimate.yaw - truth.yaw)))
+                rows.append(("error against truth", f"{error:.2f} m, {yaw:.1f}°"))
+            lines.append("\n| AMCL | |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows))
+        if self.last_error:
+            lines.append(f"<span style=\"color:#c0392b\">{html.escape(self.last_error)}</span>")
+        return "  \n".join(lines)
