@@ -203,10 +203,7 @@ class SceneView:
                                           point_shape="circle", precision="float32")
         scene.add_frame("/tf_frames", show_axes=False)
         scene.add_frame("/tf_labels", show_axes=False)
-        # Steep enough to see over the 2.5 m walls into the rooms.
-        self.server.initial_camera.look_at = (cx, cy - 0.5, 0.0)
-        self.server.initial_camera.position = (cx, cy - 0.5 * size, 0.8 * size)
-        self.server.initial_camera.up = (0.0, 0.0, 1.0)
+        self.robot_pose = session.ground_truth_pose()  # as drawn (app.camera_view follows it)
 
     def _add_world(self, world: World) -> None:
         """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
@@ -297,6 +294,8 @@ class SceneView:
             self.robot_pose_source = "ground truth"
             pose = session.ground_truth_pose()
             wxyz, xyz = yaw_wxyz(pose.yaw), (pose.x, pose.y, 0.0)
+        yaw = 2 * math.atan2(wxyz[3], wxyz[0])  # a yaw-only quaternion (the robot is planar)
+        self.robot_pose = Pose2D(float(xyz[0]), float(xyz[1]), math.remainder(yaw, math.tau))
         key = tuple(round(v / MOVE_EPS) for v in (*wxyz, *xyz))
         if key != self._robot_key:
             self._robot_key = key

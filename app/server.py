@@ -20,6 +20,7 @@ import viser
 from core.session import Session
 
 from app.bt_panel import BtPanel
+from app.camera_view import CameraControls
 from app.drive_panel import DrivePanel
 from app.ekf_panel import EkfPanel
 from app.localization_panel import LocalizationPanel
@@ -74,6 +75,7 @@ class Workbench:
         gui, session = self.server.gui, self.session
         self.scene = SceneView(self.server, session)
         self.status = StatusLine(gui, self.loop)
+        self.camera = CameraControls(gui, self.server, session)
         tabs = gui.add_tab_group()
         with tabs.add_tab("TF", viser.Icon.AXIS_X):
             self.tf_panel = TfPanel(gui, self.scene, session)
@@ -98,6 +100,7 @@ class Workbench:
     def _refresh(self, session: Session) -> None:
         with self.server.atomic():
             self.scene.refresh(session)
+            self.camera.refresh(self.scene.robot_pose)
             self.tf_panel.refresh(session)
             self.drive_panel.refresh(session)
             self.bt_panel.refresh(session)

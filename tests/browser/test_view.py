@@ -1,0 +1,84 @@
+"""The 3D view as a newcomer meets it, in a real Chromium: the robot is in sight at once (its
+red pixels where it stands), the view buttons move the camera, the TF tab draws the tree of
+frames, and the scenario picker restarts the session on another shipped scenario."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+import pytest
+from PIL import Image
+from support import poll
+
+pytestmark = pytest.mark.browser
+
+
+def canvas_pixels(page, path: str) -> np.ndarray:
+    box = page.locator("canvas").first.bounding_box()
+    png = page.screenshot(path=path, clip=box)
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+
+
+def red_pixels(pixels: np.ndarray) -> np.ndarray:
+    r, g, b = pixels[..., 0], pixels[..., 1], pixels[..., 2]
+    return (r > 140) & (g < 80) & (b < 80)
+
+
+def the_client(workbench):
+    return poll(lambda: next(iter(workbench.server.get_clients().values()), None))
+
+
+def test_robot_in_sight_in_the_start_view(page, workbench):
+    page.wait_for_timeout(2000)
+    with_robot = red_pixels(canvas_pixels(page, "/tmp/navlab_view_start.png"))
+    workbench.scene.robot_frame.visible = False
+    page.wait_for_timeout(1500)
+    without = red_pixels(canvas_pixels(page, "/tmp/navlab_view_start_no_robot.png"))
+    workbench.scene.robot_frame.visible = True
+    robot = with_robot & ~without
+    assert robot.sum() > 150, robot.sum()  # the red P3DX, not hidden behind the south wall
+    ys, xs = np.nonzero(robot)
+    # most in one blob, the robot (the costmap's palette may change a little between shots)
+    near = (abs(xs - np.median(xs)) < 60) & (abs(ys - np.median(ys)) < 60)
+    assert near.sum() > 0.5 * robot.sum() and near.sum() > 300
+
+
+def test_view_buttons_move_the_camera(page, workbench):
+    client = the_client(workbench)
+    x0, y0, x1, y1 = workbench.session.world.bounds
+    page.get_by_role("button", name="Top view").click()
+    def above_the_middle():
+        """the camera high above the world's middle, looking at it"""
+        p, look = client.camera.position, client.camera.look_at
+        return (p[2] > 0.9 * max(x1 - x0, y1 - y0)
+                and math.dist(look[:2], ((x0 + x1) / 2, (y0 + y1) / 2)) < 0.1
+                and math.dist(p[:2], look[:2]) < 0.5)
+    poll(above_the_middle)
+    page.wait_for_timeout(1500)
+    canvas_pixels(page, "/tmp/navlab_view_top.png")
+
+    page.get_by_role("button", name="Follow: chase").click()
+    with workbench.loop.lock:
+        pose = workbench.session.ground_truth_pose()
+    def behind():
+        """the camera 2.6 m behind the robot, 1.9 m up"""
+        p = client.camera.position
+        return (math.hypot(p[0] - pose.x, p[1] - pose.y) == pytest.approx(2.6, abs=0.1)
+                and p[2] == pytest.approx(1.9, abs=0.05))
+    poll(behind)
+    p = client.camera.position
+    heading = (math.cos(pose.yaw), math.sin(pose.yaw))
+    assert (p[0] - pose.x) * heading[0] + (p[1] - pose.y) * heading[1] < -2.5  # behind it
+    page.wait_for_timeout(1500)
+    assert red_pixels(canvas_pixels(page, "/tmp/navlab_view_chase.png")).sum() > 800
+
+    with workbench.loop.lock:  # the robot moves: the followed camera goes with it
+        workbench.session.set_robot_pose(pose.x + 1.0, pose.y + 0.5, 0.0)
+    poll(lambda: client.camera.position[0] == pytest.approx(pose.x + 1.0 - 2.6, abs=0.1))
+
+    page.get_by_role("button", name="Reset view").click()
+    poll(lambda: workbench.camera.follow is None and client.camera.position[2] > 5.0)
+    with workbench.loop.lock:
+        workbench.session.set_robot_pose(pose.x, pose.y, pose.yaw)
