@@ -120,7 +120,24 @@ def _occupancy_palette(unknown_visible: bool) -> np.ndarray:
     return palette
 
 
+def _local_palette() -> np.ndarray:
+    """The local costmap's colours, unlike the global one's so the two read apart where they
+    overlap: 1..98 a green → orange ramp, 99 (inscribed) yellow, 100 (lethal) dark red."""
+    palette = np.zeros((256, 4), dtype=np.uint8)
+    alpha = round(255 * OVERLAY_ALPHA)
+    t = (np.arange(1, 99) - 1) / 97.0
+    palette[1:99, 0] = np.round(40 + t * 210)
+    palette[1:99, 1] = np.round(180 - t * 40)
+    palette[1:99, 2] = np.round(60 - t * 60)
+    palette[1:99, 3] = alpha
+    palette[99] = (255, 225, 0, alpha)
+    palette[100] = (140, 0, 0, alpha)
+    return palette
+
+
 COSTMAP_PALETTE = _occupancy_palette(unknown_visible=False)
+LOCAL_COSTMAP_PALETTE = _local_palette()
+LOCAL_PALETTE_PIXELS = LOCAL_COSTMAP_PALETTE.view(np.uint32).ravel()
 COSTMAP_PALETTE_UNKNOWN_GREY = _occupancy_palette(unknown_visible=True)
 PALETTE_PIXELS = COSTMAP_PALETTE.view(np.uint32).ravel()   # one uint32 an RGBA pixel
 PALETTE_PIXELS_UNKNOWN_GREY = COSTMAP_PALETTE_UNKNOWN_GREY.view(np.uint32).ravel()
@@ -145,8 +162,38 @@ def occupancy_cells(grid: OccupancyGrid) -> np.ndarray:
     return data.view(np.uint8).reshape(info.height, info.width)
 
 
+def _swatch(rgba: Sequence[int]) -> str:
+    r, g, b, a = (int(v) for v in rgba)
+    return (f'<span style="display:inline-block;width:0.9em;height:0.9em;vertical-align:-0.1em;'
+            f'border:1px solid #9e9e9e;background:rgba({r},{g},{b},{a / 255:.2f})"></span>')
+
+
+def costmap_legend_html(title: str, topic: str, palette: np.ndarray) -> str:
+    """A one-paragraph legend of a costmap's colours (the OccupancyGrid values Nav2's
+    Costmap2DPublisher sends: 0 free, 1..98 inflated, 99 inscribed, 100 lethal, -1 unknown)."""
+    ramp = "".join(_swatch(palette[v]) for v in (1, 25, 50, 75, 98))
+    return (f'<div class="nav-legend" data-topic="{topic}" style="font-size:0.75em;line-height:1.6">'
+            f"<b>{title}</b> <code>{topic}</code><br>"
+            f"free: not drawn · {ramp} inflated cost 1–98 (low → high) · "
+            f"{_swatch(palette[99])} inscribed (99) · {_swatch(palette[100])} lethal (100) · "
+            f"unknown: not drawn; cells beyond the world's walls are not drawn either</div>")
+
+
+def cells_outside(info, grid_pose: Pose2D, bounds: tuple[float, float, float, float]) -> np.ndarray:
+    """(height, width) True for the cells of a grid (its ``info``, its frame at ``grid_pose``
+    in the fixed frame) whose centres lie outside ``bounds`` (x0, y0, x1, y1) of that frame."""
+    origin = grid_pose.compose(Pose2D.from_pose(info.origin))
+    cols = (np.arange(info.width) + 0.5) * info.resolution
+    rows = (np.arange(info.height) + 0.5) * info.resolution
+    c, s = math.cos(origin.yaw), math.sin(origin.yaw)
+    x = origin.x + c * cols[None, :] - s * rows[:, None]
+    y = origin.y + s * cols[None, :] + c * rows[:, None]
+    x0, y0, x1, y1 = bounds
+    return (x < x0) | (x > x1) | (y < y0) | (y > y1)
+
+
 def costmap_rgba(cells: np.ndarray, upsample: int = 1, unknown_visible: bool = False,
-                 out: np.ndarray | None = None) -> np.ndarray:
+                 out: np.ndarray | None = None, palette: np.ndarray | None = None) -> np.ndarray:
     """OccupancyGrid values (height, width) (int8, or their bytes) as an RGBA image
     (height·u, width·u, 4), written into ``out`` when it has that shape (reused buffers).
 
@@ -161,7 +208,10 @@ def costmap_rgba(cells: np.ndarray, upsample: int = 1, unknown_visible: bool = F
     shape = (h * upsample, w * upsample, 4)
     if out is None or out.shape != shape or out.dtype != np.uint8 or not out.flags.c_contiguous:
         out = np.empty(shape, dtype=np.uint8)
-    palette = PALETTE_PIXELS_UNKNOWN_GREY if unknown_visible else PALETTE_PIXELS
+    if palette is not None:
+        palette = np.ascontiguousarray(palette, dtype=np.uint8).view(np.uint32).ravel()
+    else:
+        palette = PALETTE_PIXELS_UNKNOWN_GREY if unknown_visible else PALETTE_PIXELS
     index = cells.view(np.uint8) if cells.dtype == np.int8 else cells.astype(np.uint8)
     # Each RGBA pixel as one uint32: gather the first pixel row of each cell row (cells
     # repeated u times across), then copy it down the other u - 1 rows. No per-cell Python.
@@ -360,8 +410,11 @@ class _CostmapImage:
     """One OccupancyGrid drawn as an image under its frame node, re-encoded only when its
     cells or geometry changed, into buffers it keeps."""
 
-    def __init__(self, server: viser.ViserServer, topic: str, leaf: str, z: float) -> None:
+    def __init__(self, server: viser.ViserServer, topic: str, leaf: str, z: float,
+                 palette: np.ndarray = COSTMAP_PALETTE) -> None:
         self.server, self.topic, self.leaf, self.z = server, topic, leaf, z
+        self.palette = palette
+        self._clip: tuple | None = None  # (bounds, grid pose) the outside mask was made for
         self.handle: viser.ImageHandle | None = None
         self._msg: OccupancyGrid | None = None
         self._parent: str | None = None
@@ -377,14 +430,28 @@ class _CostmapImage:
             if self.handle is not None:
                 self.handle.visible = False
             return
-        if grid is not self._msg or self.handle is None or parent != self._parent:
-            self._msg, self._parent = grid, parent
-            self._draw(grid, parent)
+        pose = frame_pose(session, grid.header.frame_id)
+        clip = None
+        if pose is not None:  # to the cell: a grid that moved by less is not re-drawn
+            clip = (session.world.bounds, round(pose.x / grid.info.resolution),
+                    round(pose.y / grid.info.resolution), round(pose.yaw, 2))
+        if grid is not self._msg or self.handle is None or parent != self._parent \
+                or clip != self._clip:
+            self._msg, self._parent, self._clip = grid, parent, clip
+            self._draw(grid, parent, (session.world.bounds, pose) if pose is not None else None)
         self.handle.visible = True
 
-    def _draw(self, grid: OccupancyGrid, parent: str) -> None:
+    def _draw(self, grid: OccupancyGrid, parent: str,
+              clip: tuple[tuple[float, float, float, float], Pose2D] | None = None) -> None:
+        """Draw ``grid``; with ``clip`` (the world's bounds, the grid frame's pose in the fixed
+        frame) the cells beyond the world's walls are left out of the image (not of Nav2's
+        costmap: the planner still sees them)."""
         info = grid.info
         cells = occupancy_cells(grid)
+        if clip is not None and clip[0]:
+            outside = cells_outside(info, clip[1], clip[0])
+            if outside.any():
+                cells = np.where(outside, np.uint8(0), cells)
         name = f"{parent}/{self.leaf}"
         size = (info.width * info.resolution, info.height * info.resolution)
         centre = grid_centre(info)
@@ -395,7 +462,7 @@ class _CostmapImage:
             self._cells = np.empty_like(cells)
         np.copyto(self._cells, cells)
         factor = upsample_factor(info.width, info.height)
-        self._image = costmap_rgba(cells, factor, out=self._image)
+        self._image = costmap_rgba(cells, factor, out=self._image, palette=self.palette)
         position, wxyz = (centre.x, centre.y, self.z), yaw_wxyz(centre.yaw)
         if self.handle is None or self._key is None or self._key[:3] != key[:3]:
             if self.handle is not None:
@@ -411,7 +478,7 @@ class _CostmapImage:
 
     def forget(self) -> None:
         """Compare the next grid with nothing (after a reset)."""
-        self._msg = self._key = None
+        self._msg = self._key = self._clip = None
 
 
 class NavOverlays:
@@ -444,7 +511,7 @@ class NavOverlays:
                                         colors=PREVIEW_COLOR, shaft_radius=0.03,
                                         head_radius=0.08, head_length=0.15, visible=False)
         self.local_costmap = _CostmapImage(server, LOCAL_COSTMAP_TOPIC, "local_costmap",
-                                           Z_LOCAL_COSTMAP)
+                                           Z_LOCAL_COSTMAP, LOCAL_COSTMAP_PALETTE)
         self.global_costmap = _CostmapImage(server, GLOBAL_COSTMAP_TOPIC, "global_costmap",
                                             Z_GLOBAL_COSTMAP)
         self._obstacles: list[viser.MeshHandle] = []

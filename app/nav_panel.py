@@ -141,6 +141,56 @@ def finite_vector(values: Any, what: str, size: int = 3) -> tuple[float, ...]:
     return out
 
 
+GOAL_COSTMAP_TOPIC = ov.GLOBAL_COSTMAP_TOPIC
+LETHAL, INSCRIBED, UNKNOWN = 100, 99, -1   # OccupancyGrid values Nav2's costmap publisher sends
+
+
+def goal_warning(session: Session, x: float, y: float, what: str = "the goal") -> str | None:
+    """Why Nav2 will not reach (x, y) in map, read from /global_costmap/costmap: outside the
+    map, in lethal or inscribed cost, or in unknown space; None when the cell is free or
+    inflated, or when there is no costmap yet. A warning only: the goal is still sent, and
+    Nav2's planner and recoveries behave as they would."""
+    grid = session.latest(GOAL_COSTMAP_TOPIC)
+    if grid is None:
+        return None
+    info = grid.info
+    try:
+        frame = ov.frame_pose(session, grid.header.frame_id)
+    except Exception:  # noqa: BLE001 - no TF: no warning
+        frame = None
+    if frame is None:
+        return None
+    origin = frame.compose(Pose2D.from_pose(info.origin))
+    dx, dy = x - origin.x, y - origin.y
+    c, s = math.cos(origin.yaw), math.sin(origin.yaw)
+    mx = math.floor((c * dx + s * dy) / info.resolution)
+    my = math.floor((-s * dx + c * dy) / info.resolution)
+    at = f"{what} ({x:.2f}, {y:.2f})"
+    if not (0 <= mx < info.width and 0 <= my < info.height):
+        x1 = origin.x + info.width * info.resolution
+        y1 = origin.y + info.height * info.resolution
+        return (f"{at} lies outside the map (x {origin.x:.2f} to {x1:.2f}, y {origin.y:.2f} to "
+                f"{y1:.2f} m): the planner will fail, the recoveries run, then the task fails")
+    value = int(np.asarray(grid.data)[my * info.width + mx])
+    if value == LETHAL:
+        return (f"{at} lies in lethal cost (an obstacle) on {GOAL_COSTMAP_TOPIC}: the planner "
+                f"will fail (goal occupied), the recoveries run, then the task fails")
+    if value == INSCRIBED:
+        return (f"{at} lies in inscribed cost on {GOAL_COSTMAP_TOPIC} (the robot would touch "
+                f"an obstacle there): the planner will fail unless the costmap clears")
+    if value == UNKNOWN:
+        return f"{at} lies in unknown space on {GOAL_COSTMAP_TOPIC}: the planner may refuse it"
+    return None
+
+
+def tool_style(group_uuid: str, index: int) -> str:
+    """CSS that fills the ``index``-th button (0-based) of viser's button group ``group_uuid``
+    (found by its label's ``for``): the selected tool shows on its button."""
+    return (f'<style>.mantine-Flex-root:has(> div label[for="{group_uuid}"]) '
+            f'button:nth-child({index + 1}) {{background: var(--mantine-color-blue-filled) '
+            f'!important; color: white !important;}}</style>')
+
+
 def _pose_text(pose: tuple[float, float, float]) -> str:
     x, y, yaw = pose
     return f"({x:.2f}, {y:.2f}, {int(round(math.degrees(yaw)))}°)"
@@ -164,6 +214,7 @@ class NavPanel:
         self._drag_start: tuple[float, float] | None = None
         self._last_feedback: NavigateFeedback | None = None
         self._task_id: int | None = None
+        self.warnings: list[str] = []   # the current task's goals Nav2 will not reach
         self._shown_waypoints: list[tuple[float, float, float]] | None = None
         self._bounds = loop.session.world.bounds
         self._build(gui)
@@ -174,6 +225,7 @@ class NavPanel:
     def _build(self, gui: viser.GuiApi) -> None:
         self.tools = gui.add_button_group("Tool", TOOLS, hint="what a press on the floor does")
         self.tools.on_click(lambda _: self.set_tool(self.tools.value))
+        self.tool_css = gui.add_html(tool_style(self.tools._impl.uuid, TOOLS.index(self.tool)))
         self.tool_line = gui.add_markdown(self._tool_text())
         self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, color="red",
                                      hint="cancel the running navigation task")
@@ -213,6 +265,11 @@ class NavPanel:
                     lambda s: self.overlays.set_visibility(**{name: box.value})))
                 self.checkboxes[name] = box
             self._shown = {name: getattr(self.overlays.show, name) for name in displays}
+            self.legends = [
+                gui.add_html(ov.costmap_legend_html("Global costmap", ov.GLOBAL_COSTMAP_TOPIC,
+                                                    ov.COSTMAP_PALETTE)),
+                gui.add_html(ov.costmap_legend_html("Local costmap", ov.LOCAL_COSTMAP_TOPIC,
+                                                    ov.LOCAL_COSTMAP_PALETTE))]
         with gui.add_folder("Help", expand_by_default=False):
             gui.add_markdown(HELP)
 
@@ -238,6 +295,7 @@ class NavPanel:
             elif self._surface is None:
                 self._surface = self._add_surface()
         self.overlays.hide_preview()
+        self.tool_css.content = tool_style(self.tools._impl.uuid, TOOLS.index(tool))
         self.tool_line.content = self._tool_text()
 
     def _add_surface(self) -> viser.MeshHandle:
@@ -401,10 +459,12 @@ class NavPanel:
                 if box.value != shown:
                     box.value = shown
         task = session.current_task
-        if id(task) != self._task_id:
+        poses = task_poses(task)
+        if id(task) != self._task_id:  # a new task, from the page or a script: check its goals
             self._task_id = id(task)
             self._last_feedback = None
-        poses = task_poses(task)
+            self.warnings = [w for i, (x, y, _) in enumerate(poses) if (w := goal_warning(
+                session, x, y, "the goal" if len(poses) == 1 else f"pose {i + 1}")) is not None]
         self.overlays.show_goal(poses[-1] if poses else None)
         with self._lock:
             pending = list(self.waypoints)
@@ -413,8 +473,12 @@ class NavPanel:
             self._shown_waypoints = shown
             self.overlays.show_waypoints(shown)
             self.waypoint_list.content = self._waypoint_text(pending)
-        self.status.content = self.status_text(session, task, poses)
-        self.obstacle_count.content = f"{len(session.obstacles())} obstacles"
+        status = self.status_text(session, task, poses)
+        if status != self.status.content:
+            self.status.content = status
+        count = f"{len(session.obstacles())} obstacles"
+        if count != self.obstacle_count.content:
+            self.obstacle_count.content = count
 
     @staticmethod
     def _waypoint_text(pending: list[tuple[float, float, float]]) -> str:
@@ -442,8 +506,14 @@ class NavPanel:
                 goal = _pose_text(poses[-1])
                 lines.append(f"**Goal** {goal}" + (f" ({len(poses)} poses)" if len(poses) > 1 else ""))
             lines.append(f"**Result** {result_text(task)}")
+            lines.extend(f'<span class="nav-warning" style="color:#b26a00">⚠ {html.escape(w)}'
+                         "</span>" for w in self.warnings)
             fb = self._feedback(session)
-            if fb is not None:
+            if fb is not None and not task.is_active:  # done: no distance or ETA left to show
+                lines.append("\n| final | |\n|---|---|\n"
+                             f"| navigation time | {_seconds(fb.navigation_time):.1f} s |\n"
+                             f"| recoveries | {fb.number_of_recoveries} |")
+            elif fb is not None:
                 rows = [("distance remaining", f"{fb.distance_remaining:.2f} m"),
                         ("navigation time", f"{_seconds(fb.navigation_time):.1f} s"),
                         ("ETA", f"{_seconds(fb.estimated_time_remaining):.1f} s"),

@@ -340,8 +340,10 @@ def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
     assert image.image.shape == (160, 240, 4)            # 4 pixels a cell
     assert image.position == pytest.approx((0.5, 0.5, ov.Z_LOCAL_COSTMAP))  # the grid's centre
     assert (image.render_width, image.render_height) == pytest.approx((3.0, 2.0))
-    assert tuple(image.image[40, 80]) == (255, 0, 255, round(255 * ov.OVERLAY_ALPHA))   # (20, 10)
-    assert tuple(image.image[44, 80, :3]) == (0, 255, 255)                              # (20, 11)
+    # the local costmap has its own palette (lethal dark red, inscribed yellow)
+    assert tuple(image.image[40, 80]) == tuple(ov.LOCAL_COSTMAP_PALETTE[100])            # (20, 10)
+    assert tuple(image.image[40, 80]) == (140, 0, 0, round(255 * ov.OVERLAY_ALPHA))
+    assert tuple(image.image[44, 80, :3]) == (255, 225, 0)                              # (20, 11)
     assert np.count_nonzero(image.image[..., 3]) == 2 * 16   # unknown stays transparent
     glob = overlays.global_costmap.handle
     assert glob.name == "/nav/tf/map/global_costmap" and tuple(glob.image[0, 4, :3]) == (127, 0, 128)
@@ -437,7 +439,7 @@ def test_goal_tool_sends_a_goal_and_overlays_follow(workbench):
     lethal = np.argwhere(ov.occupancy_cells(grid) == 100)
     if len(lethal):
         my, mx = lethal[0]
-        assert tuple(image.image[4 * my, 4 * mx, :3]) == (255, 0, 255)
+        assert tuple(image.image[4 * my, 4 * mx, :3]) == tuple(ov.LOCAL_COSTMAP_PALETTE[100][:3])
     # ... a rolling window: its centre is near where the robot was when it was published
     then = session.tf.lookup_transform("odom", "base_footprint", grid.header.stamp)
     at = Pose2D.from_transform(then.transform)
@@ -519,3 +521,22 @@ def test_a_failing_command_shows_in_the_panel_and_the_loop_goes_on(workbench):
     run(workbench, 0.1)
     assert "no waypoints" in panel.status.content
     assert workbench.loop.last_error is None
+
+
+def test_cells_beyond_the_world_walls_are_not_drawn_and_each_costmap_has_a_legend():
+    """A grid reaching past the world's bounds: those cells are left out of the image (the
+    inflation Nav2 spreads into unknown space outside the south wall), the others kept."""
+    from core.geometry import Pose2D
+
+    info = MapMetaData(resolution=0.1, width=4, height=3, origin=Pose(position=Point(-0.2, -0.2)))
+    outside = ov.cells_outside(info, Pose2D(), (-0.1, -0.1, 12.0, 8.0))
+    # cell centres x -0.15, -0.05, 0.05, 0.15; y -0.15, -0.05, 0.05
+    assert outside[0].all() and outside[:, 0].all()
+    assert not outside[1:, 1:].any()
+    # the same grid in a frame 1 m east: its first column comes inside
+    moved = ov.cells_outside(info, Pose2D(1.0, 0.0, 0.0), (-0.1, -0.1, 12.0, 8.0))
+    assert not moved[1:].any() and moved[0].all()
+    legend = ov.costmap_legend_html("Local costmap", ov.LOCAL_COSTMAP_TOPIC, ov.LOCAL_COSTMAP_PALETTE)
+    assert "rgba(140,0,0,0.70)" in legend and "lethal (100)" in legend
+    glob = ov.costmap_legend_html("Global costmap", ov.GLOBAL_COSTMAP_TOPIC, ov.COSTMAP_PALETTE)
+    assert "rgba(255,0,255,0.70)" in glob and "rgba(0,255,255,0.70)" in glob

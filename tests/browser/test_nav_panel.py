@@ -77,6 +77,12 @@ def look_down_at(workbench, centre) -> object:
     return camera
 
 
+def tool_fill(page, name: str) -> str:
+    """The computed background of the Nav tool button ``name``."""
+    return page.get_by_role("button", name=name, exact=True).evaluate(
+        "b => getComputedStyle(b).backgroundColor")
+
+
 def canvas_pixels(page, path: str) -> np.ndarray:
     box = page.locator("canvas").first.bounding_box()
     png = page.screenshot(path=path, clip=box)
@@ -133,6 +139,9 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
     poll(lambda: workbench.nav_panel.tool == "Goal")
     poll(lambda: page.evaluate(
         "() => window.__viserMutable.nodeRefFromName['/nav/tool_surface'] !== undefined"))
+    # the selected tool shows on its button: filled, the others outlined
+    poll(lambda: tool_fill(page, "Goal") != tool_fill(page, "Orbit"))
+    assert tool_fill(page, "Orbit") == "rgba(0, 0, 0, 0)"
     page.wait_for_timeout(500)
     x0, y0 = to_page(page, camera, GOAL)
     x1, y1 = to_page(page, camera, GOAL_HEADING_TO)
@@ -169,6 +178,11 @@ def test_drag_a_goal_on_the_floor_and_the_robot_arrives(page, workbench):
         robot = workbench.session.ground_truth_pose()
     assert math.hypot(robot.x - GOAL[0], robot.y - GOAL[1]) < 0.3
     poll(lambda: "Result SUCCEEDED" in page.inner_text("body"))
+    # the feedback of a finished task is not shown as if live: no distance left, no ETA
+    poll(lambda: "final" in page.inner_text("body"))
+    body = page.inner_text("body")
+    assert "distance remaining" not in body and "ETA" not in body and "navigation time" in body
+    assert tool_fill(page, "Orbit") != "rgba(0, 0, 0, 0)"   # back to Orbit, shown on its button
     page.screenshot(path="/tmp/navlab_nav_arrived.png")
     # arrived: the controller's empty /local_plan hides the local plan, the carrot goes stale
     poll(lambda: not node_shown(page, "/nav/tf/odom/local_plan"))
@@ -236,3 +250,33 @@ def test_obstacle_tool_drops_a_box_into_the_scene(page, workbench):
     page.get_by_role("button", name="Orbit", exact=True).click()
     poll(lambda: workbench.nav_panel.tool == "Orbit")
 
+
+
+def test_a_goal_outside_the_map_is_warned_at_once_and_still_sent(page, workbench):
+    """A click south of the south wall: the panel says at once that the goal lies outside the
+    map; the goal still goes to Nav2, whose planner and recoveries then do what they do."""
+    workbench.set_speed(1.0)
+    page.get_by_role("tab", name="Nav").click()
+    camera = look_down_at(workbench, VIEW_CENTRE)
+    page.get_by_role("button", name="Goal", exact=True).click()
+    poll(lambda: workbench.nav_panel.tool == "Goal")
+    poll(lambda: page.evaluate(
+        "() => window.__viserMutable.nodeRefFromName['/nav/tool_surface'] !== undefined"))
+    page.wait_for_timeout(500)
+    before = task(workbench)
+    page.mouse.click(*to_page(page, camera, (2.6, -1.0)))
+    try:
+        handle = poll(lambda: (t := task(workbench)) is not before and t)
+        assert abs(handle.goal.pose.pose.position.y + 1.0) < 0.1
+        warning = page.locator(".nav-warning")
+        warning.wait_for(timeout=5_000)
+        assert "outside the map" in warning.inner_text()
+        with workbench.loop.lock:
+            assert handle.is_active       # Nav2 got it anyway: no refusal, no error
+        warning.scroll_into_view_if_needed()
+        page.screenshot(path="/tmp/m2shots/nav_goal_outside.png")
+    finally:
+        with workbench.loop.lock:
+            workbench.session.cancel_task()
+    poll(lambda: TaskResult.of(task(workbench)) is TaskResult.CANCELED)
+    poll(lambda: page.locator(".nav-warning").count() == 1)   # kept with its task
