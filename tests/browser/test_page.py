@@ -104,7 +104,7 @@ def test_tf_panel_lists_frames_and_looks_up(page, workbench):
     table = page.locator("table", has_text="authority").inner_text()
     for frame in expected:
         assert frame in table
-    assert "wheel_odometry" in table and "robot_state_publisher" in table and "static" in table
+    assert "ekf_filter_node" in table and "robot_state_publisher" in table and "static" in table
     lookup = page.locator("table", has_text="translation").inner_text()
     assert "translation" in lookup
     with workbench.loop.lock:
