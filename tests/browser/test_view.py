@@ -82,3 +82,29 @@ def test_view_buttons_move_the_camera(page, workbench):
     poll(lambda: workbench.camera.follow is None and client.camera.position[2] > 5.0)
     with workbench.loop.lock:
         workbench.session.set_robot_pose(pose.x, pose.y, pose.yaw)
+
+
+def test_tf_tab_draws_the_tree_of_frames(page, workbench):
+    page.get_by_role("tab", name="TF").click()
+    nodes = page.locator("svg.tf-tree g.tf-node")
+    poll(lambda: nodes.count() >= 11)
+    with workbench.loop.lock:
+        frames = workbench.session.tf.frames()
+        names = set(workbench.session.tf.all_frame_names())
+    drawn = set(nodes.evaluate_all("gs => gs.map(g => g.dataset.frame)"))
+    assert drawn == names
+    boxes = {f: page.locator(f"svg.tf-tree g.tf-node[data-frame='{f}']").bounding_box()
+             for f in ("map", "odom", "base_footprint", "base_link", "laser")}
+    # parent above child, as view_frames draws it
+    for parent, child in (("map", "odom"), ("odom", "base_footprint"),
+                          ("base_footprint", "base_link"), ("base_link", "laser")):
+        assert boxes[parent]["y"] + boxes[parent]["height"] < boxes[child]["y"]
+        assert boxes[child]["height"] > 15 and boxes[child]["width"] > 60  # readable boxes
+    edges = page.locator("svg.tf-tree text.tf-edge").evaluate_all(
+        "ts => ts.map(t => t.textContent)")
+    assert len(edges) == len(frames)
+    assert sum("static" in e for e in edges) == sum(i.is_static for i in frames.values())
+    assert any(frames["odom"].broadcaster in e for e in edges)
+    text = page.inner_text("body")
+    assert "Who decides map → odom?" in text and "simulator's truth" in text
+    page.locator("svg.tf-tree").screenshot(path="/tmp/navlab_view_tf_tree.png")
