@@ -53,6 +53,24 @@ def parse_threshold(text: str) -> tuple[float | None, str]:
     return value, ""
 
 
+def diagonal_text(values: list[float]) -> str:
+    """The diagonal of a 15- or 225-value covariance parameter, as the panel shows it."""
+    diagonal = list(values)[::16] if len(values) == 225 else list(values)
+    return ", ".join(f"{float(v):g}" for v in diagonal)
+
+
+def parse_diagonal(text: str) -> tuple[list[float] | None, str]:
+    """15 variances typed with commas or spaces (brackets allowed)."""
+    items = [t for t in text.replace("[", " ").replace("]", " ").replace(",", " ").split() if t]
+    try:
+        values = [float(t) for t in items]
+    except ValueError:
+        return None, f"expected 15 numbers (variances of x … az), got {text.strip()!r}"
+    if len(values) != 15:
+        return None, f"expected 15 numbers (variances of x … az), got {len(values)}"
+    return values, ""
+
+
 def pose_error(start: Pose2D, truth: Pose2D, odom: Any) -> tuple[float, float]:
     """Position (m) and |yaw| (rad) error of an odom-frame Odometry anchored at ``start``."""
     est = start.compose(Pose2D.from_pose(odom.pose.pose))
@@ -120,6 +138,9 @@ class EkfPanel:
         self.two_d_mode = gui.add_checkbox("two_d_mode", initial_value=bool(params["two_d_mode"]))
         self.frequency = gui.add_number("frequency (Hz)", initial_value=float(params["frequency"]),
                                         disabled=True, hint="read-only: the timer's rate")
+        self.process_noise = gui.add_text("process noise (diagonal)",
+                                          initial_value=diagonal_text(params["process_noise_covariance"]),
+                                          hint="process_noise_covariance: 15 variances, x … az")
         self.note = gui.add_markdown("")
         for c in node.config.inputs:
             self.inputs[c.name] = _Input(gui, c.name, c.topic, params)
@@ -142,7 +163,7 @@ class EkfPanel:
         return dict(zip(names, session.get_parameters(self.node_name, names)))
 
     def _names_of(self, session: Session) -> list[str]:
-        names = ["two_d_mode", "frequency"]
+        names = ["two_d_mode", "frequency", "process_noise_covariance"]
         for c in session.odometry.filter.config.inputs:
             names += [f"{c.name}_{s}" for s in ("config", "differential", "relative", *THRESHOLDS)]
         return names
@@ -158,7 +179,8 @@ class EkfPanel:
 
     def request_apply(self) -> None:
         """Post one atomic set of what the widgets show (any thread)."""
-        shown = {"two_d_mode": bool(self.two_d_mode.value)}
+        shown = {"two_d_mode": bool(self.two_d_mode.value),
+                 "process_noise_covariance": self.process_noise.value}
         for i in self.inputs.values():
             shown.update(i.shown())
         self.session.post(self._guarded, self._apply, shown)
@@ -169,7 +191,14 @@ class EkfPanel:
             running = self._running(self.session)
             values, problems = {}, {}
             for name, value in shown.items():
-                if name.endswith(THRESHOLDS):
+                if name == "process_noise_covariance":
+                    if str(value).strip() == diagonal_text(running[name]):
+                        continue
+                    value, problem = parse_diagonal(str(value))
+                    if problem:
+                        problems[name] = problem
+                        continue
+                elif name.endswith(THRESHOLDS):
                     if str(value).strip() == _number_text(running.get(name, math.nan)):
                         continue  # as shown: unchanged (the text rounds r_l's DBL_MAX default)
                     value, problem = parse_threshold(str(value))
@@ -218,6 +247,7 @@ class EkfPanel:
 
     def _show(self, params: dict[str, Any]) -> None:
         self.two_d_mode.value = bool(params["two_d_mode"])
+        self.process_noise.value = diagonal_text(params["process_noise_covariance"])
         for widgets in self.inputs.values():
             widgets.show(params)
 

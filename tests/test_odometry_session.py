@@ -147,3 +147,29 @@ def test_set_filter_pose_and_reset_filter():
     assert s.odometry.filter.filter.initialized  # the next measurement initialises again
     with pytest.raises(CommandError, match="set_filter_pose: odometry 'wheel' runs no filter"):
         Session(quiet(odometry="wheel")).set_filter_pose(0.0, 0.0, 0.0)
+
+
+def test_ekf_panel_applies_the_process_noise_diagonal_and_refuses_a_bad_one():
+    from app.server import Workbench
+
+    wb = Workbench(Session(quiet()), port=0)
+    try:
+        panel, s = wb.ekf_panel, wb.session
+        assert panel.process_noise.value.startswith("0.05, 0.05, 0.06")
+        panel.process_noise.value = ", ".join(["0.1"] * 14)
+        panel.request_apply()
+        s.apply_pending()
+        assert "expected 15 numbers" in panel.note.content  # beside the field; nothing sent
+        assert s.get_parameters("/ekf_filter_node", ["process_noise_covariance"])[0][0] == 0.05
+        panel.process_noise.value = ", ".join(["0.1"] * 15)
+        panel.inputs["odom1"].boxes[11].value = False
+        panel.request_apply()
+        s.apply_pending()
+        assert "applied odom1_config, process_noise_covariance" in panel.result.content
+        assert s.odometry.filter.filter.process_noise[0, 0] == 0.1
+        assert not s.odometry.filter.inputs["odom1"].update_vector[11]
+        s.run(0.5)
+        wb.ekf_panel.refresh(s)
+        assert panel.samples and panel.samples[-1][3] < 0.05  # fused position error, m
+    finally:
+        wb.stop()
