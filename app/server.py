@@ -12,12 +12,14 @@ screened against what the page offered (app.message_gate).
 
 from __future__ import annotations
 
+import html
 import socket
 from typing import Sequence
 
 import viser
 
 from core.session import Session
+from core.validate import CommandError
 
 from app.bt_panel import BtPanel
 from app.camera_view import CameraControls
@@ -32,7 +34,7 @@ from app.scene import SceneView
 from app.security import (WILDCARD_HOSTS, HandshakeGuard, is_loopback, new_token,
                           normalize_origin, start_viser)
 from app.sim_loop import SimLoop
-from app.sim_panel import SimPanel, StatusLine
+from app.sim_panel import SimPanel, StatusLine, shipped_scenarios
 from app.tf_panel import TfPanel
 
 PANEL_WIDTH_PX = 470  # room for the TF table's four columns
@@ -72,7 +74,9 @@ class Workbench:
             self._build()
 
     def _build(self) -> None:
+        """Every widget and scene node for ``self.session`` (again after a scenario switch)."""
         gui, session = self.server.gui, self.session
+        self.loop.refreshers.clear()  # panels that refresh themselves add theirs again
         self.scene = SceneView(self.server, session)
         self.status = StatusLine(gui, self.loop)
         self.camera = CameraControls(gui, self.server, session)
@@ -82,7 +86,7 @@ class Workbench:
         with tabs.add_tab("Drive", viser.Icon.STEERING_WHEEL):
             self.drive_panel = DrivePanel(gui, self.loop)
         with tabs.add_tab("Sim", viser.Icon.PLAYER_PLAY):
-            self.sim_panel = SimPanel(gui, self.loop, self.scene)
+            self.sim_panel = SimPanel(gui, self.loop, self.scene, self.switch_scenario)
         with tabs.add_tab("BT", viser.Icon.BINARY_TREE):
             self.bt_panel = BtPanel(gui, self.loop)
         with tabs.add_tab("Nav", viser.Icon.NAVIGATION):
@@ -109,6 +113,33 @@ class Workbench:
             self.params_panel.refresh(session)
             self.ekf_panel.refresh(session)
             self.status.refresh(session)
+
+    def switch_scenario(self, file_name: str) -> None:
+        """Restart on the shipped scenario ``scenarios/<file_name>``: the new Session is
+        built on the loop thread between two steps, then the page is rebuilt for it. A file
+        that fails to load leaves the running session as it was and says why in the Sim tab."""
+        options = shipped_scenarios()
+        if file_name not in options:
+            raise CommandError(f"switch_scenario: {file_name!r} is not a shipped scenario; "
+                               f"one of {', '.join(options)}")
+        path = options[file_name]
+        self.sim_panel.scenario_note.content = f"<small>loading {html.escape(file_name)}…</small>"
+        self.loop.replace_session(lambda: Session(path),
+                                  lambda new, error: self._switched(file_name, new, error))
+
+    def _switched(self, file_name: str, new: Session | None, error: Exception | None) -> None:
+        """On the loop thread, holding its lock: rebuild the page, or show the error."""
+        if new is None:
+            self.sim_panel.scenario_note.content = (
+                f'<span style="color:#c0392b">{html.escape(file_name)} did not load, the '
+                f'running scenario goes on: {html.escape(type(error).__name__)}: '
+                f'{html.escape(str(error))}</span>')
+            return
+        self.session = new
+        self.server.gui.reset()
+        self.server.scene.reset()
+        self.server.scene._scene_pointer_cb.clear()  # the old Nav tab's floor-click handler
+        self._build()
 
     @property
     def port(self) -> int:

@@ -35,6 +35,7 @@ STEP_BUTTON_S = 0.1           # what one press of "Step" advances while paused
 log = logging.getLogger(__name__)
 
 Refresher = Callable[[Session], None]
+SessionDone = Callable[["Session | None", "Exception | None"], None]
 
 
 class Teleop:
@@ -81,6 +82,7 @@ class SimLoop:
         self._pending_steps = 0
         self._requested_speed: float | None = None  # set by any thread, taken by the loop
         self._requested_steps = 0
+        self._requested_session: tuple[Callable[[], Session], SessionDone] | None = None
         self._request_lock = threading.Lock()  # guards only the two fields above (never waits)
         self._poke = threading.Event()  # wakes the loop thread early
         self._history: collections.deque[tuple[float, float]] = collections.deque()
@@ -120,8 +122,38 @@ class SimLoop:
             self._requested_steps += max(1, int(round(seconds / TICK_S)))
         self._poke.set()
 
+    def replace_session(self, build: Callable[[], Session], done: SessionDone) -> None:
+        """Run ``build()`` on the loop thread between two steps and, if it returns, run the
+        new session from then on (the speed stays; teleop stops). ``done(new, None)`` or
+        ``done(None, error)`` is called there too, holding ``lock``; on an error the running
+        session goes on untouched."""
+        with self._request_lock:
+            self._requested_session = (build, done)
+        self._poke.set()
+
+    def _take_session(self) -> None:
+        with self._request_lock:
+            request, self._requested_session = self._requested_session, None
+        if request is None:
+            return
+        build, done = request
+        try:
+            session = build()
+        except Exception as exc:  # a bad scenario: keep the running one
+            done(None, exc)
+            return
+        self.session = session
+        self.teleop.clear()
+        self._anchor = None
+        self._pending_steps = 0
+        self._history.clear()
+        self.last_error = None
+        session.paused = self._speed == 0.0
+        done(session, None)
+
     def _take_requests(self) -> None:
         """Apply the speed change and step requests other threads made (holding ``lock``)."""
+        self._take_session()
         with self._request_lock:
             speed, self._requested_speed = self._requested_speed, None
             steps, self._requested_steps = self._requested_steps, 0
@@ -133,7 +165,7 @@ class SimLoop:
 
     def _interrupted(self) -> bool:
         """Whether another thread asked for something the running batch must not delay."""
-        return self._requested_speed is not None
+        return self._requested_speed is not None or self._requested_session is not None
 
     def real_time_factor(self) -> float:
         """Sim seconds per wall second over the last second or so (0 when paused)."""

@@ -7,6 +7,10 @@ from __future__ import annotations
 
 import html
 import math
+from pathlib import Path
+from typing import Callable
+
+from core import paths
 
 import viser
 
@@ -20,6 +24,18 @@ BUMPER_TOPIC = "/RosAria/bumper_state"
 SPEEDS = {"Pause": 0.0, "1×": 1.0, "2×": 2.0, "5×": 5.0, "max": math.inf}
 
 
+def shipped_scenarios() -> dict[str, Path]:
+    """File name → path of each scenario shipped in scenarios/ (the picker's only options)."""
+    return {p.name: p for p in sorted(paths.SCENARIOS.glob("*.yaml"))}
+
+
+def scenario_label(session: Session) -> str:
+    """The running scenario's name and file, as the status line shows them."""
+    source = session.scenario.source
+    where = Path(source).name if source is not None else "built-in default"
+    return f"{session.scenario.name} ({where})"
+
+
 def speed_label(speed: float) -> str:
     for label, value in SPEEDS.items():
         if value == speed:
@@ -30,7 +46,8 @@ def speed_label(speed: float) -> str:
 class SimPanel:
     """Simulation controls. Speed changes act on the loop; reset goes through ``post``."""
 
-    def __init__(self, gui: viser.GuiApi, loop: SimLoop, scene: SceneView) -> None:
+    def __init__(self, gui: viser.GuiApi, loop: SimLoop, scene: SceneView,
+                 switch: Callable[[str], None] | None = None) -> None:
         self.loop = loop
         self.speed = gui.add_button_group("Speed", tuple(SPEEDS))
         self.speed.on_click(lambda _: loop.set_speed(SPEEDS[self.speed.value]))
@@ -40,6 +57,19 @@ class SimPanel:
         self.reset = gui.add_button("Reset", icon=viser.Icon.REFRESH,
                                     hint="start the scenario again: time 0, same seed")
         self.reset.on_click(lambda _: self.request_reset())
+        if switch is not None:
+            with gui.add_folder("Scenario"):
+                options = tuple(shipped_scenarios())
+                source = loop.session.scenario.source
+                current = Path(source).name if source is not None else ""
+                self.scenario = gui.add_dropdown(
+                    "Scenario file", options,
+                    initial_value=current if current in options else options[0])
+                self.load_scenario = gui.add_button(
+                    "Restart on this scenario", icon=viser.Icon.FILE_IMPORT,
+                    hint="build a new session from the scenario (time 0); the page follows")
+                self.load_scenario.on_click(lambda _: switch(self.scenario.value))
+                self.scenario_note = gui.add_markdown("")
         with gui.add_folder("Display"):
             self.show_map = gui.add_checkbox("Occupancy map on the floor", initial_value=True)
             self.show_map.on_update(lambda _: loop.session.post(scene.set_show_map,
@@ -69,7 +99,8 @@ class StatusLine:
         count = session.latest(COLLISION_COUNT_TOPIC)
         collisions = count.data if count is not None else 0
         colour = "#c0392b" if collisions else "#2e7d32"
-        text = (f"**t** {session.time:8.2f} s · **RTF** {rtf:5.2f}× · "
+        text = (f"**scenario** {html.escape(scenario_label(session))} · "
+                f"**t** {session.time:8.2f} s · **RTF** {rtf:5.2f}× · "
                 f"**speed** {speed_label(self.loop.speed)} · "
                 f"**collisions** <span style=\"color:{colour}\">{collisions}</span>")
         if touching(session.latest(BUMPER_TOPIC)):

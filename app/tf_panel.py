@@ -120,7 +120,8 @@ def tf_tree_svg(frames: dict[str, FrameInfo], names: list[str]) -> str:
         return 4 + x * SLOT_W + SLOT_W / 2, 4 + d * LEVEL_H + NODE_H / 2
 
     parts = [f'<svg xmlns="http://www.w3.org/2000/svg" width="{width}" height="{height}" '
-             f'viewBox="0 0 {width} {height}" font-family="sans-serif" class="tf-tree">']
+             f'viewBox="0 0 {width} {height}" font-family="sans-serif" class="tf-tree" '
+             f'style="display:block;max-width:none">']
     for frame, info in frames.items():
         if frame not in layout or info.parent not in layout:
             continue
@@ -150,7 +151,8 @@ def tf_tree_svg(frames: dict[str, FrameInfo], names: list[str]) -> str:
     legend = (f'<div style="font-size:0.72em;color:#555">edges: parent → child, broadcaster '
               f'and rate; <span style="color:{DYNAMIC_COLOUR}">solid: /tf</span>, '
               f'<span style="color:{STATIC_COLOUR}">dashed: /tf_static</span></div>')
-    return (f'<div style="overflow-x:auto;max-width:100%">{"".join(parts)}</div>{legend}')
+    box = "overflow-x:auto;max-width:100%;text-align:left;display:block"
+    return f'<div style="{box}">{"".join(parts)}</div>{legend}'
 
 
 AUTHORITY_TEXT = {

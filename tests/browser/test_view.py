@@ -108,3 +108,43 @@ def test_tf_tab_draws_the_tree_of_frames(page, workbench):
     text = page.inner_text("body")
     assert "Who decides map → odom?" in text and "simulator's truth" in text
     page.locator("svg.tf-tree").screenshot(path="/tmp/navlab_view_tf_tree.png")
+
+
+def test_scenario_picker_restarts_on_another_shipped_scenario(page, workbench, tmp_path,
+                                                              monkeypatch):
+    old = workbench.session
+    page.get_by_role("tab", name="Sim").click()
+    page.get_by_label("Scenario file").click()
+    page.get_by_role("option", name="lab_lms200_ideal.yaml").click()
+    poll(lambda: workbench.sim_panel.scenario.value == "lab_lms200_ideal.yaml")
+    page.get_by_role("button", name="Restart on this scenario").click()
+    poll(lambda: workbench.session is not old)
+    new = workbench.session
+    assert workbench.loop.session is new and new.scenario.lidar == "sick_lms200"
+    assert not new.world.people or not new.scenario.people
+    poll(lambda: "lab (LMS200, ideal encoders) (lab_lms200_ideal.yaml)" in page.inner_text("body"))
+    poll(lambda: new.time > 0.5)  # the loop runs the new session
+    assert old.time < 60  # and no longer the old one
+    stopped = old.time
+    page.wait_for_timeout(300)
+    assert old.time == stopped
+    # the rebuilt page works: the robot in the scene, the picker shows the running file
+    poll(lambda: page.evaluate(
+        "() => window.__viserMutable.nodeRefFromName['/robot'] !== undefined"))
+    assert workbench.sim_panel.scenario.value == "lab_lms200_ideal.yaml"
+    page.wait_for_timeout(1500)
+    canvas_pixels(page, "/tmp/navlab_view_after_switch.png")
+
+    # a scenario that fails to load: its error shows, the running session goes on
+    bad = tmp_path / "broken.yaml"
+    bad.write_text("name: broken\nlidar: no_such_lidar\n")
+    monkeypatch.setattr("app.server.shipped_scenarios", lambda: {"broken.yaml": bad})
+    workbench.switch_scenario("broken.yaml")
+    page.get_by_role("tab", name="Sim").click()  # the rebuilt page opened on its first tab
+    poll(lambda: "did not load" in page.inner_text("body"))
+    assert "no_such_lidar" in page.inner_text("body")
+    assert workbench.session is new and "broken.yaml" in page.inner_text("body")
+    t = new.time
+    poll(lambda: new.time > t + 0.3)
+    with pytest.raises(ValueError, match="not a shipped scenario"):
+        workbench.switch_scenario("../../etc/passwd")
