@@ -9,6 +9,9 @@
 * The particle cloud from ``/particle_cloud`` as points coloured by weight (blue light,
   red heavy; at most :data:`MAX_DRAWN` drawn), the AMCL pose from ``/amcl_pose`` as an orange
   arrow with its 2σ position ellipse, the true pose as a green arrow beside it.
+* A toggle overlay of AMCL's likelihood field on the floor: exp(−d²/2σ_hit²) of each cell's
+  distance d to the nearest occupied cell (AMCL's own field, cell corners as AMCL places
+  them), what the likelihood_field model scores every beam end point against.
 * A status table: particle count (KLD at work), effective sample size, clusters, converged,
   filter updates, and the estimate's error against the simulator's truth.
 
@@ -45,6 +48,8 @@ Z_PARTICLES = 0.03
 PARTICLE_SIZE = 0.04
 AMCL_COLOR, TRUTH_COLOR = (240, 130, 20), (40, 160, 60)
 ELLIPSE_POINTS = 48
+Z_FIELD = 0.010  # above the map image (0.004) and the costmaps (0.006, 0.008)
+FIELD_COLOR = (200, 30, 160)
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +60,16 @@ def weight_colors(weights: np.ndarray) -> np.ndarray:
     span = float(w.max() - w.min()) if len(w) else 0.0
     t = (w - w.min()) / span if span > 0 else np.zeros(len(w))
     return np.stack([40 + 215 * t, 60 + 20 * (1 - t), 230 - 200 * t], axis=1).astype(np.uint8)
+
+
+def likelihood_rgba(occ_dist: np.ndarray, sigma: float) -> np.ndarray:
+    """An RGBA image (row 0 = largest y) of exp(−d²/2σ²) over a distance field [j, i]: opaque
+    magenta where a beam end point scores best, transparent where it scores nothing."""
+    field = np.exp(-np.square(occ_dist) / (2.0 * sigma * sigma))[::-1]
+    rgba = np.empty(field.shape + (4,), dtype=np.uint8)
+    rgba[..., :3] = FIELD_COLOR
+    rgba[..., 3] = np.rint(230 * field).astype(np.uint8)
+    return rgba
 
 
 def ellipse_segments(x: float, y: float, cov: np.ndarray, sigmas: float = 2.0,
@@ -83,6 +98,8 @@ class LocalizationPanel:
         self._drag_start: tuple[float, float] | None = None
         self._cloud_msg: Any = None
         self._pose_msg: Any = None
+        self._field_key: Any = None
+        self._field: viser.ImageHandle | None = None
         self._bounds = loop.session.world.bounds
         self._build(gui)
         self._build_scene()
@@ -106,6 +123,8 @@ class LocalizationPanel:
         self.show_cloud = gui.add_checkbox("Particle cloud", initial_value=True,
                                            hint="draw /particle_cloud, coloured by weight")
         self.show_cloud.on_update(lambda _: self._post(lambda s: self._force_redraw()))
+        self.show_field = gui.add_checkbox("Likelihood field", initial_value=False,
+                                           hint="AMCL's likelihood field on the floor")
         self.status = gui.add_markdown(self._mode_text(self.loop.session))
 
     def _tool_text(self) -> str:
@@ -262,6 +281,7 @@ class LocalizationPanel:
             self._pose_msg = pose
             self._draw_pose(pose)
         self.truth_arrow.visible = amcl is not None
+        self._draw_field(session)
         if amcl is not None:
             self.truth_arrow.points = ov.pose_arrows([(truth.x, truth.y, truth.yaw)], 0.07)
         self.status.content = self.status_text(session, truth)
@@ -278,6 +298,28 @@ class LocalizationPanel:
         self.cloud.points = points
         self.cloud.colors = weight_colors(weights)
         self.cloud.visible = True
+
+    def _draw_field(self, session: Session) -> None:
+        """The likelihood field image, rebuilt only for a new map or sigma_hit."""
+        amcl = session.amcl
+        field = amcl.likelihood_field() if amcl is not None and self.show_field.value else None
+        if field is None:
+            if self._field is not None:
+                self._field.visible = False
+            return
+        occ_dist, ox, oy, res = field
+        key = (id(amcl.map), amcl.params.sigma_hit)
+        if key != self._field_key:
+            self._field_key = key
+            if self._field is not None:
+                self._field.remove()
+            h, w = occ_dist.shape
+            centre = (ox + (w - 1) * res / 2, oy + (h - 1) * res / 2, Z_FIELD)  # cells centred on corners
+            self._field = self.server.scene.add_image(
+                "/localization/likelihood_field", likelihood_rgba(occ_dist, amcl.params.sigma_hit),
+                render_width=w * res, render_height=h * res, format="png", position=centre,
+                cast_shadow=False, receive_shadow=False)
+        self._field.visible = True
 
     def _draw_pose(self, pose: Any) -> None:
         if pose is None:

@@ -1,7 +1,8 @@
 """The Localization tab in a real (headless) Chromium on scenarios/lab_amcl.yaml: a 2D Pose
 Estimate dragged on the floor with the mouse reinitialises AMCL round it (the cloud drawn on
 the page gathers there, and No-motion updates pull it together); Global localization spreads
-the drawn cloud over the lab; Kidnap robot puts the real robot where it is dragged."""
+the drawn cloud over the lab; the Likelihood field checkbox shows and hides AMCL's field on the
+floor; Kidnap robot puts the real robot where it is dragged."""
 
 from __future__ import annotations
 
@@ -51,6 +52,11 @@ def page_cloud(page) -> np.ndarray:
     return xyz.astype(float).reshape(-1, 3)[:, :2]
 
 
+def surface_shown_in(page) -> None:
+    poll(lambda: page.evaluate(
+        "() => window.__viserMutable.nodeRefFromName['/localization/tool_surface'] !== undefined"))
+
+
 def drag(page, camera, start, end) -> None:
     x0, y0 = to_page(page, camera, start)
     x1, y1 = to_page(page, camera, end)
@@ -69,8 +75,7 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
     camera = look_down_at(workbench, (robot.x + 0.5, robot.y + 0.8))
     page.get_by_role("button", name="2D Pose Estimate", exact=True).click()
     poll(lambda: workbench.localization_panel.tool == "2D Pose Estimate")
-    poll(lambda: page.evaluate(
-        "() => window.__viserMutable.nodeRefFromName['/localization/tool_surface'] !== undefined"))
+    surface_shown_in(page)
     page.wait_for_timeout(500)
     drag(page, camera, estimate, (estimate[0] + 0.8, estimate[1]))  # heading east
 
@@ -124,12 +129,21 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
     poll(spread, timeout=20)
     camera = look_down_at(workbench, (5.0, 4.0))
     page.screenshot(path="/tmp/navlab_localization_global.png")
+    page.get_by_label("Likelihood field").click()
+    poll(lambda: page.evaluate("""() => window.__viserMutable.nodeRefFromName[
+        '/localization/likelihood_field']?.visible === true"""))
+    page.wait_for_timeout(1500)
+    page.screenshot(path="/tmp/navlab_localization_field.png")
+    page.get_by_label("Likelihood field").click()
+    poll(lambda: page.evaluate("""() => window.__viserMutable.nodeRefFromName[
+        '/localization/likelihood_field']?.visible === false"""))
     with workbench.loop.lock:
         before = workbench.session.ground_truth_pose()
     target = (before.x + 1.2, before.y)
     camera = look_down_at(workbench, (before.x + 0.6, before.y + 0.3))
     page.get_by_role("button", name="Kidnap robot", exact=True).click()
     poll(lambda: workbench.localization_panel.tool == "Kidnap robot")
+    surface_shown_in(page)
     page.wait_for_timeout(500)
     drag(page, camera, target, (target[0], target[1] + 0.8))  # heading north
 
