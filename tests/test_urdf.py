@@ -89,7 +89,7 @@ def test_visuals_stay_inside_footprint_and_look_like_a_p3dx(desc):
     assert fp[:, 1].min() <= lo[1] and hi[1] <= fp[:, 1].max()
     colors = {tuple(np.round(desc.urdf.robot.materials[i].color.rgba[:3], 2))
               for i in range(len(desc.urdf.robot.materials))}
-    assert (0.72, 0.07, 0.05) in colors  # red body
+    assert (0.86, 0.08, 0.06) in colors  # red body (bright: it must stand out in the GUI)
 
 
 def test_laser_mount(desc):
