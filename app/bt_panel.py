@@ -14,9 +14,11 @@ a paused simulation shows a frozen view."""
 
 from __future__ import annotations
 
+import html
+import json
 import logging
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterable
 
 import viser
 
@@ -85,6 +87,54 @@ def editor_style(uuid: str, rows: int = EDITOR_ROWS) -> str:
             f"font-size: 12px !important; line-height: 1.35 !important; white-space: pre !important;"
             f"min-height: {rows * 1.35:.1f}em !important; overflow: auto !important;"
             "tab-size: 2;}</style>")
+
+
+_GUTTER_JS = """(() => {
+  const label = document.querySelector('label[for="UUID"]');
+  const row = label && label.closest('.mantine-Flex-root');
+  const ta = row && row.querySelector('textarea');
+  if (!ta) return;
+  const marks = new Set(MARKS);
+  let g = ta.parentElement.querySelector('.bt-gutter');
+  if (!g) {
+    g = document.createElement('div');
+    g.className = 'bt-gutter';
+    ta.parentElement.style.position = 'relative';
+    ta.style.setProperty('padding-left', '3.6em', 'important');
+    Object.assign(g.style, {position: 'absolute', left: '1px', top: '1px', bottom: '1px',
+      width: '3.1em', overflow: 'hidden', pointerEvents: 'none', textAlign: 'right',
+      color: '#9e9e9e', background: '#f5f5f5', borderRight: '1px solid #e0e0e0',
+      font: getComputedStyle(ta).font, whiteSpace: 'pre', zIndex: 1});
+    ta.parentElement.appendChild(g);
+    ta.addEventListener('scroll', () => { g.scrollTop = ta.scrollTop; });
+  }
+  const pad = getComputedStyle(ta).paddingTop;
+  let shown = -1;
+  const draw = () => {
+    const n = ta.value.split('\\n').length;
+    const key = n * 100003 + marks.size;
+    if (key === shown) return;
+    shown = key;
+    let out = '';
+    for (let i = 1; i <= n; i++) out += marks.has(i)
+      ? '<div class="bt-gutter-mark" style="background:#ffcdd2;color:#b71c1c;font-weight:bold">' + i + ' </div>'
+      : '<div>' + i + ' </div>';
+    g.innerHTML = '<div style="padding-top:' + pad + '">' + out + '</div>';
+    g.scrollTop = ta.scrollTop;
+  };
+  if (g.__timer) clearInterval(g.__timer);
+  g.__timer = setInterval(draw, 250);
+  ta.addEventListener('input', draw);
+  draw();
+})()"""
+
+
+def editor_gutter_html(uuid: str, marked: Iterable[int] = ()) -> str:
+    """Line numbers beside viser's textarea ``uuid`` (the ``marked`` lines, 1-based, in red):
+    viser's HTML widget runs no <script>, so an <img> with an empty source installs them from
+    its ``error`` handler; this markup is ours, with no text from the page in it."""
+    js = _GUTTER_JS.replace("UUID", uuid).replace("MARKS", json.dumps(sorted(int(m) for m in marked)))
+    return f'<img src="" alt="" style="display:none" onerror="{html.escape(js, quote=True)}">'
 
 
 def too_big(text: str, what: str) -> str | None:
@@ -159,6 +209,7 @@ class BtPanel:
         self.picker.on_update(self._on_pick)
         self.editor = gui.add_text("XML", initial_value="", multiline=True)
         self.editor_css = gui.add_html(editor_style(self.editor._impl.uuid))
+        self.gutter = gui.add_html(editor_gutter_html(self.editor._impl.uuid))
         self.apply = gui.add_button("Apply", icon=viser.Icon.CHECK,
                                     hint="validate in full, then swap the running tree")
         self.revert = gui.add_button("Revert", icon=viser.Icon.ARROW_BACK_UP,
@@ -200,6 +251,7 @@ class BtPanel:
             self.session.load_tree(xml, file_name=label)
         except BTError as exc:
             self._show_result(markup.diagnostics_html(exc.diagnostics, xml, source=label, unlisted=exc.more))
+            self._mark_lines({int(d.line) for d in exc.diagnostics if d.line and d.file == label})
             return
         self._loaded(label)
 
@@ -242,12 +294,14 @@ class BtPanel:
         self._post(self._load_file, path)
 
     def _loaded(self, name: str) -> None:
+        self._mark_lines(set())
         self._show_result(markup.message_html(f"Applied {name}: now running "
                                               f"{self.session.behavior_tree.tree_id}"))
         self.editor.value = self.session.behavior_tree_xml or ""
         self._invalidate()
 
     def _revert(self) -> None:
+        self._mark_lines(set())
         self.editor.value = self.session.behavior_tree_xml or ""
         self._show_result("")
 
@@ -280,6 +334,12 @@ class BtPanel:
             return
         event.client.send_file_download(download_name(source), xml.encode("utf-8"),
                                         save_immediately=True)
+
+    def _mark_lines(self, lines: set[int]) -> None:
+        """Number the editor's lines with ``lines`` in red (the refused text's errors)."""
+        content = editor_gutter_html(self.editor._impl.uuid, lines)
+        if self.gutter.content != content:
+            self.gutter.content = content
 
     def _show_result(self, content: str) -> None:
         self.result.content = content

@@ -206,8 +206,17 @@ def test_top_down_layout_is_readable_and_the_editor_monospaced(page, workbench, 
         marked = page.locator(".bt-errors .bt-err-line")
         marked.wait_for(timeout=10_000)
         assert marked.inner_text().strip().startswith(f"{BAD_LINE} ")
+        # ... and the editor's own line numbers mark that line in red
+        gutter = page.locator(".bt-gutter-mark")
+        gutter.wait_for(timeout=10_000)
+        assert gutter.inner_text().strip() == str(BAD_LINE)
+        numbers = page.locator(".bt-gutter div div").all_inner_texts()
+        assert [n.strip() for n in numbers[:3]] == ["1", "2", "3"]
+        assert len(numbers) == len(BAD_XML.split("\n"))
         page.locator(".bt-errors").scroll_into_view_if_needed()
         page.screenshot(path="/tmp/m2shots/bt_error.png")
+        page.get_by_role("button", name="Revert", exact=True).click()
+        poll(lambda: page.locator(".bt-gutter-mark").count() == 0)   # Revert clears the mark
     finally:
         layout.value = "outline"
         workbench.bt_panel._invalidate()
