@@ -12,6 +12,8 @@
 * A toggle overlay of AMCL's likelihood field on the floor: exp(−d²/2σ_hit²) of each cell's
   distance d to the nearest occupied cell (AMCL's own field, cell corners as AMCL places
   them), what the likelihood_field model scores every beam end point against.
+* Plots over the last minute: particle count (KLD at work) and effective sample size;
+  position and yaw error of the published estimate against truth.
 * A status table: particle count (KLD at work), effective sample size, clusters, converged,
   filter updates, and the estimate's error against the simulator's truth.
 
@@ -28,10 +30,12 @@ import html
 import logging
 import math
 import threading
+from collections import deque
 from typing import Any, Callable
 
 import numpy as np
 import viser
+from viser import uplot
 
 from core.geometry import Pose2D, normalize_angle
 from core.session import Session
@@ -50,6 +54,9 @@ AMCL_COLOR, TRUTH_COLOR = (240, 130, 20), (40, 160, 60)
 ELLIPSE_POINTS = 48
 Z_FIELD = 0.010  # above the map image (0.004) and the costmaps (0.006, 0.008)
 FIELD_COLOR = (200, 30, 160)
+PLOT_SAMPLES = 300        # one minute at 5 samples a second
+SAMPLE_PERIOD_S = 0.2     # simulated seconds between samples
+PLOT_EVERY = 10           # refreshes between plot pushes
 
 log = logging.getLogger(__name__)
 
@@ -100,6 +107,9 @@ class LocalizationPanel:
         self._pose_msg: Any = None
         self._field_key: Any = None
         self._field: viser.ImageHandle | None = None
+        self._samples: deque[tuple[float, float, float, float, float]] = deque(maxlen=PLOT_SAMPLES)
+        self._last_sample = -math.inf
+        self._refreshes = 0
         self._bounds = loop.session.world.bounds
         self._build(gui)
         self._build_scene()
@@ -126,6 +136,17 @@ class LocalizationPanel:
         self.show_field = gui.add_checkbox("Likelihood field", initial_value=False,
                                            hint="AMCL's likelihood field on the floor")
         self.status = gui.add_markdown(self._mode_text(self.loop.session))
+        empty = tuple(np.zeros(0) for _ in range(3))
+        x_axis = uplot.Series(label="t (s)")
+        scales = {"x": uplot.Scale(time=False, auto=True)}
+        self.count_plot = gui.add_uplot(
+            empty, (x_axis, uplot.Series(label="particles", stroke="#1e60a0", width=1.5),
+                    uplot.Series(label="effective sample size", stroke="#e8590c", width=1.5)),
+            title="particles (KLD)", scales=scales, aspect=2.0)
+        self.error_plot = gui.add_uplot(
+            empty, (x_axis, uplot.Series(label="position (m)", stroke="#2f9e44", width=1.5),
+                    uplot.Series(label="yaw (°/10)", stroke="#c2255c", width=1.5)),
+            title="error against truth", scales=scales, aspect=2.0)
 
     def _tool_text(self) -> str:
         hints = {"Orbit": "left-drag turns the view",
@@ -285,6 +306,29 @@ class LocalizationPanel:
         if amcl is not None:
             self.truth_arrow.points = ov.pose_arrows([(truth.x, truth.y, truth.yaw)], 0.07)
         self.status.content = self.status_text(session, truth)
+        self._sample(session, truth)
+
+    def _sample(self, session: Session, truth: Pose2D) -> None:
+        """A plot sample every SAMPLE_PERIOD_S of simulated time; the plots every PLOT_EVERY
+        refreshes (cleared when time goes back: a reset)."""
+        if session.time < self._last_sample:
+            self._samples.clear()
+            self._last_sample = -math.inf
+        status = session.localization_status()
+        if status is not None and session.time - self._last_sample >= SAMPLE_PERIOD_S:
+            self._last_sample = session.time
+            estimate = session.amcl.estimate()
+            pos = yaw = math.nan
+            if estimate is not None:
+                pos = math.hypot(estimate.x - truth.x, estimate.y - truth.y)
+                yaw = math.degrees(abs(normalize_angle(estimate.yaw - truth.yaw))) / 10.0
+            self._samples.append((session.time, float(status.particle_count),
+                                  float(status.effective_sample_size), pos, yaw))
+        self._refreshes += 1
+        if self._refreshes % PLOT_EVERY == 0 and self._samples:
+            data = np.array(self._samples, dtype=float)
+            self.count_plot.data = (data[:, 0], data[:, 1], data[:, 2])
+            self.error_plot.data = (data[:, 0], data[:, 3], data[:, 4])
 
     def _draw_cloud(self, cloud: Any) -> None:
         if cloud is None or not self.show_cloud.value or not len(cloud.particles):

@@ -115,6 +115,9 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
         status = workbench.session.localization_status()
     assert status.filter_updates >= 3
     poll(lambda: "effective sample size" in page.inner_text("body"))
+    panel = workbench.localization_panel
+    counts = poll(lambda: list(panel.count_plot.data[1]) if len(panel.count_plot.data[0]) > 5 else None)
+    assert max(counts) == 20000 and min(counts) < 4000  # the plot shows KLD shrinking the set
     page.screenshot(path="/tmp/navlab_localization_nomotion.png")
 
 
