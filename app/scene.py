@@ -184,9 +184,7 @@ class SceneView:
         x0, y0, x1, y1 = world.bounds
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         size = max(x1 - x0, y1 - y0) + 4.0
-        scene.add_grid("/floor", width=size, height=size, position=(cx, cy, 0.0),
-                       cell_size=0.5, section_size=1.0, plane_color=(238, 238, 233),
-                       plane_opacity=1.0, cell_color=(215, 215, 210), section_color=(185, 185, 180))
+        self._add_floor((cx, cy), size)
         self._add_world(world)
         self.set_fancy_lighting(False)
         self.robot_frame = scene.add_frame("/robot", show_axes=False)
@@ -204,6 +202,22 @@ class SceneView:
         scene.add_frame("/tf_frames", show_axes=False)
         scene.add_frame("/tf_labels", show_axes=False)
         self.robot_pose = session.ground_truth_pose()  # as drawn (app.camera_view follows it)
+
+    def _add_floor(self, centre: tuple[float, float], size: float) -> None:
+        """An opaque plane with 0.5 m cells and 1 m sections drawn as lines: what viser's grid
+        shows, at a fraction of its per-pixel cost in software WebGL."""
+        scene, (cx, cy), h = self.server.scene, centre, size / 2
+        plane = np.array([(-h, -h, 0), (h, -h, 0), (h, h, 0), (-h, h, 0)], np.float32)
+        scene.add_mesh_simple("/floor", plane, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
+                              color=(238, 238, 233), position=(cx, cy, 0.0), cast_shadow=False)
+        for name, step, colour, z in (("cells", 0.5, (215, 215, 210), 0.001),
+                                      ("sections", 1.0, (185, 185, 180), 0.0015)):
+            ticks = np.arange(-h, h + 1e-9, step)
+            lines = [((t, -h, z), (t, h, z)) for t in ticks] + [((-h, t, z), (h, t, z))
+                                                                 for t in ticks]
+            scene.add_line_segments(f"/floor/{name}", np.array(lines, np.float32), colour,
+                                    thickness=1.0, thickness_units="screen",
+                                    position=(0.0, 0.0, 0.0))
 
     def _add_world(self, world: World) -> None:
         """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
