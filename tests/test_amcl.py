@@ -84,8 +84,9 @@ class Wanderer:
 
 def lab(seed: int = 0, params: dict | None = None, **kwargs) -> tuple[Session, AmclNode]:
     """The lab session (ground truth still publishes map → odom) and an amcl node beside it,
-    publishing its map → odom on /amcl/tf; the outer doors are shut."""
-    session = Session(Scenario(navigation=False, seed=seed))
+    publishing its map → odom on /amcl/tf; the outer doors are shut. Odometry is the wheels'
+    alone, as these cases were calibrated on (the fused default is tested in test_amcl_session)."""
+    session = Session(Scenario(navigation=False, seed=seed, odometry="wheel"))
     session.add_obstacle(1.45, -0.05, 1.0, 0.1)
     session.add_obstacle(-0.05, 6.45, 0.1, 1.0)
     node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf", **kwargs)
