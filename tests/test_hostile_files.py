@@ -467,13 +467,14 @@ def test_urdf_fixed_joint_cycles_are_refused_fast(tmp_path: Path) -> None:
     ('<origin xyz="0.12 0 0.30"', '<origin xyz="inf 0 0.30"', 'xyz="inf',
      "joint 'laser_joint': <origin xyz=\"inf 0 0.30\">: expected 3 numbers, finite, within ±1000 m"),
     ('<origin xyz="0 0.165 0.0975"', '<origin xyz="0 -0.165 0.0975"', 'name="left_wheel_joint"',
-     "wheel joints 'left_wheel_joint' and 'right_wheel_joint' (line 146) are 0 m apart in "
+     "wheel joints 'left_wheel_joint' and 'right_wheel_joint' (line {right_wheel_joint}) are 0 m apart in "
      "base_link; expected a wheel separation of at least 0.01 m"),
 ])
 def test_urdf_numbers_are_checked_naming_link_or_joint(tmp_path: Path, old: str, new: str,
                                                        needle: str, message: str) -> None:
     path = urdf(tmp_path, old, new)
     line = line_of(path, needle)
+    message = message.format(right_wheel_joint=line_of(path, 'name="right_wheel_joint"'))
     refused(RobotDescriptionError, lambda: load_robot_description(path), f"{path}:{line}: {message}",
             seconds=2.0)
     scenario = write(tmp_path, "s.yaml", f"robot: {path}\n")

@@ -234,7 +234,7 @@ def tf_pose(session: Session, frame: str) -> Pose2D:
 def bare():
     """A workbench whose session runs no Nav2 stack and no people: what the overlays show
     comes only from the messages a test publishes."""
-    wb = Workbench(Session(Scenario(navigation=False, people=False)), port=0, speed=0.0)
+    wb = Workbench(Session(Scenario(navigation=False, people=False, odometry="wheel")), port=0, speed=0.0)
     run(wb, 0.2)
     yield wb
     wb.stop()
