@@ -17,7 +17,7 @@
 * A status table: particle count (KLD at work), effective sample size, clusters, converged,
   filter updates, and the estimate's error against the simulator's truth.
 
-The floor gestures reuse the Nav tab's helpers (app.nav_panel.finite_vector,
+The floor gestures are the Nav tab's (app.floor_tool.FloorDragTool;
 app.nav_overlays.floor_point_through / heading, its preview arrow): a press-drag on this
 tab's own invisible surface, every point checked (finite, on the floor) before anything is
 posted to the session; a refused gesture is shown and changes nothing. Everything the page
@@ -41,7 +41,7 @@ from core.geometry import Pose2D, normalize_angle
 from core.session import Session
 
 from app import nav_overlays as ov
-from app.nav_panel import MIN_DRAG, SURFACE_MARGIN, finite_vector
+from app.floor_tool import FloorDragTool
 from app.sim_loop import SimLoop
 
 TOOLS = ("Orbit", "2D Pose Estimate", "Kidnap robot")
@@ -91,9 +91,12 @@ def ellipse_segments(x: float, y: float, cov: np.ndarray, sigmas: float = 2.0,
     return np.stack([pts[:-1], pts[1:]], axis=1)
 
 
-class LocalizationPanel:
+class LocalizationPanel(FloorDragTool):
     """The Localization tab's widgets, tools and drawings. Build it inside a tab holding the
     loop lock; it refreshes itself from the loop thread."""
+
+    surface_name = TOOL_SURFACE
+    surface_z = TOOL_SURFACE_Z
 
     def __init__(self, gui: viser.GuiApi, server: viser.ViserServer, loop: SimLoop,
                  overlays: ov.NavOverlays, nav_panel: Any = None) -> None:
@@ -196,44 +199,6 @@ class LocalizationPanel:
         self.overlays.hide_preview()
         self.tool_line.content = self._tool_text()
 
-    def _add_surface(self) -> viser.MeshHandle:
-        x0, y0, x1, y1 = self._bounds
-        m = SURFACE_MARGIN
-        vertices = np.array([(x0 - m, y0 - m, TOOL_SURFACE_Z), (x1 + m, y0 - m, TOOL_SURFACE_Z),
-                             (x1 + m, y1 + m, TOOL_SURFACE_Z), (x0 - m, y1 + m, TOOL_SURFACE_Z)],
-                            dtype=np.float32)
-        faces = np.array([(0, 1, 2), (0, 2, 3)], dtype=np.uint32)
-        surface = self.server.scene.add_mesh_simple(
-            TOOL_SURFACE, vertices, faces, color=(255, 255, 255), opacity=0.0, side="double",
-            cast_shadow=False, receive_shadow=False)
-        surface.on_drag("left")(self._on_drag)
-        return surface
-
-    async def _on_drag(self, event: viser.SceneNodeDragEvent) -> None:
-        try:
-            eye = finite_vector(event.client.camera.position, "the camera position")
-            if event.phase == "start":
-                start = finite_vector(event.start_position, "the press point")
-                self._drag_start = ov.floor_point_through(eye, start)
-                if self._drag_start is not None:
-                    self.overlays.show_preview(self._drag_start, None)
-                return
-            start = self._drag_start
-            end = ov.floor_point_through(eye, finite_vector(event.end_position, "the pointer"))
-            if start is None or end is None:
-                return
-            yaw = ov.heading(start, end, MIN_DRAG)
-            if event.phase == "update":
-                self.overlays.show_preview(start, yaw)
-                return
-            self._drag_start = None  # "end"
-            self.overlays.hide_preview()
-            self.apply_tool(start, end if yaw is not None else None)
-        except ValueError as exc:
-            self._drag_start = None
-            self.overlays.hide_preview()
-            self.refuse(str(exc), event.client)
-
     def refuse(self, reason: str, client: viser.ClientHandle | None = None) -> None:
         """Show why a gesture was refused (in the tab, and to ``client``)."""
         self.last_error = f"refused: {reason}"
@@ -241,16 +206,6 @@ class LocalizationPanel:
         if client is not None:
             client.add_notification("navlab refused a gesture", self.last_error, color="red",
                                     auto_close_seconds=10.0)
-
-    def check_point(self, point: tuple[float, float], what: str) -> tuple[float, float]:
-        """``point`` if it is finite and on the tool surface; else ValueError saying why."""
-        x, y = finite_vector(point, what, size=2)
-        x0, y0, x1, y1 = self._bounds
-        m = SURFACE_MARGIN
-        if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
-            raise ValueError(f"{what} ({x:.6g}, {y:.6g}) is off the floor "
-                             f"(x {x0 - m:g} to {x1 + m:g}, y {y0 - m:g} to {y1 + m:g} m)")
-        return x, y
 
     def apply_tool(self, start: tuple[float, float], end: tuple[float, float] | None) -> None:
         """What the active tool does with a press at ``start`` released at ``end`` (None: no

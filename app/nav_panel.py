@@ -38,14 +38,13 @@ from core.nav.bt_navigator import NavigateFeedback
 from core.session import Session
 
 from app import nav_overlays as ov
+from app.floor_tool import MIN_DRAG, SURFACE_MARGIN, FloorDragTool, finite_vector  # noqa: F401 (re-exported)
 from app.sim_loop import SimLoop
 
 TOOLS = ("Orbit", "Goal", "Waypoint", "Obstacle")
 TOOL_SURFACE = "/nav/tool_surface"
 TOOL_SURFACE_Z = -0.002   # under the opaque floor grid: catches the pointer, never drawn
-SURFACE_MARGIN = 3.0      # m around the world's bounds
 DEFAULT_BOX = (0.6, 0.6)  # m, the obstacle tool's box
-MIN_DRAG = 0.08           # m; a shorter drag counts as a click
 
 TASK_NAMES = {"navigate_to_pose": "NavigateToPose", "navigate_through_poses": "NavigateThroughPoses",
               "follow_waypoints": "FollowWaypoints", "spin": "Spin", "backup": "BackUp",
@@ -127,20 +126,6 @@ def result_text(task: GoalHandle | None) -> str:
     return text
 
 
-def finite_vector(values: Any, what: str, size: int = 3) -> tuple[float, ...]:
-    """``values`` as ``size`` finite floats; ValueError naming ``what`` otherwise."""
-    try:
-        out = tuple(float(v) for v in values)
-    except (TypeError, ValueError):
-        raise ValueError(f"{what} is not {size} numbers: {str(values)[:80]}") from None
-    if len(out) != size:
-        raise ValueError(f"{what} has {len(out)} numbers, expected {size}")
-    if not all(math.isfinite(v) for v in out):
-        shown = ", ".join(f"{v:g}" for v in out)
-        raise ValueError(f"{what} ({shown}) is not finite: nothing was sent")
-    return out
-
-
 GOAL_COSTMAP_TOPIC = ov.GLOBAL_COSTMAP_TOPIC
 LETHAL, INSCRIBED, UNKNOWN = 100, 99, -1   # OccupancyGrid values Nav2's costmap publisher sends
 
@@ -200,8 +185,11 @@ def _seconds(duration: Any) -> float:
     return duration.seconds() if duration is not None else 0.0
 
 
-class NavPanel:
+class NavPanel(FloorDragTool):
     """The Nav tab's widgets and the floor tools. Build it inside a tab holding the loop lock."""
+
+    surface_name = TOOL_SURFACE
+    surface_z = TOOL_SURFACE_Z
 
     def __init__(self, gui: viser.GuiApi, server: viser.ViserServer, loop: SimLoop,
                  overlays: ov.NavOverlays) -> None:
@@ -298,44 +286,6 @@ class NavPanel:
         self.tool_css.content = tool_style(self.tools._impl.uuid, TOOLS.index(tool))
         self.tool_line.content = self._tool_text()
 
-    def _add_surface(self) -> viser.MeshHandle:
-        x0, y0, x1, y1 = self._bounds
-        m = SURFACE_MARGIN
-        vertices = np.array([(x0 - m, y0 - m, TOOL_SURFACE_Z), (x1 + m, y0 - m, TOOL_SURFACE_Z),
-                             (x1 + m, y1 + m, TOOL_SURFACE_Z), (x0 - m, y1 + m, TOOL_SURFACE_Z)],
-                            dtype=np.float32)
-        faces = np.array([(0, 1, 2), (0, 2, 3)], dtype=np.uint32)
-        surface = self.server.scene.add_mesh_simple(
-            TOOL_SURFACE, vertices, faces, color=(255, 255, 255), opacity=0.0, side="double",
-            cast_shadow=False, receive_shadow=False)
-        surface.on_drag("left")(self._on_drag)
-        return surface
-
-    async def _on_drag(self, event: viser.SceneNodeDragEvent) -> None:
-        try:
-            eye = finite_vector(event.client.camera.position, "the camera position")
-            if event.phase == "start":
-                start = finite_vector(event.start_position, "the press point")
-                self._drag_start = ov.floor_point_through(eye, start)
-                if self._drag_start is not None:
-                    self.overlays.show_preview(self._drag_start, None)
-                return
-            start = self._drag_start
-            end = ov.floor_point_through(eye, finite_vector(event.end_position, "the pointer"))
-            if start is None or end is None:
-                return
-            yaw = ov.heading(start, end, MIN_DRAG)
-            if event.phase == "update":
-                self.overlays.show_preview(start, yaw)
-                return
-            self._drag_start = None  # "end"
-            self.overlays.hide_preview()
-            self.apply_tool(start, end if yaw is not None else None)
-        except ValueError as exc:
-            self._drag_start = None
-            self.overlays.hide_preview()
-            self.refuse(str(exc), event.client)
-
     async def _on_click(self, event: viser.SceneClickEvent) -> None:
         if self.tool == "Orbit":
             return
@@ -355,16 +305,6 @@ class NavPanel:
         if client is not None:
             client.add_notification("navlab refused a gesture", self.last_error, color="red",
                                     auto_close_seconds=10.0)
-
-    def check_point(self, point: tuple[float, float], what: str) -> tuple[float, float]:
-        """``point`` if it is finite and on the tool surface; else ValueError saying why."""
-        x, y = finite_vector(point, what, size=2)
-        x0, y0, x1, y1 = self._bounds
-        m = SURFACE_MARGIN
-        if not (x0 - m <= x <= x1 + m and y0 - m <= y <= y1 + m):
-            raise ValueError(f"{what} ({x:.6g}, {y:.6g}) is off the floor "
-                             f"(x {x0 - m:g} to {x1 + m:g}, y {y0 - m:g} to {y1 + m:g} m)")
-        return x, y
 
     def apply_tool(self, start: tuple[float, float], end: tuple[float, float] | None) -> None:
         """What the active tool does with a press at ``start`` released at ``end`` (None for a
