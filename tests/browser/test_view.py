@@ -118,11 +118,12 @@ def test_scenario_picker_restarts_on_another_shipped_scenario(page, workbench, t
     page.get_by_role("option", name="lab_lms200_ideal.yaml").click()
     poll(lambda: workbench.sim_panel.scenario.value == "lab_lms200_ideal.yaml")
     page.get_by_role("button", name="Restart on this scenario").click()
-    poll(lambda: workbench.session is not old)
+    poll(lambda: workbench.session is not old, timeout=40)  # a busy 2-core machine
     new = workbench.session
     assert workbench.loop.session is new and new.scenario.lidar == "sick_lms200"
     assert not new.world.people or not new.scenario.people
-    poll(lambda: "lab (LMS200, ideal encoders) (lab_lms200_ideal.yaml)" in page.inner_text("body"))
+    poll(lambda: "lab (LMS200, ideal encoders) (lab_lms200_ideal.yaml)" in page.inner_text("body"),
+         timeout=40)
     poll(lambda: new.time > 0.5)  # the loop runs the new session
     assert old.time < 60  # and no longer the old one
     stopped = old.time
@@ -141,7 +142,7 @@ def test_scenario_picker_restarts_on_another_shipped_scenario(page, workbench, t
     monkeypatch.setattr("app.server.shipped_scenarios", lambda: {"broken.yaml": bad})
     workbench.switch_scenario("broken.yaml")
     page.get_by_role("tab", name="Sim").click()  # the rebuilt page opened on its first tab
-    poll(lambda: "did not load" in page.inner_text("body"))
+    poll(lambda: "did not load" in page.inner_text("body"), timeout=40)
     assert "no_such_lidar" in page.inner_text("body")
     assert workbench.session is new and "broken.yaml" in page.inner_text("body")
     t = new.time
