@@ -37,11 +37,20 @@ def finite_vector(values: Any, what: str, size: int = 3) -> tuple[float, ...]:
 
 class FloorDragTool:
     """Mixin for a panel with ``server``, ``overlays`` (NavOverlays), ``_bounds`` (x0, y0, x1,
-    y1), ``_drag_start``, ``apply_tool(start, end)`` and ``refuse(reason, client)``; the panel
-    names its surface with ``surface_name`` and ``surface_z`` (under the floor grid)."""
+    y1), ``_surface`` (None at first), ``_drag_start``, ``apply_tool(start, end)`` and
+    ``refuse(reason, client)``; the panel names its surface with ``surface_name`` and
+    ``surface_z`` (under the floor grid)."""
 
     surface_name: str
     surface_z: float
+
+    def _show_surface(self, shown: bool) -> None:
+        """Add the invisible drag surface (a floor tool is active) or remove it (Orbit)."""
+        if not shown and self._surface is not None:
+            self._surface.remove()
+            self._surface = None
+        elif shown and self._surface is None:
+            self._surface = self._add_surface()
 
     def _add_surface(self) -> viser.MeshHandle:
         x0, y0, x1, y1 = self._bounds

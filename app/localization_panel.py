@@ -190,12 +190,7 @@ class LocalizationPanel(FloorDragTool):
         with self._lock:
             self.tool = tool
             self._drag_start = None
-            if tool == "Orbit":
-                if self._surface is not None:
-                    self._surface.remove()
-                    self._surface = None
-            elif self._surface is None:
-                self._surface = self._add_surface()
+            self._show_surface(tool != "Orbit")
         self.overlays.hide_preview()
         self.tool_line.content = self._tool_text()
 

@@ -176,6 +176,25 @@ def declare_plugin(groups: NodeParameterGroups, loaded: LoadedPlugin, block: Par
     return values
 
 
+def load_configured_plugins(groups: NodeParameterGroups, loader: ClassLoader, block: ParameterSet,
+                            plugin_ids: Iterable[str], default_type: str, list_name: str,
+                            warnings: list[str]) -> dict[str, Any]:
+    """The plugins of a server whose plugins take a ``Params`` dataclass through
+    ``set_params`` (planners, smoothers): load each id, declare its parameters under ``<id>.``
+    (a live set re-applies them), then report what the block holds that nothing declared."""
+    plugins: dict[str, Any] = {}
+    loaded = []
+    for pid in plugin_ids:
+        plugin = load_plugin(groups.node, loader, block, pid, default_type, list_name, warnings)
+        loaded.append((pid, plugin))
+        instance = plugin.factory()
+        instance.set_params(declare_plugin(groups, plugin, block, pid, instance.Params, warnings,
+                                           apply=lambda old, new, instance=instance: instance.set_params(new)))
+        plugins[pid] = instance
+    finish(groups.node, block, stand_in_prefixes(loaded), warnings)
+    return plugins
+
+
 def stand_in_prefixes(loaded: Iterable[tuple[str, LoadedPlugin]]) -> list[str]:
     """The ``<id>.`` prefixes whose file parameters belong to a type navlab stood in for or
     left out: :func:`core.parameters.undeclared_in` skips them."""

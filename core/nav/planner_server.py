@@ -15,8 +15,8 @@ from core.messages import Header, Path, PoseStamped, Time
 from core.nav.actions import (ActionServer, ComputePathThroughPosesError, ComputePathThroughPosesGoal,
                               ComputePathToPoseError, ComputePathToPoseGoal, GoalHandle, Result)
 from core.nav.costmap_2d_ros import Costmap2DROS
-from core.nav.node_utils import (NodeParameterGroups, declare_common, declare_plugin, finish,
-                                 load_plugin, parameter_set, stand_in_prefixes)
+from core.nav.node_utils import (NodeParameterGroups, declare_common, load_configured_plugins,
+                                 parameter_set)
 from core.nav.planner import NavfnPlanner, PlanningError
 from core.parameters import NodeParameters, param
 from core.plugins import ClassLoader
@@ -61,17 +61,8 @@ class PlannerServer:
         self.params: PlannerServerParams = groups.declare(PlannerServerParams, block)
         self.costmap = costmap
         self.topics = topics
-        self.planners: dict[str, NavfnPlanner] = {}
-        loaded = []
-        for pid in self.params.planner_plugins:
-            plugin = load_plugin(self.parameters, PLANNERS, block, pid, NAVFN, "planner_plugins",
-                                 self.warnings)
-            loaded.append((pid, plugin))
-            planner = plugin.factory()
-            planner.set_params(declare_plugin(groups, plugin, block, pid, planner.Params, self.warnings,
-                                              apply=lambda old, new, planner=planner: planner.set_params(new)))
-            self.planners[pid] = planner
-        finish(self.parameters, block, stand_in_prefixes(loaded), self.warnings)
+        self.planners: dict[str, NavfnPlanner] = load_configured_plugins(
+            groups, PLANNERS, block, self.params.planner_plugins, NAVFN, "planner_plugins", self.warnings)
         self.to_pose = _ComputePathToPose(self)
         self.through_poses = _ComputePathThroughPoses(self)
 

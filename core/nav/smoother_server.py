@@ -23,8 +23,8 @@ from core.messages import Duration, Header, Path, PoseStamped, Quaternion
 from core.nav.actions import ActionServer, GoalHandle, Result
 from core.nav.costmap_2d import LETHAL_OBSTACLE
 from core.nav.costmap_2d_ros import Costmap2DROS
-from core.nav.node_utils import (NodeParameterGroups, declare_common, declare_plugin, finish,
-                                 load_plugin, parameter_set, stand_in_prefixes)
+from core.nav.node_utils import (NodeParameterGroups, declare_common, load_configured_plugins,
+                                 parameter_set)
 from core.nav.planner import smooth_points
 from core.parameters import NodeParameters, param
 from core.plugins import ClassLoader
@@ -100,17 +100,9 @@ class SmootherServer(ActionServer[SmoothPathGoal]):
         declare_common(groups, block)
         self.params: SmootherServerParams = groups.declare(SmootherServerParams, block)
         self.costmap = costmap
-        self.smoothers: dict[str, SimpleSmoother] = {}
-        loaded = []
-        for sid in self.params.smoother_plugins:
-            plugin = load_plugin(self.parameters, SMOOTHERS, block, sid, SIMPLE, "smoother_plugins",
-                                 self.warnings)
-            loaded.append((sid, plugin))
-            smoother = plugin.factory()
-            smoother.set_params(declare_plugin(groups, plugin, block, sid, smoother.Params, self.warnings,
-                                               apply=lambda old, new, s=smoother: s.set_params(new)))
-            self.smoothers[sid] = smoother
-        finish(self.parameters, block, stand_in_prefixes(loaded), self.warnings)
+        self.smoothers: dict[str, SimpleSmoother] = load_configured_plugins(
+            groups, SMOOTHERS, block, self.params.smoother_plugins, SIMPLE, "smoother_plugins",
+            self.warnings)
 
     def cycle(self, handle: GoalHandle[SmoothPathGoal], now_ns: int) -> Result:
         goal = handle.goal
