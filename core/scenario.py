@@ -22,6 +22,9 @@ Example::
       controller_server: {FollowPath.desired_linear_vel: 0.3}
       robot_state_publisher:
         publish_frequency: 50.0
+    task: {kind: goal, pose: [4.6, 3.9, 0]}   # what a headless run does (core.scenario_task)
+    duration: 60                      # simulated seconds at most; end: task | duration
+    events: [{at: 5, kind: obstacle, center: [3.0, 2.1]}]   # timed obstacles, kidnaps
 
 Every node takes its parameters from its block of the parameter files (nav2_params first, then
 ``parameter_files`` in order; wildcards as in ROS 2), then from ``parameters``. A value that
@@ -46,6 +49,8 @@ from core.io.file_models import (NO_VALUE, DocumentError, FieldProblem, FileMode
 from core.io.params import ParameterSet
 from core.io.yaml_files import YamlFileError, YamlList, YamlMap, load_yaml_with_lines
 from core.parameters.rcl_interfaces import ParameterType, type_of
+from core.scenario_task import (DEFAULT_DURATION_S, Event, Task, check_duration, check_end,
+                                check_events)
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
 
@@ -90,6 +95,11 @@ class Scenario:
     source: Path | None = None
     lines: dict[str, int] = field(default_factory=dict)  # field path -> line in ``source``
     warnings: list[str] = field(default_factory=list)  # what loads but looks wrong (file:line)
+    # a headless run (core.run_scenario; layouts in core.scenario_task)
+    task: Any = None  # GoalTask | PosesTask | ExploreTask | TreeTask, or None: no task
+    duration: float = DEFAULT_DURATION_S  # simulated seconds at most
+    end: str = "task"  # task: the run ends with the task; duration: it runs the whole duration
+    events: list[Any] = field(default_factory=list)  # ObstacleEvent | KidnapEvent
 
     def where(self, field_path: str) -> str:
         """``file:line: field '<field_path>'`` (``scenario: field ...`` when built in code)."""
@@ -228,6 +238,11 @@ class ScenarioFile(FileModel):
     nav2_params: Annotated[Path, check(_file)] | None = None
     parameter_files: Annotated[list[Path], check(_files)] | None = None
     parameters: Annotated[dict[str, dict[str, Any]], check(_parameters)] | None = None
+    # (the tagged unions cannot sit in an Optional; absent is None, never validated)
+    task: Task = None  # type: ignore[assignment]
+    duration: Annotated[float, check(check_duration)] | None = None
+    end: Annotated[str, check(check_end)] | None = None
+    events: Annotated[list[Event], check(check_events)] = None  # type: ignore[assignment]
 
 
 # --- loading ----------------------------------------------------------------------------------
@@ -257,11 +272,27 @@ def load_scenario(path: str | Path) -> Scenario:
     return scenario
 
 
-def _message(path: Path, problem: FieldProblem) -> str:
-    where = f"{path}:{problem.line}"
+def scenario_from_dict(data: dict, base: str | Path = ".") -> Scenario:
+    """A scenario from a mapping laid out as a scenario file (paths relative to ``base``);
+    errors read ``scenario: field 'lidar': expected ...``."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"scenario: a scenario is a mapping of fields, got {type(data).__name__}")
+    try:
+        model = validate_document(ScenarioFile, data, context={"base": Path(base)})
+    except DocumentError as exc:
+        raise ScenarioError(_message(Path("scenario"), exc.problem, "scenario")) from None
+    scenario = Scenario()
+    for name in model.model_fields_set:
+        setattr(scenario, name, getattr(model, name))
+    return scenario
+
+
+def _message(path: Path, problem: FieldProblem, where: str | None = None) -> str:
+    where = where or f"{path}:{problem.line}"
     if problem.kind == "unknown":
-        known = ", ".join(sorted(ScenarioFile.model_fields))
-        return f"{where}: unknown field {_short(problem.loc[-1])} (known: {known})"
+        known = ", ".join(sorted(problem.known or ScenarioFile.model_fields))
+        name = _short(problem.loc[-1]) if len(problem.loc) == 1 else repr(problem.field)
+        return f"{where}: unknown field {name} (known: {known})"
     label = problem.field
     if problem.loc[0] == "start" and len(problem.loc) == 2:
         label = f"{label}' ({START_ITEMS[problem.loc[1]]})"
@@ -274,7 +305,7 @@ def _lines(data: YamlMap) -> dict[str, int]:
     """Field path → line: the top-level fields, the start pose's and parameter files' items,
     and each node and parameter under ``parameters``."""
     lines = {str(k): v for k, v in data.key_lines.items()}
-    for key in ("start", "parameter_files"):
+    for key in ("start", "parameter_files", "events"):
         if isinstance(data.get(key), YamlList):
             lines.update({f"{key}[{i}]": data[key].line_of(i) for i in range(len(data[key]))})
     if isinstance(data.get("parameters"), YamlMap):

@@ -48,7 +48,8 @@ from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, Pa
                              ParameterRegistry, SetParametersResult)
 from core.parameters.rcl_interfaces import ParameterValue
 from core.robot_description import load_robot_description
-from core.scenario import Scenario, ScenarioError, load_scenario, start_pose_warnings
+from core.scenario import (Scenario, ScenarioError, load_scenario, scenario_from_dict,
+                           start_pose_warnings)
 from core.sim.battery import Battery
 from core.sim.encoders import ENCODER_NOISE_PRESETS
 from core.sim.lidar import LIDAR_PRESETS
@@ -84,10 +85,12 @@ class SessionSnapshot:
 class Session(SimpleCommander):
     """A running system built from a scenario (default: the lab, the P3DX, seed 0)."""
 
-    def __init__(self, scenario: Scenario | str | Path | None = None, *,
+    def __init__(self, scenario: Scenario | dict | str | Path | None = None, *,
                  seed: int | None = None) -> None:
         if scenario is None:
             scenario = Scenario()
+        elif isinstance(scenario, dict):  # laid out as a scenario file, paths from the cwd
+            scenario = scenario_from_dict(scenario)
         elif not isinstance(scenario, Scenario):
             scenario = load_scenario(scenario)
         if seed is not None:
@@ -587,6 +590,22 @@ class Session(SimpleCommander):
     @property
     def time(self) -> float:
         return self.clock.seconds()
+
+    def subscribe(self, topic: str, callback: Callable[[Any], None]) -> None:
+        """Call ``callback(msg)`` for each message on ``topic`` from now on (a latched topic
+        replays its last one), as rclpy's create_subscription; ``reset`` forgets it."""
+        topic = validate.text("subscribe", "topic", topic)
+        if not callable(callback):
+            raise CommandError(f"subscribe: callback must be callable, got {validate.shown(callback)}")
+        self.topics.subscribe(topic, callback)
+
+    def run_scenario(self, progress: Callable[[Any], None] | None = None):
+        """Carry out the scenario's task, events and end condition (core.run_scenario) from
+        now, and return its RunResults; ``progress(state)`` is called about every simulated
+        half second."""
+        from core.run_scenario import ScenarioRun
+
+        return ScenarioRun(self).run(progress)
 
     def latest(self, topic: str) -> Any:
         """The last message published on ``topic`` (None if none yet)."""
