@@ -41,6 +41,7 @@ from core.nav.actions import GoalHandle
 from core.nav.behavior_tree import NavContext
 from core.nav.behavior_tree.teaching import TopicRobot
 from core.nav.bt_navigator import BtNavigator
+from core.nav.explore import ExploreGoal, ExploreServer
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
 from core.parameter_sources import ParameterSources, ScenarioNav2Stack
@@ -207,6 +208,14 @@ class Session(SimpleCommander):
         self.node_warnings += self.bt_navigator.warnings
         for component in self.bt_navigator.components():
             self.scheduler.add(component)
+        self.explorer: ExploreServer | None = None  # explore_lite as the 'explore' action
+        if context is not None:
+            self.explorer = ExploreServer(self.topics, self.tf, self.now_ns,
+                                          self.bt_navigator.navigate_to_pose,
+                                          sources.block_for("/explore"))
+            self.node_warnings += self.explorer.warnings
+            context.extra_servers["explore"] = self.explorer  # the Explore BT node's server
+            self.scheduler.add(self.explorer)
 
     def _build_parameters(self) -> None:
         """``self.parameters``: every node's parameters, as ``ros2 param`` reaches them. Each
@@ -224,6 +233,8 @@ class Session(SimpleCommander):
                           *self.odometry.parameter_nodes(), *nav2, self.bt_navigator.parameters,
                           self.bt_navigator.waypoint_follower.parameters):
             self.parameters.add(interface)
+        if self.explorer is not None:
+            self.parameters.add(self.explorer.parameters)
         self.parameter_sources.check_overrides(self.parameters)
 
     def _on_tf(self, msg: TFMessage, info: MessageInfo) -> None:
@@ -571,6 +582,16 @@ class Session(SimpleCommander):
         if grid is None:
             raise CommandError("save_map: no map on /map (the scenario has none)")
         return save_map_file(grid, path, mode, free_thresh, occupied_thresh, image_format)
+
+    def explore(self) -> GoalHandle:
+        """Frontier exploration, as explore_lite (core.nav.explore): NavigateToPose to the
+        best frontier of /map, again and again, until none is left; a task like go_to_pose
+        (``is_task_complete``, ``run_until_complete``, ``cancel_task``, ``get_feedback`` gives
+        an ExploreFeedback). Parameters: node ``/explore``."""
+        if self.explorer is None:
+            raise RuntimeError("navigation is off in this scenario (navigation: false)")
+        self._task = self.explorer.send_goal(ExploreGoal())
+        return self._task
 
     def _require_amcl(self, command: str) -> AmclNode:
         if self.amcl is None:

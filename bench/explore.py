@@ -1,0 +1,142 @@
+"""Exploration benchmark: how much of the lab's reachable floor frontier exploration maps.
+
+    python bench/explore.py [--seeds 3] [--timeout 900] [--mapper ideal|slam]
+
+For each seed a session starts in the lab with no map and runs ``Session.explore()``
+(core.nav.explore, explore_lite's semantics) until no frontier is left or ``--timeout``
+simulated seconds pass. Printed per run: the result, the simulated time it took, the goals
+sent / reached / blacklisted, the coverage (``explored_fraction``: the share of the
+ground-truth map's floor reachable from the start that the final /map has observed; target
+≥ 95 %, issue 12) and the CPU-time real-time factor.
+
+``--mapper slam`` maps with the scenario's ``localization: slam`` (slam_toolbox's node,
+core/estimation/slam); ``--mapper ideal`` (the default while that node is not in the tree)
+with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
+laser pose, the cells it passes or ends in taking the ground-truth map's values. The ideal
+mapper isolates exploration from SLAM error; the tests use it the same way.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from core.component import Component  # noqa: E402
+from core.geometry import Pose2D  # noqa: E402
+from core.messages import Header, LaserScan, MapMetaData, OccupancyGrid, Time  # noqa: E402
+from core.nav.explore import explored_fraction, grid_cells  # noqa: E402
+from core.scenario import Scenario  # noqa: E402
+from core.session import Session  # noqa: E402
+
+
+class IdealScanMapper(Component):
+    """A stand-in for a SLAM node with a perfect pose: /scan in, a growing ``/map`` out.
+
+    Every scan is ray-cast at the laser's true pose (the simulator's, when the scan arrives)
+    into ``truth``'s geometry; a cell a beam passes or ends in becomes known with ``truth``'s
+    value. ``/map`` is published every ``1 / rate_hz`` s when it changed (slam_toolbox's
+    ``map_update_interval``). Beams at ``range_max`` or beyond mark free space only."""
+
+    name = "ideal_scan_mapper"
+
+    def __init__(self, session: Session, truth: OccupancyGrid, rate_hz: float = 1.0) -> None:
+        self.session, self.truth, self.rate_hz = session, truth, rate_hz
+        self.values = grid_cells(truth)
+        self.known = np.zeros(self.values.shape, dtype=bool)
+        self._changed = False
+        session.topics.subscribe("/scan", self._on_scan)
+
+    def _on_scan(self, scan: LaserScan) -> None:
+        laser = Pose2D(*self.session.sim.robot.pose()).compose(self.session.laser_frame_offset)
+        info = self.truth.info
+        res = info.resolution
+        ranges = np.asarray(scan.ranges, dtype=float)
+        angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+        ok = np.isfinite(ranges) & (ranges >= scan.range_min)
+        hit = ok & (ranges < scan.range_max)
+        length = np.where(ok, np.minimum(ranges, scan.range_max), 0.0)
+        steps = np.arange(0.0, float(length.max(initial=0.0)) + res, res / 2)
+        t = np.minimum(steps[None, :], length[:, None])  # samples along each beam, ending at its end
+        keep = steps[None, :] <= (length + np.where(hit, res / 2, 0.0))[:, None]
+        a = laser.yaw + angles[:, None]
+        x = laser.x + t * np.cos(a)
+        y = laser.y + t * np.sin(a)
+        origin = Pose2D.from_pose(info.origin).inverse()
+        c, s = math.cos(origin.yaw), math.sin(origin.yaw)
+        lx = origin.x + c * x - s * y
+        ly = origin.y + s * x + c * y
+        cols = np.floor(lx / res).astype(int)[keep]
+        rows = np.floor(ly / res).astype(int)[keep]
+        inside = (rows >= 0) & (rows < self.known.shape[0]) & (cols >= 0) & (cols < self.known.shape[1])
+        rows, cols = rows[inside], cols[inside]
+        if rows.size and not self.known[rows, cols].all():
+            self.known[rows, cols] = True
+            self._changed = True
+
+    def grid(self) -> OccupancyGrid:
+        data = np.where(self.known, self.values, -1).astype(np.int8).ravel()
+        info = self.truth.info
+        stamp = Time.from_nanoseconds(self.session.clock.now_ns)
+        return OccupancyGrid(header=Header(stamp=stamp, frame_id="map"),
+                             info=MapMetaData(stamp, info.resolution, info.width, info.height,
+                                              info.origin), data=data)
+
+    def update(self, now_ns: int) -> None:
+        if self._changed:
+            self._changed = False
+            self.session.topics.publish("/map", self.grid(), "ideal_scan_mapper")
+
+
+def ideal_session(seed: int, people: bool = True) -> tuple[Session, IdealScanMapper, OccupancyGrid]:
+    """The lab with its map for localization-free ground truth, /map replaced by the ideal
+    mapper's growing grid (all unknown until the first scan)."""
+    s = Session(Scenario(seed=seed, people=people))
+    truth = s.map
+    mapper = IdealScanMapper(s, truth)
+    s.topics.publish("/map", mapper.grid(), "ideal_scan_mapper")
+    s.scheduler.add(mapper, s.clock.now_ns)
+    return s, mapper, truth
+
+
+def run(seed: int, timeout: float, mapper: str) -> dict:
+    if mapper == "slam":
+        s = Session(Scenario(seed=seed, localization="slam", map=None))
+        truth = Session(Scenario(seed=seed)).map
+    else:
+        s, _, truth = ideal_session(seed)
+    start = s.ground_truth_pose()
+    cpu = time.process_time()
+    handle = s.explore()
+    result = s.run_until_complete(timeout)
+    cpu = time.process_time() - cpu
+    fb = handle.feedback
+    grid = s.latest("/map")
+    return {"seed": seed, "result": str(result), "msg": handle.result.error_msg if handle.result else "",
+            "sim_s": s.time, "goals": fb.goals_sent, "reached": fb.goals_reached,
+            "blacklisted": len(fb.blacklist),
+            "coverage": explored_fraction(grid, truth, start.x, start.y),
+            "rtf": s.time / cpu if cpu > 0 else math.inf}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--timeout", type=float, default=900.0)
+    ap.add_argument("--mapper", choices=("ideal", "slam"), default="ideal")
+    args = ap.parse_args()
+    for seed in range(args.seeds):
+        r = run(seed, args.timeout, args.mapper)
+        print(f"seed {r['seed']}: {r['result']} ({r['msg']}) in {r['sim_s']:.0f} s sim, "
+              f"goals {r['goals']} sent / {r['reached']} reached / {r['blacklisted']} blacklisted, "
+              f"coverage {100 * r['coverage']:.1f} %, {r['rtf']:.1f}x real time (CPU)")
+
+
+if __name__ == "__main__":
+    main()
