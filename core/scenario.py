@@ -9,6 +9,7 @@ Example::
     robot: ../urdf/p3dx.urdf
     lidar: rplidar_a2                 # rplidar_a2 | sick_lms200 | hokuyo_utm30lx
     encoder_noise: low                # ideal | low | medium | high
+    imu: off                          # /imu/data: off | ideal | low | medium | high (core/sim/imu.py)
     people: true
     seed: 0
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
@@ -52,6 +53,7 @@ from core.parameters.rcl_interfaces import ParameterType, type_of
 from core.scenario_task import (DEFAULT_DURATION_S, Event, Task, check_duration, check_end,
                                 check_events)
 from core.sim.encoders import ENCODER_NOISE_PRESETS
+from core.sim.imu import IMU_MODES
 from core.sim.lidar import LIDAR_PRESETS
 
 if TYPE_CHECKING:
@@ -82,6 +84,7 @@ class Scenario:
     robot: Path = paths.URDF / "p3dx.urdf"
     lidar: str = "rplidar_a2"
     encoder_noise: str = "low"
+    imu: str = "off"  # a simulated IMU on /imu/data: off or a core.sim.imu preset
     people: bool = True
     seed: int = 0
     start: tuple[float, float, float] | None = None  # x, y, yaw (radians)
@@ -166,6 +169,13 @@ def _choice(options: list[str]):
     return parse
 
 
+def _imu(value: Any) -> str:
+    """An IMU preset or off; YAML 1.1 reads a bare ``off`` as false, which means off too."""
+    if value is False:
+        return "off"
+    return _choice(list(IMU_MODES))(value)
+
+
 def _seed(value: Any) -> int:
     if not isinstance(value, int) or isinstance(value, bool) or value < 0:
         raise expected("a non-negative integer", value)
@@ -228,6 +238,7 @@ class ScenarioFile(FileModel):
     robot: Annotated[Path, check(_file)] | None = None
     lidar: Annotated[str, check(_choice(sorted(LIDAR_PRESETS)))] | None = None
     encoder_noise: Annotated[str, check(_choice(sorted(ENCODER_NOISE_PRESETS)))] | None = None
+    imu: Annotated[str, check(_imu)] | None = None
     people: Annotated[bool, check(_flag)] | None = None
     seed: Annotated[int, check(_seed)] | None = None
     start: Annotated[tuple[float, float, float], check(_start)] | None = None

@@ -26,7 +26,7 @@ import numpy as np
 
 from core import validate
 from core.clock import SimClock
-from core.component import Scheduler
+from core.component import Scheduler, hz_to_period_ns
 from core.estimation.ground_truth_localization import GroundTruthLocalization
 from core.estimation.odometry_stack import OdometryStack, odometry_sets, wheel_block
 from core.estimation.wheel_odometry import WheelOdometry
@@ -45,14 +45,15 @@ from core.nav.explore import ExploreGoal, ExploreServer
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
 from core.parameter_sources import ParameterSources, ScenarioNav2Stack
-from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, ParameterNotDeclaredError,
-                             ParameterRegistry, SetParametersResult)
+from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, ParameterError,
+                             ParameterNotDeclaredError, ParameterRegistry, SetParametersResult)
 from core.parameters.rcl_interfaces import ParameterValue
 from core.robot_description import load_robot_description
 from core.scenario import (Scenario, ScenarioError, load_scenario, scenario_from_dict,
                            start_pose_warnings)
 from core.sim.battery import Battery
 from core.sim.encoders import ENCODER_NOISE_PRESETS
+from core.sim.imu import IMU_NOISE_PRESETS, ImuPublisher
 from core.sim.lidar import LIDAR_PRESETS
 from core.sim.p3dx import P3DXParams
 from core.sim.ros_interface import (BumperPublisher, CmdVelSubscriber, GroundTruthPublisher,
@@ -163,6 +164,11 @@ class Session(SimpleCommander):
                                       self.now_ns)  # odom → base_footprint (scenario.odometry)
         self.node_warnings += self.odometry.warnings
         self._build_localization()
+        self.imu: ImuPublisher | None = None  # /imu/data, when the scenario's ``imu`` is not off
+        if scenario.imu != "off":
+            self.imu = ImuPublisher(self.topics, self.sim.robot, IMU_NOISE_PRESETS[scenario.imu],
+                                    self.rng)
+            self.scheduler.add(self.imu)
         for component in (
             GroundTruthPublisher(self.topics, self.sim),
             JointStatePublisher(self.topics, self.sim),
@@ -521,6 +527,49 @@ class Session(SimpleCommander):
         """robot_localization's ``reset`` service: the filter forgets its estimate and starts
         again from the next measurement."""
         self._filter_node("reset_filter").reset()
+
+    def set_ab_filter(self, enabled: bool, overrides: Mapping[str, Any] | None = None):
+        """A/B: run a second filter (``ekf_filter_node_b``, ``ukf_filter_node_b`` under the UKF)
+        on the same inputs, with the running filter's parameters and ``overrides`` laid over
+        them, publishing ``/odometry/filtered_b`` and no TF (core.estimation.odometry_stack).
+        ``enabled`` False stops it. Its parameters join the registry when it is first built
+        (``set_parameters("/ekf_filter_node_b", ...)`` then works as for any node). A bad value
+        or name raises CommandError with the parameter's reason and changes nothing. Returns
+        the B node (None when disabled)."""
+        if not isinstance(enabled, bool):
+            raise CommandError(f"set_ab_filter: enabled must be true or false, "
+                               f"got {validate.shown(enabled)}")
+        self._filter_node("set_ab_filter")
+        stack = self.odometry
+        if not enabled:
+            stack.disable_ab()
+            if stack.filter_b is not None:
+                self.scheduler.remove(stack.filter_b.name)
+            return None
+        values = _values("set_ab_filter", overrides if overrides is not None else {})
+        was_running = stack.ab_enabled
+        try:
+            node, built = stack.enable_ab(values)
+        except ParameterError as exc:
+            raise CommandError(f"set_ab_filter: {exc}") from None
+        if built:
+            self.parameters.add(node.parameters)
+        if not was_running:
+            self.scheduler.add(node, self.clock.now_ns)
+        return node
+
+    def set_encoder_noise(self, preset: str) -> None:
+        """Switch the wheel encoders' error model live (core.sim.encoders presets: ideal, low,
+        medium, high); the odometry keeps its pose, the new errors apply from now on."""
+        if preset not in ENCODER_NOISE_PRESETS:
+            raise CommandError(f"set_encoder_noise: preset must be one of "
+                               f"{', '.join(ENCODER_NOISE_PRESETS)}, got {validate.shown(preset)}")
+        self.sim.encoders.noise = ENCODER_NOISE_PRESETS[preset]
+
+    @property
+    def encoder_noise(self) -> str:
+        """The name of the encoders' running error model."""
+        return self.sim.encoders.noise.name
 
     def _filter_node(self, command: str):
         node = self.odometry.filter

@@ -11,6 +11,16 @@ matcher, no filter: the cheapest loop); ``lidar``: the scan matcher alone; ``gro
 Every node takes its parameters from its block of the scenario's ``ekf`` file
 (scenarios/params/ekf.yaml: ``ekf_filter_node``, ``laser_scan_matcher``, ``wheel_odometry``),
 then from the scenario's ``parameter_files`` and ``parameters`` (core.parameter_sources).
+
+**A/B** (what no robot_localization user has): :meth:`OdometryStack.enable_ab` runs a second
+filter of the same kind, ``<filter>_b`` (``ekf_filter_node_b``), on the same inputs, with
+the first filter's running parameters and the caller's overrides laid over them. It publishes
+``/odometry/filtered_b`` (and ``/accel/filtered_b``), never TF (``publish_tf`` is forced
+false: odom → base stays the first filter's). Built on first use, it then stays, so its
+parameters are reachable as any node's; :meth:`OdometryStack.disable_ab` stops it (its timer
+off, its inputs dropped on arrival) and a later ``enable_ab`` applies the first filter's values
+and the new overrides again as one atomic set and restarts it from the next measurement. Its
+inputs are those it was built with (topics are read-only, as in ROS).
 """
 
 from __future__ import annotations
@@ -24,6 +34,7 @@ from core.estimation.robot_localization.node import ODOMETRY_TOPIC as FILTERED_T
 from core.estimation.wheel_odometry import ODOMETRY_TOPIC as WHEEL_TOPIC
 from core.geometry import Pose2D
 from core.io.params import ParameterSet, load_params, parameters_for
+from core.parameters import ParameterError
 from core.messages import Header, Odometry, TFMessage
 from core.parameter_sources import ParameterSources
 from core.parameters import NodeParameters
@@ -33,6 +44,9 @@ from core.topics import TopicBus
 
 GROUND_TRUTH_ODOM_TOPIC = "/odom/ground_truth"
 LIDAR_TOPIC_DEFAULT = "/laser_odom"
+AB_SUFFIX = "_b"  # the second filter's node name and output topics: ekf_filter_node_b, ..._b
+AB_REMAPPINGS = {FILTERED_TOPIC: FILTERED_TOPIC + AB_SUFFIX,
+                 "/accel/filtered": "/accel/filtered" + AB_SUFFIX}
 
 
 class GroundTruthOdometry:
@@ -92,6 +106,9 @@ class OdometryStack:
     def __init__(self, scenario: Scenario, sources: ParameterSources, sets: dict[str, ParameterSet],
                  topics: TopicBus, tf: Buffer, now_ns) -> None:
         self.mode = mode = scenario.odometry
+        self._topics, self._tf, self._now_ns = topics, tf, now_ns
+        self.filter_b: RosFilterNode | None = None  # the A/B filter, once enabled
+        self.ab_enabled = False
         self.laser_scan_matcher: LaserScanMatcher | None = None
         self.filter: RosFilterNode | None = None
         self.ground_truth: GroundTruthOdometry | None = None
@@ -133,6 +150,67 @@ class OdometryStack:
 
     def parameter_nodes(self) -> list[NodeParameters]:
         return [n.parameters for n in (self.laser_scan_matcher, self.filter) if n is not None]
+
+    # --- A/B --------------------------------------------------------------------------------
+
+    @property
+    def ab_topic(self) -> str:
+        """The B filter's odometry topic (``/odometry/filtered_b``)."""
+        return AB_REMAPPINGS[FILTERED_TOPIC]
+
+    def ab_values(self, overrides: dict[str, Any]) -> dict[str, Any]:
+        """What B should run: the first filter's running values, ``overrides`` over them,
+        ``publish_tf`` false."""
+        if self.filter is None:
+            raise ParameterError(f"odometry '{self.mode}' runs no filter to compare with "
+                                 f"(scenario field 'odometry': ekf or ukf)")
+        values = {**self.filter.parameters.values(), **overrides}
+        values["publish_tf"] = False  # one publisher of odom → base: the first filter
+        return values
+
+    def enable_ab(self, overrides: dict[str, Any]) -> tuple[RosFilterNode, bool]:
+        """Start (or restart) B with the first filter's values and ``overrides``; returns
+        (node, newly built). Raises ParameterError naming the parameter, and changes nothing,
+        for a bad value, an undeclared name or (once built) a read-only one that differs."""
+        values = self.ab_values(overrides)
+        if "publish_tf" in overrides and overrides["publish_tf"]:
+            raise ParameterError("Parameter {publish_tf}: the A/B filter never publishes TF "
+                                 "(odom → base is the first filter's)")
+        a = self.filter
+        name = a.name + AB_SUFFIX
+        if self.filter_b is None:
+            cls = type(a)
+            # built once on a bus of its own: a refused set subscribes nothing on the real one
+            trial = cls(TopicBus(), self._tf, values, now_ns=self._now_ns, name=name,
+                        remappings=AB_REMAPPINGS)
+            unknown = [n for n in overrides if not trial.parameters.has_parameter(n)]
+            if unknown:
+                raise ParameterError(f"node '/{name}' has no parameter '{unknown[0]}'")
+            self.filter_b = cls(self._topics, self._tf, values, now_ns=self._now_ns, name=name,
+                                remappings=AB_REMAPPINGS)
+            self.ab_enabled = True
+            return self.filter_b, True
+        b = self.filter_b
+        unknown = [n for n in overrides if not b.parameters.has_parameter(n)]
+        if unknown:
+            raise ParameterError(f"node '/{name}' has no parameter '{unknown[0]}' (B's inputs "
+                                 f"are those it was first built with)")
+        changed = {n: v for n, v in values.items()
+                   if b.parameters.has_parameter(n) and v != b.parameters.get_parameter(n)}
+        if changed:
+            result = b.parameters.set_parameters_atomically(changed)
+            if not result.successful:
+                raise ParameterError(result.reason)
+        b.reset()
+        b.toggle(True)
+        self.ab_enabled = True
+        return b, False
+
+    def disable_ab(self) -> None:
+        """Stop B: it drops what arrives; its parameters stay declared."""
+        if self.filter_b is not None:
+            self.filter_b.toggle(False)
+        self.ab_enabled = False
 
     @property
     def warnings(self) -> list[str]:
