@@ -132,6 +132,8 @@ class Session(SimpleCommander):
         self._task: GoalHandle | None = None
         if self.map is not None:
             self.topics.publish("/map", self.map, "map_server")
+        if getattr(self, "recorder", None) is not None:
+            self.recorder.attach()  # a reset: the recording goes on over the new topics
         self.scheduler.run_due(self.clock.now_ns)
 
     def _build_robot(self) -> None:
@@ -360,6 +362,26 @@ class Session(SimpleCommander):
         """Start again from the scenario: time zero, same seed, same start."""
         self._commands.clear()
         self._build()
+
+    # --- recording (ros2 bag record) ----------------------------------------------------------
+
+    def record(self, path: str | Path, **options: Any):
+        """Record the session's topics into the MCAP file ``path`` in ROS 2 types (CDR), as
+        ``ros2 bag record``, until ``stop_recording`` (core.recording.Recorder; ``options``:
+        topics, chunk_size, compression, flush_period_s). Refused while one is running."""
+        from core.recording import Recorder
+
+        if getattr(self, "recorder", None) is not None:
+            raise CommandError(f"record: already recording to {self.recorder.path} "
+                               f"(stop_recording first)")
+        self.recorder = Recorder(self, path, **options)
+        return self.recorder
+
+    def stop_recording(self):
+        """Close the running recording (its summary written); returns its RecordingStats,
+        None when nothing was being recorded."""
+        recorder, self.recorder = getattr(self, "recorder", None), None
+        return recorder.stop() if recorder is not None else None
 
     # --- behavior trees (the BT panel and scripts) -------------------------------------------
 
