@@ -10,8 +10,8 @@ z = 0 the solve stays planar). The laser pose it tracks is turned into the base 
 B = L·T·L⁻¹ with L = base←laser from TF.
 
 The published Odometry carries a covariance that means something (:class:`PlanarIcpOdometry`):
-per scan, σ²·H⁻¹ with H = Σ JᵀJ the point-to-line information of the points KISS-ICP registered
-(J = [n_x, n_y, p × n], n the surface normal from neighbouring beams) and σ the residual against
+per scan, σ²·H⁻¹ with H = Σ JᵀJ the point-to-line information of the scan, thinned as KISS-ICP
+thins its source (J = [n_x, n_y, p × n], n the surface normal from neighbouring beams) and σ the residual against
 the previous scan, plus a floor (KISS-ICP's step-to-step jitter and a share of the motion),
 calibrated on the simulator so that the normalised error eᵀΣ⁻¹e averages about 3 per scan;
 then inflated where scan matching is known to fail:
@@ -40,7 +40,6 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.config.config import (AdaptiveThresholdConfig, DataConfig, MappingConfig,
                                     RegistrationConfig)
 from kiss_icp.kiss_icp import KissICP
-from scipy.spatial import cKDTree
 
 from core.geometry import Pose2D, normalize_angle
 from core.messages import Header, LaserScan, Odometry, TFMessage, Time, Twist, Vector3
@@ -50,6 +49,8 @@ from core.tf import Buffer, TransformException
 from core.topics import TopicBus
 
 _PLANAR_VARIANCE = 1e-6  # z, roll, pitch: exactly 0 by construction, reported as near-certain
+_BEARING_BINS = 1440  # 0.25° bearing slots for projective association (finer than any lidar here)
+_ASSOCIATION_DISTANCE = 0.5  # m: farther than this is no correspondence
 
 
 @dataclass
@@ -170,6 +171,33 @@ def information_matrix(points: np.ndarray, normals: np.ndarray) -> np.ndarray:
     return j.T @ j
 
 
+def voxel_thin(points: np.ndarray, cell: float) -> np.ndarray:
+    """Indices keeping the first point of each ``cell``-sized square (KISS-ICP's
+    voxel_down_sample, in the plane)."""
+    keys = np.floor(points / cell).astype(np.int64)
+    _, first = np.unique(keys[:, 0] * 1_000_003 + keys[:, 1], return_index=True)
+    return np.sort(first)
+
+
+class _BearingIndex:
+    """One scan's points (base frame) with normals, looked up by their bearing from the laser."""
+
+    def __init__(self, points: np.ndarray, normals: np.ndarray, laser: Pose2D) -> None:
+        self.points, self.normals, self.laser = points, normals, laser
+        self.slots = np.full(_BEARING_BINS, -1, dtype=np.int64)
+        self.slots[self._bins(points)] = np.arange(len(points))
+
+    def _bins(self, base_points: np.ndarray) -> np.ndarray:
+        o = self.laser
+        d = base_points - (o.x, o.y)
+        bearing = np.arctan2(d[:, 1], d[:, 0]) - o.yaw
+        return np.round(bearing * (_BEARING_BINS / (2 * math.pi))).astype(np.int64) % _BEARING_BINS
+
+    def lookup(self, base_points: np.ndarray) -> np.ndarray:
+        """For each point, the index of the point on the same bearing, or -1."""
+        return self.slots[self._bins(base_points)]
+
+
 def _se2(m: np.ndarray) -> Pose2D:
     return Pose2D(float(m[0, 3]), float(m[1, 3]), math.atan2(float(m[1, 0]), float(m[0, 0])))
 
@@ -204,8 +232,7 @@ class PlanarIcpOdometry:
         self.pose = Pose2D()  # the base in odom
         self.pose_covariance = np.zeros((3, 3))
         self.laser_offset = Pose2D()  # base ← laser
-        # the previous scan's base-frame points, normals and their k-d tree (built once a scan)
-        self._previous: tuple[np.ndarray, np.ndarray, cKDTree | None] | None = None
+        self._previous: _BearingIndex | None = None  # the previous scan, by bearing
         self.frames = 0
 
     @staticmethod
@@ -253,14 +280,15 @@ class PlanarIcpOdometry:
         normals, valid = scan_normals(points)
         pts, nrm = points[valid], normals[valid]
         residual, dynamic = self._against_previous(pts, nrm, step)
-        tree = cKDTree(pts) if len(pts) else None
-        self._previous = (pts, nrm, tree)
+        self._previous = _BearingIndex(pts, nrm, self.laser_offset)
         q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
         info = np.zeros((3, 3))
         if len(pts) >= 3 and len(source):
-            # the information of what ICP used: each registered point with its surface normal
-            _, nearest = tree.query(self._to_base(source))
-            info = information_matrix(pts[nearest], nrm[nearest])
+            # What ICP used: KISS-ICP's source is the scan thinned to one point per
+            # 1.5 × voxel cell; thinning the points with normals the same way gives their
+            # surfaces the weight ICP gave them, without a nearest-neighbour search.
+            keep = voxel_thin(pts, 1.5 * p.voxel_size)
+            info = information_matrix(pts[keep], nrm[keep])
             q.points = len(source)
         sigma2 = max(p.range_sigma, residual) ** 2
         cov = sigma2 * np.linalg.pinv(info + np.eye(3) * 1e-9)
@@ -275,19 +303,25 @@ class PlanarIcpOdometry:
         return q
 
     def _against_previous(self, pts: np.ndarray, nrm: np.ndarray, step: Pose2D) -> tuple[float, float]:
-        """RMS point-to-line residual to the previous scan, and the share of moved points."""
-        if self._previous is None or len(pts) == 0 or len(self._previous[0]) == 0:
+        """RMS point-to-line residual to the previous scan, and the share of moved points.
+
+        Projective association, as PL-ICP's: each point goes into the previous laser frame and
+        meets the previous scan's point on the same bearing."""
+        previous = self._previous
+        if previous is None or len(pts) == 0 or len(previous.points) == 0:
             return 0.0, 0.0
-        prev_pts, prev_nrm, prev_tree = self._previous
         c, s = math.cos(step.yaw), math.sin(step.yaw)
-        rot = np.array([[c, -s], [s, c]])
-        current = pts @ rot.T + (step.x, step.y)  # into the previous base frame
-        distance, index = prev_tree.query(current, distance_upper_bound=0.5)
-        matched = np.isfinite(distance)
+        current = pts @ np.array([[c, -s], [s, c]]).T + (step.x, step.y)  # previous base frame
+        index = previous.lookup(current)
+        matched = index >= 0
         if not matched.any():
             return 0.0, 0.0
-        along = np.abs(np.einsum("ij,ij->i", current[matched] - prev_pts[index[matched]],
-                                 prev_nrm[index[matched]]))
+        current, index = current[matched], index[matched]
+        offset = current - previous.points[index]
+        close = np.einsum("ij,ij->i", offset, offset) < _ASSOCIATION_DISTANCE ** 2
+        if not close.any():
+            return 0.0, 0.0
+        along = np.abs(np.einsum("ij,ij->i", offset[close], previous.normals[index[close]]))
         moved = along > self.params.dynamic_distance
         still = along[~moved]
         rms = float(np.sqrt(np.mean(still * still))) if still.size else 0.0

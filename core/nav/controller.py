@@ -30,7 +30,7 @@ from core.geometry import normalize_angle
 from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
 from core.nav.actions import FollowPathError
 from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION
-from core.nav.footprint import in_collision
+from core.nav.footprint import first_collision, in_collision
 from core.nav.layers import LayeredCostmap
 from core.nav.node_utils import at_most, parameters_from
 from core.parameters import param
@@ -210,6 +210,7 @@ class RegulatedPurePursuitController:
         self.controller_frequency = controller_frequency  # controller_server's, for dt
         self.set_params(params or RPPParams())
         self.global_plan = Path()
+        self._plan_xyyaw = np.zeros((0, 3))  # global_plan's poses as rows of x, y, yaw
         self.goal_dist_tol = 0.25
         self.has_reached_xy_tolerance = False
         self.cancelling = False
@@ -233,6 +234,7 @@ class RegulatedPurePursuitController:
         if not path.poses:
             raise InvalidPath("Received plan with zero length")
         self.global_plan = Path(header=path.header, poses=list(path.poses))
+        self._plan_xyyaw = _path_xyyaw(self.global_plan)
         self.has_reached_xy_tolerance = False
 
     def reset(self) -> None:
@@ -280,8 +282,9 @@ class RegulatedPurePursuitController:
         if not self.global_plan.poses:
             raise InvalidPath("Received plan with zero length")
         rx, ry, ryaw = self._robot_in_plan_frame(pose)
-        xy = np.array([[p.pose.position.x, p.pose.position.y] for p in self.global_plan.poses])
-        yaw = np.array([p.pose.orientation.yaw() for p in self.global_plan.poses])
+        if len(self._plan_xyyaw) != len(self.global_plan.poses):  # poses set from outside
+            self._plan_xyyaw = _path_xyyaw(self.global_plan)
+        xy, yaw = self._plan_xyyaw[:, :2], self._plan_xyyaw[:, 2]
         search = self.params.max_robot_pose_search_dist
         if search <= 0.0:
             search = self._costmap_extent()
@@ -299,6 +302,7 @@ class RegulatedPurePursuitController:
         local = np.column_stack([c * px + s * py, -s * px + c * py,
                                  np.arctan2(np.sin(yaw[begin:end] - ryaw), np.cos(yaw[begin:end] - ryaw))])
         self.global_plan.poses = self.global_plan.poses[begin:]
+        self._plan_xyyaw = self._plan_xyyaw[begin:]
         if len(local) == 0:
             raise InvalidPath("Resulting plan has 0 poses in it.")
         return local
@@ -429,6 +433,7 @@ class RegulatedPurePursuitController:
         limit = self.params.max_allowed_time_to_collision_up_to_carrot
         if self.params.min_distance_to_obstacle > 0.0 and abs(v) > 0.0:
             limit = max(limit, self.params.min_distance_to_obstacle / abs(v))
+        steps = []
         cx, cy, cyaw = x, y, yaw
         i = 1
         while i * dt < limit:
@@ -438,10 +443,11 @@ class RegulatedPurePursuitController:
             cyaw += dt * w
             if math.hypot(cx - x, cy - y) > carrot_dist:
                 break
-            self.local_trajectory.append((cx, cy, cyaw))
-            if self._in_collision(cx, cy, cyaw):
-                return True
-        return False
+            steps.append((cx, cy, cyaw))
+        hit = first_collision(self.costmap.costmap, np.asarray(steps, dtype=float).reshape(-1, 3),
+                              self.costmap.footprint, self.costmap.params.track_unknown_space)
+        self.local_trajectory += steps if hit is None else steps[:hit + 1]
+        return hit is not None
 
     # --- the cycle ------------------------------------------------------------------------------
 
@@ -502,3 +508,9 @@ class RegulatedPurePursuitController:
             self.has_reached_xy_tolerance = self.has_reached_xy_tolerance or close
             return self.has_reached_xy_tolerance
         return close
+
+
+def _path_xyyaw(path: Path) -> np.ndarray:
+    """A path's poses as (N, 3) rows of x, y, yaw."""
+    return np.array([(p.pose.position.x, p.pose.position.y, p.pose.orientation.yaw())
+                     for p in path.poses], dtype=float).reshape(-1, 3)

@@ -193,3 +193,26 @@ def in_collision(costmap: Costmap2D, x: float, y: float, yaw: float, footprint: 
     if not inside:
         return True
     return bool(not track_unknown_space and np.any(costs == NO_INFORMATION))
+
+
+def first_collision(costmap: Costmap2D, poses: np.ndarray, footprint: np.ndarray,
+                    track_unknown_space: bool = False) -> int | None:
+    """The index of the first of ``poses`` ((K, 3): x, y, yaw) at which :func:`in_collision`
+    holds, or None: the same test for a whole forward-simulated trajectory at once."""
+    if len(poses) == 0:
+        return None
+    pts = footprint_samples(footprint, costmap.resolution)
+    x, y, yaw = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
+    c, s = np.cos(yaw), np.sin(yaw)
+    wx = x + c * pts[:, 0] - s * pts[:, 1]  # (K, P)
+    wy = y + s * pts[:, 0] + c * pts[:, 1]
+    mx, my, inside = costmap.world_to_map_array(wx, wy)
+    costs = costmap.data[np.where(inside, my, 0), np.where(inside, mx, 0)]
+    bad = costs == LETHAL_OBSTACLE
+    if not track_unknown_space:
+        bad |= costs == NO_INFORMATION
+    hit = (bad & inside).any(axis=1) | ~inside.all(axis=1)
+    cx, cy, _ = costmap.world_to_map_array(poses[:, 0], poses[:, 1])
+    hit &= (cx >= 0) & (cy >= 0) & (cx < costmap.size_x) & (cy < costmap.size_y)  # centre on map
+    found = np.flatnonzero(hit)
+    return int(found[0]) if found.size else None

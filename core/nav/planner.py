@@ -114,12 +114,10 @@ class _GridGraph:
     src: np.ndarray
     dst: np.ndarray
     length: np.ndarray
-    corner_a: np.ndarray  # for diagonal moves, the two side cells that must be free (else -1)
+    diagonal_edges: np.ndarray  # indices of the diagonal edges
+    corner_a: np.ndarray  # for each diagonal edge, the two side cells that must be free
     corner_b: np.ndarray
-    indptr: np.ndarray  # CSR row starts: edges are sorted by source cell
-    diagonal: np.ndarray  # corner_a >= 0
-    corner_a0: np.ndarray  # corners with -1 replaced by 0 (indexable; masked by ``diagonal``)
-    corner_b0: np.ndarray
+    matrix: csr_matrix  # the CSR structure, reused: each plan writes its weights into .data
 
 
 _GRAPHS: dict[tuple[int, int], _GridGraph] = {}
@@ -145,8 +143,12 @@ def _grid_graph(size_x: int, size_y: int) -> _GridGraph:
     src, dst, length, ca, cb = (np.concatenate(p) for p in zip(*parts))
     order = np.argsort(src, kind="stable")
     src, dst, length, ca, cb = src[order], dst[order], length[order], ca[order], cb[order]
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=size_x * size_y))])
-    graph = _GridGraph(src, dst, length, ca, cb, indptr, ca >= 0, np.maximum(ca, 0), np.maximum(cb, 0))
+    n = size_x * size_y
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+    matrix = csr_matrix((np.ones(len(dst)), dst, indptr), shape=(n, n))
+    diagonal = np.flatnonzero(ca >= 0)
+    graph = _GridGraph(src.astype(np.int32), dst.astype(np.int32), length, diagonal,
+                       ca[diagonal], cb[diagonal], matrix)
     _GRAPHS[key] = graph
     return graph
 
@@ -200,10 +202,12 @@ class NavfnPlanner:
         # The edge structure is fixed; an edge into or out of a wall, or a diagonal that cuts
         # a wall's corner, weighs +inf (never relaxed), so no per-plan graph is built.
         blocked = np.where(passable, 0.0, np.inf)
-        weight = g.length * 0.5 * (cost[g.src] + cost[g.dst]) + blocked[g.src] + blocked[g.dst]
-        weight += np.where(g.diagonal, blocked[g.corner_a0] + blocked[g.corner_b0], 0.0)
-        n = costmap.size_x * costmap.size_y
-        graph = csr_matrix((weight, g.dst, g.indptr), shape=(n, n))
+        half = 0.5 * cost + blocked  # length × (half[src] + half[dst]) is the edge's weight
+        weight = g.length * (half[g.src] + half[g.dst])
+        d = g.diagonal_edges
+        weight[d] += blocked[g.corner_a] + blocked[g.corner_b]
+        graph = g.matrix
+        graph.data = weight
         dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True,
                               limit=limit)
         return dist, pred
