@@ -13,7 +13,7 @@ Example::
     people: true
     seed: 0
     start: [1.45, 1.0, 90]            # x, y (m), yaw (degrees); default: the world's start
-    localization: ground_truth        # where map → odom comes from: ground_truth | amcl
+    localization: ground_truth        # where map → odom comes from: ground_truth | amcl | slam
     odometry: ekf                     # where odom → base comes from: ekf | ukf | wheel | lidar | ground_truth
     ekf: params/ekf.yaml              # the odometry stack's ROS 2 parameter file (robot_localization's shape)
     navigation: true                  # run the Nav2 servers and the bt_navigator
@@ -62,7 +62,7 @@ if TYPE_CHECKING:
 
 # Where map → odom comes from: the simulator's truth, or nav2_amcl on the scenario's map
 # (its parameters: the amcl block of the parameter files and overrides).
-LOCALIZATION_MODES = ("ground_truth", "amcl")
+LOCALIZATION_MODES = ("ground_truth", "amcl", "slam")  # slam: slam_toolbox, map: null
 # Where odom → base_footprint comes from: the fused estimate of ekf_filter_node (the seed's
 # setup) or ukf_filter_node, the wheel odometry alone, the laser scan matcher alone, or truth.
 ODOMETRY_MODES = ("ekf", "ukf", "wheel", "lidar", "ground_truth")

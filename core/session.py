@@ -32,6 +32,7 @@ from core.estimation.odometry_stack import OdometryStack, odometry_sets, wheel_b
 from core.estimation.wheel_odometry import WheelOdometry
 from core.geometry import Pose2D
 from core.estimation.amcl import AmclNode
+from core.estimation.slam import SlamToolboxNode
 from core.io.map_saver import SavedMap, save_map as save_map_file
 from core.io.map_server import load_map
 from core.laser_geometry import project_laser
@@ -188,6 +189,7 @@ class Session(SimpleCommander):
         map, its parameters from the amcl block of every parameter source (file:line errors)."""
         scenario = self.scenario
         self.amcl: AmclNode | None = None
+        self.slam: SlamToolboxNode | None = None
         if scenario.localization == "ground_truth":
             GroundTruthLocalization(self.topics, odom_topic=self.odometry.odom_topic)
         elif scenario.localization == "amcl":
@@ -196,6 +198,13 @@ class Session(SimpleCommander):
                                     f"a map (field 'map' is null); use ground_truth without one")
             self.amcl = AmclNode(self.topics, self.tf, self.rng,
                                  self.parameter_sources.block_for("/amcl"))
+        elif scenario.localization == "slam":  # slam_toolbox; its map frame is the world's
+            sp = self.world.start_pose
+            start = scenario.start if scenario.start is not None else (sp.x, sp.y, sp.yaw)
+            self.slam = SlamToolboxNode(self.topics, self.tf,
+                                        self.parameter_sources.block_for("/slam_toolbox"),
+                                        start_pose=start)
+            self.scheduler.add(self.slam)
 
     def _build_navigation(self) -> None:
         """The Nav2 servers (if the scenario navigates) and the bt_navigator."""
@@ -236,6 +245,9 @@ class Session(SimpleCommander):
         if self.amcl is not None:
             self.node_warnings += self.amcl.warnings
             self.parameters.add(self.amcl.parameters)
+        if self.slam is not None:
+            self.node_warnings += self.slam.warnings
+            self.parameters.add(self.slam.parameters)
         nav2 = self.nav.parameter_nodes() if self.nav is not None else []
         for interface in (self.robot_state_publisher.parameters, self.wheel_odometry.parameters,
                           *self.odometry.parameter_nodes(), *nav2, self.bt_navigator.parameters,
@@ -663,6 +675,43 @@ class Session(SimpleCommander):
             raise RuntimeError("navigation is off in this scenario (navigation: false)")
         self._task = self.explorer.send_goal(ExploreGoal())
         return self._task
+
+    # --- slam_toolbox's services --------------------------------------------------------------
+
+    def serialize_map(self, path: str | Path) -> Path:
+        """slam_toolbox's ``serialize_map``: write the pose graph (navlab's .npz format, see
+        core.estimation.slam.serialization); returns the path written."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"serialize_map: path must be a str or a path, got {validate.shown(path)}")
+        return self._require_slam("serialize_map").serialize_map(path)
+
+    def deserialize_map(self, path: str | Path,
+                        initial_pose: tuple[float, float, float] | None = None) -> None:
+        """slam_toolbox's ``deserialize_map``: replace the pose graph by a file's; the robot is
+        at ``initial_pose`` (map) or where map → odom says. A bad file raises
+        PoseGraphFileError naming file and key, and changes nothing."""
+        if not isinstance(path, (str, os.PathLike)):
+            raise CommandError(f"deserialize_map: path must be a str or a path, got {validate.shown(path)}")
+        if initial_pose is not None:
+            initial_pose = validate.pose("deserialize_map", *initial_pose)
+        self._require_slam("deserialize_map").deserialize_map(path, initial_pose)
+
+    def pause_new_measurements(self, paused: bool) -> None:
+        """slam_toolbox's ``pause_new_measurements``: stop / resume processing scans."""
+        if not isinstance(paused, bool):
+            raise CommandError(f"pause_new_measurements: paused must be a bool, got {validate.shown(paused)}")
+        self._require_slam("pause_new_measurements").pause_new_measurements(paused)
+
+    def clear_changes(self) -> None:
+        """slam_toolbox's ``clear_changes``: drop the pending interactive edits of the graph."""
+        self._require_slam("clear_changes").clear_changes()
+
+    def _require_slam(self, command: str) -> SlamToolboxNode:
+        if self.slam is None:
+            raise CommandError(f"{command}: the scenario's localization is "
+                               f"'{self.scenario.localization}', not 'slam' (scenario field "
+                               f"'localization')")
+        return self.slam
 
     def _require_amcl(self, command: str) -> AmclNode:
         if self.amcl is None:
