@@ -98,7 +98,7 @@ class Workbench:
         with tabs.add_tab("Params", viser.Icon.ADJUSTMENTS_HORIZONTAL):
             self.params_panel = ParamsPanel(gui, self.loop, self.gate)
         with tabs.add_tab("EKF", viser.Icon.CHART_LINE):
-            self.ekf_panel = EkfPanel(gui, self.loop)
+            self.ekf_panel = EkfPanel(gui, self.loop, self.server.scene)  # trails, ellipse
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
