@@ -2,6 +2,10 @@
 
     navlab serve [--host 127.0.0.1] [--port 8080] [--seed N] [--speed 1]
                  [--allow-origin ORIGIN ...] [SCENARIO]
+    navlab run SCENARIO [--seed N] [--out DIR] [--duration S] [--set node.param=value ...]
+               [--no-plots] [--quiet]
+    navlab check FILE ...
+    navlab --version
 
 ``SCENARIO`` is a scenario YAML file, or the name of one in ``scenarios/`` (``lab`` →
 ``scenarios/lab.yaml``); without it the session uses the default lab.
@@ -10,11 +14,19 @@ Only the page itself may connect to its WebSocket (``--allow-origin`` adds origi
 ``--host`` other than this machine's loopback the page needs the random token printed in its
 URL. Exit status: 0 after Ctrl-C, 2 for a bad file or argument, 70 for an internal error
 while reading the files, 1 when the web server cannot start.
+
+``run`` carries out the scenario's task headless, as fast as the CPU allows (core.run_scenario)
+and writes results.json, trajectories.csv and PNG plots into DIR; exit status 0 when the task
+succeeded, 1 when it failed (or timed out), 2 for a bad file or argument, 70 for an internal
+error. ``check`` validates behavior trees, URDFs, maps, worlds, ROS 2 parameter files and
+scenarios (core.check) and prints every problem with file:line; exit status 1 if any file has
+one, 2 for no such file.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import signal
 import sys
@@ -26,17 +38,35 @@ from core import paths
 
 SPEED_CHOICES = ("pause", "1", "2", "5", "max")
 EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sysexits.h)
-SUBCOMMANDS = ("serve",)
+EXIT_TASK_FAILED = 1  # navlab run: the task failed; navlab check: a file has problems
+SUBCOMMANDS = ("serve", "run", "check")
+MAX_SETS = 1000  # --set options in one run
+
+
+def _recording_module():
+    """app/cli_recording.py (the MCAP recording / replay / Foxglove helper's module) once it
+    exists: ``register(subparsers) -> {command: handler}`` and ``add_record_flags(parser)``.
+    Absent, navlab has no ``replay``, ``--record`` or ``--foxglove``."""
+    if importlib.util.find_spec("app.cli_recording") is None:
+        return None
+    import app.cli_recording as module
+
+    return module
 
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser for ``navlab`` and its subcommands."""
     parser = argparse.ArgumentParser(
-        prog="navlab", description="navlab: a web workbench for mobile-robot navigation.")
+        prog="navlab", description="navlab: a web workbench for mobile-robot navigation.",
+        epilog="example: navlab run scenarios/seed_report.yaml --out runs/seed",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--version", action="version", version=f"navlab {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     serve = sub.add_parser(
         "serve", help="start the web workbench",
-        description="Start the workbench: a simulated P3DX in the lab, in your browser.")
+        description="Start the workbench: a simulated P3DX in the lab, in your browser.",
+        epilog="example: navlab serve lab_amcl --port 8080 --speed 2",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     serve.add_argument("scenario", nargs="?", metavar="SCENARIO", default=None,
                        help="scenario YAML file, or a name from scenarios/ (default: the lab)")
     serve.add_argument("--host", default="127.0.0.1",
@@ -52,7 +82,92 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also accept the page's WebSocket from this origin, e.g. "
                             "https://lab.example:8443 (repeatable; by default only the page "
                             "itself may connect)")
+    _add_run_parser(sub)
+    _add_check_parser(sub)
+    recording = _recording_module()
+    if recording is not None:
+        recording.add_record_flags(serve)
+        recording.add_record_flags(sub.choices["run"])
+        parser.set_defaults(_recording_handlers=recording.register(sub))
     return parser
+
+
+def _add_run_parser(sub) -> None:
+    run = sub.add_parser(
+        "run", help="run a scenario headless and write results and plots",
+        description="Run the scenario's task headless, as fast as the CPU allows, with a "
+                    "progress bar; write results.json, trajectories.csv and PNG plots into "
+                    "DIR. Exit status: 0 the task succeeded, 1 it failed, 2 bad input.",
+        epilog="example: navlab run scenarios/seed_report.yaml --seed 3 --out runs/seed3 \\\n"
+               "           --set controller_server.FollowPath.desired_linear_vel=0.4",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    run.add_argument("scenario", metavar="SCENARIO",
+                     help="scenario YAML file, or a name from scenarios/ (seed_report, ...)")
+    run.add_argument("--seed", type=_seed, default=None, help="random seed (overrides the scenario)")
+    run.add_argument("--out", default=None, metavar="DIR",
+                     help="where results.json and the plots go (default runs/<scenario>-seed<N>)")
+    run.add_argument("--duration", type=_duration, default=None, metavar="S",
+                     help="simulated seconds at most (overrides the scenario's duration)")
+    run.add_argument("--set", action="append", type=_parameter_set, default=[], dest="sets",
+                     metavar="NODE.PARAM=VALUE",
+                     help="set a parameter before the run, as ros2 param set (repeatable); "
+                          "the node is the text before the first dot, e.g. "
+                          "amcl.max_particles=500 or local_costmap/local_costmap."
+                          "inflation_layer.inflation_radius=0.4")
+    run.add_argument("--no-plots", action="store_true", help="write no PNG plots")
+    run.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
+
+
+def _add_check_parser(sub) -> None:
+    check = sub.add_parser(
+        "check", help="validate trees, parameter files, maps, URDFs and scenarios",
+        description="Check each FILE as navlab would load it: behavior trees (.xml), URDFs "
+                    "(.xml/.urdf), map_server maps, world descriptions, ROS 2 parameter files "
+                    "(Nav2, EKF/UKF, AMCL, SLAM) and scenarios (.yaml). Every problem is "
+                    "printed with file:line; exit status 1 if there is any.",
+        epilog="example: navlab check trees/*.xml scenarios/params/nav2_params.yaml maps/lab.yaml",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    check.add_argument("files", nargs="+", metavar="FILE", help="files to check")
+
+
+def _version() -> str:
+    """The installed navlab's version (as core.run_scenario.navlab_version, without the engine)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("navlab")
+    except PackageNotFoundError:
+        return "0+unknown"
+
+
+def _duration(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected seconds (a number > 0), got {text!r}") from None
+    if not (math.isfinite(value) and 0 < value <= 86_400):
+        raise argparse.ArgumentTypeError(f"expected seconds in (0, 86400], got {text}")
+    return value
+
+
+def _parameter_set(text: str) -> tuple[str, str, object]:
+    """``NODE.PARAM=VALUE`` → (node, param, value); the value read as a YAML scalar or list
+    (``ros2 param set`` does the same), never evaluated."""
+    import yaml
+
+    name, sep, raw = text.partition("=")
+    node, dot, param = name.strip().partition(".")
+    if not sep or not dot or not node.strip("/") or not param:
+        raise argparse.ArgumentTypeError(f"expected NODE.PARAM=VALUE, got {text!r}")
+    if len(raw) > 10_000:
+        raise argparse.ArgumentTypeError(f"value of {name} longer than 10000 characters")
+    try:
+        value = yaml.safe_load(raw) if raw.strip() else ""
+    except yaml.YAMLError:
+        value = raw
+    if isinstance(value, dict) or value is None:
+        value = raw
+    return node, param, value
 
 
 def _origin(text: str) -> str:
@@ -105,7 +220,7 @@ def speed_value(choice: str) -> float:
     return named[choice] if choice in named else float(choice)
 
 
-def load_session(scenario: Path | None, seed: int | None):
+def load_session(scenario: Path | None, seed: int | None, command: str = "serve"):
     """``(Session, 0)``, or ``(None, exit status)`` after printing why it could not be built:
     a bad file (its error names file, line and field) is 2, anything else an internal error
     (70) reported with the file being read, never a traceback."""
@@ -115,15 +230,15 @@ def load_session(scenario: Path | None, seed: int | None):
     try:
         return Session(scenario, seed=seed), 0
     except (ValueError, BTError) as exc:  # every file error names its file, line and field
-        print(f"navlab serve: {exc}", file=sys.stderr)
+        print(f"navlab {command}: {exc}", file=sys.stderr)
         return None, EXIT_BAD_INPUT
     except OSError as exc:
-        print(f"navlab serve: cannot read {exc.filename or scenario}: {exc.strerror or exc}",
+        print(f"navlab {command}: cannot read {exc.filename or scenario}: {exc.strerror or exc}",
               file=sys.stderr)
         return None, EXIT_BAD_INPUT
     except Exception as exc:  # noqa: BLE001 - reported, not a traceback
         source = scenario if scenario is not None else "the default lab"
-        print(f"navlab serve: internal error while reading {source}: "
+        print(f"navlab {command}: internal error while reading {source}: "
               f"{type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
         return None, EXIT_INTERNAL
 
@@ -162,12 +277,108 @@ def serve(args: argparse.Namespace) -> int:
     return 0
 
 
+def apply_sets(session, sets: list[tuple[str, str, object]]) -> str | None:
+    """Apply ``--set`` values, one atomic set per node; the first refusal as text, or None."""
+    if len(sets) > MAX_SETS:
+        return f"--set: at most {MAX_SETS} values, got {len(sets)}"
+    by_node: dict[str, dict[str, object]] = {}
+    for node, param, value in sets:
+        by_node.setdefault(node, {})[param] = value
+    from core.validate import CommandError
+
+    for node, values in by_node.items():
+        try:
+            result = session.set_parameters_atomically(node, values)
+        except CommandError as exc:
+            return f"--set {node}.{next(iter(values))}: {exc}"
+        if not result.successful:
+            return f"--set on {node}: {result.reason}"
+    return None
+
+
+def run(args: argparse.Namespace) -> int:
+    """``navlab run``: the scenario's task headless; results and plots in ``--out``."""
+    from app.run_report import run_with_progress
+    from core.bt import BTError
+    from core.scenario import ScenarioError
+
+    try:
+        scenario = resolve_scenario(args.scenario)
+    except FileNotFoundError as exc:
+        print(f"navlab run: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    session, status = load_session(scenario, args.seed, "run")
+    if session is None:
+        return status
+    for warning in session.warnings:
+        print(f"navlab run: warning: {warning}", file=sys.stderr)
+    refused = apply_sets(session, args.sets)
+    if refused is not None:
+        print(f"navlab run: {refused}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.duration is not None:
+        session.scenario.duration = args.duration
+    out = Path(args.out) if args.out else Path("runs") / f"{scenario.stem}-seed{session.scenario.seed}"
+    record = getattr(args, "record", None)
+    try:
+        if record is not None:  # Session.record / stop_recording: the recording helper's
+            session.record(record)
+        try:
+            results = run_with_progress(session, quiet=args.quiet)
+        finally:
+            if record is not None:
+                session.stop_recording()
+        written = results.write(out, plots=not args.no_plots)
+    except (ScenarioError, BTError) as exc:  # a task or event the session refuses
+        print(f"navlab run: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as exc:
+        print(f"navlab run: cannot write {exc.filename or out}: {exc.strerror or exc}",
+              file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except Exception as exc:  # noqa: BLE001 - reported, not a traceback
+        print(f"navlab run: internal error: {type(exc).__name__}: {str(exc)[:500]}",
+              file=sys.stderr)
+        return EXIT_INTERNAL
+    if not args.quiet:
+        from app.run_report import print_summary
+
+        print_summary(results, written)
+    return 0 if results.success else EXIT_TASK_FAILED
+
+
+def check(args: argparse.Namespace) -> int:
+    """``navlab check``: every problem of every file, file:line first."""
+    from core.check import check_files
+
+    reports = check_files(args.files)
+    problems = 0
+    for report in reports:
+        for finding in report.findings:
+            tag = "" if finding.problem else "note: "
+            print(f"{tag}{finding.text}", file=sys.stdout if finding.problem else sys.stderr)
+        count = sum(f.problem for f in report.findings)
+        problems += count
+        print(f"{report.path}: {report.kind}: " + ("ok" if not count else f"{count} problem"
+                                                   f"{'s' if count > 1 else ''}"), file=sys.stderr)
+    if any(r.kind == "unknown" and not r.path.is_file() for r in reports):
+        return EXIT_BAD_INPUT
+    return EXIT_TASK_FAILED if problems else 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``navlab`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.command == "serve":
         return serve(args)
+    if args.command == "run":
+        return run(args)
+    if args.command == "check":
+        return check(args)
+    handlers = getattr(args, "_recording_handlers", None) or {}
+    if args.command in handlers:  # replay, from app/cli_recording.py
+        return handlers[args.command](args)
     parser.print_help()
     return 2
 

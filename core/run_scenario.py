@@ -111,6 +111,7 @@ class RunResults:
     recoveries: int
     goals_total: int
     goals_reached: int
+    final_goal_error_m: float | None  # true distance from the last goal at the end
     error_codes: list[int]  # one per navigation task that ended (0: none)
     error_messages: list[str]
     estimates: dict[str, EstimateErrors]
@@ -510,6 +511,9 @@ class ScenarioRun:
             path_length_m=self._path, collisions=self._collision_count() - self._collisions0,
             recoveries=self.recoveries, goals_total=0 if no_goal_task else len(self._goals),
             goals_reached=self.goals_reached, error_codes=self.error_codes,
+            final_goal_error_m=(math.hypot(self._goals[-1][0] - traj.truth[-1, 0],
+                                           self._goals[-1][1] - traj.truth[-1, 1])
+                                if self._goals and not no_goal_task else None),
             error_messages=self.error_messages, estimates=estimates, map_iou=self._map_iou(),
             events=self._event_log, trajectories=traj, final_map=s.topics.latest("/map"),
             obstacles=[np.asarray(p).round(6).tolist() for p in s.obstacles()],

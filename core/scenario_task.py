@@ -49,7 +49,7 @@ def _number(value: Any, lo: float = -MAX_COORDINATE, hi: float = MAX_COORDINATE)
 
 def _pose(value: Any) -> tuple[float, float, float]:
     """``[x, y, yaw_degrees]`` → ``(x, y, yaw radians)``."""
-    if (not isinstance(value, list) or len(value) != 3
+    if (not isinstance(value, (list, tuple)) or len(value) != 3
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
         raise expected("[x, y, yaw_degrees] (three numbers)", value)
     for i, v in enumerate(value):
@@ -59,7 +59,7 @@ def _pose(value: Any) -> tuple[float, float, float]:
 
 
 def _poses(value: Any) -> list[tuple[float, float, float]]:
-    if not isinstance(value, list) or not value or len(value) > MAX_POSES:
+    if not isinstance(value, (list, tuple)) or not value or len(value) > MAX_POSES:
         raise expected(f"a list of 1 to {MAX_POSES} poses [x, y, yaw_degrees]", value)
     out = []
     for i, item in enumerate(value):
@@ -73,7 +73,7 @@ def _poses(value: Any) -> list[tuple[float, float, float]]:
 
 
 def _point(value: Any) -> tuple[float, float]:
-    if (not isinstance(value, list) or len(value) != 2
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                        and math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in value)):
         raise expected("[x, y] (two finite numbers, m)", value)
@@ -82,7 +82,7 @@ def _point(value: Any) -> tuple[float, float]:
 
 def _size(value: Any) -> tuple[float, float]:
     lo, hi = MIN_OBSTACLE_SIZE_M, MAX_OBSTACLE_SIZE_M
-    if (not isinstance(value, list) or len(value) != 2
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
                        and lo <= v <= hi for v in value)):
         raise expected(f"[size_x, size_y] (two numbers in [{lo:g}, {hi:g}] m)", value)
