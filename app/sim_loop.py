@@ -77,6 +77,7 @@ class SimLoop:
         self.lock = threading.RLock()
         self.teleop = Teleop()
         self.refreshers: list[Refresher] = []
+        self.after_steps: list[Refresher] = []  # after each batch of steps (app/foxglove_bridge.py)
         self._speed = max(0.0, speed)
         self._anchor: tuple[float, float] | None = None  # (wall, sim) pacing reference
         self._pending_steps = 0
@@ -215,6 +216,11 @@ class SimLoop:
                 self._pending_steps = 0
                 self.session.paused = True
             self._record(now)
+            for hook in self.after_steps:
+                try:
+                    hook(self.session)
+                except Exception:  # noqa: BLE001 - a bridge must not stop the simulation
+                    log.exception("after-step hook failed")
             if now >= self._next_refresh:
                 self._next_refresh = now + REFRESH_PERIOD_S
                 self._refresh()

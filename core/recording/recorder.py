@@ -23,7 +23,7 @@ import os
 from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Protocol
 
 from mcap.writer import CompressionType, Writer
 
@@ -47,6 +47,14 @@ COMPRESSIONS = {"zstd": CompressionType.ZSTD, "lz4": CompressionType.LZ4,
 MAX_WARNINGS = 100
 
 
+def run_metadata(session: Any) -> dict[str, str]:
+    """The MCAP metadata record ``navlab``: seed, scenario (name and file), version, modes."""
+    scenario = session.scenario
+    return {"seed": str(scenario.seed), "scenario": str(scenario.name),
+            "scenario_file": str(scenario.source or ""), "version": navlab_version(),
+            "localization": str(scenario.localization), "odometry": str(scenario.odometry)}
+
+
 def navlab_version() -> str:
     try:
         return importlib.metadata.version("navlab")
@@ -66,14 +74,64 @@ class RecordingStats:
         return sum(self.messages.values())
 
 
+class RecordingSink(Protocol):
+    """Where a Recorder's serialized messages go: an MCAP file, or a live bridge (the app's
+    Foxglove bridge queues them and publishes after the step)."""
+
+    def add_schema(self, type_name: str, text: str) -> Any: ...
+    def add_channel(self, topic: str, schema: Any) -> Any: ...
+    def write(self, channel: Any, data: bytes, log_ns: int) -> None: ...
+    def flush(self) -> None: ...
+    def close(self) -> None: ...
+
+
+class McapSink:
+    """An MCAP file with the ``ros2`` profile: ``ros2msg`` schemas, ``cdr`` channels, chunks of
+    ``chunk_size`` bytes compressed with ``compression``, and the run's metadata."""
+
+    def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *,
+                 chunk_size: int = 256 * 1024, compression: str = "zstd") -> None:
+        if compression not in COMPRESSIONS:
+            raise CommandError(f"record: compression must be one of {sorted(COMPRESSIONS)}, "
+                               f"got {compression!r}")
+        if not 1024 <= int(chunk_size) <= 64 * 1024 * 1024:
+            raise CommandError(f"record: chunk_size must be 1 KiB..64 MiB, got {chunk_size}")
+        self.path = Path(path)
+        try:
+            self._file: IO[bytes] = open(self.path, "wb")
+        except OSError as exc:
+            raise CommandError(f"record: cannot write {self.path}: {exc.strerror or exc}") from None
+        self._writer = Writer(self._file, chunk_size=int(chunk_size),
+                              compression=COMPRESSIONS[compression])
+        self._writer.start(profile="ros2", library=f"navlab {navlab_version()} (mcap, rosbags)")
+        self._writer.add_metadata("navlab", metadata)
+
+    def add_schema(self, type_name: str, text: str) -> int:
+        return self._writer.register_schema(type_name, "ros2msg", text.encode())
+
+    def add_channel(self, topic: str, schema: int) -> int:
+        return self._writer.register_channel(topic, "cdr", schema)
+
+    def write(self, channel: int, data: bytes, log_ns: int) -> None:
+        self._writer.add_message(channel, log_time=log_ns, data=data, publish_time=log_ns)
+
+    def flush(self) -> None:
+        """Close the chunk in progress and push it to the file (what a crash keeps)."""
+        self._writer.flush()
+
+    def close(self) -> None:
+        self._writer.finish()
+        self._file.close()
+
+
 class _RecorderComponent(Component):
     """The recorder's beat on the simulated clock: BT changes out, chunks flushed."""
 
-    name = "recorder"
     rate_hz = 20.0
 
-    def __init__(self, recorder: "Recorder") -> None:
+    def __init__(self, recorder: "Recorder", name: str) -> None:
         self.recorder = recorder
+        self.name = name
 
     def update(self, now_ns: int) -> None:
         self.recorder._on_beat(now_ns)
@@ -88,41 +146,30 @@ class Recorder:
     loop. ``session.reset()`` keeps the recording going: log times carry on from where they
     were (the messages' own stamps start again from zero, as after a restart)."""
 
-    def __init__(self, session: Any, path: str | os.PathLike, *,
+    def __init__(self, session: Any, path: str | os.PathLike | RecordingSink, *,
                  topics: Iterable[str] | None = None, chunk_size: int = 256 * 1024,
-                 compression: str = "zstd", flush_period_s: float = 1.0) -> None:
-        if not isinstance(path, (str, os.PathLike)):
-            raise CommandError(f"record: path must be a str or a path, got {type(path).__name__}")
-        if compression not in COMPRESSIONS:
-            raise CommandError(f"record: compression must be one of {sorted(COMPRESSIONS)}, "
-                               f"got {compression!r}")
-        if not 1024 <= int(chunk_size) <= 64 * 1024 * 1024:
-            raise CommandError(f"record: chunk_size must be 1 KiB..64 MiB, got {chunk_size}")
+                 compression: str = "zstd", flush_period_s: float = 1.0,
+                 name: str = "recorder") -> None:
         if not 0.01 <= float(flush_period_s) <= 60.0:
             raise CommandError(f"record: flush_period_s must be 0.01..60 s, got {flush_period_s}")
-        self.path = Path(path)
+        self._wanted = tuple(DEFAULT_TOPICS if topics is None else topics)
+        for topic in self._wanted:
+            if not isinstance(topic, str) or not topic.startswith("/"):
+                if topic != LIDAR_ODOMETRY_TOPIC:
+                    raise CommandError(f"record: topic names start with '/', got {topic!r}")
         self.session = session
+        self.name = name
         self.codec = Ros2Codec()
         self.stats = RecordingStats()
         self.warnings: list[str] = []
-        self._wanted = tuple(DEFAULT_TOPICS if topics is None else topics)
-        for name in self._wanted:
-            if not isinstance(name, str) or not name.startswith("/"):
-                if name != LIDAR_ODOMETRY_TOPIC:
-                    raise CommandError(f"record: topic names start with '/', got {name!r}")
-        try:
-            self._file: IO[bytes] = open(self.path, "wb")
-        except OSError as exc:
-            raise CommandError(f"record: cannot write {self.path}: {exc.strerror or exc}") from None
-        self._writer = Writer(self._file, chunk_size=int(chunk_size),
-                              compression=COMPRESSIONS[compression])
-        self._writer.start(profile="ros2", library=f"navlab {navlab_version()} (mcap, rosbags)")
-        scenario = session.scenario
-        self._writer.add_metadata("navlab", {
-            "seed": str(scenario.seed), "scenario": str(scenario.name),
-            "scenario_file": str(scenario.source or ""),
-            "version": navlab_version(), "localization": str(scenario.localization),
-            "odometry": str(scenario.odometry)})
+        if isinstance(path, (str, os.PathLike)):
+            self.path: Path | None = Path(path)
+            self.sink: RecordingSink = McapSink(path, run_metadata(session),
+                                                chunk_size=chunk_size, compression=compression)
+        elif all(hasattr(path, m) for m in ("add_schema", "add_channel", "write", "flush")):
+            self.path, self.sink = None, path
+        else:
+            raise CommandError(f"record: path must be a str or a path, got {type(path).__name__}")
         self._flush_period_ns = int(float(flush_period_s) * 1e9)
         self._schemas: dict[str, int] = {}
         self._channels: dict[str, tuple[int, str]] = {}
@@ -149,11 +196,14 @@ class Recorder:
         lsm = getattr(getattr(self.session, "odometry", None), "laser_scan_matcher", None)
         return lsm.params.publish_odom if lsm is not None else ""
 
-    def attach(self) -> None:
-        """Subscribe to the session's current topic bus and scheduler (again after a reset)."""
+    def attach(self, session: Any = None) -> None:
+        """Subscribe to the session's current topic bus and scheduler (again after a reset),
+        or to ``session``'s, leaving the one recorded so far (a bridge over a new session)."""
         if self.closed:
             return
         self._detach()
+        if session is not None:
+            self.session = session
         session = self.session
         if self._last_ns:  # a reset: time starts again at zero, the log carries on
             self._offset_ns = self._last_ns + 1
@@ -165,7 +215,7 @@ class Recorder:
             callback = self._callback(name)
             self._subscribed.append((bus, name, callback))
             bus.subscribe(name, callback)
-        self._component = _RecorderComponent(self)
+        self._component = _RecorderComponent(self, self.name)
         session.scheduler.add(self._component, start_ns=session.clock.now_ns)
         self._on_beat(session.clock.now_ns)
 
@@ -182,6 +232,10 @@ class Recorder:
         def on_message(msg: Any) -> None:
             self.write(topic, msg, self.session.clock.now_ns)
         return on_message
+
+    def log_time(self, now_ns: int) -> int:
+        """The log time of simulated time ``now_ns`` (it carries on across resets)."""
+        return now_ns + self._offset_ns
 
     # --- writing ----------------------------------------------------------------------------
 
@@ -203,17 +257,17 @@ class Recorder:
             if len(self.warnings) < MAX_WARNINGS:
                 self.warnings.append(f"record: {topic}: skipped ({exc})")
             return
-        log_ns = now_ns + self._offset_ns
+        log_ns = self.log_time(now_ns)
         self._last_ns = max(self._last_ns, log_ns)
-        self._writer.add_message(channel[0], log_time=log_ns, data=data, publish_time=log_ns)
+        self.sink.write(channel[0], data, log_ns)
         self.stats.messages[topic] = self.stats.messages.get(topic, 0) + 1
 
     def _register(self, topic: str, type_name: str) -> int:
         schema = self._schemas.get(type_name)
         if schema is None:
-            schema = self._schemas[type_name] = self._writer.register_schema(
-                type_name, "ros2msg", self.codec.schema_text(type_name).encode())
-        return self._writer.register_channel(topic, "cdr", schema)
+            schema = self._schemas[type_name] = self.sink.add_schema(
+                type_name, self.codec.schema_text(type_name))
+        return self.sink.add_channel(topic, schema)
 
     def _on_beat(self, now_ns: int) -> None:
         self._watch_tree(self.session.behavior_tree)
@@ -221,7 +275,7 @@ class Recorder:
             events, self._tree_events = self._tree_events, []
             self.write(BT_LOG_TOPIC, self._bt_log(events, now_ns), now_ns)
         if now_ns >= self._next_flush_ns:
-            self._writer.flush()
+            self.sink.flush()
             self._next_flush_ns = now_ns + self._flush_period_ns
 
     def _wants(self, topic: str) -> bool:
@@ -265,8 +319,7 @@ class Recorder:
             self.write(BT_LOG_TOPIC, self._bt_log(self._tree_events, now), now)
             self._tree_events = []
         self._detach()
-        self._writer.finish()
-        self._file.close()
+        self.sink.close()
         self.closed = True
         return self.stats
 
