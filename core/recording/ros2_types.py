@@ -242,6 +242,31 @@ class Ros2Codec:
         return prefix + b"\x00" * pad + body.tobytes()
 
 
+def particle_cloud_arrays(data: bytes) -> tuple[str, int, np.ndarray, np.ndarray]:
+    """A nav2_msgs/ParticleCloud's CDR bytes as (frame_id, stamp ns, (n, 3) x y yaw, (n,)
+    weights), without building a message per particle. Raises Ros2TypeError on bytes that do
+    not hold a little-endian cloud of the length they claim."""
+    view = memoryview(data)
+    if len(view) < 16 or bytes(view[:2]) != b"\x00\x01":
+        raise Ros2TypeError("particle cloud: not little-endian CDR")
+    sec, nanosec, length = np.frombuffer(view[4:16], "<i4").astype(np.int64)
+    nanosec, length = int(nanosec) & 0xFFFFFFFF, int(length) & 0xFFFFFFFF
+    end = 16 + length
+    if length < 1 or end + 4 > len(view):
+        raise Ros2TypeError("particle cloud: frame_id runs past the message")
+    frame_id = bytes(view[16:end - 1]).decode("utf-8", "replace")
+    pos = end + (-(end - 4)) % 4
+    (n,) = np.frombuffer(view[pos:pos + 4], "<u4")
+    pos += 4
+    pos += (-(pos - 4)) % 8 if n else 0
+    if pos + int(n) * 64 > len(view):
+        raise Ros2TypeError(f"particle cloud: {int(n)} particles claimed, the bytes hold fewer")
+    body = np.frombuffer(view[pos:pos + int(n) * 64], "<f8").reshape(-1, 8)
+    yaw = 2.0 * np.arctan2(body[:, 5], body[:, 6])
+    poses = np.column_stack([body[:, 0], body[:, 1], yaw])
+    return frame_id, int(sec) * 1_000_000_000 + nanosec, poses, body[:, 7].copy()
+
+
 class _Data:
     """A str as the ``data`` field of std_msgs/String."""
 
