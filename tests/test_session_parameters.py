@@ -21,6 +21,7 @@ from core.session import Session
 from core.validate import CommandError
 
 ISSUE_NODES = ["/behavior_server", "/bt_navigator", "/controller_server", "/ekf_filter_node",
+               "/explore",  # frontier exploration (core/nav/explore.py, issue 12)
                "/global_costmap/global_costmap", "/laser_scan_matcher", "/local_costmap/local_costmap", "/planner_server",
                "/robot_state_publisher", "/smoother_server", "/waypoint_follower", "/wheel_odometry"]
 SPEED = "FollowPath.desired_linear_vel"

@@ -45,6 +45,7 @@ from core.nav.behavior_tree.plugins.action.truncate_path import TruncatePath
 from core.nav.behavior_tree.plugins.action.truncate_path_local import TruncatePathLocal
 from core.nav.behavior_tree.plugins.action.validate_path import ValidatePath
 from core.nav.behavior_tree.plugins.action.wait import Wait
+from core.nav.behavior_tree.plugins.action.explore import Explore
 from core.nav.behavior_tree.plugins.condition import (are_error_codes_present as codes,
                                                       is_battery)
 from core.nav.behavior_tree.plugins.condition.are_poses_near import ArePosesNear
@@ -129,6 +130,8 @@ _LIBRARIES: dict[str, tuple[tuple, ...]] = {
     "nav2_drive_on_heading_bt_node": (_node("DriveOnHeading", DriveOnHeading),),
     "nav2_spin_action_bt_node": (_node("Spin", Spin),),
     "nav2_wait_action_bt_node": (_node("Wait", Wait),),
+    # navlab's own: frontier exploration (core.nav.explore), loaded after Nav2's built-ins
+    "navlab_explore_action_bt_node": (_node("Explore", Explore),),
     # ClearCostmapAroundPose, the fourth node of Nav2's library, is not implemented
     "nav2_clear_costmap_service_bt_node": (
         _node("ClearEntireCostmap", ClearEntireCostmap),
@@ -276,12 +279,16 @@ BUILTIN_PLUGIN_LIBS: tuple[str, ...] = (
     "nav2_is_path_valid_condition_bt_node",
 )
 
+#: navlab's own libraries, registered after Nav2's built-ins as if built in.
+NAVLAB_PLUGIN_LIBS: tuple[str, ...] = ("navlab_explore_action_bt_node",)
+
 #: The libraries whose nodes call an action server or a service of the Nav2 stack.
 SERVER_CLIENT_LIBS: frozenset[str] = frozenset({
     "nav2_compute_path_to_pose_action_bt_node", "nav2_compute_path_through_poses_action_bt_node",
     "nav2_smooth_path_action_bt_node", "nav2_follow_path_action_bt_node",
     "nav2_back_up_action_bt_node", "nav2_drive_on_heading_bt_node", "nav2_spin_action_bt_node",
-    "nav2_wait_action_bt_node", "nav2_clear_costmap_service_bt_node"})
+    "nav2_wait_action_bt_node", "nav2_clear_costmap_service_bt_node",
+    "navlab_explore_action_bt_node"})
 
 
 def _make_loader() -> ClassLoader[NodeLibrary]:
@@ -310,7 +317,7 @@ class LoadedLibraries:
 def _builtin_libraries() -> list[tuple[str, NodeLibrary]]:
     """The built-in libraries navlab implements, in Nav2's order, each once."""
     out: list[tuple[str, NodeLibrary]] = []
-    for name in BUILTIN_PLUGIN_LIBS:
+    for name in BUILTIN_PLUGIN_LIBS + NAVLAB_PLUGIN_LIBS:
         library = BT_NODE_LIBRARIES.load(name, "").factory
         if library is not None and all(library is not other for _, other in out):
             out.append((name, library))
@@ -324,7 +331,7 @@ def _user_libraries(names: Iterable[str], place: str, out: LoadedLibraries
     plan: list[tuple[str, NodeLibrary]] = []
     builtin_again = []
     for name in names:
-        if ALIASES.get(name, name) in BUILTIN_PLUGIN_LIBS:
+        if ALIASES.get(name, name) in BUILTIN_PLUGIN_LIBS + NAVLAB_PLUGIN_LIBS:
             builtin_again.append(name)
             continue
         loaded = BT_NODE_LIBRARIES.load(name, place)

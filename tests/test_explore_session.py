@@ -1,0 +1,125 @@
+"""Session.explore() and the Explore BT node in the lab: on a growing map (bench/explore.py's
+IdealScanMapper: each /scan ray-cast at the true pose into the ground-truth map's cells) the
+robot maps ≥ 95 % of the reachable floor on its own; on the static lab map (whose doors open
+onto unknown space) unreachable or persisting frontiers are blacklisted and the task ends;
+cancel, the BT node, return_to_init and a missing map."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import pytest
+
+from core.nav.actions import GoalStatus, TaskResult
+from core.nav.explore import EXPLORE_NO_MAP, explored_fraction
+from core.scenario import Scenario
+from core.session import Session
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("bench_explore", ROOT / "bench" / "explore.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def explored():
+    """One exploration run of the lab from an empty map (shared by the assertions below)."""
+    s, mapper, truth = _bench().ideal_session(seed=0)
+    start = s.ground_truth_pose()
+    assert explored_fraction(s.latest("/map"), truth, start.x, start.y) == 0.0
+    handle = s.explore()
+    result = s.run_until_complete(600)
+    return s, handle, result, truth, start
+
+
+def test_exploration_maps_the_reachable_lab(explored):
+    s, handle, result, truth, start = explored
+    assert result == TaskResult.SUCCEEDED, handle.result
+    assert "no frontiers left" in handle.result.error_msg
+    coverage = explored_fraction(s.latest("/map"), truth, start.x, start.y)
+    assert coverage >= 0.95, f"explored {coverage:.1%} of the reachable floor"
+    fb = handle.feedback
+    assert fb.goals_sent >= 3 and fb.frontiers >= 0
+    assert s.time < 600
+
+
+def test_exploration_keeps_off_walls(explored):
+    s = explored[0]
+    assert s.latest("/sim/collision_count") is None or s.latest("/sim/collision_count").data == 0
+
+
+def test_cancel_stops_exploring_and_its_navigation_goal():
+    s, _, _ = _bench().ideal_session(seed=1, people=False)
+    handle = s.explore()
+    s.run(8.0)
+    assert handle.is_active and handle.feedback.goals_sent >= 1
+    leg = s.bt_navigator.navigate_to_pose.current
+    assert leg is not None and leg.is_active
+    s.cancel_task()
+    s.run(1.0)
+    assert handle.status == GoalStatus.STATUS_CANCELED
+    assert not leg.is_active
+    assert s.bt_navigator.navigate_to_pose.current is None
+
+
+def test_static_map_doors_are_blacklisted_and_the_task_ends():
+    """The lab map's doors lead to unknown space no scan can map (the map is static): each
+    door's frontier is reached or refused, blacklisted, and exploring ends."""
+    s = Session(Scenario(people=False))
+    handle = s.explore()
+    result = s.run_until_complete(300)
+    assert result == TaskResult.SUCCEEDED, handle.result
+    fb = handle.feedback
+    assert len(fb.blacklist) >= 2 and fb.goals_sent >= 2
+    assert s.explorer.frontiers  # still there, all blacklisted
+
+
+def test_return_to_init_drives_back_to_the_start():
+    s = Session(Scenario(people=False))
+    start = s.ground_truth_pose()
+    assert s.set_parameters("/explore", {"return_to_init": True})[0].successful
+    handle = s.explore()
+    result = s.run_until_complete(400)
+    assert result == TaskResult.SUCCEEDED, handle.result
+    assert handle.feedback.returning and "back at the start" in handle.result.error_msg
+    end = s.ground_truth_pose()
+    assert math.hypot(end.x - start.x, end.y - start.y) < 0.5
+
+
+def test_no_map_aborts_after_progress_timeout():
+    s = Session(Scenario(map=None, people=False))
+    assert s.latest("/map") is None
+    s.set_parameters("/explore", {"progress_timeout": 2.0})
+    handle = s.explore()
+    result = s.run_until_complete(10)
+    assert result == TaskResult.FAILED
+    assert handle.result.error_code == EXPLORE_NO_MAP and "no map" in handle.result.error_msg
+
+
+def test_explore_bt_node_explores_within_a_tree():
+    s, _, _ = _bench().ideal_session(seed=2, people=False)
+    s.load_tree_file(ROOT / "trees" / "explore.xml")
+    s.run(6.0)
+    explore = s.explorer.current
+    assert explore is not None and explore.is_active and explore.feedback.goals_sent >= 1
+    moved = s.ground_truth_pose()
+    s.halt_tree()
+    s.run(1.0)
+    assert explore.status == GoalStatus.STATUS_CANCELED
+    assert s.bt_navigator.navigate_to_pose.current is None
+    assert moved is not None
+
+
+def test_explore_parameters_in_the_session():
+    s = Session(Scenario(people=False))
+    assert "/explore" in s.list_nodes()
+    assert s.get_parameters("/explore", ["potential_scale"])[0] == pytest.approx(1e-3)
+    refused = s.set_parameters("/explore", {"min_frontier_size": -1.0})[0]
+    assert not refused.successful
+    assert s.explorer.search.min_frontier_size == 0.5
