@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import html
 import socket
-from typing import Sequence
+from typing import Callable, Sequence
 
 import viser
 
@@ -26,6 +26,7 @@ from app.camera_view import CameraControls
 from app.drive_panel import DrivePanel
 from app.ekf_panel import EkfPanel
 from app.localization_panel import LocalizationPanel
+from app.map_panel import MapPanel
 from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
@@ -99,6 +100,8 @@ class Workbench:
             self.params_panel = ParamsPanel(gui, self.loop, self.gate)
         with tabs.add_tab("EKF", viser.Icon.CHART_LINE):
             self.ekf_panel = EkfPanel(gui, self.loop, self.server.scene)  # trails, ellipse
+        with tabs.add_tab("Map", viser.Icon.MAP):
+            self.map_panel = MapPanel(gui, self.server, self.loop, self.scene, self.switch_to)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
@@ -112,6 +115,7 @@ class Workbench:
             self.nav_panel.refresh(session)
             self.params_panel.refresh(session)
             self.ekf_panel.refresh(session)
+            self.map_panel.refresh(session)
             self.status.refresh(session)
 
     def switch_scenario(self, file_name: str) -> None:
@@ -126,6 +130,12 @@ class Workbench:
         self.sim_panel.scenario_note.content = f"<small>loading {html.escape(file_name)}…</small>"
         self.loop.replace_session(lambda: Session(path),
                                   lambda new, error: self._switched(file_name, new, error))
+
+    def switch_to(self, label: str, build: Callable[[], Session]) -> None:
+        """Restart on the Session ``build()`` makes (on the loop thread, as switch_scenario),
+        e.g. the Map tab's AMCL on the map just saved; ``label`` names it in the Sim tab."""
+        self.sim_panel.scenario_note.content = f"<small>loading {html.escape(label)}…</small>"
+        self.loop.replace_session(build, lambda new, error: self._switched(label, new, error))
 
     def _switched(self, file_name: str, new: Session | None, error: Exception | None) -> None:
         """On the loop thread, holding its lock: rebuild the page, or show the error."""
