@@ -9,7 +9,11 @@
 and kidnaps the robot at their times, starts the task (core.scenario_task) and ends when the
 task does (``end: task``) or at ``duration``. Every 0.1 s of simulated time it samples the
 true pose and each estimate — wheel odometry ``/RosAria/pose``, lidar odometry
-``/laser_odom``, the fused ``/odometry/filtered``, AMCL's ``/amcl_pose`` — and scores them:
+``/laser_odom``, the fused ``/odometry/filtered``, AMCL's ``/amcl_pose``, slam_toolbox's
+``/pose`` — and scores them:
+
+Each estimate is compared with the true pose at its message's stamp (AMCL and SLAM publish
+only after an update, so the latest message may be a second old).
 
 * ATE (absolute trajectory error): the RMS position error over the run. Odom-frame estimates
   are anchored at the true start pose (as bench/odometry.py does), with no further alignment,
@@ -24,6 +28,7 @@ Results hold no wall-clock time: the same scenario and seed give the same result
 
 from __future__ import annotations
 
+import collections
 import json
 import math
 from dataclasses import asdict, dataclass, field
@@ -45,11 +50,12 @@ if TYPE_CHECKING:
     from core.session import Session
 
 SAMPLE_PERIOD_TICKS = 10  # 0.1 s at the session's 100 Hz physics
+TRUTH_HISTORY_TICKS = 3000  # 30 s of true poses, to score each estimate at its own stamp
 PROGRESS_PERIOD_S = 0.5
 RPE_DELTA_S = 1.0
 # name in results -> topic (nav_msgs/Odometry or PoseWithCovarianceStamped)
 ESTIMATES = {"wheel_odometry": "/RosAria/pose", "lidar_odometry": "/laser_odom",
-             "filtered": "/odometry/filtered", "amcl": "/amcl_pose"}
+             "filtered": "/odometry/filtered", "amcl": "/amcl_pose", "slam": "/pose"}
 
 
 class RunError(ScenarioError):
@@ -83,15 +89,22 @@ class EstimateErrors:
 @dataclass
 class Trajectories:
     """The samples the errors and plots come from: ``times`` (s), ``truth`` (N, 3: x, y, yaw
-    in map), ``estimates`` name -> (N, 3) in map (NaN before the first message)."""
+    in map), ``estimates`` name -> (N, 3) in map (NaN before the first message), and
+    ``truth_at_stamp`` name -> (N, 3): the true pose at the stamp of the message sampled
+    (absent: ``truth``)."""
 
     times: np.ndarray
     truth: np.ndarray
     estimates: dict[str, np.ndarray]
+    truth_at_stamp: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def reference(self, name: str) -> np.ndarray:
+        """The true poses estimate ``name`` is scored against."""
+        return self.truth_at_stamp.get(name, self.truth)
 
     def position_errors(self, name: str) -> np.ndarray:
-        e = self.estimates[name]
-        return np.hypot(e[:, 0] - self.truth[:, 0], e[:, 1] - self.truth[:, 1])
+        e, t = self.estimates[name], self.reference(name)
+        return np.hypot(e[:, 0] - t[:, 0], e[:, 1] - t[:, 1])
 
 
 @dataclass
@@ -187,7 +200,7 @@ def estimate_errors(topic: str, frame: str, traj: Trajectories, name: str,
                     delta_s: float = RPE_DELTA_S) -> EstimateErrors | None:
     """ATE and RPE of ``traj.estimates[name]`` against the truth, over the samples where the
     estimate exists (None when it never did)."""
-    est, truth, times = traj.estimates[name], traj.truth, traj.times
+    est, truth, times = traj.estimates[name], traj.reference(name), traj.times
     ok = np.isfinite(est[:, 0])
     if not ok.any():
         return None
@@ -267,6 +280,10 @@ class ScenarioRun:
         self._times: list[float] = []
         self._truth: list[tuple[float, float, float]] = []
         self._est: dict[str, list[tuple[float, float, float]]] = {n: [] for n in ESTIMATES}
+        self._est_truth: dict[str, list[tuple[float, float, float]]] = {n: [] for n in ESTIMATES}
+        self._history: dict[int, tuple[float, float, float]] = {}
+        self._history_order: collections.deque[int] = collections.deque()
+        self._remember(session.clock.now_ns, self._last)
         self._frames: dict[str, str] = {}
         self._started = False
         self._task_ended = False
@@ -409,16 +426,25 @@ class ScenarioRun:
         msg = self.session.topics.latest(COLLISION_COUNT_TOPIC)
         return int(msg.data) if msg is not None else 0
 
+    def _remember(self, now_ns: int, pose: Pose2D) -> None:
+        self._history[now_ns] = (pose.x, pose.y, pose.yaw)
+        self._history_order.append(now_ns)
+        if len(self._history_order) > TRUTH_HISTORY_TICKS:
+            self._history.pop(self._history_order.popleft(), None)
+
     def _sample(self) -> None:
         s = self.session
         truth = s.ground_truth_pose()
+        now = (truth.x, truth.y, truth.yaw)
         self._times.append((s.clock.now_ns - self.start_ns) / NANOS_PER_SEC)
-        self._truth.append((truth.x, truth.y, truth.yaw))
+        self._truth.append(now)
         for name, topic in ESTIMATES.items():
             msg = s.topics.latest(topic)
             if msg is None:
                 self._est[name].append((math.nan,) * 3)
+                self._est_truth[name].append(now)
                 continue
+            self._est_truth[name].append(self._history.get(msg.header.stamp.nanoseconds(), now))
             pose = Pose2D.from_pose(msg.pose.pose)
             frame = msg.header.frame_id or "odom"
             self._frames.setdefault(name, frame)
@@ -442,6 +468,7 @@ class ScenarioRun:
             pose = s.ground_truth_pose()
             self._path += math.hypot(pose.x - self._last.x, pose.y - self._last.y)
             self._last = pose
+            self._remember(s.clock.now_ns, pose)
             self._fire_events()
             if self._ticks % SAMPLE_PERIOD_TICKS == 0:
                 self._sample()
@@ -457,8 +484,13 @@ class ScenarioRun:
         self.done = True
         if self.outcome != "running":
             return
-        if self.task is None or (self.task.kind == "explore" and not hasattr(self._handle, "is_active")):
+        explore = self.task is not None and self.task.kind == "explore"
+        if self.task is None or (explore and not hasattr(self._handle, "is_active")):
             self.outcome = "completed"
+            return
+        if explore and self.scenario.end == "duration":  # mapping for a while is the plan
+            self.outcome = "completed"
+            self.session.cancel_task()
             return
         self.outcome = "timed_out"
         if self.task.kind == "tree":
@@ -493,13 +525,15 @@ class ScenarioRun:
         if not self._times or self._times[-1] < (s.clock.now_ns - self.start_ns) / NANOS_PER_SEC:
             self._sample()  # the final instant
         traj = Trajectories(np.asarray(self._times), np.asarray(self._truth).reshape(-1, 3),
-                            {n: np.asarray(v).reshape(-1, 3) for n, v in self._est.items()})
+                            {n: np.asarray(v).reshape(-1, 3) for n, v in self._est.items()},
+                            {n: np.asarray(v).reshape(-1, 3) for n, v in self._est_truth.items()})
         estimates = {}
         for name, topic in ESTIMATES.items():
             errors = estimate_errors(topic, self._frames.get(name, "odom"), traj, name)
             if errors is not None:
                 estimates[name] = errors
         traj.estimates = {n: traj.estimates[n] for n in estimates}
+        traj.truth_at_stamp = {n: traj.truth_at_stamp[n] for n in estimates}
         task = self.task
         no_goal_task = task is None or task.kind in ("explore", "tree")
         return RunResults(

@@ -66,14 +66,25 @@ def _expect_busy_lab(r):
     assert r.goals_reached == r.goals_total == 3
 
 
+def _expect_explore_lab(r):
+    assert r.task == "explore" and r.outcome == "completed" and r.sim_time_s == 60.0
+    assert r.map_iou > 0.8, "a minute of exploring maps most of the lab's free space"
+    assert r.estimates["slam"].frame == "map" and r.estimates["slam"].ate_rmse_m < 0.1
+    assert r.collisions == 0
+
+
 EXPECTED = {"seed_report": _expect_seed_report, "blocked_corridor": _expect_blocked_corridor,
-            "kidnapped_robot": _expect_kidnapped_robot, "busy_lab": _expect_busy_lab}
+            "kidnapped_robot": _expect_kidnapped_robot, "busy_lab": _expect_busy_lab,
+            "explore_lab": _expect_explore_lab}
 
 
 @pytest.mark.parametrize("path", WITH_TASK, ids=lambda p: p.stem)
 def test_shipped_scenario_runs_to_its_expected_outcome(path):
     assert path.stem in EXPECTED, f"{path.name}: add its expected outcome to this test"
-    results = Session(path).run_scenario()
+    session = Session(path)
+    if session.scenario.task.kind == "explore" and not hasattr(session, "explore"):
+        pytest.skip("this navlab has no frontier exploration (Session.explore)")
+    results = session.run_scenario()
     assert results.scenario_file == str(path)
     assert results.navlab_version == navlab_version() != ""
     assert results.sim_time_s <= load_scenario(path).duration + 0.01

@@ -18,10 +18,11 @@ if TYPE_CHECKING:
     from core.run_scenario import RunResults
 
 COLOURS = {"wheel_odometry": "tab:orange", "lidar_odometry": "tab:green",
-           "filtered": "tab:blue", "amcl": "tab:purple"}
+           "filtered": "tab:blue", "amcl": "tab:purple", "slam": "tab:brown"}
 LABELS = {"wheel_odometry": "wheel odometry (/RosAria/pose)",
           "lidar_odometry": "lidar odometry (/laser_odom)",
-          "filtered": "EKF (/odometry/filtered)", "amcl": "AMCL (/amcl_pose)"}
+          "filtered": "EKF (/odometry/filtered)", "amcl": "AMCL (/amcl_pose)",
+          "slam": "slam_toolbox (/pose)"}
 
 
 def _pyplot():
