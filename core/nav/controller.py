@@ -30,7 +30,7 @@ from core.geometry import normalize_angle
 from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
 from core.nav.actions import FollowPathError
 from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION
-from core.nav.footprint import first_collision, in_collision
+from core.nav.footprint import first_collision
 from core.nav.layers import LayeredCostmap
 from core.nav.node_utils import at_most, parameters_from
 from core.parameters import param
@@ -411,29 +411,21 @@ class RegulatedPurePursuitController:
 
     # --- collision ------------------------------------------------------------------------------
 
-    def _in_collision(self, x: float, y: float, yaw: float) -> bool:
-        return in_collision(self.costmap.costmap, x, y, yaw, self.costmap.footprint,
-                            self.costmap.params.track_unknown_space)
-
     def is_collision_imminent(self, pose: PoseStamped, v: float, w: float, carrot_dist: float) -> bool:
         """Forward-simulate (v, w) from ``pose`` (costmap frame) up to the carrot distance or the
         time limit, checking the footprint at each step (Nav2 ``isCollisionImminent``)."""
         x, y, yaw = _pose_xyyaw(pose.pose)
-        self.local_trajectory = [(x, y, yaw)]
-        if self._in_collision(x, y, yaw):
-            return True
+        steps = [(x, y, yaw)]  # the robot's own pose first
         res = self.costmap.costmap.resolution
+        dt = 0.0
         if abs(v) < 0.01 and abs(w) > 0.01:
             # Time for the footprint's farthest point to sweep about one cell.
             dt = 2.0 * math.sin((res / 2.0) / self.costmap.circumscribed_radius) / abs(w)
         elif abs(v) >= 0.01:
             dt = res / abs(v)
-        else:
-            return False
-        limit = self.params.max_allowed_time_to_collision_up_to_carrot
-        if self.params.min_distance_to_obstacle > 0.0 and abs(v) > 0.0:
+        limit = self.params.max_allowed_time_to_collision_up_to_carrot if dt > 0.0 else 0.0
+        if dt > 0.0 and self.params.min_distance_to_obstacle > 0.0 and abs(v) > 0.0:
             limit = max(limit, self.params.min_distance_to_obstacle / abs(v))
-        steps = []
         cx, cy, cyaw = x, y, yaw
         i = 1
         while i * dt < limit:
@@ -444,9 +436,9 @@ class RegulatedPurePursuitController:
             if math.hypot(cx - x, cy - y) > carrot_dist:
                 break
             steps.append((cx, cy, cyaw))
-        hit = first_collision(self.costmap.costmap, np.asarray(steps, dtype=float).reshape(-1, 3),
+        hit = first_collision(self.costmap.costmap, np.asarray(steps, dtype=float),
                               self.costmap.footprint, self.costmap.params.track_unknown_space)
-        self.local_trajectory += steps if hit is None else steps[:hit + 1]
+        self.local_trajectory = steps if hit is None else steps[:hit + 1]
         return hit is not None
 
     # --- the cycle ------------------------------------------------------------------------------

@@ -305,15 +305,20 @@ def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
     min_cells = grid.cell_distance(min_range) if min_range > 0 else 0
     scale = np.where(dist > 0, np.minimum(1.0, max_cells / np.maximum(dist, 1e-12)), 1.0)
     length = np.floor(scale * n).astype(np.int64)  # last step index, inclusive
-    k = np.arange(int(length.max()) + 1 if len(length) else 1)
-    nn = np.maximum(n, 1)[:, None]
-    cx = o[0] + np.sign(dx)[:, None] * np.floor(k[None, :] * np.abs(dx)[:, None] / nn + 0.5).astype(np.int64)
-    cy = o[1] + np.sign(dy)[:, None] * np.floor(k[None, :] * np.abs(dy)[:, None] / nn + 0.5).astype(np.int64)
-    valid = k[None, :] <= length[:, None]
     if min_cells > 0:
-        valid &= (k[None, :] * dist[:, None] / nn) >= min_cells
-    valid &= (dist >= min_cells)[:, None]
-    return cx[valid], cy[valid]
+        keep = dist >= min_cells
+        dx, dy, n, dist, length = dx[keep], dy[keep], n[keep], dist[keep], length[keep]
+    # All rays' steps in one flat array (ray r holds steps 0 … length[r]), not a padded grid.
+    counts = length + 1
+    ray = np.repeat(np.arange(len(counts)), counts)
+    k = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    nn = np.maximum(n, 1)[ray]
+    cx = o[0] + np.sign(dx)[ray] * np.floor(k * np.abs(dx)[ray] / nn + 0.5).astype(np.int64)
+    cy = o[1] + np.sign(dy)[ray] * np.floor(k * np.abs(dy)[ray] / nn + 0.5).astype(np.int64)
+    if min_cells > 0:
+        near = (k * dist[ray] / nn) >= min_cells
+        cx, cy = cx[near], cy[near]
+    return cx, cy
 
 
 class ObstacleLayer:
