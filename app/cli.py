@@ -39,7 +39,7 @@ from core import paths
 SPEED_CHOICES = ("pause", "1", "2", "5", "max")
 EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sysexits.h)
 EXIT_TASK_FAILED = 1  # navlab run: the task failed; navlab check: a file has problems
-SUBCOMMANDS = ("serve", "run", "check")
+SUBCOMMANDS = ("serve", "run", "check", "replay")  # replay: app/cli_recording.py
 MAX_SETS = 1000  # --set options in one run
 
 
@@ -265,6 +265,15 @@ def serve(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_NO_SERVER
     workbench.start()
+    stop_extras = lambda: None  # noqa: E731
+    recording = _recording_module()
+    if recording is not None:  # --record, --foxglove
+        try:
+            stop_extras = recording.start_serve_extras(workbench, args)
+        except ValueError as exc:
+            print(f"navlab serve: {exc}", file=sys.stderr)
+            workbench.stop()
+            return EXIT_BAD_INPUT
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # `kill` stops as cleanly as Ctrl-C
     print(f"navlab is running at {workbench.url}  (Ctrl-C to stop)", flush=True)
     try:
@@ -273,6 +282,7 @@ def serve(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         print("\nnavlab: stopping", flush=True)
     finally:
+        stop_extras()
         workbench.stop()
     return 0
 
@@ -319,10 +329,14 @@ def run(args: argparse.Namespace) -> int:
     if args.duration is not None:
         session.scenario.duration = args.duration
     out = Path(args.out) if args.out else Path("runs") / f"{scenario.stem}-seed{session.scenario.seed}"
-    record = getattr(args, "record", None)
+    record = getattr(args, "record", None)  # --record, from app/cli_recording.py
     try:
-        if record is not None:  # Session.record / stop_recording: the recording helper's
-            session.record(record)
+        if record is not None:
+            try:
+                session.record(record)
+            except ValueError as exc:
+                print(f"navlab run: --record: {exc}", file=sys.stderr)
+                return EXIT_BAD_INPUT
         try:
             results = run_with_progress(session, quiet=args.quiet)
         finally:
