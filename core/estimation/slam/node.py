@@ -51,7 +51,7 @@ from core.estimation.slam.params import (NODE_NAME, SlamToolboxParams, declare_s
                                          effective_resolution, refusal)
 from core.estimation.slam.pose_graph import (LOOP_CLOSURE, SEQUENTIAL, PoseGraph, compose,
                                              relative, rotate_covariance)
-from core.estimation.slam.scan_matcher import CorrelationGrid, MatcherSettings, ScanMatcher
+from core.estimation.slam.scan_matcher import MAX_LOOP_POINTS, MatcherSettings, ScanMatcher
 from core.geometry import Pose2D
 from core.messages import (NANOS_PER_SEC, ColorRGBA, Header, LaserScan, MapMetaData, Marker,
                            MarkerArray, OccupancyGrid, Point, Pose, PoseWithCovarianceStamped,
@@ -171,7 +171,7 @@ class SlamToolboxNode(Component):
             p.correlation_search_space_smear_deviation, **common))
         self.loop = ScanMatcher(MatcherSettings(
             p.loop_search_space_dimension, p.loop_search_space_resolution,
-            p.loop_search_space_smear_deviation, **common))
+            p.loop_search_space_smear_deviation, **common, max_points=MAX_LOOP_POINTS))
         self.rate_hz = 1.0 / p.transform_publish_period if p.transform_publish_period > 0 else 10.0
 
     def _validate_set(self, changes: dict[str, Any]) -> SetParametersResult:

@@ -35,6 +35,7 @@ from scipy import ndimage
 DISTANCE_PENALTY_GAIN = 0.2  # Karto's constants (ScanMatcher::CorrelateScan)
 ANGLE_PENALTY_GAIN = 0.2
 MAX_MATCH_POINTS = 200  # points of a scan used for matching (evenly picked)
+MAX_LOOP_POINTS = 80  # for the loop matcher's wide coarse search (8 m square, 6561 shifts)
 
 
 @dataclass
@@ -52,6 +53,7 @@ class MatcherSettings:
     minimum_distance_penalty: float
     minimum_angle_penalty: float
     use_response_expansion: bool
+    max_points: int = MAX_MATCH_POINTS
 
 
 @dataclass
@@ -133,7 +135,7 @@ class ScanMatcher:
               refine: bool = True, penalize: bool = True) -> MatchResult:
         """MatchScan: coarse search around ``center`` (the predicted pose), then fine."""
         s = self.s
-        pts = subsample(points_base)
+        pts = subsample(points_base, s.max_points)
         if len(pts) == 0:
             return MatchResult(center.copy(), np.diag([1.0, 1.0, 1.0]), 0.0)
         coarse_step = 2.0 * s.resolution
@@ -191,9 +193,11 @@ class ScanMatcher:
             iy = np.where(out, lim, iy)
             base = iy * grid.nx + ix  # (K, N)
             shift = (sh[:, None] * grid.nx + sh[None, :]).ravel()  # (dy, dx) → (M*M,)
-            values = grid.field[base[:, None, :] + shift[None, :, None]]  # (K, M*M, N)
-            values[np.broadcast_to(out[:, None, :], values.shape)] = 0.0
-            resp = values.sum(axis=2) / n
+            valid = (~out).astype(np.float32)
+            resp = np.empty((k, m * m))
+            for a in range(k):  # one angle at a time: (M*M, N) gathers, masked sum by BLAS
+                resp[a] = grid.field[base[a][None, :] + shift[:, None]] @ valid[a]
+            resp /= n
         else:
             dy, dx = np.meshgrid(offsets, offsets, indexing="ij")
             xs = wx[:, None, :] + dx.ravel()[None, :, None]
