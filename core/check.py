@@ -205,7 +205,9 @@ def _check_parameters(path: Path, data: Any, sessions: _Sessions) -> list[Findin
     known = set(registry.list_nodes())
     for name in sorted(sets):
         if "*" not in name and name not in known:
-            findings.append(Finding(f"{sets[name].where()}: node '{name}' is not one navlab runs "
+            block = sets[name]
+            first = min(block.names(), key=lambda n: block.lines.get(n, 0), default=None)
+            findings.append(Finding(f"{block.where(first)}: node '{name}' is not one navlab runs "
                                     f"(in this setup); not checked", problem=False))
     return findings
 
