@@ -1,0 +1,120 @@
+"""Loop benchmark: the real-time factor of the whole navigating loop, and where its time goes.
+
+    python bench/loop.py [--seconds 120] [--breakdown]
+
+The P3DX drives a fixed round of four goals across the lab (Nav2's default tree, replanning at
+1 Hz, RPP, both costmaps, the people walking) for ``--seconds`` of simulated time, in three
+configurations side by side in one run:
+
+* ``wheel + truth``: odom → base from wheel odometry, map → odom from the simulator (the peer:
+  navigation alone);
+* ``ekf + truth``: the default lab, wheel + lidar odometry (KISS-ICP) fused by the EKF;
+* ``ekf + amcl``: the seed report's setup, the same fusion with nav2_amcl on the lab map
+  (target: ≥ 20× real time).
+
+The real-time factor is simulated seconds over the process CPU seconds the loop used
+(``time.process_time``: what the loop costs, not what other programs on the machine took).
+``--breakdown`` adds, per configuration, each component's own CPU time per simulated second
+(its update, or its topic callbacks), the way a profiler's "tottime" splits a run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from core.scenario import load_scenario  # noqa: E402
+from core.session import Session  # noqa: E402
+
+GOALS = [(8.0, 1.0, 0.0), (8.0, 3.3, 3.14), (1.0, 3.3, 3.14), (1.45, 1.0, 1.57)]
+CONFIGS = {
+    "wheel + truth": {"odometry": "wheel", "localization": "ground_truth"},
+    "ekf + truth": {"odometry": "ekf", "localization": "ground_truth"},
+    "ekf + amcl": {"scenario": "lab_amcl.yaml"},
+}
+
+
+class Breakdown:
+    """Each component's and each subscriber's own CPU time (nested calls subtracted)."""
+
+    def __init__(self, session: Session) -> None:
+        self.seconds: collections.Counter[str] = collections.Counter()
+        self._stack: list[float] = []
+        for entry in session.scheduler._entries:
+            c = entry.component
+            c.update = self._wrap(f"{c.name} (update, {c.rate_hz:g} Hz)", c.update)
+        for name, topic in session.topics._topics.items():
+            topic.subscribers = [
+                (self._wrap(f"{name} → {getattr(cb, '__qualname__', cb)}", cb), info)
+                for cb, info in topic.subscribers]
+
+    def _wrap(self, label: str, fn: Callable) -> Callable:
+        def timed(*args, **kwargs):
+            start = time.process_time()
+            self._stack.append(0.0)
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                inner = self._stack.pop()
+                spent = time.process_time() - start
+                self.seconds[label] += spent - inner
+                if self._stack:
+                    self._stack[-1] += spent
+        return timed
+
+
+def make_session(config: dict) -> Session:
+    config = dict(config)
+    scenario = load_scenario(ROOT / "scenarios" / config.pop("scenario", "lab.yaml"))
+    for field, value in config.items():
+        setattr(scenario, field, value)
+    return Session(scenario)
+
+
+def drive(session: Session, seconds: float) -> tuple[float, int]:
+    """The round of goals for ``seconds`` of simulated time; returns (CPU s, goals reached)."""
+    start, end, sent, reached = time.process_time(), session.time + seconds, 0, 0
+    while session.time < end:
+        session.go_to_pose(*GOALS[sent % len(GOALS)])
+        sent += 1
+        while not session.is_task_complete() and session.time < end:
+            session.run(1.0)
+        if session.is_task_complete() and session.get_result().name == "SUCCEEDED":
+            reached += 1
+    return time.process_time() - start, reached
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds each")
+    parser.add_argument("--breakdown", action="store_true", help="CPU time per component")
+    args = parser.parse_args()
+    rows, peer = [], None
+    for label, config in CONFIGS.items():
+        session = make_session(config)
+        breakdown = Breakdown(session) if args.breakdown else None
+        cpu, reached = drive(session, args.seconds)
+        rtf = args.seconds / cpu
+        peer = peer or rtf
+        rows.append((label, cpu / args.seconds * 1e3, rtf, rtf / peer, reached))
+        if breakdown:
+            print(f"\n[{label}] CPU ms per simulated second, by component")
+            for name, spent in breakdown.seconds.most_common(14):
+                print(f"  {spent / args.seconds * 1e3:7.2f}  {name}")
+    print(f"\n[loop] {args.seconds:.0f} s simulated each, a round of goals"
+          f"{' (timed with the breakdown on: slower)' if args.breakdown else ''}")
+    print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s} {'vs peer':>8s} {'goals':>6s}")
+    for label, ms, rtf, ratio, reached in rows:
+        print(f"  {label:15s} {ms:7.1f} {rtf:6.1f}× {ratio:7.2f}  {reached:5d}")
+    print("  target: ekf + amcl ≥ 20× real time")
+
+
+if __name__ == "__main__":
+    main()
