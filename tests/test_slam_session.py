@@ -1,0 +1,177 @@
+"""slam_toolbox in a session (scenario ``localization: slam``, ``map: null``): a scripted cmd_vel
+tour of the lab maps it (IoU against maps/lab.yaml, the world's map), the trajectory stays
+within centimetres of the truth, a loop closes and helps, the map saves and reloads for AMCL,
+the pose graph serializes and localizes, and Nav2 runs on the growing /map.
+
+Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.485, free
+0.975 over 32 000 known cells; vertex error rms 0.010 m, max 0.018 m; 2 loop closures. The
+occupied IoU is low because Karto's rule (hits / passes > 0.1) marks the cell in front of a wall
+too: 1 538 of 1 543 occupied cells lie within one cell of a true wall.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from slam_support import (LOOP_TOUR, TruthRecorder, drive_to, drive_tour, grid_array,  # noqa: E402
+                          map_iou, slam_scenario, trajectory_errors, truth_grid)
+
+from core.io.map_server import load_map  # noqa: E402
+from core.scenario import Scenario  # noqa: E402
+from core.session import Session  # noqa: E402
+from core.validate import CommandError  # noqa: E402
+
+IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.42, 0.95  # measured 0.485 / 0.975
+ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.010 / 0.018 m
+
+
+@pytest.fixture(scope="module")
+def toured():
+    s = Session(slam_scenario(0, "medium", parameters={"map_update_interval": 1.0}))
+    truth = TruthRecorder(s)
+    maps = []
+    s.topics.subscribe("/map", lambda m: maps.append(s.time))
+    drive_tour(s)
+    s.run(1.1)
+    return s, truth, maps
+
+
+def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
+    s, truth, _ = toured
+    grid = s.latest("/map")
+    occupied, free, known = map_iou(grid, truth_grid())
+    assert occupied > IOU_OCCUPIED_MIN and free > IOU_FREE_MIN, (occupied, free)
+    assert known > 25_000  # most of the lab's 12 x 8 m seen
+    errors = trajectory_errors(s, truth)
+    assert len(errors) > 40
+    assert math.sqrt((errors ** 2).mean()) < ATE_RMS_MAX and errors.max() < ATE_MAX, errors
+    assert s.slam.loop_closures >= 1
+
+
+def test_topics_as_slam_toolbox_publishes_them(toured):
+    s, truth_at, maps = toured
+    grid = s.latest("/map")
+    assert set(np.unique(np.asarray(grid.data)).tolist()) == {-1, 0, 100}
+    assert grid.header.frame_id == "map" and grid.info.resolution == 0.05
+    assert len(grid.data) == grid.info.width * grid.info.height
+    # at most once per map_update_interval (1 s here)
+    assert len(maps) <= s.time / 1.0 + 1 and np.all(np.diff(maps) >= 1.0 - 1e-6)
+    pose = s.latest("/pose")
+    assert pose.header.frame_id == "map" and pose.pose.covariance[0] > 0
+    assert pose.pose.covariance[35] > 0 and pose.pose.covariance[14] == 0
+    truth = truth_at.poses[pose.header.stamp.nanoseconds()]  # the last processed scan's
+    assert math.hypot(pose.pose.pose.position.x - truth.x, pose.pose.pose.position.y - truth.y) < 0.05
+    markers = s.latest("/slam_toolbox/graph_visualization").markers
+    by_ns = {m.ns: m for m in markers}
+    assert set(by_ns) == {"nodes", "edges", "loop_closures"}
+    assert len(by_ns["nodes"].points) == s.slam.status().vertices
+    assert len(by_ns["loop_closures"].points) == 2 * s.slam.loop_closures
+    # map → odom, future-dated by transform_timeout (code default 0.5 s) past the last scan
+    chain = s.tf.lookup_transform("map", "odom", 0)
+    scan = s.latest("/scan")
+    # (the newest scan may still wait for its odom → base_footprint: then the one before)
+    assert chain.header.stamp.nanoseconds() - 500_000_000 in (
+        scan.header.stamp.nanoseconds(), scan.header.stamp.nanoseconds() - 100_000_000)
+
+
+def test_saved_map_reloads_identically_and_amcl_localizes_on_it(toured, tmp_path):
+    s, _, _ = toured
+    saved = s.save_map(tmp_path / "slam_lab")
+    grid = s.latest("/map")
+    loaded = load_map(tmp_path / "slam_lab.yaml")
+    assert (loaded.info.width, loaded.info.height) == (grid.info.width, grid.info.height)
+    assert loaded.info.origin.position.x == pytest.approx(grid.info.origin.position.x, abs=1e-3)
+    assert np.array_equal(grid_array(loaded), grid_array(grid))
+    assert saved is not None
+    sc = Scenario(map=tmp_path / "slam_lab.yaml", localization="amcl", navigation=False,
+                  people=False, encoder_noise="medium")
+    sc.parameters = {"amcl": {"set_initial_pose": True, "initial_pose.x": 1.45,
+                              "initial_pose.y": 1.0, "initial_pose.yaw": math.pi / 2}}
+    a = Session(sc)
+    drive_to(a, 1.45, 3.0)
+    drive_to(a, 3.5, 3.3)
+    est = a.tf.lookup_transform("map", "base_footprint", 0).transform.translation
+    truth = a.ground_truth_pose()  # map → odom (AMCL) · odom → base (ekf) against the truth
+    assert math.hypot(est.x - truth.x, est.y - truth.y) < 0.1
+
+
+def test_serialized_graph_localizes_without_growing(toured, tmp_path):
+    s, _, _ = toured
+    path = s.serialize_map(tmp_path / "lab_graph")
+    vertices = s.slam.status().vertices
+    loc = Session(slam_scenario(1, "medium", parameters={"mode": "localization"}))
+    loc.deserialize_map(path)
+    before = grid_array(loc.latest("/map"))
+    assert loc.slam.status().vertices == vertices
+    truth = TruthRecorder(loc)
+    drive_to(loc, 1.45, 2.8)
+    drive_to(loc, 3.0, 3.4)
+    assert loc.slam.status().vertices == vertices and loc.slam.scans_processed >= 3
+    pose = loc.latest("/pose")
+    t = truth.poses[pose.header.stamp.nanoseconds()]
+    assert math.hypot(pose.pose.pose.position.x - t.x, pose.pose.pose.position.y - t.y) < 0.05
+    loc.run(loc.slam.params.map_update_interval + 0.1)
+    assert np.array_equal(grid_array(loc.latest("/map")), before)
+
+
+def test_loop_closure_reduces_the_error_of_the_same_scans():
+    """Odometry alone (wheel, low slip; no scan matching), with and without loop closing: the
+    simulator does not depend on SLAM, so both runs see the same scans."""
+    finals, rms = {}, {}
+    for closing in (False, True):
+        sc = slam_scenario(0, "low", parameters={"do_loop_closing": closing,
+                                                  "use_scan_matching": False})
+        sc.odometry = "wheel"
+        s = Session(sc)
+        truth = TruthRecorder(s)
+        drive_tour(s)
+        e = trajectory_errors(s, truth)
+        finals[closing], rms[closing] = e[-1], math.sqrt((e ** 2).mean())
+        assert (s.slam.loop_closures > 0) is closing
+    # measured: final 0.376 → 0.062 m, rms 0.409 → 0.128 m
+    assert finals[True] < 0.5 * finals[False] and rms[True] < 0.6 * rms[False], (finals, rms)
+
+
+def test_pause_new_measurements_and_services_need_slam(tmp_path):
+    s = Session(slam_scenario(0, "low"))
+    s.run(0.5)
+    assert s.slam.status().vertices == 1
+    s.pause_new_measurements(True)
+    drive_to(s, 1.45, 2.2)
+    assert s.slam.status().vertices == 1 and s.slam.status().paused
+    s.pause_new_measurements(False)
+    drive_to(s, 1.45, 2.9)
+    assert s.slam.status().vertices >= 2
+    s.clear_changes()
+    with pytest.raises(CommandError, match="pause_new_measurements: paused must be a bool"):
+        s.pause_new_measurements("yes")
+    plain = Session(Scenario(navigation=False, people=False))
+    for call in (lambda: plain.serialize_map(tmp_path / "x"), plain.clear_changes,
+                 lambda: plain.deserialize_map(tmp_path / "x.npz")):
+        with pytest.raises(CommandError, match="not 'slam'"):
+            call()
+
+
+def test_nav2_runs_on_the_growing_map():
+    s = Session("scenarios/lab_slam.yaml")
+    assert s.latest("/map") is None
+    s.run(1.5)
+    first = s.latest("/global_costmap/costmap")
+    assert first is not None and s.latest("/map") is not None
+    drive_to(s, 1.45, 3.5)
+    drive_to(s, 8.0, 3.5)
+    s.run(1.5)
+    grown = s.latest("/map")
+    assert grown.info.width * grown.info.height >= first.info.width * first.info.height
+    costmap = s.latest("/global_costmap/costmap")
+    assert (costmap.info.width, costmap.info.height) == (grown.info.width, grown.info.height)
+    s.go_to_pose(4.0, 3.4, math.pi)
+    assert str(s.run_until_complete(120)).endswith("SUCCEEDED")
+    p = s.ground_truth_pose()
+    assert math.hypot(p.x - 4.0, p.y - 3.4) < 0.3
