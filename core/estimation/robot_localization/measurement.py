@@ -42,6 +42,8 @@ from core.tf import Buffer, TransformException
 from core.tf.transforms import transform_to_matrix
 
 INFINITE = math.inf
+_IDENTITY = np.eye(4)  # the same-frame "transform": callers skip the rotations for it
+_IDENTITY.flags.writeable = False
 
 
 @dataclass(frozen=True)
@@ -190,7 +192,7 @@ class MeasurementQueue:
     def lookup(self, target: str, source: str, stamp_ns: int) -> np.ndarray | None:
         """T_target←source at the stamp, else the latest; identity for one frame; else None."""
         if target == source:
-            return np.eye(4)
+            return _IDENTITY
         for time in (Time.from_nanoseconds(stamp_ns), Time()):
             try:
                 return transform_to_matrix(self.tf.lookup_transform(target, source, time))
@@ -296,11 +298,15 @@ class MeasurementQueue:
             if child_to_base is None:
                 return None
             measured = measured @ child_to_base
-        pose = world @ measured
-        rotation = world[:3, :3]
+        pose = measured if world is _IDENTITY else world @ measured
         out = _empty()
         out.values[0:3] = pose[:3, 3]
         out.values[3:6] = matrix_to_rpy(pose[:3, :3])
+        if world is _IDENTITY:
+            out.covariance[0:6, 0:6] = cov
+            out.mask[0:6] = mask[0:6]
+            return out
+        rotation = world[:3, :3]
         r6 = block_rotation(rotation)
         out.covariance[0:6, 0:6] = r6 @ cov @ r6.T
         out.mask[0:3] = rotate_mask(rotation, mask[0:3])
@@ -321,8 +327,14 @@ class MeasurementQueue:
         if to_base is None:
             return None
         delta = np.linalg.inv(prev_pose) @ measured  # the motion in the previous body frame
-        rotation = to_base[:3, :3]
         out = _empty()
+        if to_base is _IDENTITY:
+            out.values[6:9] = delta[:3, 3] / dt
+            out.values[9:12] = np.array(matrix_to_rpy(delta[:3, :3])) / dt
+            out.covariance[6:12, 6:12] = (cov + prev_cov) * dt
+            out.mask[6:12] = mask[0:6]
+            return out
+        rotation = to_base[:3, :3]
         out.values[6:9] = rotation @ delta[:3, 3] / dt
         out.values[9:12] = rotation @ np.array(matrix_to_rpy(delta[:3, :3])) / dt
         r6 = block_rotation(rotation)
@@ -342,9 +354,15 @@ class MeasurementQueue:
                               stamp)
         if to_base is None:
             return None
+        out = _empty()
+        if to_base is _IDENTITY:
+            out.values[6:9] = _vec(twist.linear)
+            out.values[9:12] = _vec(twist.angular)
+            out.covariance[6:12, 6:12] = cov
+            out.mask[6:12] = mask[6:12]
+            return out
         rotation, offset = to_base[:3, :3], to_base[:3, 3]
         state_rates = self._state()[9:12]
-        out = _empty()
         out.values[6:9] = rotation @ _vec(twist.linear) + _cross(offset, state_rates)
         out.values[9:12] = rotation @ _vec(twist.angular)
         r6 = block_rotation(rotation)
