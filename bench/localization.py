@@ -151,7 +151,7 @@ def bench_kidnap(seed: int, params: dict, seconds: float = 60.0) -> float | None
 
 
 def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
-    """Median wall time of one filter update with ``particles`` particles (min = max)."""
+    """Median CPU time (process_time: the machine is shared) of one filter update with ``particles`` particles (min = max)."""
     run = start(0, {**params, "min_particles": particles, "max_particles": particles})
     run.session.step(0.2)
     initial_pose(run, 0.0, 0.0, 0.0, (0.25, 0.25, 0.07))
@@ -167,9 +167,9 @@ def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
         update()
     times = []
     for _ in range(200):
-        t = time.perf_counter()
+        t = time.process_time()
         update()
-        times.append(time.perf_counter() - t)
+        times.append(time.process_time() - t)
     if profile:
         prof = cProfile.Profile()
         prof.runcall(lambda: [update() for _ in range(100)])
@@ -179,7 +179,7 @@ def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
 
 def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float]:
     """Real-time factor of scenarios/lab_amcl.yaml navigating to (8.0, 1.5) with
-    ``localization`` (amcl or ground_truth), and AMCL's share of the wall time."""
+    ``localization`` (amcl or ground_truth), and AMCL's share of it (CPU time, process_time)."""
     scenario = load_scenario(paths.SCENARIOS / "lab_amcl.yaml")
     scenario.localization = localization
     if localization != "amcl":
@@ -191,16 +191,16 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float]:
         inner = session.amcl.laser_received
 
         def timed(*args):
-            t = time.perf_counter()
+            t = time.process_time()
             try:
                 return inner(*args)
             finally:
-                spent[0] += time.perf_counter() - t
+                spent[0] += time.process_time() - t
         session.amcl.laser_received = timed
     session.go_to_pose(8.0, 1.5, 0.0)
-    t = time.perf_counter()
+    t = time.process_time()
     session.run(seconds)
-    wall = time.perf_counter() - t
+    wall = time.process_time() - t
     return seconds / wall, spent[0] / wall
 
 
@@ -264,13 +264,13 @@ def main() -> None:
     if "timing" in parts:
         for n in (500, 2000):
             ms = bench_timing(n, params, profile=args.cprofile and n == 2000) * 1e3
-            print(f"[timing] {n} particles: {ms:.2f} ms per filter update (median of 200)"
+            print(f"[timing] {n} particles: {ms:.2f} ms CPU per filter update (median of 200)"
                   + (" (target <= 5 ms)" if n == 2000 else ""))
     if "rtf" in parts:
         for localization in ("ground_truth", "amcl"):
             rtf, share = bench_rtf(localization)
-            print(f"[rtf] lab_amcl.yaml navigating, localization {localization}: real-time factor "
-                  f"{rtf:.2f}" + (f", AMCL {100 * share:.0f} % of the wall time" if share else ""))
+            print(f"[rtf] lab_amcl.yaml navigating, localization {localization}: real-time factor (CPU) "
+                  f"{rtf:.2f}" + (f", AMCL {100 * share:.0f} % of the loop's CPU time" if share else ""))
 
 
 if __name__ == "__main__":

@@ -25,8 +25,20 @@ def normalize(z: float | np.ndarray) -> float | np.ndarray:
     return np.arctan2(np.sin(z), np.cos(z))
 
 
+def _angle_diff_scalar(a: float, b: float) -> float:
+    a, b = math.atan2(math.sin(a), math.cos(a)), math.atan2(math.sin(b), math.cos(b))
+    d1 = a - b
+    d2 = 2 * math.pi - abs(d1)
+    if d1 > 0:
+        d2 = -d2
+    return d1 if abs(d1) < abs(d2) else d2
+
+
 def angle_diff(a: float | np.ndarray, b: float | np.ndarray) -> float | np.ndarray:
-    """angleutils::angle_diff: the signed difference a − b wrapped to [−π, π]."""
+    """angleutils::angle_diff: the signed difference a − b wrapped to [−π, π] (scalars in
+    plain math, arrays in numpy: the same arithmetic)."""
+    if isinstance(a, (float, int)) and isinstance(b, (float, int)):
+        return _angle_diff_scalar(float(a), float(b))
     a, b = normalize(a), normalize(b)
     d1 = a - b
     d2 = 2 * math.pi - np.abs(d1)

@@ -105,29 +105,31 @@ class LaserModel:
         """Flat indices into the map's padded fields of the beams' end points, (particles,
         beams); off-map end points land on the border. The same cells as
         :meth:`end_point_cells`, computed in grid units and float32 (exact for the integer
-        arithmetic; a floor can differ from float64 only within a micrometre of a cell edge)."""
+        arithmetic; a floor can differ from float64 only within a micrometre of a cell edge).
+
+        One float32 matrix product gives every end point's grid coordinates (plus the
+        rounding's 0.5 and the padding's 1): rows (cos θ, −sin θ, x₀) and (sin θ, cos θ, y₀)
+        of each particle times columns (r cos b, r sin b, 1) of each beam. Clipped to
+        [0, size + 1] they are ≥ 0, so truncation is the floor."""
         m = self.map
         x, y, c, s = laser_poses(poses, self.laser_pose)
-        gx0 = ((x - m.origin_x) / m.resolution + 0.5).astype(np.float32)
-        gy0 = ((y - m.origin_y) / m.resolution + 0.5).astype(np.float32)
-        c, s = c.astype(np.float32), s.astype(np.float32)
-        rc = (ranges * np.cos(bearings) / m.resolution).astype(np.float32)
-        rs = (ranges * np.sin(bearings) / m.resolution).astype(np.float32)
-        gx = np.multiply.outer(c, rc)
-        gx -= np.multiply.outer(s, rs)
-        gx += gx0[:, None]
-        gy = np.multiply.outer(s, rc)
-        gy += np.multiply.outer(c, rs)
-        gy += gy0[:, None]
-        np.floor(gx, out=gx)
-        np.floor(gy, out=gy)
-        np.clip(gx, -1, m.size_x, out=gx)
-        np.clip(gy, -1, m.size_y, out=gy)
-        gy += 1
-        gy *= m.size_x + 2
-        gy += gx
-        gy += 1
-        return gy.astype(np.intp)
+        n = len(poses)
+        rows = np.empty((2, n, 3), dtype=np.float32)
+        rows[0, :, 0], rows[0, :, 1] = c, -s
+        rows[1, :, 0], rows[1, :, 1] = s, c
+        rows[0, :, 2] = (x - m.origin_x) / m.resolution + 1.5
+        rows[1, :, 2] = (y - m.origin_y) / m.resolution + 1.5
+        cols = np.empty((3, len(ranges)), dtype=np.float32)
+        cols[0] = ranges * np.cos(bearings) / m.resolution
+        cols[1] = ranges * np.sin(bearings) / m.resolution
+        cols[2] = 1.0
+        g = rows @ cols  # (2, particles, beams)
+        np.clip(g[0], 0, m.size_x + 1, out=g[0])
+        np.clip(g[1], 0, m.size_y + 1, out=g[1])
+        cells = g.astype(np.intp)
+        cells[1] *= m.size_x + 2
+        cells[1] += cells[0]
+        return cells[1]
 
 
 class LikelihoodFieldModel(LaserModel):
