@@ -1,6 +1,6 @@
 """Navigation benchmark: seeded random start/goal pairs in the lab with walking people.
 
-    python bench/nav.py [--pairs 50] [--timeout 120]
+    python bench/nav.py [--pairs 50] [--timeout 120] [--localization ground_truth|amcl]
 
 For each pair a fresh session (seed = pair index) starts the robot at the start pose and runs
 NavigateToPose with navlab's default tree. Printed: success rate, collisions, time to goal,
@@ -8,7 +8,9 @@ driven path length against the shortest collision-free path on the static map (a
 Dijkstra over the cells the robot's inscribed circle fits in), planner latency p50/p95 (every
 plan of the runs, and a goal across the lab), and the real-time factor of the whole loop.
 Targets (issue 4): ≥ 95 % success, 0 collisions, path ≤ 1.2 × shortest, planner p50 ≤ 50 ms
-across the lab, headless real-time factor ≥ 20×.
+across the lab, headless real-time factor ≥ 20×. ``--localization amcl``: map → odom from
+nav2_amcl (scenarios/params/nav2_params.yaml's amcl block), its initial pose the start pose, as
+a user's 2D Pose Estimate (issue 11: still ≥ 95 % success).
 """
 
 from __future__ import annotations
@@ -128,8 +130,12 @@ def timed_planner(session: Session, sink: list[float]) -> None:
         planner.create_plan = create_plan
 
 
-def run_pair(index: int, start, goal, timeout: float, latencies: list[float]) -> dict:
-    scenario = Scenario(start=start, seed=index)
+def run_pair(index: int, start, goal, timeout: float, latencies: list[float],
+             localization: str = "ground_truth") -> dict:
+    scenario = Scenario(start=start, seed=index, localization=localization)
+    if localization == "amcl":
+        scenario.parameters = {"amcl": {"set_initial_pose": True, "initial_pose.x": start[0],
+                                        "initial_pose.y": start[1], "initial_pose.yaw": start[2]}}
     session = Session(scenario)
     timed_planner(session, latencies)
     session.run(1.0)
@@ -180,12 +186,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--pairs", type=int, default=50)
     parser.add_argument("--timeout", type=float, default=120.0)
+    parser.add_argument("--localization", choices=("ground_truth", "amcl"), default="ground_truth")
     args = parser.parse_args()
     space = FreeSpace(Session(Scenario(navigation=False, people=False)))
     latencies: list[float] = []
     runs = []
     for i, (start, goal) in enumerate(pairs(space, args.pairs)):
-        run = run_pair(i, start, goal, args.timeout, latencies)
+        run = run_pair(i, start, goal, args.timeout, latencies, args.localization)
         run["shortest"] = space.shortest(start[:2], goal[:2])
         runs.append(run)
         status = "ok " if run["result"] == TaskResult.SUCCEEDED else "FAIL"
@@ -197,6 +204,7 @@ def main() -> None:
     sim = sum(r["sim"] for r in runs)
     wall = sum(r["wall"] for r in runs)
     lab = across_the_lab_latency()
+    print(f"[nav] localization: {args.localization}")
     print(f"[nav] success {len(ok)}/{len(runs)} = {100 * len(ok) / len(runs):.0f} % (target >= 95 %)")
     print(f"[nav] collisions {sum(r['collisions'] for r in runs)} (target 0)")
     if ok:
