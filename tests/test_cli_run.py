@@ -131,3 +131,18 @@ def test_run_in_a_subprocess_shows_progress_and_exit_code(tmp_path):
     assert result.returncode == 0, result.stderr
     assert "real time" in result.stderr  # the progress bar, on stderr
     assert "succeeded" in result.stdout
+
+
+def test_readme_headless_runs_example(tmp_path, monkeypatch, capsys):
+    import re
+
+    text = (ROOT / "README.md").read_text()
+    section = text.split("## Headless runs", 1)[1].split("\n## ", 1)[0]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    code = code.replace('"runs/goal"', repr(str(tmp_path / "goal")))
+    monkeypatch.chdir(ROOT)
+    exec(compile(code, "README.md", "exec"), {})  # our own README, not user input
+    assert re.search(r"^succeeded \d\.\d{3} m$", capsys.readouterr().out, re.M)
+    assert (tmp_path / "goal" / "results.json").is_file()
+    for command in re.findall(r"^navlab (\w+)", section, re.M):
+        assert command in ("run", "check")
