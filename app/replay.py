@@ -338,7 +338,12 @@ class ReplaySource:
         return self.recording.message_at(topic, self.t_ns)
 
     def ground_truth_pose(self) -> Pose2D:
+        """The recorded /ground_truth then (before its first message: that first one, the
+        robot's start), where the scene puts the robot while TF cannot."""
+        rec = self.recording
         odom = self.latest("/ground_truth")
+        if odom is None and rec.topics.get("/ground_truth") and rec.topics["/ground_truth"].times:
+            odom = rec.message_at("/ground_truth", rec.topics["/ground_truth"].times[0])
         if odom is None:
             return Pose2D()
         return Pose2D.from_pose(odom.pose.pose)
