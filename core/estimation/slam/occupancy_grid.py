@@ -41,7 +41,7 @@ class ScanCells:
 
 def raytrace(origin: np.ndarray, ends: np.ndarray, hit: np.ndarray, resolution: float) -> ScanCells:
     """The cells of rays from ``origin`` (x, y) to ``ends`` (N, 2); ``hit[i]`` marks a valid end
-    point. Cells along a ray are sampled every resolution/3 (each cell counted once per ray);
+    point. Cells along a ray are sampled every resolution/2 (each cell counted once per ray);
     the end cell is not a pass of its own ray except through the hit."""
     ox, oy = float(origin[0]), float(origin[1])
     o_ix, o_iy = math.floor(ox / resolution), math.floor(oy / resolution)
@@ -50,7 +50,7 @@ def raytrace(origin: np.ndarray, ends: np.ndarray, hit: np.ndarray, resolution: 
         return ScanCells(empty, empty, empty, empty, (o_ix, o_iy, o_ix, o_iy))
     vx, vy = ends[:, 0] - ox, ends[:, 1] - oy
     length = np.hypot(vx, vy)
-    step = resolution / 3.0
+    step = resolution / 2.0
     counts = np.maximum(np.ceil(length / step).astype(np.int64), 1)
     ray = np.repeat(np.arange(len(ends)), counts)
     starts = np.cumsum(counts) - counts

@@ -81,17 +81,27 @@ class CorrelationGrid:
         empty = np.ones((self.ny, self.nx), dtype=bool)
         empty[iy, ix] = False
         if smear > 0:
-            # the distance from each cell centre to the nearest reference point itself (the
-            # transform finds the nearest occupied cell; its point's exact position is used)
-            px = np.zeros((self.ny, self.nx))
-            py = np.zeros((self.ny, self.nx))
-            px[iy, ix], py[iy, ix] = points[:, 0], points[:, 1]
-            near = ndimage.distance_transform_edt(empty, return_distances=False, return_indices=True)
-            cx = lo[0] + (np.arange(self.nx) + 0.5) * self.cell
-            cy = lo[1] + (np.arange(self.ny) + 0.5) * self.cell
-            d2 = ((px[near[0], near[1]] - cx[None, :]) ** 2 + (py[near[0], near[1]] - cy[:, None]) ** 2)
-            field = np.exp(-0.5 * d2 / smear ** 2)
-            field[d2 > (3.0 * smear) ** 2] = 0.0
+            # the distance from each cell centre to the nearest reference point itself: the
+            # distance transform (on cells twice as large where σ allows, for speed) finds the
+            # nearest cell holding a point; that point's exact position gives the distance
+            k = 2 if 2 * self.cell <= smear / 2 else 1
+            ny_c, nx_c = -(-self.ny // k), -(-self.nx // k)
+            px = np.zeros((ny_c, nx_c))
+            py = np.zeros((ny_c, nx_c))
+            px[iy // k, ix // k], py[iy // k, ix // k] = points[:, 0], points[:, 1]
+            hollow = np.ones((ny_c, nx_c), dtype=bool)
+            hollow[iy // k, ix // k] = False
+            near = ndimage.distance_transform_edt(hollow, return_distances=False, return_indices=True)
+            flat = (near[0] * nx_c + near[1])
+            if k > 1:
+                flat = np.repeat(np.repeat(flat, k, axis=0), k, axis=1)[:self.ny, :self.nx]
+            cx = (lo[0] + (np.arange(self.nx) + 0.5) * self.cell).astype(np.float32)
+            cy = (lo[1] + (np.arange(self.ny) + 0.5) * self.cell).astype(np.float32)
+            dx = px.ravel().astype(np.float32)[flat] - cx[None, :]
+            dy = py.ravel().astype(np.float32)[flat] - cy[:, None]
+            d2 = dx * dx + dy * dy
+            field = np.exp(d2 * np.float32(-0.5 / smear ** 2))
+            field[d2 > np.float32((3.0 * smear) ** 2)] = 0.0
         else:
             field = (~empty).astype(float)
         self.field = field.astype(np.float32).ravel()

@@ -1,0 +1,107 @@
+"""slam_toolbox benchmark: the map and trajectory of the online async mapper on a scripted tour.
+
+    python bench/slam.py [--seeds 3] [--noise medium] [--odometry ekf] [--people]
+
+For each seed the lab is toured without a map (tests/slam_support.py's LOOP_TOUR, a cmd_vel
+operator who steers on the true pose, so every run of a seed sees the same scans) three times:
+
+* ``slam``     slam_toolbox's defaults (scan matching, loop closing),
+* ``no loop``  the same with ``do_loop_closing: false``,
+* ``odometry`` ``use_scan_matching: false`` and no loop closing: the map from raw odometry
+  (the scenario's odom → base_footprint) on the same processed scans.
+
+Printed per run: IoU of occupied and of free cells against maps/lab.yaml over the cells both
+know, the share of occupied cells within one cell of a true wall, the vertex position error
+(rms / max, "ATE") against the simulator's pose at each scan, the loop closures, the
+correction by loop closure (ATE without − with), and the real-time factor of the whole loop
+in CPU time (simulated seconds / process CPU seconds, the tour only).
+Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from slam_support import (TruthRecorder, drive_tour, grid_array, map_iou,  # noqa: E402
+                          slam_scenario, trajectory_errors, truth_grid)
+
+from core.session import Session  # noqa: E402
+
+VARIANTS = {"slam": {}, "no loop": {"do_loop_closing": False},
+            "odometry": {"do_loop_closing": False, "use_scan_matching": False}}
+
+
+def near_wall_share(grid, truth) -> float:
+    """Share of the SLAM grid's occupied cells within one cell of an occupied truth cell."""
+    res = truth.info.resolution
+    a, b = grid_array(grid), grid_array(truth)
+    ox = int(round((grid.info.origin.position.x - truth.info.origin.position.x) / res))
+    oy = int(round((grid.info.origin.position.y - truth.info.origin.position.y) / res))
+    near = ndimage.binary_dilation(b == 100, structure=np.ones((3, 3), bool))
+    ys, xs = np.nonzero(a == 100)
+    tx, ty = xs + ox, ys + oy
+    inside = (tx >= 0) & (tx < b.shape[1]) & (ty >= 0) & (ty < b.shape[0])
+    hit = np.zeros(len(xs), bool)
+    hit[inside] = near[ty[inside], tx[inside]]
+    return float(hit.mean()) if len(hit) else 0.0
+
+
+def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dict:
+    sc = slam_scenario(seed, noise, people=people, parameters={"map_update_interval": 1.0, **params})
+    sc.odometry = odometry
+    s = Session(sc)
+    truth = TruthRecorder(s)
+    t0, sim0 = time.process_time(), s.time
+    drive_tour(s)
+    cpu = time.process_time() - t0
+    sim = s.time - sim0
+    s.run(1.1)  # the last map update
+    grid, ref = s.latest("/map"), truth_grid()
+    occ, free, known = map_iou(grid, ref)
+    e = trajectory_errors(s, truth)
+    return {"occ": occ, "free": free, "known": known, "near": near_wall_share(grid, ref),
+            "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
+            "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
+            "vertices": s.slam.status().vertices}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--noise", default="medium")
+    ap.add_argument("--odometry", default="ekf")
+    ap.add_argument("--people", action="store_true")
+    a = ap.parse_args()
+    print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
+    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ≤1cell':>9} "
+          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'RTF':>6}")
+    rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
+    for seed in range(a.seeds):
+        for name, params in VARIANTS.items():
+            r = run(seed, a.noise, a.odometry, a.people, params)
+            rows[name].append(r)
+            print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:9.3f} "
+                  f"{r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} {r['loops']:5d} "
+                  f"{r['rtf']:6.1f}", flush=True)
+        corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
+        print(f"{seed:>4} correction by loop closure (ATE rms no loop - slam): {corr * 100:+.2f} cm")
+    print("mean:")
+    for name, rs in rows.items():
+        m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
+        print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:9.3f} "
+              f"{m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} {m['loops']:5.1f} {m['rtf']:6.1f}")
+
+
+if __name__ == "__main__":
+    main()
