@@ -25,6 +25,7 @@ from app.bt_panel import BtPanel
 from app.camera_view import CameraControls
 from app.drive_panel import DrivePanel
 from app.ekf_panel import EkfPanel
+from app.lessons_panel import LessonsPanel, LessonsState
 from app.localization_panel import LocalizationPanel
 from app.map_panel import MapPanel
 from app.message_gate import Limits, MessageGate
@@ -102,6 +103,9 @@ class Workbench:
             self.ekf_panel = EkfPanel(gui, self.loop, self.server.scene)  # trails, ellipse
         with tabs.add_tab("Map", viser.Icon.MAP):
             self.map_panel = MapPanel(gui, self.server, self.loop, self.scene, self.switch_to)
+        with tabs.add_tab("Lessons", viser.Icon.SCHOOL):  # its state outlives a page rebuild
+            self.lessons_state = getattr(self, "lessons_state", None) or LessonsState()
+            self.lessons_panel = LessonsPanel(gui, self.loop, self.switch_to, self.lessons_state)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:
