@@ -251,3 +251,54 @@ def test_killed_run_leaves_a_readable_file(tmp_path):
             pass  # the chunk being written when it died
     assert scans and scans[-1][0] >= 2_000_000_000  # at most a second lost
     assert all(len(d.ranges) == len(scans[0][1].ranges) for _, d in scans)
+
+
+def test_replay_reads_the_killed_file_as_far_as_it_goes(tmp_path):
+    """What `navlab replay` does with a file cut short: every whole chunk, and says so."""
+    from app.replay import Recording
+
+    session = Session(seed=2)
+    session.record(tmp_path / "full.mcap")
+    session.drive(0.3, 0.0, 2.0)
+    session.stop_recording()
+    data = (tmp_path / "full.mcap").read_bytes()
+    full = Recording(tmp_path / "full.mcap")
+    assert not full.truncated and full.metadata["navlab"]["seed"] == "2"
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) * 2 // 3])
+    partial = Recording(cut)
+    assert partial.truncated and 0 < partial.message_count() < full.message_count()
+    scan = partial.message_at("/scan", partial.end_ns)
+    assert scan.header.frame_id == "laser" and len(scan.ranges) > 100
+    tf = full.tf_at(full.end_ns).lookup_transform("odom", "base_footprint")
+    assert tf.transform.translation.x > 0.3  # it drove forward 2 s
+
+
+def test_replay_refuses_what_is_not_a_recording(tmp_path, capsys):
+    from app.replay import serve_replay
+
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(b"not an mcap file")
+    assert serve_replay(bad, port=0) == 2
+    assert "not a readable MCAP file" in capsys.readouterr().err
+    assert serve_replay(tmp_path / "missing.mcap", port=0) == 2
+
+
+def test_cli_flags(tmp_path, capsys):
+    from app.cli import build_parser
+
+    parser = build_parser()
+    args = parser.parse_args(["replay", str(tmp_path / "a.mcap"), "--port", "9000"])
+    assert args.command == "replay" and args.port == 9000 and args.host == "127.0.0.1"
+    args = parser.parse_args(["serve", "--foxglove", "--record", str(tmp_path / "b.mcap")])
+    assert args.foxglove == 8765 and args.record.endswith("b.mcap")
+    assert parser.parse_args(["serve", "--foxglove", "9001"]).foxglove == 9001
+    assert parser.parse_args(["serve"]).foxglove is None
+    assert parser.parse_args(["run", "lab", "--record", str(tmp_path / "c.mcap")]).record
+    for bad in (["run", "lab", "--record", str(tmp_path / "c.bag")],
+                ["run", "lab", "--record", str(tmp_path / "nowhere" / "c.mcap")],
+                ["serve", "--foxglove", "99999"]):
+        with pytest.raises(SystemExit) as exc:
+            parser.parse_args(bad)
+        assert exc.value.code == 2
+    assert ".mcap" in capsys.readouterr().err
