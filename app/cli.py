@@ -128,6 +128,9 @@ def _add_check_parser(sub) -> None:
         epilog="example: navlab check trees/*.xml scenarios/params/nav2_params.yaml maps/lab.yaml",
         formatter_class=argparse.RawDescriptionHelpFormatter)
     check.add_argument("files", nargs="+", metavar="FILE", help="files to check")
+    check.add_argument("--strict", action="store_true",
+                       help="every parameter a node does not declare is a problem (by default "
+                            "only those that look like a typo of a declared one)")
 
 
 def _version() -> str:
@@ -365,7 +368,7 @@ def check(args: argparse.Namespace) -> int:
     """``navlab check``: every problem of every file, file:line first."""
     from core.check import check_files
 
-    reports = check_files(args.files)
+    reports = check_files(args.files, strict=args.strict)
     problems = 0
     for report in reports:
         for finding in report.findings:

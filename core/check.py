@@ -10,8 +10,10 @@ a file that passes here loads there:
 * world descriptions (a mapping with ``objects``): core.sim.world;
 * ROS 2 parameter files (blocks with ``ros__parameters``: Nav2, robot_localization's EKF /
   UKF, nav2_amcl, slam_toolbox): read, then set on a session's nodes through the parameter
-  system (types, ranges, the nodes' own rules); names a node does not declare are problems
-  with file:line and the closest declared name; nodes navlab does not run are noted;
+  system (types, ranges, the nodes' own rules); a name a node does not declare is a problem
+  when it looks like a typo of a declared one (file:line and the closest name), otherwise a
+  note (Nav2 ignores undeclared names; its full files name features navlab lacks), and with
+  ``strict`` always a problem; nodes navlab does not run are noted;
 * scenarios (any other mapping): the file, then a session built from it (its maps, robot,
   parameter files and overrides), then its task's tree.
 
@@ -28,6 +30,7 @@ from typing import Any, Callable
 from core.io.yaml_files import YamlFileError, YamlMap, load_yaml_with_lines
 
 MAX_XML_SNIFF = 4096
+MAX_TYPO_EDITS = 2  # an undeclared name this few edits from a declared one is a typo
 ROS_PARAMETERS = "ros__parameters"
 
 
@@ -53,8 +56,9 @@ class FileReport:
 class _Sessions:
     """Sessions built on demand to check parameter files and trees against (one per setup)."""
 
-    def __init__(self) -> None:
+    def __init__(self, strict: bool = False) -> None:
         self._built: dict[tuple[str, str], Any] = {}
+        self.strict = strict
 
     def get(self, localization: str = "amcl", odometry: str = "ekf"):
         key = (localization, odometry)
@@ -72,9 +76,10 @@ class _Sessions:
         return self._built[key]
 
 
-def check_files(files: list[str | Path]) -> list[FileReport]:
-    """Check each file in turn (the check sessions are shared between them)."""
-    sessions = _Sessions()
+def check_files(files: list[str | Path], strict: bool = False) -> list[FileReport]:
+    """Check each file in turn (the check sessions are shared between them); ``strict``:
+    every undeclared parameter name is a problem."""
+    sessions = _Sessions(strict)
     return [check_file(f, sessions) for f in files]
 
 
@@ -117,6 +122,12 @@ def _classify(path: Path) -> tuple[str, Any, list[Finding]]:
                 return "world", data, notes
             if _has_ros_parameters(data):
                 return "parameters", data, notes
+            from core.scenario import ScenarioFile
+
+            if data and not any(str(k) in ScenarioFile.model_fields for k in data):
+                return "unknown", None, notes + [Finding(
+                    f"{path}:{data.line or 1}: not a file navlab checks: no map_server 'image', "
+                    f"no world 'objects', no 'ros__parameters', no scenario field")]
         return "scenario", data, notes
     return "unknown", None, [Finding(f"{path}: not a file navlab checks (behavior tree or URDF "
                                      f".xml, map / world / parameter / scenario .yaml)")]
@@ -188,8 +199,13 @@ def _check_parameters(path: Path, data: Any, sessions: _Sessions) -> list[Findin
         node = registry.node(fqn)
         for name in block.names():
             if not node.has_parameter(name):
-                findings.append(Finding(f"{block.where(name)}: node '{fqn}' has no parameter "
-                                        f"'{name}'{_close(name, node.list_parameters())}"))
+                close = _close(name, node.list_parameters())
+                typo = bool(close) and _edits(name, close) <= MAX_TYPO_EDITS
+                findings.append(Finding(
+                    f"{block.where(name)}: node '{fqn}' has no parameter '{name}'"
+                    + (f" (did you mean '{close}'?)" if close else "")
+                    + ("" if typo or sessions.strict else "; ignored, as Nav2 ignores it"),
+                    problem=typo or sessions.strict))
         declared = {n: block[n] for n in block.names() if node.has_parameter(n)
                     and not node.describe_parameter(n).read_only}  # read-only: at build time
         if not declared or node.set_parameters_atomically(declared).successful:
@@ -237,10 +253,24 @@ def _build_check(path: Path, localization: str, odometry: str, found: list[Findi
 
 
 def _close(name: str, known: list[str]) -> str:
+    """The declared name closest to ``name`` ("" if none is close)."""
     import difflib
 
     close = difflib.get_close_matches(name, known, n=1, cutoff=0.7)
-    return f" (did you mean '{close[0]}'?)" if close else ""
+    return close[0] if close else ""
+
+
+def _edits(a: str, b: str, limit: int = 200) -> int:
+    """Levenshtein distance of ``a`` and ``b`` (insertions, deletions, substitutions; names
+    past ``limit`` characters count as far apart)."""
+    if max(len(a), len(b)) > limit:
+        return limit
+    row = list(range(len(b) + 1))
+    for i, ca in enumerate(a, 1):
+        prev, row[0] = row[0], i
+        for j, cb in enumerate(b, 1):
+            prev, row[j] = row[j], min(row[j] + 1, row[j - 1] + 1, prev + (ca != cb))
+    return row[-1]
 
 
 def _check_scenario(path: Path, data: Any, sessions: _Sessions) -> list[Finding]:

@@ -3,6 +3,7 @@ file and line; the exit status is non-zero on any problem."""
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -112,3 +113,37 @@ def test_a_yaml_syntax_error_names_its_line(tmp_path):
     report = check_file(_write(tmp_path, "broken.yaml", "seed: 0\nlidar: [unclosed\n"))
     assert not report.ok
     assert report.findings[0].text.startswith(f"{tmp_path / 'broken.yaml'}:")
+
+
+REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "ros_params"
+
+
+@pytest.mark.skipif(not REFERENCE.is_dir(), reason="needs the team's shared/reference files")
+def test_ros_files_load_unmodified_and_strict_lists_what_navlab_does_not_declare():
+    files = [REFERENCE / "nav2_params__full__main.yaml", REFERENCE / "robot_localization__params__ukf.yaml",
+             REFERENCE / "nav2_params__amcl_section__jazzy.yaml",
+             REFERENCE / "slam_toolbox__config__mapper_params_online_async.yaml"]
+    for report in check_files(files):
+        assert report.kind == "parameters" and report.ok, [f.text for f in report.findings if f.problem]
+    nav2 = check_files(files[:1], strict=True)[0]
+    assert not nav2.ok  # Nav2's full file names features navlab lacks: each with its line
+    assert all(re.match(rf"{re.escape(str(files[0]))}:\d+: ", f.text) for f in nav2.findings
+               if f.problem)
+
+
+def test_a_typo_is_a_problem_an_unsupported_name_a_note(tmp_path):
+    path = _write(tmp_path, "p.yaml", "slam_toolbox:\n  ros__parameters:\n    max_laser_rang: 12.0\n"
+                  "    a_feature_navlab_lacks: 1\n")
+    report = check_file(path)
+    problems = [f.text for f in report.findings if f.problem]
+    notes = [f.text for f in report.findings if not f.problem]
+    assert problems == [f"{path}:3: node '/slam_toolbox' has no parameter 'max_laser_rang' "
+                        f"(did you mean 'max_laser_range'?)"]
+    assert any(n.startswith(f"{path}:4: node '/slam_toolbox' has no parameter "
+                            f"'a_feature_navlab_lacks'") and "ignored" in n for n in notes)
+
+
+def test_a_yaml_file_of_another_tool_is_not_taken_for_a_scenario(tmp_path):
+    report = check_file(_write(tmp_path, "kiss.yaml", "out_dir: results\ndata:\n  deskew: true\n"))
+    assert report.kind == "unknown" and not report.ok
+    assert "not a file navlab checks" in report.findings[0].text
