@@ -149,6 +149,7 @@ class LessonsPanel:
             self._show_result(lesson, index, str(exc), ok=False)
         except Exception as exc:  # a failed command must not stop the simulation
             log.exception("Lessons tab step failed")
-            self._show_result(lesson, index, f"{step.where()}: {type(exc).__name__}: {exc}", ok=False)
+            self._show_result(lesson, index, f"{step.where()}: {type(exc).__name__}: {exc}",
+                              ok=False)
         else:
             self._show_result(lesson, index, "\n".join(done), ok=True)

@@ -151,7 +151,8 @@ def test_a_broken_try_block_names_the_lesson_file_and_line(tmp_path, block, line
 
 
 def test_an_unknown_parameter_is_refused_with_its_line_and_the_closest_name(tmp_path):
-    path = _lesson(tmp_path, "set:\n  controller_server:\n    FollowPath.desired_linear_velocity: 0.3")
+    path = _lesson(tmp_path,
+                   "set:\n  controller_server:\n    FollowPath.desired_linear_velocity: 0.3")
     step = load_lesson(path).steps[0]
     s = Session(paths.SCENARIOS / "lab_lms200_ideal.yaml")
     with pytest.raises(LessonError, match="did you mean 'FollowPath.desired_linear_vel'") as info:
