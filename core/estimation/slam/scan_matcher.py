@@ -15,8 +15,8 @@ coarse_angle_resolution), then fine around the coarse best (± resolution at res
 ± coarse_angle_resolution/2 at fine_search_angle_offset). With response expansion, a coarse
 search that finds nothing (response 0) is repeated with the angle range widened by
 coarse_search_angle_offset, up to three times. The covariance comes from the spread of the
-candidates whose response is within 0.1 of the best (Karto's ComputePositionalCovariance /
-ComputeAngularCovariance).
+candidates whose response is within 0.1 of the best: positional from the coarse search, angular
+from the fine one (Karto's ComputePositionalCovariance / ComputeAngularCovariance).
 
 The distance field is computed (scipy's Euclidean distance transform) on cells of
 ``max(resolution, min(2·resolution, σ/4))``: for the sequential matcher (1 cm, σ 10 cm) 2 cm
@@ -34,7 +34,7 @@ from scipy import ndimage
 
 DISTANCE_PENALTY_GAIN = 0.2  # Karto's constants (ScanMatcher::CorrelateScan)
 ANGLE_PENALTY_GAIN = 0.2
-MAX_MATCH_POINTS = 200  # points of a scan used for matching (evenly picked)
+MAX_MATCH_POINTS = 400  # points of a scan used for matching (evenly picked)
 MAX_LOOP_POINTS = 80  # for the loop matcher's wide coarse search (8 m square, 6561 shifts)
 
 
@@ -174,8 +174,10 @@ class ScanMatcher:
                 best = fine_result
                 if moved < 0.5 * s.resolution * n_fine + 1e-9:
                     break
-            best.covariance = coarse_cov  # Karto keeps the coarse search's covariance
-            best.covariance[2, 2] = max(best.covariance[2, 2], step ** 2)
+            # Karto: the positional covariance of the coarse search, the angular one of the fine
+            angular = max(best.covariance[2, 2], step ** 2)
+            best.covariance = coarse_cov
+            best.covariance[2, 2] = angular
         return best
 
     def _correlate(self, grid: CorrelationGrid, pts: np.ndarray, search_center: np.ndarray,
