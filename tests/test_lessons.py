@@ -203,6 +203,20 @@ def test_lessons_are_bounded(tmp_path):
         load_lesson(many)
 
 
+def test_the_images_are_drawn_by_make_images_from_navlab_itself(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_images", LESSONS_DIR / "make_images.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    drawn = module.main(tmp_path)
+    linked = {Path(t).name for lesson in LESSONS for t, _ in lesson.links() if t.startswith("img/")}
+    assert linked == {p.name for p in drawn}  # every image linked, every linked one drawn
+    for path in drawn:
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and path.stat().st_size > 5000
+        assert (LESSONS_DIR / "img" / path.name).is_file()  # and committed
+
+
 def test_the_lessons_folder_is_static_lessons():
     assert LESSONS_DIR == paths.ROOT / "static" / "lessons"
     assert [lesson.path for lesson in LESSONS] == sorted(LESSONS_DIR.glob("*.md"))
