@@ -88,23 +88,18 @@ class Ros2Codec:
         self._converters: dict[str, Callable[[Any], Any]] = {}
         self._schemas: dict[str, str] = {}
         self._cloud_prefix: dict[tuple[int, int, str], bytes] = {}
+        self._type_names: dict[type, str] = {}
 
     # --- public -----------------------------------------------------------------------------
 
-    @staticmethod
-    def type_name(msg: Any) -> str:
-        """The ROS 2 type of one of our messages (a dict with ``timestamp`` and ``event_log``
-        is a nav2_msgs/BehaviorTreeLog, a str a std_msgs/String)."""
-        if isinstance(msg, str):
-            return "std_msgs/msg/String"
-        own = getattr(type(msg), "__msgtype__", None)  # one of rosbags' classes
-        if isinstance(own, str):
-            return own
-        for cls in type(msg).__mro__:
-            name = CLASS_TO_TYPE.get(cls.__name__)
-            if name is not None:
-                return name
-        raise Ros2TypeError(f"no ROS 2 type for {type(msg).__name__}")
+    def type_name(self, msg: Any) -> str:
+        """The ROS 2 type of one of our messages (or of one of rosbags' classes; a str is a
+        std_msgs/String)."""
+        cls = type(msg)
+        name = self._type_names.get(cls)
+        if name is None:
+            name = self._type_names[cls] = _type_of(cls)
+        return name
 
     def schema_text(self, type_name: str) -> str:
         """The ``ros2msg`` schema: the type's .msg text, then each dependency after a
@@ -274,6 +269,19 @@ class _Data:
 
     def __init__(self, data: str) -> None:
         self.data = data
+
+
+def _type_of(cls: type) -> str:
+    if issubclass(cls, str):
+        return "std_msgs/msg/String"
+    own = getattr(cls, "__msgtype__", None)  # one of rosbags' classes
+    if isinstance(own, str):
+        return own
+    for base in cls.__mro__:
+        name = CLASS_TO_TYPE.get(base.__name__)
+        if name is not None:
+            return name
+    raise Ros2TypeError(f"no ROS 2 type for {cls.__name__}")
 
 
 def _identity(msg: Any) -> Any:
