@@ -284,6 +284,8 @@ def test_bad_pose_graph_files_are_refused_and_change_nothing(tmp_path):
         "nan": ({**arrays, "poses": arrays["poses"] * np.nan}, "key 'poses': values must be finite"),
         "format": ({**arrays, "format": np.array("other")}, "key 'format'"),
         "pickle": ({**arrays, "ranges": np.array([object()], dtype=object)}, "key 'ranges'"),
+        "covariance": ({**arrays, "edge_covariance": -arrays["edge_covariance"]},
+                       "key 'edge_covariance': entry 0 is not symmetric positive definite"),
     }
     for name, (content, words) in cases.items():
         f = tmp_path / f"{name}.npz"

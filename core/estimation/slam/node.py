@@ -139,6 +139,7 @@ class SlamToolboxNode(Component):
             collections.deque(maxlen=self.params.scan_buffer_size))
         self._last_localized: tuple[np.ndarray, np.ndarray] | None = None  # (odom, pose)
         self._pending: LaserScan | None = None
+        self._relocalize_hint: np.ndarray | None = None  # deserialize_map's initial_pose
         self._last_scan_stamp_ns: int | None = None
         self._last_map_ns: int | None = None
         self._map_dirty = False
@@ -443,7 +444,7 @@ class SlamToolboxNode(Component):
         return index
 
     def _hint(self, odom: np.ndarray) -> np.ndarray:
-        hint = getattr(self, "_relocalize_hint", None)
+        hint = self._relocalize_hint
         if hint is not None:
             self._relocalize_hint = None
             return hint

@@ -24,13 +24,15 @@ edge_measurement   (M, 3) f8     target in source's frame (x, y, yaw)
 edge_covariance    (M, 3, 3) f8  the measurement's covariance in source's frame
 =================  ============  =========================================================
 
-A file that does not hold these keys with these shapes, finite poses and edges that name
-existing vertices is refused with :class:`PoseGraphFileError` naming the file and the key.
+A file that does not hold these keys with these shapes, finite poses, edges that name
+existing vertices and positive-definite covariances (or holds more than 512 MiB of arrays) is
+refused with :class:`PoseGraphFileError` naming the file and the key.
 """
 
 from __future__ import annotations
 
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -40,6 +42,7 @@ FORMAT = "navlab-slam-posegraph"
 VERSION = 1
 MAX_VERTICES = 100_000
 MAX_BEAMS = 10_000
+MAX_UNCOMPRESSED_BYTES = 512 * 2**20  # all arrays together, checked before anything is read
 
 
 class PoseGraphFileError(ValueError):
@@ -93,6 +96,14 @@ def write(path: str | os.PathLike, data: PoseGraphData) -> Path:
 def read(path: str | os.PathLike) -> PoseGraphData:
     """Read and check a pose-graph file; raises PoseGraphFileError (file and key named)."""
     path = Path(path)
+    try:
+        with zipfile.ZipFile(path) as z:
+            total = sum(info.file_size for info in z.infolist())
+    except (OSError, zipfile.BadZipFile) as exc:
+        raise PoseGraphFileError(f"{path}: not a readable pose-graph file ({exc})") from None
+    if total > MAX_UNCOMPRESSED_BYTES:
+        raise PoseGraphFileError(f"{path}: {total} bytes of arrays, more than navlab reads "
+                                 f"({MAX_UNCOMPRESSED_BYTES})")
     try:
         archive = np.load(path, allow_pickle=False)
     except (OSError, ValueError) as exc:
@@ -152,6 +163,10 @@ def read(path: str | os.PathLike) -> PoseGraphData:
                                  f"got {data.resolution}")
     if m and (edges.min() < 0 or edges.max() >= n):
         raise PoseGraphFileError(f"{path}: key 'edges': vertex indices must lie in 0..{n - 1}")
+    for i, c in enumerate(data.edge_covariance):
+        if not np.allclose(c, c.T, atol=1e-9) or np.linalg.eigvalsh(c).min() <= 0:
+            raise PoseGraphFileError(f"{path}: key 'edge_covariance': entry {i} is not symmetric "
+                                     f"positive definite")
     if np.any((data.edge_kind != 0) & (data.edge_kind != 1)):
         raise PoseGraphFileError(f"{path}: key 'edge_kind': values must be 0 or 1")
     return data
