@@ -18,7 +18,8 @@ only when its cells or geometry changed. A new loop-closure edge flashes the loo
 segments (yellow, thick) for ``FLASH_S`` seconds.
 
 Files: Save map runs map_saver (``Session.save_map``) into a temporary directory this server
-created and offers the YAML + PGM pair as downloads; Serialize pose graph the same with
+created and downloads the YAML; the button under it then downloads that save's PGM (a
+browser holds back a second download from one click); Serialize pose graph the same with
 ``Session.serialize_map``; Load pose graph writes the upload (bounded in size) under a name
 of the server's own there and calls ``Session.deserialize_map``. "Switch to AMCL on this
 map" saves the SLAM map there and restarts the workbench on the running scenario with
@@ -135,10 +136,12 @@ class MapComparison:
 
 
 def compare(cells: np.ndarray, truth: np.ndarray) -> MapComparison:
-    """IoU of free and of occupied cells (a cell unknown on the map counts as not free and
-    not occupied there), and the two kinds of wrong cells."""
-    free, occ = (cells >= 0) & (cells <= FREE_AT), cells >= OCCUPIED_AT
-    tfree, tocc = (truth >= 0) & (truth <= FREE_AT), truth >= OCCUPIED_AT
+    """IoU of free and of occupied cells over the cells the map knows (a map still growing
+    is judged on what it has seen), and the two kinds of wrong cells."""
+    known = cells >= 0
+    free, occ = known & (cells <= FREE_AT), cells >= OCCUPIED_AT
+    tfree = known & (truth >= 0) & (truth <= FREE_AT)
+    tocc = known & (truth >= OCCUPIED_AT)
 
     def iou(a: np.ndarray, b: np.ndarray) -> float:
         union = np.count_nonzero(a | b)
@@ -250,7 +253,9 @@ class MapPanel:
         self.graph = gui.add_checkbox("Pose graph", True, hint="/slam_toolbox/graph_visualization")
         self.info = gui.add_html("")
         self.save = gui.add_button("Save map", icon=viser.Icon.DOWNLOAD,
-                                   hint="map_saver: YAML + PGM of /map")
+                                   hint="map_saver: YAML + PGM of /map; downloads the YAML")
+        self.save_image = gui.add_button("Download its PGM", icon=viser.Icon.PHOTO_DOWN,
+                                         disabled=True, hint="the image of the map just saved")
         self.serialize = gui.add_button("Serialize pose graph", icon=viser.Icon.DOWNLOAD,
                                         disabled=not slam)
         self.load = gui.add_upload_button("Load pose graph", icon=viser.Icon.UPLOAD,
@@ -264,6 +269,7 @@ class MapPanel:
         for widget in (self.source, self.show, self.diff, self.graph):
             widget.on_update(lambda _: self._force())
         self.save.on_click(self._on_save)
+        self.save_image.on_click(self._on_save_image)
         self.serialize.on_click(self._on_serialize)
         self.load.on_upload(self._on_load)
         self.to_amcl.on_click(self._on_to_amcl)
@@ -443,7 +449,7 @@ class MapPanel:
                          f"stamp {grid.header.stamp.sec}.{grid.header.stamp.nanosec // 10_000_000:02d} s")
         comparison = getattr(self, "comparison", None)
         if comparison is not None and self._image is not None and self.source.value != SOURCE_TRUTH:
-            lines.append(f"against ground truth: IoU free {comparison.iou_free:.3f}, "
+            lines.append(f"against ground truth, where the map knows: IoU free {comparison.iou_free:.3f}, "
                          f"occupied {comparison.iou_occupied:.3f}; wrong cells "
                          f"{comparison.wrong_occupied} occupied, {comparison.wrong_free} free")
         lines.append(f"pose graph: {self._node_count} nodes, {self._loop_count} loop "
@@ -452,7 +458,8 @@ class MapPanel:
         if task is not None and task.action == "explore":
             fb = task.feedback
             state = "exploring" if task.is_active else (
-                task.result.error_msg if task.result is not None else str(task.status))
+                (task.result.error_msg if task.result is not None else "")
+                or ("stopped" if task.status == 5 else str(task.status)))  # 5: CANCELED
             if fb is not None:
                 lines.append(f"{html.escape(state)}: {fb.frontiers} frontiers, {fb.goals_sent} goals "
                              f"sent, {fb.goals_reached} reached, {len(fb.blacklist)} blacklisted")
@@ -501,9 +508,18 @@ class MapPanel:
         except Exception as exc:  # noqa: BLE001 - shown to the user
             self._error(exc)
             return
-        for path in files:
-            event.client.send_file_download(path.name, path.read_bytes(), save_immediately=True)
+        # Browsers hold back a second download from one click (Chromium asks first), so the
+        # image comes with its own click, from the same save.
+        event.client.send_file_download(files[0].name, files[0].read_bytes(), save_immediately=True)
+        self.save_image.label = f"Download {files[1].name}"
+        self.save_image.disabled = False
         self.last_error = ""
+
+    def _on_save_image(self, event: viser.GuiEvent) -> None:
+        if event.client is None or len(self.last_saved) != 2 or not self.last_saved[1].exists():
+            return
+        image = self.last_saved[1]
+        event.client.send_file_download(image.name, image.read_bytes(), save_immediately=True)
 
     def _on_serialize(self, event: viser.GuiEvent) -> None:
         if event.client is None:
