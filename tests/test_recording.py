@@ -302,3 +302,28 @@ def test_cli_flags(tmp_path, capsys):
             parser.parse_args(bad)
         assert exc.value.code == 2
     assert ".mcap" in capsys.readouterr().err
+
+
+def test_replay_page_draws_plans_particles_and_statuses_at_each_instant(recorded):
+    """The replay page (no browser): at 2 s AMCL's particles but no plan yet; at the end the
+    plan as the recorded /plan in map coordinates, the robot where TF put it."""
+    from app.replay import Recording, ReplayPage
+
+    path, originals, *_ = recorded
+    page = ReplayPage(Recording(path), port=0)
+    try:
+        page.show(2.0)
+        assert page.particles.visible and not page.plan.visible
+        assert "RUNNING" in page.bt_html.content
+        page.show(page.duration_s)
+        assert page.plan.visible and page.local_plan.visible
+        want = originals["/plan"][-1][1]
+        segments = np.asarray(page.plan.points)
+        assert segments[-1, 1, :2] == pytest.approx(
+            (want.poses[-1].pose.position.x, want.poses[-1].pose.position.y), abs=1e-5)
+        truth = originals["/ground_truth"][-1][1].pose.pose.position
+        assert (page.scene.robot_pose.x, page.scene.robot_pose.y) == pytest.approx(
+            (truth.x, truth.y), abs=0.3)  # AMCL + EKF's map -> base_footprint, near the truth
+        assert "ComputePathToPose" in page.bt_html.content
+    finally:
+        page.stop()
