@@ -562,10 +562,12 @@ class Session(SimpleCommander):
         again from the next measurement."""
         self._filter_node("reset_filter").reset()
 
-    def set_ab_filter(self, enabled: bool, overrides: Mapping[str, Any] | None = None):
-        """A/B: run a second filter (``ekf_filter_node_b``, ``ukf_filter_node_b`` under the UKF)
-        on the same inputs, with the running filter's parameters and ``overrides`` laid over
-        them, publishing ``/odometry/filtered_b`` and no TF (core.estimation.odometry_stack).
+    def set_ab_filter(self, enabled: bool, overrides: Mapping[str, Any] | None = None,
+                      kind: str | None = None):
+        """A/B: run a second filter on the same inputs, with the running filter's parameters
+        and ``overrides`` laid over them, publishing ``/odometry/filtered_b`` and no TF
+        (core.estimation.odometry_stack). ``kind``: "ekf" (``ekf_filter_node_b``) or "ukf"
+        (``ukf_filter_node_b``), fixed once built; None: the running filter's kind.
         ``enabled`` False stops it. Its parameters join the registry when it is first built
         (``set_parameters("/ekf_filter_node_b", ...)`` then works as for any node). A bad value
         or name raises CommandError with the parameter's reason and changes nothing. Returns
@@ -583,13 +585,14 @@ class Session(SimpleCommander):
         values = _values("set_ab_filter", overrides if overrides is not None else {})
         was_running = stack.ab_enabled
         try:
-            node, built = stack.enable_ab(values)
+            node, built = stack.enable_ab(values, kind)
         except ParameterError as exc:
             raise CommandError(f"set_ab_filter: {exc}") from None
         if built:
             self.parameters.add(node.parameters)
-        if not was_running:
-            self.scheduler.add(node, self.clock.now_ns)
+        if not was_running:  # on the first filter's beat: both fuse the same queue each tick
+            period = hz_to_period_ns(node.rate_hz)
+            self.scheduler.add(node, (self.clock.now_ns // period + 1) * period)
         return node
 
     def set_encoder_noise(self, preset: str) -> None:

@@ -112,3 +112,18 @@ def test_set_encoder_noise_switches_the_preset_live():
     with pytest.raises(CommandError, match="one of ideal, low, medium, high"):
         s.set_encoder_noise("extreme")
     assert s.encoder_noise == "high"
+
+
+def test_b_can_be_a_ukf_beside_the_ekf():
+    s = Session(quiet())
+    with pytest.raises(CommandError, match="kind must be one of ekf, ukf"):
+        s.set_ab_filter(True, kind="particle")
+    node = s.set_ab_filter(True, kind="ukf")
+    assert node.name == "ukf_filter_node_b" and "/ukf_filter_node_b" in s.list_nodes()
+    assert s.get_parameters("/ukf_filter_node_b", ["alpha"])[0] > 0  # the UKF's own parameters
+    s.drive(0.4, 0.3, 3.0)
+    a, b = position(s.latest("/odometry/filtered")), position(s.latest("/odometry/filtered_b"))
+    assert 0 < math.dist(a, b) < 0.05  # two filters, one answer within centimetres
+    with pytest.raises(CommandError, match="kind is fixed"):
+        s.set_ab_filter(True, kind="ekf")
+    assert s.set_ab_filter(True) is node  # None: the kind it has

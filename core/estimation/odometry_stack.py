@@ -13,14 +13,15 @@ Every node takes its parameters from its block of the scenario's ``ekf`` file
 then from the scenario's ``parameter_files`` and ``parameters`` (core.parameter_sources).
 
 **A/B** (what no robot_localization user has): :meth:`OdometryStack.enable_ab` runs a second
-filter of the same kind, ``<filter>_b`` (``ekf_filter_node_b``), on the same inputs, with
+filter, of the same kind or the other one (``ekf_filter_node_b`` / ``ukf_filter_node_b``: an
+EKF beside the UKF on identical data), on the same inputs, with
 the first filter's running parameters and the caller's overrides laid over them. It publishes
 ``/odometry/filtered_b`` (and ``/accel/filtered_b``), never TF (``publish_tf`` is forced
 false: odom → base stays the first filter's). Built on first use, it then stays, so its
 parameters are reachable as any node's; :meth:`OdometryStack.disable_ab` stops it (its timer
 off, its inputs dropped on arrival) and a later ``enable_ab`` applies the first filter's values
 and the new overrides again as one atomic set and restarts it from the next measurement. Its
-inputs are those it was built with (topics are read-only, as in ROS).
+inputs and kind are those it was first built with (topics are read-only, as in ROS).
 """
 
 from __future__ import annotations
@@ -44,6 +45,7 @@ from core.topics import TopicBus
 
 GROUND_TRUTH_ODOM_TOPIC = "/odom/ground_truth"
 LIDAR_TOPIC_DEFAULT = "/laser_odom"
+AB_KINDS = {"ekf": EkfFilterNode, "ukf": UkfFilterNode}
 AB_SUFFIX = "_b"  # the second filter's node name and output topics: ekf_filter_node_b, ..._b
 AB_REMAPPINGS = {FILTERED_TOPIC: FILTERED_TOPIC + AB_SUFFIX,
                  "/accel/filtered": "/accel/filtered" + AB_SUFFIX}
@@ -168,22 +170,30 @@ class OdometryStack:
         values["publish_tf"] = False  # one publisher of odom → base: the first filter
         return values
 
-    def enable_ab(self, overrides: dict[str, Any]) -> tuple[RosFilterNode, bool]:
-        """Start (or restart) B with the first filter's values and ``overrides``; returns
-        (node, newly built). Raises ParameterError naming the parameter, and changes nothing,
-        for a bad value, an undeclared name or (once built) a read-only one that differs."""
+    def enable_ab(self, overrides: dict[str, Any],
+                  kind: str | None = None) -> tuple[RosFilterNode, bool]:
+        """Start (or restart) B with the first filter's values and ``overrides``; ``kind``
+        "ekf" or "ukf" (None: the first filter's). Returns (node, newly built). Raises
+        ParameterError naming the parameter, and changes nothing, for a bad value, an
+        undeclared name, (once built) a read-only one that differs or another kind."""
         values = self.ab_values(overrides)
         if "publish_tf" in overrides and overrides["publish_tf"]:
             raise ParameterError("Parameter {publish_tf}: the A/B filter never publishes TF "
                                  "(odom → base is the first filter's)")
-        a = self.filter
-        name = a.name + AB_SUFFIX
+        if kind is not None and kind not in AB_KINDS:
+            raise ParameterError(f"the A/B filter's kind must be one of {', '.join(AB_KINDS)}, "
+                                 f"got {kind!r}")
+        cls = type(self.filter) if kind is None else AB_KINDS[kind]
+        if self.filter_b is not None and kind is not None and type(self.filter_b) is not cls:
+            raise ParameterError(f"this session's A/B filter is {self.filter_b.name}: its kind is "
+                                 f"fixed when it is first built")
+        name = cls.default_name + AB_SUFFIX
         if self.filter_b is None:
-            cls = type(a)
             # built once on a bus of its own: a refused set subscribes nothing on the real one
             trial = cls(TopicBus(), self._tf, values, now_ns=self._now_ns, name=name,
                         remappings=AB_REMAPPINGS)
             unknown = [n for n in overrides if not trial.parameters.has_parameter(n)]
+            del trial
             if unknown:
                 raise ParameterError(f"node '/{name}' has no parameter '{unknown[0]}'")
             self.filter_b = cls(self._topics, self._tf, values, now_ns=self._now_ns, name=name,
@@ -191,6 +201,7 @@ class OdometryStack:
             self.ab_enabled = True
             return self.filter_b, True
         b = self.filter_b
+        name = b.name
         unknown = [n for n in overrides if not b.parameters.has_parameter(n)]
         if unknown:
             raise ParameterError(f"node '/{name}' has no parameter '{unknown[0]}' (B's inputs "
