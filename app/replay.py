@@ -82,6 +82,7 @@ class Recording:
         self._static: dict[str, tuple[str, tuple, tuple]] = {}
         self.bt_events: list[tuple[int, int, str, str]] = []  # (t, uid, node, status)
         self.bt_xml: list[tuple[int, str]] = []
+        self._bt_times: list[int] = []
         self._read()
         self._index()
         self._cache: dict[tuple[str, int], Any] = {}
@@ -170,6 +171,7 @@ class Recording:
                     self.bt_events.append((min(stamp, t), int(e.uid), str(e.node_name),
                                            str(e.current_status)))
             self.bt_events.sort(key=lambda e: e[0])
+        self._bt_times = [e[0] for e in self.bt_events]
         entry = self.topics.get(BT_XML_TOPIC)
         if entry is not None and entry.type_name == "std_msgs/msg/String":
             for t, data in zip(entry.times, entry.data):
@@ -249,7 +251,7 @@ class Recording:
         """(uid, node name, status) of every node seen in the log, its last status at
         ``t_ns``, in uid order (the tree's depth-first order)."""
         last: dict[int, tuple[str, str]] = {}
-        stop = bisect.bisect_right([e[0] for e in self.bt_events], t_ns)
+        stop = bisect.bisect_right(self._bt_times, t_ns)
         for _, uid, name, status in self.bt_events[:stop]:
             last[uid] = (name, status)
         return [(uid, name, status) for uid, (name, status) in sorted(last.items())]
