@@ -244,9 +244,9 @@ class MapPanel:
         self.server, self.loop, self.scene, self.switch_to = server, loop, scene, switch_to
         session = loop.session
         slam = getattr(session, "slam", None) is not None
-        self.source = gui.add_dropdown("Map", SOURCES,
-                                       initial_value=SOURCE_SLAM if slam or session.map is None
-                                       else SOURCE_AMCL)
+        self.source = gui.add_dropdown("Map", SOURCES, initial_value=SOURCE_SLAM,
+                                       hint="/map: slam_toolbox's grid while mapping, "
+                                            "map_server's otherwise")
         self.show = gui.add_checkbox("Show map", True, hint="the selected map on the floor")
         self.diff = gui.add_checkbox("Difference to ground truth", False,
                                      hint="red: occupied but free in truth; blue: free but occupied")
