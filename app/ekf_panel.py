@@ -253,7 +253,6 @@ class EkfPanel:
         session = loop.session
         node = session.odometry.filter
         self.node_name = node.parameters.node_name if node is not None else None
-        self.b_name = self.node_name + "_b" if node is not None else None
         self.inputs: dict[str, _Input] = {}
         self._filter = node
         self._count = 0
@@ -292,6 +291,14 @@ class EkfPanel:
     @property
     def session(self) -> Session:
         return self.loop.session
+
+    @property
+    def b_name(self) -> str:
+        """The A/B filter's node: the one built, or the one the kind picker would build."""
+        b = self.session.odometry.filter_b
+        if b is not None:
+            return b.parameters.node_name
+        return f"/{self.b_kind.value}_filter_node_b"
 
     def _running(self, session: Session, node_name: str | None = None) -> dict[str, Any]:
         node_name = node_name or self.node_name
@@ -449,8 +456,11 @@ class EkfPanel:
 
     def _build_ab(self, gui: viser.GuiApi, params: dict[str, Any], node) -> None:
         with gui.add_folder("A/B: a second filter on the same inputs", expand_by_default=False):
-            gui.add_markdown(f"**{self.b_name}** → `{B_TOPIC}`, no TF; starts from A's running "
-                             f"values with what you change here")
+            gui.add_markdown(f"**B** → `{B_TOPIC}`, no TF; starts from A's running values with "
+                             f"what you change here")
+            kind = "ukf" if node.name.startswith("ukf") else "ekf"
+            self.b_kind = gui.add_dropdown("B filter", ("ekf", "ukf"), initial_value=kind,
+                                           hint="an EKF or a UKF (ukf_node); fixed once B has run")
             self.ab_enabled = gui.add_checkbox("Run B", initial_value=False)
             self.b_editor = _Editor(gui, params, node.config.inputs, prefix="B ")
             apply = gui.add_button("Apply to B", color="violet")
@@ -491,12 +501,13 @@ class EkfPanel:
                 self.b_result.content = f"applied {', '.join(sorted(values))} to {self.b_name}"
                 return
             try:
-                session.set_ab_filter(True, values)
+                session.set_ab_filter(True, values, kind=str(self.b_kind.value))
             except ValueError as exc:  # CommandError: the parameter's reason
                 self._show_refusal(ed, values, str(exc), self.b_result)
                 self.ab_enabled.value = False
                 return
             self.ab_enabled.value = True
+            self.b_kind.disabled = True
             if self.b_name not in self.yaml_node.options:
                 self.yaml_node.options = (self.node_name, self.b_name)
             changed = ", ".join(sorted(values)) or "A's values"
@@ -590,6 +601,7 @@ class EkfPanel:
                 self.editor.show(self._running(session))
                 self.b_editor.show(self._running(session))
             self.ab_enabled.value = False
+            self.b_kind.disabled = False
             self.yaml_node.options = (self.node_name,)
             if self.overlays is not None:
                 self.overlays.clear()

@@ -118,3 +118,17 @@ def test_encoder_picker_and_zero_covariance_in_the_panel(workbench):
     s.run(0.5)
     panel._check_zeros(s)
     assert "odom0's pose covariance is all zeros" in panel.inputs["odom0"].zeros.content
+
+
+def test_ab_editor_can_run_a_ukf_beside_the_ekf(workbench):
+    panel, s = workbench.ekf_panel, workbench.session
+    assert panel.b_kind.value == "ekf"
+    panel.b_kind.value = "ukf"
+    panel.ab_enabled.value = True
+    s.apply_pending()
+    assert s.odometry.filter_b.name == "ukf_filter_node_b", panel.b_result.content
+    assert panel.b_name == "/ukf_filter_node_b" and panel.b_kind.disabled
+    assert "/ukf_filter_node_b" in panel.yaml_node.options
+    s.run(1.0)
+    panel.refresh(s)
+    assert math.isfinite(panel.samples[-1][10])
