@@ -1,10 +1,11 @@
 # The kidnapped robot: AMCL tracks the robot on its way to a goal; 6 s in, the robot is picked
-# up and put down across the lab without odometry or AMCL knowing. The lab profile's
-# recovery_alpha_slow / _fast (Nav2's default: 0, no random particles at all) inject random
-# particles, but within the run AMCL does not find the robot again: Nav2 reports SUCCEEDED at
-# where it believes the goal is, while results.json's final_goal_error_m shows the robot is
-# metres away, and errors.png shows every estimate's error jump at 6 s. Try
-# Session.reinitialize_global_localization() after the kidnap to watch it recover.
+# up and put down across the lab without odometry or AMCL knowing. With Nav2's default
+# recovery_alpha_slow / _fast of 0 (set here; the lab profile's are 0.05 / 0.5) AMCL injects no
+# random particles, so it never finds the robot again: the scans disagree with where AMCL puts
+# the robot, the controller fails, recovery after recovery, and the task times out metres from
+# its goal (results.json's final_goal_error_m); errors.png shows every estimate's error jump
+# at 6 s. Remove the two alphas, or call
+# Session.reinitialize_global_localization() after the kidnap, to watch it recover.
 name: kidnapped_robot
 world: ../maps/lab_world.yaml
 map: ../maps/lab.yaml
@@ -16,6 +17,8 @@ parameters:
   amcl:
     set_initial_pose: true
     initial_pose: {x: 1.45, y: 1.0, yaw: 1.5707963}
+    recovery_alpha_slow: 0.0
+    recovery_alpha_fast: 0.0
 task: {kind: goal, pose: [4.6, 3.6, 0]}
 events:
   - {at: 6.0, kind: kidnap, pose: [7.0, 6.0, 180]}
