@@ -8,7 +8,8 @@ operator who steers on the true pose, so every run of a seed sees the same scans
 * ``slam``     slam_toolbox's defaults (scan matching, loop closing),
 * ``no loop``  the same with ``do_loop_closing: false``,
 * ``odometry`` ``use_scan_matching: false`` and no loop closing: the map from raw odometry
-  (the scenario's odom → base_footprint) on the same processed scans.
+  (the scenario's odom → base_footprint) on the same processed scans,
+* ``odom+loop`` raw odometry with loop closing: what loop closure alone corrects.
 
 Printed per run: IoU of occupied and of free cells against maps/lab.yaml over the cells both
 know, the share of occupied cells within one cell of a true wall, the vertex position error
@@ -39,7 +40,8 @@ from slam_support import (TruthRecorder, drive_tour, grid_array, map_iou,  # noq
 from core.session import Session  # noqa: E402
 
 VARIANTS = {"slam": {}, "no loop": {"do_loop_closing": False},
-            "odometry": {"do_loop_closing": False, "use_scan_matching": False}}
+            "odometry": {"do_loop_closing": False, "use_scan_matching": False},
+            "odom+loop": {"use_scan_matching": False}}
 
 
 def near_wall_share(grid, truth) -> float:
@@ -95,7 +97,9 @@ def main() -> None:
                   f"{r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} {r['loops']:5d} "
                   f"{r['rtf']:6.1f}", flush=True)
         corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
-        print(f"{seed:>4} correction by loop closure (ATE rms no loop - slam): {corr * 100:+.2f} cm")
+        corr_odom = rows["odometry"][-1]["rms"] - rows["odom+loop"][-1]["rms"]
+        print(f"{seed:>4} correction by loop closure (ATE rms without - with): "
+              f"{corr * 100:+.2f} cm with scan matching, {corr_odom * 100:+.2f} cm on raw odometry")
     print("mean:")
     for name, rs in rows.items():
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}

@@ -3,8 +3,8 @@ tour of the lab maps it (IoU against maps/lab.yaml, the world's map), the trajec
 within centimetres of the truth, a loop closes and helps, the map saves and reloads for AMCL,
 the pose graph serializes and localizes, and Nav2 runs on the growing /map.
 
-Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.485, free
-0.975 over 32 000 known cells; vertex error rms 0.010 m, max 0.018 m; 2 loop closures. The
+Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.49, free
+0.976 over 32 000 known cells; vertex error rms 0.010 m, max 0.017 m; 2 loop closures. The
 occupied IoU is low because Karto's rule (hits / passes > 0.1) marks the cell in front of a wall
 too: 1 538 of 1 543 occupied cells lie within one cell of a true wall.
 """
@@ -134,7 +134,7 @@ def test_loop_closure_reduces_the_error_of_the_same_scans():
         e = trajectory_errors(s, truth)
         finals[closing], rms[closing] = e[-1], math.sqrt((e ** 2).mean())
         assert (s.slam.loop_closures > 0) is closing
-    # measured: final 0.376 → 0.062 m, rms 0.409 → 0.128 m
+    # measured (bench/slam.py --odometry wheel --noise low): final 0.376 → 0.012 m, rms 0.409 → 0.014 m
     assert finals[True] < 0.5 * finals[False] and rms[True] < 0.6 * rms[False], (finals, rms)
 
 
