@@ -43,6 +43,16 @@ def _draw_grid(ax, grid: "OccupancyGrid") -> None:
               extent=(x0, x0 + info.width * info.resolution, y0, y0 + info.height * info.resolution))
 
 
+def _broken(xy: np.ndarray, jump_m: float = 1.0) -> np.ndarray:
+    """``xy`` (N, 2+) with a NaN row wherever two samples 0.1 s apart are more than
+    ``jump_m`` apart (a kidnap, an estimate's jump), so the plot does not draw the jump."""
+    if len(xy) < 2:
+        return xy[:, :2]
+    step = np.hypot(*np.diff(xy[:, :2], axis=0).T)
+    cut = np.flatnonzero(step > jump_m) + 1
+    return np.insert(xy[:, :2].astype(float), cut, np.nan, axis=0)
+
+
 def write_plots(results: "RunResults", grid: "OccupancyGrid | None", out: Path) -> list[Path]:
     """Write the three plots into ``out``; returns their paths."""
     plt = _pyplot()
@@ -56,9 +66,10 @@ def write_plots(results: "RunResults", grid: "OccupancyGrid | None", out: Path) 
     for polygon in results.obstacles:
         p = np.asarray(polygon + polygon[:1])
         ax.fill(p[:, 0], p[:, 1], color="tab:red", alpha=0.6)
-    ax.plot(traj.truth[:, 0], traj.truth[:, 1], color="black", lw=4, alpha=0.35,
-            label="ground truth")
+    truth = _broken(traj.truth)
+    ax.plot(truth[:, 0], truth[:, 1], color="black", lw=4, alpha=0.35, label="ground truth")
     for name, e in traj.estimates.items():
+        e = _broken(e)
         ax.plot(e[:, 0], e[:, 1], color=COLOURS.get(name), lw=1, label=LABELS.get(name, name))
     if results.goals:
         g = np.asarray(results.goals)
