@@ -123,3 +123,38 @@ def test_explore_parameters_in_the_session():
     refused = s.set_parameters("/explore", {"min_frontier_size": -1.0})[0]
     assert not refused.successful
     assert s.explorer.search.min_frontier_size == 0.5
+
+
+def test_explored_map_saved_then_amcl_localizes_and_navigates_on_it(explored, tmp_path):
+    """The seed report's workflow: map by exploring, save with map_saver, restart with AMCL
+    on the saved file (as the Map tab's "Switch to AMCL on this map"), navigate."""
+    from app.map_panel import amcl_scenario
+
+    s = explored[0]
+    saved = s.save_map(tmp_path / "explored")
+    amcl = Session(amcl_scenario(s, saved.yaml_path))
+    assert amcl.amcl is not None and amcl.scenario.map == saved.yaml_path
+    amcl.go_to_pose(4.6, 3.9, 0.0)
+    assert amcl.run_until_complete(120) == TaskResult.SUCCEEDED
+    truth, estimate = amcl.ground_truth_pose(), amcl.latest("/amcl_pose").pose.pose.position
+    assert math.hypot(truth.x - estimate.x, truth.y - estimate.y) < 0.2
+
+
+def _slam_session():
+    if not hasattr(Session, "serialize_map"):
+        pytest.skip("this navlab has no slam_toolbox node (localization: slam)")
+    return Session(Scenario(localization="slam", map=None, seed=0))
+
+
+def test_exploration_with_slam_toolbox_maps_the_lab():
+    """With slam_toolbox's node building /map from the scans (no map given): the reachable
+    floor of the ground-truth map is observed (bench/explore.py --mapper slam measures it;
+    95.8 % on seed 0 when written)."""
+    s = _slam_session()
+    truth = Session(Scenario(people=False)).map
+    start = s.ground_truth_pose()
+    handle = s.explore()
+    result = s.run_until_complete(600)
+    assert result == TaskResult.SUCCEEDED, handle.result
+    coverage = explored_fraction(s.latest("/map"), truth, start.x, start.y)
+    assert coverage >= 0.90, f"explored {coverage:.1%} of the reachable floor"
