@@ -158,3 +158,24 @@ def test_saved_files_go_to_the_server_temp_dir_and_amcl_runs_on_them(bench):
     amcl = Session(scenario)
     assert amcl.amcl is not None
     assert np.array_equal(np.asarray(amcl.map.data), np.asarray(s.latest("/map").data))
+
+
+def test_switch_to_amcl_restarts_the_workbench_on_the_saved_map():
+    import time
+    from types import SimpleNamespace
+
+    wb = Workbench(Session(), port=0)
+    wb.start()
+    try:
+        old = wb.session
+        wb.map_panel._on_to_amcl(SimpleNamespace(client=None))
+        deadline = time.monotonic() + 30
+        while wb.session is old and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert wb.session is not old, wb.sim_panel.scenario_note.content
+        new = wb.session
+        assert new.amcl is not None and new.scenario.localization == "amcl"
+        assert new.scenario.map.parent.name.startswith("navlab_maps_")  # the server's temp dir
+        assert new.map is not None and new.map.info.width == old.map.info.width
+    finally:
+        wb.stop()
