@@ -1,7 +1,8 @@
 """Localization benchmark: nav2_amcl on the lab map, against the simulator's ground truth.
 
     python bench/localization.py [--seeds 20] [--profile lab|nav2] [--set name=value ...]
-                                 [--only tracking,global,kidnap,timing] [--cprofile]
+                                 [--only tracking,global,kidnap,timing,rtf] [--cprofile]
+                                 [--odometry ekf|wheel] [--undo-map-quirk]
 
 For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
 wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
@@ -17,6 +18,11 @@ the ground-truth localization keeps driving nothing else):
 4. timing: one filter update (motion model, likelihood field, KLD resample, clusters, outputs) at
    a fixed 500 and 2000 particles (min = max), median of 200 updates on a real lab scan.
 
+``--odometry`` picks odom → base (the scenario default ekf, or the wheels alone) to compare
+AMCL on both. ``--undo-map-quirk`` hands AMCL the map with its origin moved by half a cell
+(+res/2 in x and y), so that AMCL's rounding lookup lands on cell centres: the difference to a
+normal run is what nav2's half-cell quirk (reproduced on purpose) costs in accuracy.
+
 ``--profile lab`` (the default) is nav2's parameters with :data:`LAB_PROFILE` over them
 (odometry noise of the P3DX's encoders, filter updates every 0.1 m / 0.1 rad, recovery on,
 more particles for global localization); ``--profile nav2`` is Nav2's defaults unmodified.
@@ -27,6 +33,7 @@ update ≤ 5 ms at 2000 particles.
 from __future__ import annotations
 
 import argparse
+import copy
 import cProfile
 import json
 import math
@@ -84,10 +91,19 @@ class Run:
             yield self.session.time, self.error()
 
 
+ODOMETRY = "ekf"
+UNDO_MAP_QUIRK = False
+
+
 def start(seed: int, params: dict) -> Run:
-    session = Session(Scenario(navigation=False, seed=seed))
+    session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
     close_outer_doors(session)
     node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
+    if UNDO_MAP_QUIRK:
+        grid = copy.deepcopy(session.map)
+        grid.info.origin.position.x += grid.info.resolution / 2
+        grid.info.origin.position.y += grid.info.resolution / 2
+        node._on_map(grid)
     return Run(session, node, np.random.default_rng(1000 + seed))
 
 
@@ -223,10 +239,16 @@ def main() -> None:
     parser.add_argument("--set", nargs="*", default=[], help="name=value overrides (JSON values)")
     parser.add_argument("--only", default="tracking,global,kidnap,timing,rtf")
     parser.add_argument("--cprofile", action="store_true", help="cProfile the 2000-particle update")
+    parser.add_argument("--odometry", choices=("ekf", "wheel"), default="ekf")
+    parser.add_argument("--undo-map-quirk", action="store_true",
+                        help="AMCL's map origin moved half a cell (measures the quirk's cost)")
     args = parser.parse_args()
+    global ODOMETRY, UNDO_MAP_QUIRK
+    ODOMETRY, UNDO_MAP_QUIRK = args.odometry, args.undo_map_quirk
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
-    print(f"[amcl] profile {args.profile}: {json.dumps(params)}")
+    print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
+          + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else ""))
     seeds = range(args.seeds)
     if "tracking" in parts:
         rows = [bench_tracking(s, params) for s in seeds]
