@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import html
 import logging
+import re
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -46,6 +47,28 @@ def result_html(text: str, ok: bool, expected_refusal: bool = False) -> str:
     lines = "<br>".join(html.escape(line) for line in text.splitlines())
     return (f'<div class="lesson-result" style="color:{colour}; font-size:0.85em">'
             f'{html.escape(head)}{lines}</div>')
+
+
+_IMAGE_LINE = re.compile(r"^!\[[^\]]*\]\([^)\s]+\)\s*$")
+
+
+def markdown_chunks(text: str) -> list[str]:
+    """``text`` cut so each image line is a Markdown element of its own: viser inlines images
+    with a pattern that, given more text after the image, reads up to the last ")" before the
+    next "]" as the image's path."""
+    chunks: list[str] = []
+    current: list[str] = []
+    in_code = False
+    for line in text.splitlines():
+        if line.lstrip().startswith(("```", "~~~")):
+            in_code = not in_code
+        if not in_code and _IMAGE_LINE.match(line):
+            chunks += ["\n".join(current), line.strip()]
+            current = []
+        else:
+            current.append(line)
+    chunks.append("\n".join(current))
+    return [c for c in chunks if c.strip()]
 
 
 class LessonsPanel:
@@ -88,8 +111,8 @@ class LessonsPanel:
             self.state.lesson, self.state.result = lesson.path.name, None
         with self.folder:
             for index, (text, step) in enumerate(lesson.sections()):
-                if text.strip():
-                    self._content.append(self.gui.add_markdown(text, image_root=LESSONS_DIR))
+                for chunk in markdown_chunks(text):
+                    self._content.append(self.gui.add_markdown(chunk, image_root=LESSONS_DIR))
                 if step is None:
                     continue
                 button = self.gui.add_button(f"Try this: {step.title}",

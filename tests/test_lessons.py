@@ -220,3 +220,14 @@ def test_the_images_are_drawn_by_make_images_from_navlab_itself(tmp_path):
 def test_the_lessons_folder_is_static_lessons():
     assert LESSONS_DIR == paths.ROOT / "static" / "lessons"
     assert [lesson.path for lesson in LESSONS] == sorted(LESSONS_DIR.glob("*.md"))
+
+
+def test_the_page_gives_each_image_a_markdown_element_of_its_own():
+    from app.lessons_panel import markdown_chunks, result_html
+
+    text = ("Intro (see this).\n\n![A plot](img/x.png)\nMore (text) here.\n"
+            "```\n![not](img/y.png)\n```")
+    assert markdown_chunks(text) == ["Intro (see this).\n", "![A plot](img/x.png)",
+                                     "More (text) here.\n```\n![not](img/y.png)\n```"]
+    assert "&lt;b&gt;" in result_html("<b>", ok=False)  # messages are escaped, never markup
+    assert "refused, as this step shows" in result_html("x", ok=False, expected_refusal=True)

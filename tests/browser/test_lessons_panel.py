@@ -33,6 +33,11 @@ def test_pick_a_lesson_and_try_its_steps(page, workbench):
     heading = page.get_by_role("heading", name="Costmaps, the planner and the controller")
     heading.wait_for(timeout=10_000)
     assert page.get_by_text("Regulated Pure Pursuit", exact=False).first.is_visible()
+    image = page.get_by_role("img", name="Inflation cost against the distance to an obstacle",
+                             exact=False)
+    image.scroll_into_view_if_needed()
+    poll(lambda: image.evaluate("i => i.complete && i.naturalWidth") > 100)  # it rendered
+    page.screenshot(path="/tmp/navlab_lessons_image.png")
 
     # a step without a scenario, which the controller refuses: nothing changes
     with workbench.loop.lock:
@@ -40,7 +45,9 @@ def test_pick_a_lesson_and_try_its_steps(page, workbench):
                                                   ["FollowPath.desired_linear_vel"])
     page.get_by_role("button", name="Try this: Too fast for the P3DX").click()
     poll(lambda: "refused, as this step shows" in notes(page))
-    assert "static/lessons/03_costmaps_planner_controller.md:84" in notes(page)
+    step = workbench.lessons_panel.lesson.steps[2]
+    assert step.where("/controller_server") in notes(page)  # the lesson's file:line
+    assert step.where().startswith("static/lessons/03_costmaps_planner_controller.md:")
     assert "expected 0 < v <= 1.2" in notes(page)
     with workbench.loop.lock:
         assert workbench.session.get_parameters(
