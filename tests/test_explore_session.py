@@ -68,6 +68,21 @@ def test_cancel_stops_exploring_and_its_navigation_goal():
     assert s.bt_navigator.navigate_to_pose.current is None
 
 
+def test_a_second_explore_preempts_the_first():
+    s = Session(Scenario(people=False))
+    first = s.explore()
+    s.run(3.0)
+    first_leg = s.explorer._leg
+    assert first_leg is not None and first_leg.is_active
+    second = s.explore()
+    s.run(1.0)
+    assert first.status == GoalStatus.STATUS_ABORTED and "preempted" in first.result.error_msg
+    assert second.is_active and not first_leg.is_active
+    s.cancel_task()
+    s.run(0.5)
+    assert second.status == GoalStatus.STATUS_CANCELED
+
+
 def test_static_map_doors_are_blacklisted_and_the_task_ends():
     """The lab map's doors lead to unknown space no scan can map (the map is static): each
     door's frontier is reached or refused, blacklisted, and exploring ends."""

@@ -337,6 +337,8 @@ class ExploreServer(ActionServer[ExploreGoal]):
 
     # --- the action ------------------------------------------------------------------------
     def start(self, handle: GoalHandle, now_ns: int) -> Result | None:
+        if self._leg is not None and self._leg.is_active:
+            self._leg.cancel()  # a preempted exploration's goal; the new one plans afresh
         self._reset()
         handle.feedback = ExploreFeedback()
         return self._plan(handle, now_ns)
