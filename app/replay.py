@@ -437,19 +437,21 @@ class ReplayPage:
             self.speed = float(text)
 
     def set_playing(self, on: bool) -> None:
-        self.playing = bool(on)
-        self.play_button.visible = not self.playing
-        self.pause_button.visible = self.playing
+        with self.lock:  # never between the play thread's check and its step
+            self.playing = bool(on)
+            self.play_button.visible = not self.playing
+            self.pause_button.visible = self.playing
 
     def _run(self) -> None:
         while not self._stop.wait(PLAY_PERIOD_S):
-            if not self.playing:
-                continue
-            t = self.time_slider.value + PLAY_PERIOD_S * self.speed
-            if t >= self.duration_s:
-                t = self.duration_s
-                self.set_playing(False)
-            self.time_slider.value = round(t, 3)  # on_update shows it
+            with self.lock:
+                if not self.playing:
+                    continue
+                t = self.time_slider.value + PLAY_PERIOD_S * self.speed
+                if t >= self.duration_s:
+                    t = self.duration_s
+                    self.set_playing(False)
+                self.time_slider.value = round(t, 3)  # its on_update shows it
 
     def show(self, t_s: float) -> None:
         """Draw the recording as it was ``t_s`` seconds after its start."""

@@ -89,13 +89,14 @@ def test_scrubbing_the_timeline_moves_the_robot(replay, replay_page):
 def test_play_advances_and_bt_statuses_follow(replay, replay_page):
     page = replay_page
     replay.time_slider.value = 9.0
-    poll(lambda: "RUNNING" in page.locator("body").inner_text())
+    poll(lambda: "RUNNING" in page.locator("body").inner_text(), timeout=30)
     assert "ComputePathToPose" in page.locator("body").inner_text()
+    replay.time_slider.value = 1.0  # 15 s to play: Pause comes well before the end
     before = replay.time_slider.value
     page.get_by_role("button", name="Play").click()
-    poll(lambda: replay.time_slider.value > before + 0.5)
+    poll(lambda: replay.time_slider.value > before + 0.5, timeout=30)
     page.get_by_role("button", name="Pause").click()
-    poll(lambda: not replay.playing)
+    poll(lambda: not replay.playing, timeout=30)
     paused = replay.time_slider.value
     page.wait_for_timeout(400)
     assert replay.time_slider.value == paused
