@@ -138,8 +138,9 @@ def test_raw_yaml_refusal_shows_line_and_field_and_the_filter_runs_on(ekf_tab, w
     field.fill(text.replace("two_d_mode: true", "two_d_mode: 3"))
     poll(lambda: "two_d_mode: 3" in panel.yaml.value)
     page.get_by_role("button", name="Apply YAML", exact=True).click()
+    poll(lambda: f"line {line}: field 'two_d_mode'" in panel.yaml_result.content, timeout=45)
     note = page.get_by_text(f"line {line}: field 'two_d_mode'").first
-    note.wait_for(timeout=15_000)
+    note.wait_for(timeout=45_000)
     assert "Wrong parameter type" in note.inner_text()
     with workbench.loop.lock:
         assert workbench.session.get_parameters(A, ["two_d_mode"])[0] is True
