@@ -58,6 +58,7 @@ log = logging.getLogger(__name__)
 
 MAP_TOPIC = "/map"
 GRAPH_TOPIC = "/slam_toolbox/graph_visualization"
+FRONTIERS_TOPIC = "/explore/frontiers"  # explore_lite's markers (parameter visualize)
 POSE_TOPIC = "/pose"
 SOURCE_SLAM = "SLAM map (/map)"
 SOURCE_AMCL = "AMCL's map"
@@ -251,6 +252,11 @@ class MapPanel:
         self.diff = gui.add_checkbox("Difference to ground truth", False,
                                      hint="red: occupied but free in truth; blue: free but occupied")
         self.graph = gui.add_checkbox("Pose graph", True, hint="/slam_toolbox/graph_visualization")
+        explorer = getattr(session, "explorer", None)
+        self.frontiers = gui.add_checkbox(
+            "Frontiers", bool(explorer is not None and explorer.params.visualize),
+            disabled=explorer is None,
+            hint="/explore/frontiers: sets the explore node's visualize parameter")
         self.info = gui.add_html("")
         self.save = gui.add_button("Save map", icon=viser.Icon.DOWNLOAD,
                                    hint="map_saver: YAML + PGM of /map; downloads the YAML")
@@ -268,6 +274,7 @@ class MapPanel:
         self.status = gui.add_html("")
         for widget in (self.source, self.show, self.diff, self.graph):
             widget.on_update(lambda _: self._force())
+        self.frontiers.on_update(self._on_frontiers)
         self.save.on_click(self._on_save)
         self.save_image.on_click(self._on_save_image)
         self.serialize.on_click(self._on_serialize)
@@ -297,6 +304,11 @@ class MapPanel:
         self._loops_flash = self._lines("/map_panel/graph/loops_flash", FLASH_COLOR, 0.07)
         self._edge_count = 0
         self._pose = self._lines("/map_panel/pose_ellipse", POSE_COLOR, 0.02)
+        self._frontier_cloud = server.scene.add_point_cloud(
+            "/map_panel/frontiers", np.zeros((1, 3), dtype=np.float32),
+            np.array([EDGE_COLOR], dtype=np.uint8), point_size=0.06, point_shape="square",
+            precision="float32", visible=False)
+        self._frontier_msg: Any = None
         self._flash_label = server.scene.add_label("/map_panel/loop_closed", "loop closed",
                                                    position=(0.0, 0.0, 0.6), visible=False)
 
@@ -317,6 +329,7 @@ class MapPanel:
         self._checked_at = now
         self._refresh_map(session)
         self._refresh_pose(session)
+        self._refresh_frontiers(session)
         self._refresh_status(session)
 
     def _selected(self, session: Session) -> OccupancyGrid | None:
@@ -424,6 +437,25 @@ class MapPanel:
     @staticmethod
     def _set_lines(handle, segments: np.ndarray) -> None:
         handle.points = segments if len(segments) else np.zeros((1, 2, 3), dtype=np.float32)
+
+    def _refresh_frontiers(self, session: Session) -> None:
+        msg = session.latest(FRONTIERS_TOPIC)
+        if msg is not self._frontier_msg:
+            self._frontier_msg = msg
+            pts, colors = frontier_points(msg)
+            if len(pts):
+                with self.server.atomic():
+                    self._frontier_cloud.points = pts
+                    self._frontier_cloud.colors = colors
+            self._frontier_count = len(pts)
+        self._show(self._frontier_cloud, bool(self.frontiers.value and msg is not None
+                                              and getattr(self, "_frontier_count", 0)))
+
+    def _on_frontiers(self, event: viser.GuiEvent) -> None:
+        if event.client is None:
+            return  # set by the server
+        value = bool(self.frontiers.value)
+        self._post(lambda s: _set_visualize(s, value))
 
     def _refresh_pose(self, session: Session) -> None:
         msg = session.latest(POSE_TOPIC)
@@ -559,6 +591,28 @@ class MapPanel:
     def _error(self, exc: Exception) -> None:
         self.last_error = f"{type(exc).__name__}: {exc}"
         self._checked_at = -math.inf
+
+
+def _set_visualize(session: Session, value: bool) -> None:
+    result = session.set_parameters("/explore", {"visualize": value})[0]
+    if not result.successful:
+        raise ValueError(f"/explore visualize: {result.reason}")
+
+
+def frontier_points(msg: MarkerArray | None, z: float = Z_GRAPH) -> tuple[np.ndarray, np.ndarray]:
+    """explore_lite's frontier markers as points (N, 3) and their colours (N, 3) uint8."""
+    pts: list[tuple[float, float, float]] = []
+    colors: list[tuple[int, int, int]] = []
+    for m in (msg.markers if msg is not None else []):
+        if m.action != 0 or not m.points:
+            continue
+        c = m.color
+        rgb = tuple(int(round(255 * min(1.0, max(0.0, v)))) for v in (c.r, c.g, c.b))
+        for p in m.points:
+            pts.append((p.x, p.y, z))
+            colors.append(rgb)
+    return (np.asarray(pts, dtype=np.float32).reshape(-1, 3),
+            np.asarray(colors, dtype=np.uint8).reshape(-1, 3))
 
 
 def amcl_scenario(session: Session, map_yaml: Path):

@@ -179,3 +179,24 @@ def test_switch_to_amcl_restarts_the_workbench_on_the_saved_map():
         assert new.map is not None and new.map.info.width == old.map.info.width
     finally:
         wb.stop()
+
+
+def test_frontiers_drawn_from_explore_lite_markers(bench):
+    from types import SimpleNamespace
+
+    panel, s = bench.map_panel, bench.session
+    panel.frontiers.value = True
+    panel._on_frontiers(SimpleNamespace(client=object()))   # as a click: sets visualize
+    with bench.loop.lock:
+        s.apply_pending()
+    assert s.get_parameters("/explore", ["visualize"])[0] is True
+    with bench.loop.lock:
+        s.explore()
+        s.run(1.5)
+    refresh(bench)
+    pts, colors = mp.frontier_points(s.latest(mp.FRONTIERS_TOPIC))
+    assert len(pts) > 10 and (colors == (0, 255, 0)).all(axis=1).any()   # the chosen one green
+    assert panel._frontier_cloud.visible
+    with bench.loop.lock:
+        s.cancel_task()
+        s.run(0.2)
