@@ -71,6 +71,12 @@ def markdown_chunks(text: str) -> list[str]:
     return [c for c in chunks if c.strip()]
 
 
+def plan_html(step: TryStep) -> str:
+    """What the button will do, in grey under it until it is pressed."""
+    return (f'<div class="lesson-plan" style="color:#666; font-size:0.8em">'
+            f'{html.escape(step.summary())}</div>')
+
+
 class LessonsPanel:
     """The Lessons tab's widgets; build it inside a tab while holding the loop lock."""
 
@@ -119,7 +125,7 @@ class LessonsPanel:
                                              icon=viser.Icon.PLAYER_PLAY,
                                              hint=step.summary())
                 button.on_click(lambda _, i=len(self.buttons): self.request(i))
-                note = self.gui.add_markdown("")
+                note = self.gui.add_markdown(plan_html(step))
                 self._content += [button, note]
                 self.buttons.append(button)
                 self._notes.append(note)

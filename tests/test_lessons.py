@@ -223,7 +223,7 @@ def test_the_lessons_folder_is_static_lessons():
 
 
 def test_the_page_gives_each_image_a_markdown_element_of_its_own():
-    from app.lessons_panel import markdown_chunks, result_html
+    from app.lessons_panel import markdown_chunks, plan_html, result_html
 
     text = ("Intro (see this).\n\n![A plot](img/x.png)\nMore (text) here.\n"
             "```\n![not](img/y.png)\n```")
@@ -231,3 +231,5 @@ def test_the_page_gives_each_image_a_markdown_element_of_its_own():
                                      "More (text) here.\n```\n![not](img/y.png)\n```"]
     assert "&lt;b&gt;" in result_html("<b>", ok=False)  # messages are escaped, never markup
     assert "refused, as this step shows" in result_html("x", ok=False, expected_refusal=True)
+    step = LESSONS[0].steps[-1]
+    assert "scenario lab_amcl.yaml; goal (8, 1, 0°)" in plan_html(step)
