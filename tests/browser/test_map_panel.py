@@ -134,3 +134,22 @@ def test_stop_exploring_cancels_the_task(map_tab, workbench):
          or "canceled" in str(task.status).lower(), timeout=10)
     page.wait_for_timeout(1000)
     page.screenshot(path="/tmp/navlab_map_panel_stopped.png")
+
+
+def test_difference_overlay_and_ground_truth_selector(map_tab, workbench):
+    page = map_tab
+    page.get_by_text("Difference to ground truth", exact=True).click()
+    poll(lambda: workbench.map_panel.diff.value, timeout=10)
+    poll(lambda: page.evaluate(
+        "() => window.__viserMutable?.nodeRefFromName?.['/map_panel/difference'] !== undefined"),
+        timeout=20)
+    assert "IoU free" in workbench.map_panel.info.content
+    page.wait_for_timeout(1500)
+    page.screenshot(path="/tmp/navlab_map_panel_difference.png")
+    dropdown = page.locator(f"[id='{workbench.map_panel.source._impl.uuid}']")
+    dropdown.click()
+    page.get_by_role("option", name="Ground truth", exact=True).click()
+    poll(lambda: workbench.map_panel.source.value == "Ground truth", timeout=10)
+    poll(lambda: workbench.map_panel._diff_image is None, timeout=10)  # nothing to compare
+    page.wait_for_timeout(2000)
+    page.screenshot(path="/tmp/navlab_map_panel_truth.png")
