@@ -115,7 +115,7 @@ def main() -> int:
           f"{100 * (best_rec / best_plain - 1):+.1f} %; recorder's own share "
           f"{100 * min(inside):.1f}..{100 * max(inside):.1f} % of CPU "
           f"(slowdown {100 * min(inside) / (1 - min(inside)):.1f} % from it)")
-    print(f"MCAP size: {size_per_min / 1e6:.2f} MB per simulated minute (zstd chunks)")
+    print(f"MCAP size: {size_per_min / 1e6:.2f} MB per simulated minute (lz4 chunks)")
     if args.replay_minutes > 0:
         from app.replay import Recording
 

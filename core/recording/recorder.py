@@ -87,10 +87,12 @@ class RecordingSink(Protocol):
 
 class McapSink:
     """An MCAP file with the ``ros2`` profile: ``ros2msg`` schemas, ``cdr`` channels, chunks of
-    ``chunk_size`` bytes compressed with ``compression``, and the run's metadata."""
+    ``chunk_size`` bytes compressed with ``compression`` (lz4 by default: about two points of
+    the run's CPU less than zstd, for a fifth more bytes; bench/recording.py), and the run's
+    metadata."""
 
     def __init__(self, path: str | os.PathLike, metadata: dict[str, str], *,
-                 chunk_size: int = 256 * 1024, compression: str = "zstd") -> None:
+                 chunk_size: int = 256 * 1024, compression: str = "lz4") -> None:
         if compression not in COMPRESSIONS:
             raise CommandError(f"record: compression must be one of {sorted(COMPRESSIONS)}, "
                                f"got {compression!r}")
@@ -148,7 +150,7 @@ class Recorder:
 
     def __init__(self, session: Any, path: str | os.PathLike | RecordingSink, *,
                  topics: Iterable[str] | None = None, chunk_size: int = 256 * 1024,
-                 compression: str = "zstd", flush_period_s: float = 1.0,
+                 compression: str = "lz4", flush_period_s: float = 1.0,
                  name: str = "recorder") -> None:
         if not 0.01 <= float(flush_period_s) <= 60.0:
             raise CommandError(f"record: flush_period_s must be 0.01..60 s, got {flush_period_s}")
