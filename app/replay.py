@@ -83,6 +83,8 @@ class Recording:
         self.bt_events: list[tuple[int, int, str, str]] = []  # (t, uid, node, status)
         self.bt_xml: list[tuple[int, str]] = []
         self._bt_times: list[int] = []
+        self._schemas: dict[int, str] = {}  # schema id -> ROS 2 type name ('' if not ros2msg)
+        self._channels: dict[int, tuple[str, str]] = {}  # channel id -> (topic, type name)
         self._read()
         self._index()
         self._cache: dict[tuple[str, int], Any] = {}
@@ -116,16 +118,14 @@ class Recording:
         from mcap.records import Channel, Message, Metadata, Schema
 
         if isinstance(record, Schema):
-            self._schemas = getattr(self, "_schemas", {})
             self._schemas[record.id] = record.name if record.encoding == "ros2msg" else ""
         elif isinstance(record, Channel):
-            self._channels = getattr(self, "_channels", {})
-            type_name = getattr(self, "_schemas", {}).get(record.schema_id, "")
+            type_name = self._schemas.get(record.schema_id, "")
             if record.message_encoding != "cdr" or type_name not in known:
                 type_name = ""
             self._channels[record.id] = (record.topic, type_name)
         elif isinstance(record, Message):
-            topic, type_name = getattr(self, "_channels", {}).get(record.channel_id, ("", ""))
+            topic, type_name = self._channels.get(record.channel_id, ("", ""))
             if not type_name:
                 if topic:
                     self.skipped[topic] = self.skipped.get(topic, 0) + 1
