@@ -12,7 +12,8 @@ operator who steers on the true pose, so every run of a seed sees the same scans
 * ``odom+loop`` raw odometry with loop closing: what loop closure alone corrects.
 
 Printed per run: IoU of occupied and of free cells against maps/lab.yaml over the cells both
-know, the share of occupied cells within one cell of a true wall, the vertex position error
+know, the occupied IoU with one cell (5 cm) of tolerance (tests/slam_support.py says why the
+strict one stays near 0.5 on the lab's cell-aligned walls), the vertex position error
 (rms / max, "ATE") against the simulator's pose at each scan, the loop closures, the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
 in CPU time (simulated seconds / process CPU seconds, the tour only).
@@ -28,35 +29,20 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from slam_support import (TruthRecorder, drive_tour, grid_array, map_iou,  # noqa: E402
-                          slam_scenario, trajectory_errors, truth_grid)
+from slam_support import (TruthRecorder, drive_tour, map_iou,  # noqa: E402
+                          occupied_iou_within_one_cell, slam_scenario, trajectory_errors,
+                          truth_grid)
 
 from core.session import Session  # noqa: E402
 
 VARIANTS = {"slam": {}, "no loop": {"do_loop_closing": False},
             "odometry": {"do_loop_closing": False, "use_scan_matching": False},
             "odom+loop": {"use_scan_matching": False}}
-
-
-def near_wall_share(grid, truth) -> float:
-    """Share of the SLAM grid's occupied cells within one cell of an occupied truth cell."""
-    res = truth.info.resolution
-    a, b = grid_array(grid), grid_array(truth)
-    ox = int(round((grid.info.origin.position.x - truth.info.origin.position.x) / res))
-    oy = int(round((grid.info.origin.position.y - truth.info.origin.position.y) / res))
-    near = ndimage.binary_dilation(b == 100, structure=np.ones((3, 3), bool))
-    ys, xs = np.nonzero(a == 100)
-    tx, ty = xs + ox, ys + oy
-    inside = (tx >= 0) & (tx < b.shape[1]) & (ty >= 0) & (ty < b.shape[0])
-    hit = np.zeros(len(xs), bool)
-    hit[inside] = near[ty[inside], tx[inside]]
-    return float(hit.mean()) if len(hit) else 0.0
 
 
 def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dict:
@@ -72,7 +58,7 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
     grid, ref = s.latest("/map"), truth_grid()
     occ, free, known = map_iou(grid, ref)
     e = trajectory_errors(s, truth)
-    return {"occ": occ, "free": free, "known": known, "near": near_wall_share(grid, ref),
+    return {"occ": occ, "free": free, "known": known, "near": occupied_iou_within_one_cell(grid, ref),
             "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
             "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
             "vertices": s.slam.status().vertices}
@@ -86,14 +72,14 @@ def main() -> None:
     ap.add_argument("--people", action="store_true")
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
-    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ≤1cell':>9} "
+    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} "
           f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'RTF':>6}")
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
     for seed in range(a.seeds):
         for name, params in VARIANTS.items():
             r = run(seed, a.noise, a.odometry, a.people, params)
             rows[name].append(r)
-            print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:9.3f} "
+            print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:10.3f} "
                   f"{r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} {r['loops']:5d} "
                   f"{r['rtf']:6.1f}", flush=True)
         corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
@@ -103,7 +89,7 @@ def main() -> None:
     print("mean:")
     for name, rs in rows.items():
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
-        print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:9.3f} "
+        print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:10.3f} "
               f"{m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} {m['loops']:5.1f} {m['rtf']:6.1f}")
 
 

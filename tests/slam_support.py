@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from scipy import ndimage
 
 from core.geometry import Pose2D, normalize_angle
 from core.io.map_server import load_map
@@ -75,9 +76,9 @@ def grid_array(grid: OccupancyGrid) -> np.ndarray:
     return np.asarray(grid.data, dtype=np.int16).reshape(grid.info.height, grid.info.width)
 
 
-def map_iou(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[float, float, int]:
-    """IoU of occupied and of free cells over the cells both grids know (the SLAM grid is laid
-    on the truth's lattice; both have 5 cm cells on multiples of 5 cm), and that count."""
+def on_truth_lattice(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[np.ndarray, np.ndarray]:
+    """The SLAM grid laid on the truth's lattice (both have 5 cm cells on multiples of 5 cm;
+    -1 where the SLAM grid does not reach), and the truth's cells."""
     res = truth.info.resolution
     assert abs(slam.info.resolution - res) < 1e-9
     a, b = grid_array(slam), grid_array(truth)
@@ -88,11 +89,32 @@ def map_iou(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[float, float, in
     tx, ty = xs + ox, ys + oy
     inside = (tx >= 0) & (tx < b.shape[1]) & (ty >= 0) & (ty < b.shape[0])
     full[ty[inside], tx[inside]] = a[inside]
+    return full, b
+
+
+def map_iou(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[float, float, int]:
+    """IoU of occupied and of free cells over the cells both grids know, and that count."""
+    full, b = on_truth_lattice(slam, truth)
     known = (full >= 0) & (b >= 0)
     s_occ, t_occ = (full == 100) & known, (b == 100) & known
     s_free, t_free = (full == 0) & known, (b == 0) & known
     iou = lambda p, q: float((p & q).sum()) / max(float((p | q).sum()), 1.0)
     return iou(s_occ, t_occ), iou(s_free, t_free), int(known.sum())
+
+
+def occupied_iou_within_one_cell(slam: OccupancyGrid, truth: OccupancyGrid) -> float:
+    """Occupied IoU with one cell (5 cm) of tolerance, over the cells the SLAM grid knows: a
+    SLAM wall cell next to a true wall cell matches it, and a true wall cell the SLAM map knows
+    is missed only with no SLAM wall cell beside it. The lab's walls lie on cell boundaries,
+    where a beam's end point falls on either side with the range noise, so slam_toolbox's rule
+    (hits / (hits + misses) ≥ 0.1) marks both cells; the strict IoU of :func:`map_iou` then
+    counts the free-side one as wrong and cannot pass about 0.5."""
+    full, b = on_truth_lattice(slam, truth)
+    s_occ, t_occ = full == 100, (b == 100) & (full >= 0)
+    grow = lambda m: ndimage.binary_dilation(m, structure=np.ones((3, 3), bool))
+    matched = (s_occ & grow(t_occ)).sum()
+    missed = (t_occ & ~grow(s_occ)).sum()
+    return float(matched) / max(float(s_occ.sum() + missed), 1.0)
 
 
 def trajectory_errors(s: Session, truth: TruthRecorder) -> np.ndarray:

@@ -20,7 +20,8 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from slam_support import (LOOP_TOUR, TruthRecorder, drive_to, drive_tour, grid_array,  # noqa: E402
-                          map_iou, slam_scenario, trajectory_errors, truth_grid)
+                          map_iou, occupied_iou_within_one_cell, slam_scenario,
+                          trajectory_errors, truth_grid)
 
 from core.io.map_server import load_map  # noqa: E402
 from core.scenario import Scenario  # noqa: E402
@@ -28,6 +29,7 @@ from core.session import Session  # noqa: E402
 from core.validate import CommandError  # noqa: E402
 
 IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.42, 0.95  # measured 0.485 / 0.975
+IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.96 (seed 0)
 ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.010 / 0.018 m
 
 
@@ -47,6 +49,7 @@ def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
     grid = s.latest("/map")
     occupied, free, known = map_iou(grid, truth_grid())
     assert occupied > IOU_OCCUPIED_MIN and free > IOU_FREE_MIN, (occupied, free)
+    assert occupied_iou_within_one_cell(grid, truth_grid()) > IOU_OCCUPIED_WITHIN_ONE_CELL_MIN
     assert known > 25_000  # most of the lab's 12 x 8 m seen
     errors = trajectory_errors(s, truth)
     assert len(errors) > 40
