@@ -1,14 +1,16 @@
 """The Localization tab: nav2_amcl made visible (scenario ``localization: amcl``).
 
-* **2D Pose Estimate** — as RViz's tool: press on the floor where the robot is, drag toward
-  its heading, release; the session publishes ``/initialpose`` with RViz's covariance
+* **2D Pose Estimate** — as RViz's tool (here and on the Nav tab's button of the same name):
+  press on the floor where the robot is, drag toward its heading, release; the session publishes ``/initialpose`` with RViz's covariance
   (``Session.set_initial_pose``). The tool then goes back to *Orbit*.
 * **Kidnap robot** — press-drag the same way to put the real robot somewhere else without
   telling AMCL (``Session.teleport_robot``): the filter must notice and recover.
 * **Global localization** / **No-motion update** — nav2_amcl's two services.
-* The particle cloud from ``/particle_cloud`` as points coloured by weight (blue light,
-  red heavy; at most :data:`MAX_DRAWN` drawn), the AMCL pose from ``/amcl_pose`` as an orange
-  arrow with its 2σ position ellipse, the true pose as a green arrow beside it.
+* The particle cloud from ``/particle_cloud`` as short oriented ticks (RViz's arrows, from
+  each particle's position along its yaw) coloured by weight (blue light, red heavy): one
+  line-segments object, at most :data:`MAX_DRAWN` ticks, redrawn at most every
+  :data:`CLOUD_EVERY` refreshes; the AMCL pose from ``/amcl_pose`` as an orange arrow with its
+  2σ position ellipse, the true pose as a green arrow beside it.
 * A toggle overlay of AMCL's likelihood field on the floor: exp(−d²/2σ_hit²) of each cell's
   distance d to the nearest occupied cell (AMCL's own field, cell corners as AMCL places
   them), what the likelihood_field model scores every beam end point against.
@@ -47,9 +49,11 @@ from app.sim_loop import SimLoop
 TOOLS = ("Orbit", "2D Pose Estimate", "Kidnap robot")
 TOOL_SURFACE = "/localization/tool_surface"
 TOOL_SURFACE_Z = -0.003
-MAX_DRAWN = 5000          # particles drawn (a stride through the set beyond that)
+MAX_DRAWN = 2000          # ticks drawn (a stride through the set beyond that): cheap in software WebGL
 Z_PARTICLES = 0.03
-PARTICLE_SIZE = 0.04
+TICK_LENGTH = 0.12        # m, a particle's oriented tick
+TICK_THICKNESS = 0.012    # m (world units)
+CLOUD_EVERY = 4           # refreshes between cloud redraws (~5 Hz at the loop's 20 Hz)
 AMCL_COLOR, TRUTH_COLOR = (240, 130, 20), (40, 160, 60)
 ELLIPSE_POINTS = 48
 Z_FIELD = 0.010  # above the map image (0.004) and the costmaps (0.006, 0.008)
@@ -67,6 +71,18 @@ def weight_colors(weights: np.ndarray) -> np.ndarray:
     span = float(w.max() - w.min()) if len(w) else 0.0
     t = (w - w.min()) / span if span > 0 else np.zeros(len(w))
     return np.stack([40 + 215 * t, 60 + 20 * (1 - t), 230 - 200 * t], axis=1).astype(np.uint8)
+
+
+def particle_ticks(poses: np.ndarray, length: float = TICK_LENGTH,
+                   z: float = Z_PARTICLES) -> np.ndarray:
+    """(n, 2, 3) float32 line segments: from each particle's (x, y) ``length`` along its yaw."""
+    poses = np.asarray(poses, dtype=float).reshape(-1, 3)
+    ticks = np.empty((len(poses), 2, 3), dtype=np.float32)
+    ticks[:, 0, 0], ticks[:, 0, 1] = poses[:, 0], poses[:, 1]
+    ticks[:, 1, 0] = poses[:, 0] + length * np.cos(poses[:, 2])
+    ticks[:, 1, 1] = poses[:, 1] + length * np.sin(poses[:, 2])
+    ticks[:, :, 2] = z
+    return ticks
 
 
 def likelihood_rgba(occ_dist: np.ndarray, sigma: float) -> np.ndarray:
@@ -117,6 +133,8 @@ class LocalizationPanel(FloorDragTool):
         self._build(gui)
         self._build_scene()
         loop.refreshers.append(self._refresh)
+        if nav_panel is not None:  # the Nav tab's 2D Pose Estimate button picks this tool
+            nav_panel.pose_estimate = lambda: self.set_tool("2D Pose Estimate")
 
     # --- widgets ------------------------------------------------------------------------------
 
@@ -166,9 +184,9 @@ class LocalizationPanel(FloorDragTool):
 
     def _build_scene(self) -> None:
         scene = self.server.scene
-        self.cloud = scene.add_point_cloud("/localization/particles", np.zeros((1, 3), np.float32),
-                                           colors=(40, 60, 230), point_size=PARTICLE_SIZE,
-                                           point_shape="circle", visible=False)
+        self.cloud = scene.add_line_segments("/localization/particles",
+                                             particle_ticks(np.zeros((1, 3))), colors=(40, 60, 230),
+                                             thickness=TICK_THICKNESS, visible=False)
         self.amcl_arrow = scene.add_arrows("/localization/amcl_pose", ov.pose_arrows([(0, 0, 0)], 0.08),
                                            colors=AMCL_COLOR, shaft_radius=0.03, head_radius=0.08,
                                            head_length=0.15, visible=False)
@@ -245,7 +263,8 @@ class LocalizationPanel(FloorDragTool):
         truth = session.ground_truth_pose()
         cloud = session.latest("/particle_cloud") if amcl is not None else None
         pose = session.latest("/amcl_pose") if amcl is not None else None
-        if cloud is not self._cloud_msg:
+        if cloud is not self._cloud_msg and (self._cloud_msg is None
+                                             or self._refreshes % CLOUD_EVERY == 0):
             self._cloud_msg = cloud
             self._draw_cloud(cloud)
         if pose is not self._pose_msg:
@@ -288,9 +307,8 @@ class LocalizationPanel(FloorDragTool):
         if len(poses) > MAX_DRAWN:
             keep = np.linspace(0, len(poses) - 1, MAX_DRAWN).astype(np.int64)
             poses, weights = poses[keep], weights[keep]
-        points = np.column_stack([poses[:, :2], np.full(len(poses), Z_PARTICLES)]).astype(np.float32)
-        self.cloud.points = points
-        self.cloud.colors = weight_colors(weights)
+        self.cloud.points = particle_ticks(poses)
+        self.cloud.colors = np.repeat(weight_colors(weights)[:, None, :], 2, axis=1)
         self.cloud.visible = True
 
     def _draw_field(self, session: Session) -> None:

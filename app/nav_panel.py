@@ -215,6 +215,13 @@ class NavPanel(FloorDragTool):
         self.tools.on_click(lambda _: self.set_tool(self.tools.value))
         self.tool_css = gui.add_html(tool_style(self.tools._impl.uuid, TOOLS.index(self.tool)))
         self.tool_line = gui.add_markdown(self._tool_text())
+        # the Localization tab's 2D Pose Estimate tool (it sets pose_estimate when it is built)
+        self.pose_estimate: Callable[[], None] | None = None
+        self.pose_estimate_button = gui.add_button(
+            "2D Pose Estimate", icon=viser.Icon.CURRENT_LOCATION,
+            hint="AMCL's initial pose, as RViz: press where the robot is, drag its heading")
+        self.pose_estimate_button.on_click(
+            lambda _: self.pose_estimate() if self.pose_estimate is not None else None)
         self.cancel = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, color="red",
                                      hint="cancel the running navigation task")
         self.cancel.on_click(lambda _: self._post(lambda s: s.cancel_task()))

@@ -13,6 +13,7 @@ import pytest
 from support import poll
 from test_nav_panel import look_down_at, to_page
 
+from app.localization_panel import MAX_DRAWN, TICK_LENGTH
 from app.server import Workbench
 from core import paths
 from core.scenario import load_scenario
@@ -36,20 +37,24 @@ def workbench():
         wb.stop()
 
 
-def page_cloud(page) -> np.ndarray:
-    """The particle positions the page's three.js point cloud holds, (n, 2) (float16 on the
-    wire: three.js holds the raw half floats in a Uint16Array)."""
+def page_ticks(page) -> np.ndarray:
+    """The particle ticks the page's three.js line segments hold, (n, 2, 2): each tick's start
+    (the particle) and end (along its yaw). LineSegments2 keeps start and end interleaved in
+    its instanceStart attribute's buffer (6 floats a segment)."""
     flat = page.evaluate(f"""() => {{
         const node = window.__viserMutable.nodeRefFromName['{PARTICLES}'];
-        let out = [[], false];
-        node?.traverse(o => {{ const p = o.geometry?.attributes?.position;
-            if (p && node.visible) out = [Array.from(p.array), p.array instanceof Uint16Array]; }});
+        let out = [];
+        node?.traverse(o => {{ const p = o.geometry?.attributes?.instanceStart;
+            if (p && node.visible && !out.length) out = Array.from(p.data.array); }});
         return out; }}""")
-    values, half = flat
-    if not values:
-        return np.zeros((0, 2))
-    xyz = np.asarray(values, dtype=np.uint16).view(np.float16) if half else np.asarray(values)
-    return xyz.astype(float).reshape(-1, 3)[:, :2]
+    if not flat:
+        return np.zeros((0, 2, 2))
+    return np.asarray(flat, dtype=float).reshape(-1, 2, 3)[:, :, :2]
+
+
+def page_cloud(page) -> np.ndarray:
+    """The drawn particles' positions (the ticks' starts), (n, 2)."""
+    return page_ticks(page)[:, 0, :]
 
 
 def surface_shown_in(page) -> None:
@@ -97,8 +102,14 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
         return len(cloud) > 1000 and np.linalg.norm(cloud.mean(axis=0) - estimate) < 0.15
     poll(gathered_at_estimate, timeout=20)
     drawn = page_cloud(page)
-    assert len(drawn) == 5000  # 20000 particles (KLD: a wide cloud fills many bins), 5000 drawn
+    assert len(drawn) == MAX_DRAWN  # max_particles (KLD: a wide cloud fills many bins), a stride drawn
     assert 0.3 < drawn.std(axis=0).mean() < 0.7
+    ticks = page_ticks(page)  # oriented ticks, TICK_LENGTH long, about the dragged heading
+    length = np.linalg.norm(ticks[:, 1] - ticks[:, 0], axis=1)
+    assert np.allclose(length, TICK_LENGTH, atol=0.005)
+    heading = np.arctan2(*(ticks[:, 1] - ticks[:, 0]).T[::-1])
+    assert abs(math.atan2(np.sin(heading).mean(), np.cos(heading).mean())) < math.radians(5)
+    assert 0.1 < np.std(heading) < 0.5  # RViz's yaw σ (π/12) spreads them
     page.screenshot(path="/tmp/navlab_localization_estimate.png")
     truth = np.array([robot.x, robot.y])
     for _ in range(6):  # standing still: only No-motion updates move the filter
@@ -108,7 +119,9 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
     def pulled_to_the_robot():
         """the drawn cloud shrunk by KLD and pulled from the estimate toward the robot"""
         cloud = page_cloud(page)
-        return (0 < len(cloud) < 4000 and np.linalg.norm(cloud.mean(axis=0) - truth)
+        with workbench.loop.lock:
+            count = workbench.session.localization_status().particle_count
+        return (len(cloud) and count < 4000 and np.linalg.norm(cloud.mean(axis=0) - truth)
                 < np.linalg.norm(np.subtract(estimate, truth)) - 0.2)
     poll(pulled_to_the_robot, timeout=20)
     with workbench.loop.lock:
@@ -117,7 +130,8 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
     poll(lambda: "effective sample size" in page.inner_text("body"))
     panel = workbench.localization_panel
     counts = poll(lambda: list(panel.count_plot.data[1]) if len(panel.count_plot.data[0]) > 5 else None)
-    assert max(counts) == 20000 and min(counts) < 4000  # the plot shows KLD shrinking the set
+    top = workbench.session.amcl.params.max_particles
+    assert max(counts) == top and min(counts) < 4000  # the plot shows KLD shrinking the set
     page.screenshot(path="/tmp/navlab_localization_nomotion.png")
 
 
@@ -152,6 +166,7 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
 
     def moved():
         """the robot put down at the dragged place"""
+        assert not workbench.localization_panel.last_error, workbench.localization_panel.last_error
         with workbench.loop.lock:
             now = workbench.session.ground_truth_pose()
         return math.hypot(now.x - target[0], now.y - target[1]) < 0.1 and now
@@ -159,3 +174,117 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
     assert abs(math.remainder(now.yaw - math.pi / 2, 2 * math.pi)) < math.radians(6)
     assert workbench.localization_panel.last_error == ""
     page.screenshot(path="/tmp/navlab_localization_kidnap.png")
+
+
+def test_nav_tab_button_picks_the_pose_estimate_tool(page, workbench):
+    page.get_by_role("tab", name="Nav").click()
+    page.get_by_role("button", name="2D Pose Estimate", exact=True).click()
+    poll(lambda: workbench.localization_panel.tool == "2D Pose Estimate")
+    assert workbench.nav_panel.tool == "Orbit"
+    surface_shown_in(page)
+    with workbench.loop.lock:
+        robot = workbench.session.ground_truth_pose()
+    camera = look_down_at(workbench, (robot.x + 0.3, robot.y + 0.5))
+    page.wait_for_timeout(500)
+    estimate = (robot.x + 0.3, robot.y + 0.4)
+    drag(page, camera, estimate, (estimate[0], estimate[1] + 0.8))  # heading north
+
+    def sent():
+        with workbench.loop.lock:
+            msg = workbench.session.latest("/initialpose")
+        p = msg.pose.pose.position if msg is not None else None
+        return p is not None and math.hypot(p.x - estimate[0], p.y - estimate[1]) < 0.08 and msg
+    msg = poll(sent)
+    assert abs(math.remainder(msg.pose.pose.orientation.yaw() - math.pi / 2, 2 * math.pi)) < math.radians(6)
+    assert workbench.localization_panel.tool == "Orbit"
+
+
+class Wander:
+    """A scan-reactive driver for the loop's refreshers: ahead at 0.4 m/s, turning away from
+    what is close in front (bench/sim.py's wander, slower: it reacts at the page's refresh rate)."""
+
+    def __init__(self) -> None:
+        self.rng = np.random.default_rng(7)
+
+    def __call__(self, session: Session) -> None:
+        v, w = 0.4, self.rng.normal(0.0, 0.1)
+        scan = session.latest("/scan")
+        if scan is not None:
+            r = np.asarray(scan.ranges)
+            r = np.where(np.isfinite(r), r, 99.0)
+            a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+            ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
+            near = (r * np.cos(a))[ahead].min(initial=99.0)
+            if near < 1.4:
+                left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
+                v, w = max(0.0, 0.4 * (near - 0.9)), (1.0 if left > right else -1.0)
+        session.send_cmd_vel(v, w)
+
+
+def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
+    """Localized at the truth, the robot is kidnapped with the page's tool to the aisle 3 m
+    away; while it drives, recovery's random particles find it and the drawn cloud gathers
+    round the new place (the lab profile's recovery_alpha_slow / fast)."""
+    page.get_by_role("tab", name="Localization").click()
+    with workbench.loop.lock:
+        session = workbench.session
+        robot = session.ground_truth_pose()
+        session.set_initial_pose(robot.x, robot.y, robot.yaw)
+
+    def localized():
+        """the drawn cloud gathered round the robot (KLD shrank it)"""
+        cloud = page_cloud(page)
+        with workbench.loop.lock:
+            count = workbench.session.localization_status().particle_count
+        return len(cloud) and count < 2000 and np.linalg.norm(cloud.mean(axis=0) - (robot.x, robot.y)) < 0.15
+    for _ in range(15):  # a resample every 3rd update (the lab profile)
+        if localized():
+            break
+        page.get_by_role("button", name="No-motion update").click()
+        page.wait_for_timeout(500)
+    poll(localized, timeout=20)
+    target = (5.5, 3.5)  # the aisle between the two rows of tables
+    camera = look_down_at(workbench, (target[0] + 0.4, target[1] + 0.3))
+    page.get_by_role("button", name="Kidnap robot", exact=True).click()
+    poll(lambda: workbench.localization_panel.tool == "Kidnap robot")
+    surface_shown_in(page)
+    page.wait_for_timeout(500)
+    drag(page, camera, target, (target[0] + 0.8, target[1]))  # heading east
+
+    def moved():
+        """the robot put down at the dragged place"""
+        assert not workbench.localization_panel.last_error, workbench.localization_panel.last_error
+        with workbench.loop.lock:
+            now = workbench.session.ground_truth_pose()
+        return math.hypot(now.x - target[0], now.y - target[1]) < 0.1
+    poll(moved)
+    assert np.linalg.norm(page_cloud(page).mean(axis=0) - target) > 2.0  # AMCL did not notice
+    page.screenshot(path="/tmp/navlab_localization_kidnapped.png")
+    with workbench.loop.lock:  # boxes in the two outer doorways keep the wanderer in the lab
+        workbench.session.add_obstacle(1.45, -0.05, 1.0, 0.1)
+        workbench.session.add_obstacle(-0.05, 6.45, 0.1, 1.0)
+    driver = Wander()
+    workbench.loop.refreshers.append(driver)
+    workbench.loop.set_speed(5.0)
+    try:
+        def recovered():
+            """the drawn cloud gathered round the robot's new place"""
+            cloud = page_cloud(page)
+            with workbench.loop.lock:
+                now = workbench.session.ground_truth_pose()
+                status = workbench.session.localization_status()
+            seen.append((round(workbench.session.time, 1), status.particle_count, len(cloud),
+                         np.round(cloud.mean(axis=0) - (now.x, now.y), 2) if len(cloud) else None))
+            return (len(cloud) and np.linalg.norm(cloud.mean(axis=0) - (now.x, now.y)) < 0.3
+                    and cloud.std(axis=0).max() < 0.3)
+        seen: list = []
+        try:
+            poll(recovered, timeout=60)
+        finally:
+            print("recovery on the page (t, particles, drawn, offset):", seen[::20])
+    finally:
+        workbench.loop.refreshers.remove(driver)
+        workbench.loop.set_speed(1.0)
+        with workbench.loop.lock:
+            workbench.session.send_cmd_vel(0.0, 0.0)
+    page.screenshot(path="/tmp/navlab_localization_recovered.png")
