@@ -326,6 +326,15 @@ def test_slam_toolbox_online_async_yaml_loads_unmodified():
         [1.45, 1.0, math.pi / 2])  # the session puts the map frame on the world's
 
 
+@pytest.mark.parametrize("name", ["online_sync", "offline", "lifelong", "localization"])
+def test_slam_toolboxs_other_configs_load_too(name):
+    """Every mapper_params file slam_toolbox ships loads (offline's tf_buffer_duration is 4 h)."""
+    path = ONLINE_ASYNC.with_name(f"slam_toolbox__config__mapper_params_{name}.yaml")
+    s = slam_session(parameter_files=[path])
+    assert s.slam is not None
+    assert not [w for w in s.warnings if "slam_toolbox" in w and "expected" in w]
+
+
 def test_bad_parameters_refused_precisely_and_change_nothing():
     s = slam_session()
     before = s.dump_parameters("/slam_toolbox")

@@ -62,7 +62,7 @@ class SlamToolboxParams:
                                          range=(0.0, 3600.0))
     transform_timeout: float = param(0.5, "Future-dating of map->odom (s)", range=(0.0, 100.0))
     tf_buffer_duration: float = param(30.0, "TF buffer length (no effect: the session's buffer)",
-                                      range=(0.0, 3600.0))
+                                      range=(0.0, 86400.0))
     stack_size_to_use: int = param(40000000, "Stack size for serialization (no effect)",
                                    range=(0, 2**31 - 1))
     enable_interactive_mode: bool = param(False, "Keep scans for interactive edits of the graph")
