@@ -767,8 +767,8 @@ def test_kidnapped_robot_recovers_with_recovery_alphas_and_not_without():
 
 @pytest.mark.parametrize("model", ["likelihood_field_prob", "beam"])
 def test_other_laser_models_track_in_the_lab(model):
-    # a small set, resampled every 2nd update: the profile's interval 3 is for global
-    # localization's cube sum; likelihood_field_prob's product degenerates faster between resamples
+    # a small set, resampled every 2nd update (the profile's; a longer interval degenerates
+    # likelihood_field_prob's product between resamples)
     params = {**LAB_PROFILE, "laser_model_type": model, "max_particles": 300, "min_particles": 100,
               "resample_interval": 2}
     if model == "beam":

@@ -178,14 +178,14 @@ amcl:
     laser_min_range: -1.0
     laser_model_type: "likelihood_field"
     max_beams: 60
-    max_particles: 50000  # Nav2: 2000 (navlab's lab profile: global localization)
+    max_particles: 20000  # Nav2: 2000 (navlab's lab profile: global localization)
     min_particles: 500
     odom_frame_id: "odom"
     pf_err: 0.05
     pf_z: 0.99
     recovery_alpha_fast: 0.5  # Nav2: 0.0 (navlab's lab profile)
     recovery_alpha_slow: 0.05  # Nav2: 0.0 (navlab's lab profile)
-    resample_interval: 3  # Nav2: 1 (navlab's lab profile)
+    resample_interval: 2  # Nav2: 1 (navlab's lab profile)
     robot_model_type: "nav2_amcl::DifferentialMotionModel"
     save_pose_rate: 0.5
     sigma_hit: 0.2

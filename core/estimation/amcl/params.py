@@ -227,22 +227,20 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   noise from turning) 0.05, so that a wheel slipping while the robot turns against a person or
 #   an obstacle does not lose the filter;
 # * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
-# * max_particles 50000 and resample_interval 3 for global localization: the lab is nearly
+# * max_particles 20000 and resample_interval 2 for global localization: the lab is nearly
 #   symmetric under a 180° turn, and the cube-sum likelihood field rates the mirrored pose almost
 #   as well as the true one (≈ 7.5 against 9 in the failures bench/localization.py showed).
-#   The true pose always scores best, but 20000 uniform particles leave none within a few cm /
-#   degrees of it (the low alphas above do not let near ones climb the likelihood), and KLD
-#   shrinks the set to ~500 within 5 s, before a near-truth particle can win. More particles
-#   and a resample every 3rd update (the weights of three scans before KLD cuts the set) help:
-#   global localization in 19/20 seeds within 60 s instead of 15/20 (16/20 with 50000 at
-#   interval 2, 18/20 with interval 4 at 20000; one run of 20 seeds each, so ±1-2). A converged
-#   set still holds min_particles + 1; on EKF odometry the interval moved tracking from
-#   5.4 cm / 1.8° to 5.0 cm / 2.5° RMS (6 seeds);
+#   The true pose always scores best, but 20000 uniform particles may leave none within a few
+#   cm / degrees of it, and KLD shrinks the set to ~500 within 5 s: global localization in
+#   15/20 seeds within 60 s. 50000 particles resampled every 3rd update reach 19/20, but one
+#   seed of 20 then lost track after converging (tracking is what a user navigates on), and the
+#   longer interval degenerates the likelihood_field_prob / beam models; 20000 at interval 4
+#   reached 18/20 (one run of 20 seeds each, ±1-2). Kept: 20000 / 2, which tracks in every seed;
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
-    "max_particles": 50000, "resample_interval": 3,
+    "max_particles": 20000, "resample_interval": 2,
     "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
 }
