@@ -44,7 +44,7 @@ from core.session import Session
 
 from app import nav_overlays as ov
 from app.floor_tool import FloorDragTool
-from app.sim_loop import SimLoop
+from app.sim_loop import SimLoop, post_reporting
 
 TOOLS = ("Orbit", "2D Pose Estimate", "Kidnap robot")
 TOOL_SURFACE = "/localization/tool_surface"
@@ -238,14 +238,10 @@ class LocalizationPanel(FloorDragTool):
 
     def _post(self, command: Callable[[Session], Any]) -> None:
         """Run ``command(session)`` between two steps; an error shows in the tab."""
-        def apply() -> None:
-            try:
-                command(self.loop.session)
-                self.last_error = ""
-            except Exception as exc:  # noqa: BLE001 - shown to the user, the loop goes on
-                self.last_error = f"{type(exc).__name__}: {exc}"
-                log.warning("localization command failed: %s", self.last_error)
-        self.loop.session.post(apply)
+        post_reporting(self.loop.session, command, self._report, "localization")
+
+    def _report(self, error: str) -> None:
+        self.last_error = error
 
     def _force_redraw(self) -> None:
         self._cloud_msg = self._pose_msg = None

@@ -33,7 +33,6 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import html
-import logging
 import math
 import shutil
 import tempfile
@@ -53,8 +52,8 @@ from core.session import Session
 from app.localization_panel import ellipse_segments
 from app.nav_overlays import upsample_factor
 from app.scene import grid_centre, yaw_wxyz
+from app.sim_loop import post_reporting
 
-log = logging.getLogger(__name__)
 
 MAP_TOPIC = "/map"
 GRAPH_TOPIC = "/slam_toolbox/graph_visualization"
@@ -506,15 +505,11 @@ class MapPanel:
     # --- commands --------------------------------------------------------------------------------
     def _post(self, command: Callable[[Session], Any]) -> None:
         """Run ``command(session)`` between two steps; an error shows in the tab."""
-        def apply() -> None:
-            try:
-                command(self.loop.session)
-                self.last_error = ""
-            except Exception as exc:  # noqa: BLE001 - shown to the user, the loop goes on
-                self.last_error = f"{type(exc).__name__}: {exc}"
-                log.warning("map panel command failed: %s", self.last_error)
-            self._checked_at = -math.inf
-        self.loop.session.post(apply)
+        post_reporting(self.loop.session, command, self._report, "map panel")
+
+    def _report(self, error: str) -> None:
+        self.last_error = error
+        self._checked_at = -math.inf
 
     def _start_exploring(self, session: Session) -> None:
         session.explore()

@@ -39,7 +39,7 @@ from core.session import Session
 
 from app import nav_overlays as ov
 from app.floor_tool import MIN_DRAG, SURFACE_MARGIN, FloorDragTool, finite_vector  # noqa: F401 (re-exported)
-from app.sim_loop import SimLoop
+from app.sim_loop import SimLoop, post_reporting
 
 TOOLS = ("Orbit", "Goal", "Waypoint", "Obstacle")
 TOOL_SURFACE = "/nav/tool_surface"
@@ -336,14 +336,10 @@ class NavPanel(FloorDragTool):
     def _post(self, command: Callable[[Session], Any]) -> None:
         """Run ``command(session)`` between two steps; an error shows in the panel instead of
         stopping the loop."""
-        def apply() -> None:
-            try:
-                command(self.loop.session)
-                self.last_error = ""
-            except Exception as exc:  # noqa: BLE001 - shown to the user, the loop goes on
-                self.last_error = f"{type(exc).__name__}: {exc}"
-                log.warning("navigation command failed: %s", self.last_error)
-        self.loop.session.post(apply)
+        post_reporting(self.loop.session, command, self._report, "navigation")
+
+    def _report(self, error: str) -> None:
+        self.last_error = error
 
     def _robot(self, session: Session) -> Pose2D | None:
         return self.overlays.frame_pose(session, "base_footprint")

@@ -19,7 +19,7 @@ import logging
 import math
 import threading
 import time
-from typing import Callable
+from typing import Any, Callable
 
 from core.messages import NANOS_PER_SEC
 from core.session import Session
@@ -67,6 +67,21 @@ class Teleop:
         if self.command is not None and session.now_ns() >= self._next_ns:
             session.send_cmd_vel(*self.command)
             self._next_ns = session.now_ns() + TELEOP_PERIOD_NS
+
+
+def post_reporting(session: Session, command: Callable[[Session], Any],
+                   report: Callable[[str], None], what: str) -> None:
+    """Run ``command(session)`` between two steps (``Session.post``) and ``report`` its error
+    text, or "" when it succeeded, so a panel shows the error instead of the loop stopping."""
+    def apply() -> None:
+        try:
+            command(session)
+            report("")
+        except Exception as exc:  # noqa: BLE001 - shown to the user, the loop goes on
+            message = f"{type(exc).__name__}: {exc}"
+            log.warning("%s command failed: %s", what, message)
+            report(message)
+    session.post(apply)
 
 
 class SimLoop:
