@@ -72,7 +72,7 @@ def build_parser() -> argparse.ArgumentParser:
     serve.add_argument("--host", default="127.0.0.1",
                        help="address to listen on (default 127.0.0.1: this machine only; "
                             "0.0.0.0 exposes the page to your network)")
-    serve.add_argument("--port", type=_port, default=8080,
+    serve.add_argument("--port", type=port_argument, default=8080,
                        help="port (default 8080; the next free one is taken if busy)")
     serve.add_argument("--seed", type=_seed, default=None, help="random seed (overrides the scenario)")
     serve.add_argument("--speed", choices=SPEED_CHOICES, default="1",
@@ -182,7 +182,8 @@ def _origin(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _port(text: str) -> int:
+def port_argument(text: str) -> int:
+    """argparse type: a TCP port number 0-65535."""
     try:
         value = int(text)
     except ValueError:

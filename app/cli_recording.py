@@ -16,17 +16,9 @@ import sys
 from pathlib import Path
 from typing import Any, Callable
 
+from app.cli import port_argument
+
 DEFAULT_FOXGLOVE_PORT = 8765
-
-
-def _port(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number 0-65535, got {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number 0-65535, got {value}")
-    return value
 
 
 def _mcap_path(text: str) -> str:
@@ -53,7 +45,7 @@ def register(subparsers: Any) -> dict[str, Callable[[argparse.Namespace], int]]:
     replay.add_argument("file", metavar="FILE.mcap", help="the recording")
     replay.add_argument("--host", default="127.0.0.1",
                         help="address to listen on (default 127.0.0.1: this machine only)")
-    replay.add_argument("--port", type=_port, default=8080,
+    replay.add_argument("--port", type=port_argument, default=8080,
                         help="port (default 8080; the next free one is taken if busy)")
     return {"replay": replay_command}
 
@@ -64,7 +56,7 @@ def add_record_flags(parser: argparse.ArgumentParser) -> None:
                         help="record the session's topics into FILE.mcap in ROS 2 types (cdr), "
                              "for Foxglove, ros2 bag and navlab replay")
     if parser.prog.split()[-1] == "serve":
-        parser.add_argument("--foxglove", type=_port, nargs="?", const=DEFAULT_FOXGLOVE_PORT,
+        parser.add_argument("--foxglove", type=port_argument, nargs="?", const=DEFAULT_FOXGLOVE_PORT,
                             default=None, metavar="PORT",
                             help=f"also serve the topics live to Foxglove / Lichtblick over the "
                                  f"Foxglove WebSocket protocol on 127.0.0.1:PORT (default "

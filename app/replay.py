@@ -515,9 +515,8 @@ class ReplayPage:
 
     @property
     def url(self) -> str:
-        host = "localhost" if self.host in ("127.0.0.1", "::1") else self.host
-        query = f"?token={self.token}" if self.token else ""
-        return f"http://{host}:{self.port}/{query}"
+        from app.security import page_url
+        return page_url(self.host, self.port, self.token)
 
     def start(self) -> None:
         self._thread.start()

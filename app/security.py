@@ -242,3 +242,16 @@ def start_viser(guard: HandshakeGuard, wrap_handler: Callable[[Handler], Handler
                            "serve: the page's Origin and token checks could not be installed")
     guard.bind(server.get_port())
     return server
+
+
+def page_url(host: str, port: int, token: str | None) -> str:
+    """The URL a person opens for a page served on ``host:port`` (loopback as ``localhost``,
+    a wildcard address as this machine's name), with the token when one is required."""
+    name = "localhost" if host in ("127.0.0.1", "::1") else host
+    if host in WILDCARD_HOSTS:  # listening everywhere: the name others reach us by
+        name = socket.gethostname()
+    if ":" in name:
+        name = f"[{name}]"
+    query = f"?token={token}" if token else ""
+    return f"http://{name}:{port}/{query}"
+

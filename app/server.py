@@ -13,7 +13,6 @@ screened against what the page offered (app.message_gate).
 from __future__ import annotations
 
 import html
-import socket
 from typing import Callable, Sequence
 
 import viser
@@ -33,7 +32,7 @@ from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
 from app.params_panel import ParamsPanel
 from app.scene import SceneView
-from app.security import (WILDCARD_HOSTS, HandshakeGuard, is_loopback, new_token,
+from app.security import (HandshakeGuard, is_loopback, new_token, page_url,
                           normalize_origin, start_viser)
 from app.sim_loop import SimLoop
 from app.sim_panel import SimPanel, StatusLine, shipped_scenarios
@@ -161,13 +160,7 @@ class Workbench:
 
     @property
     def url(self) -> str:
-        host = "localhost" if self.host in ("127.0.0.1", "::1") else self.host
-        if self.host in WILDCARD_HOSTS:  # listening everywhere: the name others reach us by
-            host = socket.gethostname()
-        if ":" in host:
-            host = f"[{host}]"
-        query = f"?token={self.token}" if self.token else ""
-        return f"http://{host}:{self.port}/{query}"
+        return page_url(self.host, self.port, self.token)
 
     def start(self) -> None:
         """Start the session loop thread (the web server is already listening)."""
