@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from core.bt import BehaviorTreeFactory, NodeStatus, input_port
-from core.bt.tree_nodes_model import register_placeholders_from_model
+from core.bt.tree_nodes_model import PlaceholderAction, register_placeholders_from_model
 from core.nav.behavior_tree import register_libraries
 
 REF = Path("/work/shared/reference/nav2_trees")
@@ -96,6 +96,7 @@ def test_project_trees_parse(path):
             return 0
 
     f = nav2_factory("main")
+    f.register_node_type("Explore", PlaceholderAction)  # navlab's own server leaf, as Nav2's
     register_teaching_nodes(f, Robot())
     tree = f.create_tree_from_file(path)
     tree.root_blackboard().set("patrol_waypoints", ["wp1", "wp2"])
