@@ -22,26 +22,15 @@ import pymunk
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from core.scenario import Scenario  # noqa: E402
+from core.nav.wander import Wanderer  # noqa: E402
 from core.session import Session  # noqa: E402
 from core.sim.lidar import beam_angles, cast_rays  # noqa: E402
 
 
 def wander(session: Session, rng: np.random.Generator) -> None:
-    """A simple scan-reactive driver: wander ahead, slow down and turn towards the open side
-    when something is close in front."""
-    v, w = 0.5, rng.normal(0, 0.1)
-    scan = session.latest("/scan")
-    if scan is not None:
-        r = np.asarray(scan.ranges)
-        r = np.where(np.isfinite(r), r, 99.0)
-        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-        # the free distance straight ahead for the robot's width, and the room on each side
-        ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
-        near = (r * np.cos(a))[ahead].min(initial=99.0)
-        if near < 1.3:
-            left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
-            v, w = max(0.0, 0.4 * (near - 0.8)), (1.0 if left > right else -1.0)
-    session.send_cmd_vel(v, w)
+    """One /cmd_vel from core.nav.wander's scan-reactive wanderer (0.5 m/s, turning away from
+    what is close in front)."""
+    Wanderer(rng)(session)
 
 
 def close_outer_doors(session: Session) -> None:

@@ -26,6 +26,7 @@ from core.geometry import Pose2D, normalize_angle
 from core.io.params import load_params, parameters_for
 from core.messages import (Header, MapMetaData, OccupancyGrid, Point, Pose, PoseWithCovarianceStamped,
                            Quaternion)
+from core.nav.wander import Wanderer
 from core.parameters import ParameterError
 from core.scenario import Scenario
 from core.session import Session
@@ -61,25 +62,9 @@ def pz_lf(z: float, range_max: float, p: LaserModelParams) -> float:
     return p.z_hit * math.exp(-z * z / (2 * p.sigma_hit ** 2)) + p.z_rand / range_max
 
 
-class Wanderer:
-    """A scan-reactive driver (as bench/sim.py's): ahead at 0.5 m/s, turning away from walls."""
-
-    def __init__(self, seed: int) -> None:
-        self.rng = np.random.default_rng(seed)
-
-    def __call__(self, session: Session) -> None:
-        v, w = 0.5, self.rng.normal(0, 0.1)
-        scan = session.latest("/scan")
-        if scan is not None:
-            r = np.asarray(scan.ranges)
-            r = np.where(np.isfinite(r), r, 99.0)
-            a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-            ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
-            near = (r * np.cos(a))[ahead].min(initial=99.0)
-            if near < 1.3:
-                left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
-                v, w = max(0.0, 0.4 * (near - 0.8)), (1.0 if left > right else -1.0)
-        session.send_cmd_vel(v, w)
+def wanderer(seed: int) -> Wanderer:
+    """bench/sim.py's scan-reactive driver: ahead at 0.5 m/s, turning away from walls."""
+    return Wanderer(np.random.default_rng(seed))
 
 
 def lab(seed: int = 0, params: dict | None = None, **kwargs) -> tuple[Session, AmclNode]:
@@ -592,7 +577,7 @@ def test_outputs_pose_covariance_cloud_and_future_dated_map_to_odom():
     assert len(clouds) >= 1  # the filter runs all the same
     gt = session.ground_truth_pose()
     initial_pose(session, gt.x, gt.y, gt.yaw, (0.04, 0.04, 0.01))
-    driver = Wanderer(1)
+    driver = wanderer(1)
     for _ in drive(session, 4.0, driver):
         pass
     msg = poses[-1]
@@ -661,7 +646,7 @@ def test_initial_pose_from_the_past_is_moved_by_the_odometry_since():
     session, node = lab(2)
     session.step(0.3)
     then, stamp = session.ground_truth_pose(), session.clock.now()
-    driver = Wanderer(2)
+    driver = wanderer(2)
     for _ in drive(session, 2.0, driver):
         pass
     msg = PoseWithCovarianceStamped(header=Header(stamp=stamp, frame_id="map"))
@@ -706,7 +691,7 @@ def test_converges_from_half_a_metre_and_20_degrees_off_while_driving_and_kld_sh
     session.step(0.15)
     counts = [node.pf.sample_count]  # after the first resample of the wide cloud
     errors = []
-    for t in drive(session, 30.0, Wanderer(3)):
+    for t in drive(session, 30.0, wanderer(3)):
         counts.append(node.pf.sample_count)
         if t > 15.0:
             errors.append(estimate_error(session, node))
@@ -739,7 +724,7 @@ def test_global_localization_converges_within_a_bounded_drive():
     spread = node.pf.poses[:, :2].std(axis=0)
     assert (spread > 2.0).all()  # all over the lab's free space
     start = session.time
-    t = settled(session, node, 40.0, Wanderer(GLOBAL_SEED))
+    t = settled(session, node, 40.0, wanderer(GLOBAL_SEED))
     assert t is not None and t - start < 30.0
     assert node.pf.sample_count <= 2 * node.params.min_particles  # KLD: the set shrank
 
@@ -752,7 +737,7 @@ def test_kidnapped_robot_recovers_with_recovery_alphas_and_not_without():
         session, node = lab(KIDNAP_SEED, params)
         gt = session.ground_truth_pose()
         initial_pose(session, gt.x, gt.y, gt.yaw, (0.01, 0.01, 0.01))
-        driver = Wanderer(KIDNAP_SEED)
+        driver = wanderer(KIDNAP_SEED)
         assert settled(session, node, 15.0, driver, 0.1, math.radians(3), 3.0) is not None
         session.set_robot_pose(*KIDNAP_TO)  # odometry does not notice
         assert estimate_error(session, node)[0] > 3.0
@@ -776,5 +761,5 @@ def test_other_laser_models_track_in_the_lab(model):
     session, node = lab(4, params)
     gt = session.ground_truth_pose()
     initial_pose(session, gt.x + 0.15, gt.y - 0.1, gt.yaw + 0.1, (0.04, 0.04, 0.02))
-    errors = [estimate_error(session, node) for t in drive(session, 8.0, Wanderer(4)) if t > 4.0]
+    errors = [estimate_error(session, node) for t in drive(session, 8.0, wanderer(4)) if t > 4.0]
     assert max(e[0] for e in errors) < 0.15 and max(e[1] for e in errors) < math.radians(4)

@@ -19,6 +19,7 @@ from core.io.map_server import MapError, grid_array
 from core.messages import Time
 from core.parameters import ParameterError
 from core.scenario import Scenario, ScenarioError
+from core.nav.wander import Wanderer
 from core.session import Session
 from core.validate import CommandError
 
@@ -34,19 +35,10 @@ def amcl_error(session: Session) -> tuple[float, float]:
 
 def wander(session: Session, seconds: float, seed: int = 0) -> None:
     """Drive at up to 0.4 m/s away from walls, a /cmd_vel every 0.1 s (teleop at 10 Hz)."""
-    rng = np.random.default_rng(seed)
+    driver = Wanderer(np.random.default_rng(seed), speed=0.4, turn_noise=0.2, react_at=1.2,
+                      turn_rate=0.9)
     for _ in range(int(seconds * 10)):
-        v, w = 0.4, rng.normal(0.0, 0.2)
-        scan = session.latest("/scan")
-        if scan is not None:
-            r = np.nan_to_num(np.asarray(scan.ranges), nan=99.0, posinf=99.0)
-            a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-            ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
-            near = (r * np.cos(a))[ahead].min(initial=99.0)
-            if near < 1.2:
-                left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
-                v, w = max(0.0, 0.4 * (near - 0.8)), (0.9 if left > right else -0.9)
-        session.send_cmd_vel(v, w)
+        driver(session)
         session.run(0.1)
 
 

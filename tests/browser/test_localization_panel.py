@@ -16,6 +16,7 @@ from test_nav_panel import look_down_at, to_page
 from app.localization_panel import MAX_DRAWN, TICK_LENGTH
 from app.server import Workbench
 from core import paths
+from core.nav.wander import Wanderer
 from core.scenario import load_scenario
 from core.session import Session
 
@@ -199,28 +200,6 @@ def test_nav_tab_button_picks_the_pose_estimate_tool(page, workbench):
     assert workbench.localization_panel.tool == "Orbit"
 
 
-class Wander:
-    """A scan-reactive driver for the loop's refreshers: ahead at 0.4 m/s, turning away from
-    what is close in front (bench/sim.py's wander, slower: it reacts at the page's refresh rate)."""
-
-    def __init__(self) -> None:
-        self.rng = np.random.default_rng(7)
-
-    def __call__(self, session: Session) -> None:
-        v, w = 0.4, self.rng.normal(0.0, 0.1)
-        scan = session.latest("/scan")
-        if scan is not None:
-            r = np.asarray(scan.ranges)
-            r = np.where(np.isfinite(r), r, 99.0)
-            a = scan.angle_min + scan.angle_increment * np.arange(len(r))
-            ahead = (np.abs(r * np.sin(a)) < 0.3) & (np.abs(a) < math.pi / 2)
-            near = (r * np.cos(a))[ahead].min(initial=99.0)
-            if near < 1.4:
-                left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
-                v, w = max(0.0, 0.4 * (near - 0.9)), (1.0 if left > right else -1.0)
-        session.send_cmd_vel(v, w)
-
-
 def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
     """Localized at the truth, the robot is kidnapped with the page's tool to the aisle 3 m
     away; while it drives, recovery's random particles find it and the drawn cloud gathers
@@ -263,7 +242,8 @@ def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
     with workbench.loop.lock:  # boxes in the two outer doorways keep the wanderer in the lab
         workbench.session.add_obstacle(1.45, -0.05, 1.0, 0.1)
         workbench.session.add_obstacle(-0.05, 6.45, 0.1, 1.0)
-    driver = Wander()
+    # the wanderer slower, reacting earlier: it runs at the page's refresh rate
+    driver = Wanderer(np.random.default_rng(7), speed=0.4, react_at=1.4, stop_at=0.9)
     workbench.loop.refreshers.append(driver)
     workbench.loop.set_speed(5.0)
     try:

@@ -1,0 +1,49 @@
+"""A scan-reactive wanderer: the simplest driver that roams the lab without hitting it.
+
+It reads ``/scan`` and sends ``/cmd_vel`` as a teleop node would (call it every 0.1 s of
+simulated time): ahead at ``speed`` with a little random steering, and when something is
+within ``react_at`` in front of the robot's width, slower (stopping ``stop_at`` short) and
+turning towards the more open side. The benchmarks and the localization tests drive with it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from core.messages import LaserScan
+
+ROBOT_HALF_WIDTH = 0.3  # m: the corridor ahead that counts as "in front"
+
+
+@dataclass
+class Wanderer:
+    """``wanderer(session)`` sends one ``/cmd_vel``; the random steering comes from ``rng``."""
+
+    rng: np.random.Generator
+    speed: float = 0.5        # m/s when the way ahead is clear
+    turn_noise: float = 0.1   # rad/s: σ of the random steering
+    react_at: float = 1.3     # m: something this close ahead makes it turn away
+    stop_at: float = 0.8      # m: the distance it brakes to (0.4 m/s per metre beyond it)
+    turn_rate: float = 1.0    # rad/s when turning away
+
+    def command(self, scan: LaserScan | None) -> tuple[float, float]:
+        """The (v, ω) for the latest scan (random steering only when there is none)."""
+        v, w = self.speed, self.rng.normal(0.0, self.turn_noise)
+        if scan is None:
+            return v, w
+        r = np.asarray(scan.ranges)
+        r = np.where(np.isfinite(r), r, 99.0)
+        a = scan.angle_min + scan.angle_increment * np.arange(len(r))
+        ahead = (np.abs(r * np.sin(a)) < ROBOT_HALF_WIDTH) & (np.abs(a) < math.pi / 2)
+        near = (r * np.cos(a))[ahead].min(initial=99.0)
+        if near < self.react_at:
+            left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
+            v = max(0.0, 0.4 * (near - self.stop_at))
+            w = self.turn_rate if left > right else -self.turn_rate
+        return v, w
+
+    def __call__(self, session) -> None:
+        session.send_cmd_vel(*self.command(session.latest("/scan")))
