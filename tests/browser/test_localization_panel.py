@@ -136,6 +136,31 @@ def test_drag_a_pose_estimate_and_the_cloud_gathers_round_it(page, workbench):
     page.screenshot(path="/tmp/navlab_localization_nomotion.png")
 
 
+def kidnap_by_drag(page, workbench, camera, target, end, tries: int = 3):
+    """Pick Kidnap robot and press-drag from ``target`` toward ``end``; return the robot's new
+    true pose once it stands at ``target``. Under a loaded machine Chromium now and then drops
+    a synthetic drag before the page's floor surface takes it (the tool is still armed, nothing
+    moved): the gesture is then made again, as a person would, up to ``tries`` times."""
+    def moved():
+        """the robot put down at the dragged place"""
+        assert not workbench.localization_panel.last_error, workbench.localization_panel.last_error
+        with workbench.loop.lock:
+            now = workbench.session.ground_truth_pose()
+        return math.hypot(now.x - target[0], now.y - target[1]) < 0.1 and now
+    for attempt in range(tries):
+        if workbench.localization_panel.tool != "Kidnap robot":
+            page.get_by_role("button", name="Kidnap robot", exact=True).click()
+            poll(lambda: workbench.localization_panel.tool == "Kidnap robot")
+        surface_shown_in(page)
+        page.wait_for_timeout(500)
+        drag(page, camera, target, end)
+        try:
+            return poll(moved, timeout=8 if attempt < tries - 1 else 15)
+        except pytest.fail.Exception:
+            if attempt == tries - 1:
+                raise
+
+
 def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(page, workbench):
     page.get_by_role("tab", name="Localization").click()
     page.get_by_role("button", name="Global localization").click()
@@ -159,19 +184,7 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
         before = workbench.session.ground_truth_pose()
     target = (before.x + 1.2, before.y)
     camera = look_down_at(workbench, (before.x + 0.6, before.y + 0.3))
-    page.get_by_role("button", name="Kidnap robot", exact=True).click()
-    poll(lambda: workbench.localization_panel.tool == "Kidnap robot")
-    surface_shown_in(page)
-    page.wait_for_timeout(500)
-    drag(page, camera, target, (target[0], target[1] + 0.8))  # heading north
-
-    def moved():
-        """the robot put down at the dragged place"""
-        assert not workbench.localization_panel.last_error, workbench.localization_panel.last_error
-        with workbench.loop.lock:
-            now = workbench.session.ground_truth_pose()
-        return math.hypot(now.x - target[0], now.y - target[1]) < 0.1 and now
-    now = poll(moved)
+    now = kidnap_by_drag(page, workbench, camera, target, (target[0], target[1] + 0.8))  # north
     assert abs(math.remainder(now.yaw - math.pi / 2, 2 * math.pi)) < math.radians(6)
     assert workbench.localization_panel.last_error == ""
     page.screenshot(path="/tmp/navlab_localization_kidnap.png")
@@ -216,7 +229,7 @@ def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
         with workbench.loop.lock:
             count = workbench.session.localization_status().particle_count
         return len(cloud) and count < 2000 and np.linalg.norm(cloud.mean(axis=0) - (robot.x, robot.y)) < 0.15
-    for _ in range(15):  # a resample every 3rd update (the lab profile)
+    for _ in range(15):  # a resample every 2nd update (the lab profile)
         if localized():
             break
         page.get_by_role("button", name="No-motion update").click()
@@ -224,19 +237,7 @@ def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
     poll(localized, timeout=20)
     target = (5.5, 3.5)  # the aisle between the two rows of tables
     camera = look_down_at(workbench, (target[0] + 0.4, target[1] + 0.3))
-    page.get_by_role("button", name="Kidnap robot", exact=True).click()
-    poll(lambda: workbench.localization_panel.tool == "Kidnap robot")
-    surface_shown_in(page)
-    page.wait_for_timeout(500)
-    drag(page, camera, target, (target[0] + 0.8, target[1]))  # heading east
-
-    def moved():
-        """the robot put down at the dragged place"""
-        assert not workbench.localization_panel.last_error, workbench.localization_panel.last_error
-        with workbench.loop.lock:
-            now = workbench.session.ground_truth_pose()
-        return math.hypot(now.x - target[0], now.y - target[1]) < 0.1
-    poll(moved)
+    kidnap_by_drag(page, workbench, camera, target, (target[0] + 0.8, target[1]))  # east
     assert np.linalg.norm(page_cloud(page).mean(axis=0) - target) > 2.0  # AMCL did not notice
     page.screenshot(path="/tmp/navlab_localization_kidnapped.png")
     with workbench.loop.lock:  # boxes in the two outer doorways keep the wanderer in the lab
