@@ -17,6 +17,11 @@ InfoCallback = Callable[[Any, "MessageInfo"], None]
 LATCHED_TOPICS = frozenset({"/tf_static", "/map", "/robot_description"})
 
 
+def absolute_topic(name: str) -> str:
+    """A topic name as ROS resolves it for a node in the root namespace: ``scan`` → ``/scan``."""
+    return name if name.startswith("/") else "/" + name
+
+
 @dataclass(frozen=True)
 class MessageInfo:
     """What rclpy's MessageInfo tells a subscriber: here, the publishing node's name."""

@@ -36,7 +36,7 @@ from PIL import Image
 from core.io.map_server import MapError, grid_array
 from core.messages import OccupancyGrid
 from core.parameters import NodeParameters, declare_dataclass, param
-from core.topics import TopicBus
+from core.topics import TopicBus, absolute_topic
 
 MODES = ("trinary", "scale", "raw")
 BLESSED_FORMATS = ("bmp", "pgm", "png")
@@ -195,7 +195,7 @@ class MapSaver:
                  map_mode: str = "trinary", free_thresh: float = 0.0,
                  occupied_thresh: float = 0.0) -> SavedMap:
         """The SaveMap service; raises MapSaveError when there is no map or it cannot be saved."""
-        topic = map_topic if map_topic.startswith("/") else "/" + map_topic
+        topic = absolute_topic(map_topic)
         grid = self.topics.latest(topic)
         if grid is None:
             raise MapSaveError(f"save_map: no map received on {topic}")

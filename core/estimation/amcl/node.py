@@ -49,7 +49,7 @@ from core.parameters import NodeParameters, SetParametersResult, dataclass_from
 from core.tf import Buffer
 from core.tf.exceptions import TransformException
 from core.tf.transforms import quat_multiply
-from core.topics import TopicBus
+from core.topics import TopicBus, absolute_topic
 
 INITIAL_POSE_TOPIC = "/initialpose"
 AMCL_POSE_TOPIC = "/amcl_pose"
@@ -86,10 +86,6 @@ class AmclStatus:
     injection_probability: float
     injected_last_resample: int
     scans_dropped: int
-
-
-def _topic(name: str) -> str:
-    return name if name.startswith("/") else "/" + name
 
 
 class AmclNode:
@@ -135,7 +131,7 @@ class AmclNode:
         self._init_particle_filter()
         self.parameters.add_on_set_parameters_callback(self._validate_set)
         self.parameters.add_post_set_parameters_callback(self._apply_set)
-        self.scan_topic, self.map_topic = _topic(p.scan_topic), _topic(p.map_topic)
+        self.scan_topic, self.map_topic = absolute_topic(p.scan_topic), absolute_topic(p.map_topic)
         topics.subscribe(self.map_topic, self._on_map)
         topics.subscribe(self.scan_topic, self._on_scan)
         topics.subscribe(INITIAL_POSE_TOPIC, self._on_initial_pose)

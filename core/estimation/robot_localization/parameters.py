@@ -24,6 +24,7 @@ from core.estimation.robot_localization.state import (CONTROL_NAMES, CONTROL_SIZ
                                                       DEFAULT_PROCESS_NOISE_DIAGONAL,
                                                       STATE_NAMES, STATE_SIZE, matrix_parameter)
 from core.parameters import ParameterError, param
+from core.topics import absolute_topic
 
 DBL_MAX = sys.float_info.max
 INPUT_KINDS = ("odom", "pose", "twist", "imu")
@@ -229,7 +230,7 @@ def topic_name(value: Any) -> str | None:
     """An absolute topic name for a relative or absolute one; None if it is not one."""
     if not isinstance(value, str) or not _TOPIC.match(value) or "//" in value:
         return None
-    return value if value.startswith("/") else "/" + value
+    return absolute_topic(value)
 
 
 def build_config(values: Mapping[str, Any], node: str, where: Where | None = None,

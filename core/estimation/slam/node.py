@@ -59,7 +59,7 @@ from core.messages import (NANOS_PER_SEC, ColorRGBA, Header, LaserScan, MapMetaD
 from core.parameters import NodeParameters, SetParametersResult, dataclass_from
 from core.tf import Buffer
 from core.tf.exceptions import TransformException
-from core.topics import TopicBus
+from core.topics import TopicBus, absolute_topic
 
 POSE_TOPIC = "/pose"
 MAP_TOPIC = "/map"
@@ -98,10 +98,6 @@ class SlamStatus:
     paused: bool
     last_response: float
     pending_changes: int
-
-
-def _topic(name: str) -> str:
-    return name if name.startswith("/") else "/" + name
 
 
 class SlamToolboxNode(Component):
@@ -150,7 +146,7 @@ class SlamToolboxNode(Component):
         self.scans_received = self.scans_processed = 0
         self.last_response = 0.0
         self.last_covariance = np.diag([0.0, 0.0, 0.0])
-        self.scan_topic = _topic(self.params.scan_topic)
+        self.scan_topic = absolute_topic(self.params.scan_topic)
         topics.subscribe(self.scan_topic, self._on_scan)
         topics.subscribe("/tf", self._on_tf)
 
