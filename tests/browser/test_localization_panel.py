@@ -256,11 +256,23 @@ def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
                 status = workbench.session.localization_status()
             seen.append((round(workbench.session.time, 1), status.particle_count, len(cloud),
                          np.round(cloud.mean(axis=0) - (now.x, now.y), 2) if len(cloud) else None))
-            return (len(cloud) and np.linalg.norm(cloud.mean(axis=0) - (now.x, now.y)) < 0.3
-                    and cloud.std(axis=0).max() < 0.3)
+            if not (len(cloud) and np.linalg.norm(cloud.mean(axis=0) - (now.x, now.y)) < 0.3
+                    and cloud.std(axis=0).max() < 0.3):
+                return False
+            # and facing the robot's way, not the lab's mirror image: the drawn ticks' mean
+            # heading and /amcl_pose both within 15° (and /amcl_pose within 0.3 m) of the truth
+            ticks = page_ticks(page)
+            heading = np.arctan2(*(ticks[:, 1] - ticks[:, 0])[:, ::-1].T)
+            drawn_yaw = math.atan2(np.sin(heading).mean(), np.cos(heading).mean())
+            with workbench.loop.lock:
+                amcl = workbench.session.latest("/amcl_pose").pose.pose
+            return (abs(math.remainder(drawn_yaw - now.yaw, 2 * math.pi)) < math.radians(15)
+                    and math.hypot(amcl.position.x - now.x, amcl.position.y - now.y) < 0.3
+                    and abs(math.remainder(amcl.orientation.yaw() - now.yaw, 2 * math.pi))
+                    < math.radians(15))
         seen: list = []
         try:
-            poll(recovered, timeout=60)
+            poll(recovered, timeout=120)  # random injection: ~20-260 s simulated at 5x
         finally:
             print("recovery on the page (t, particles, drawn, offset):", seen[::20])
     finally:
