@@ -26,7 +26,6 @@ one, 2 for no such file.
 from __future__ import annotations
 
 import argparse
-import importlib.util
 import math
 import signal
 import sys
@@ -41,17 +40,6 @@ EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sys
 EXIT_TASK_FAILED = 1  # navlab run: the task failed; navlab check: a file has problems
 SUBCOMMANDS = ("serve", "run", "check", "replay")  # replay: app/cli_recording.py
 MAX_SETS = 1000  # --set options in one run
-
-
-def _recording_module():
-    """app/cli_recording.py (the MCAP recording / replay / Foxglove helper's module) once it
-    exists: ``register(subparsers) -> {command: handler}`` and ``add_record_flags(parser)``.
-    Absent, navlab has no ``replay``, ``--record`` or ``--foxglove``."""
-    if importlib.util.find_spec("app.cli_recording") is None:
-        return None
-    import app.cli_recording as module
-
-    return module
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -84,11 +72,10 @@ def build_parser() -> argparse.ArgumentParser:
                             "itself may connect)")
     _add_run_parser(sub)
     _add_check_parser(sub)
-    recording = _recording_module()
-    if recording is not None:
-        recording.add_record_flags(serve)
-        recording.add_record_flags(sub.choices["run"])
-        parser.set_defaults(_recording_handlers=recording.register(sub))
+    from app import cli_recording  # it imports this module's port_argument
+    cli_recording.add_record_flags(serve)
+    cli_recording.add_record_flags(sub.choices["run"])
+    parser.set_defaults(_recording_handlers=cli_recording.register(sub))
     return parser
 
 
@@ -269,15 +256,13 @@ def serve(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return EXIT_NO_SERVER
     workbench.start()
-    stop_extras = lambda: None  # noqa: E731
-    recording = _recording_module()
-    if recording is not None:  # --record, --foxglove
-        try:
-            stop_extras = recording.start_serve_extras(workbench, args)
-        except ValueError as exc:
-            print(f"navlab serve: {exc}", file=sys.stderr)
-            workbench.stop()
-            return EXIT_BAD_INPUT
+    from app import cli_recording
+    try:  # --record, --foxglove
+        stop_extras = cli_recording.start_serve_extras(workbench, args)
+    except ValueError as exc:
+        print(f"navlab serve: {exc}", file=sys.stderr)
+        workbench.stop()
+        return EXIT_BAD_INPUT
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))  # `kill` stops as cleanly as Ctrl-C
     print(f"navlab is running at {workbench.url}  (Ctrl-C to stop)", flush=True)
     try:
