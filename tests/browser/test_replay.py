@@ -70,10 +70,14 @@ def test_scrubbing_the_timeline_moves_the_robot(replay, replay_page):
     assert box is not None
     page.mouse.click(box["x"] + 0.97 * box["width"], box["y"] + box["height"] / 2)  # near the end
     poll(lambda: replay.time_slider.value > 0.8 * replay.duration_s, timeout=30)
-    end_pose = replay.scene.robot_pose
-    moved = poll(lambda: _robot(page) if math.dist(_robot(page), start) > 0.5 else None,
-                 timeout=30)
-    assert moved == pytest.approx((end_pose.x, end_pose.y), abs=1e-3)
+
+    def shown_where_the_scene_says() -> tuple[float, float] | None:
+        # the slider's value arrives before its on_update has drawn that instant: wait for both
+        xy, pose = _robot(page), replay.scene.robot_pose
+        far = math.dist(xy, start) > 0.5
+        return xy if far and math.dist(xy, (pose.x, pose.y)) < 1e-3 else None
+
+    moved = poll(shown_where_the_scene_says, timeout=30)
     # the robot is where the recorded TF put it: map -> base_footprint at that instant
     t_ns = replay.recording.start_ns + int(round(replay.time_slider.value * 1e9))
     tf = replay.recording.tf_at(t_ns).lookup_transform("map", "base_footprint")
