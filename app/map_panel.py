@@ -18,8 +18,10 @@ only when its cells or geometry changed. A new loop-closure edge flashes the loo
 segments (yellow, thick) for ``FLASH_S`` seconds.
 
 Files: Save map runs map_saver (``Session.save_map``) into a temporary directory this server
-created and downloads the YAML; the button under it then downloads that save's PGM (a
-browser holds back a second download from one click); Serialize pose graph the same with
+created and downloads, from that one click, ONE .zip holding the pair (``<name>.yaml``, whose
+``image:`` names ``<name>.pgm``, and ``<name>.pgm``; unzipped side by side they load with
+map_server as they are): a browser holds back a second download from one click, so the pair
+travels as one file; Serialize pose graph downloads the .npz the same way, with
 ``Session.serialize_map``; Load pose graph writes the upload (bounded in size) under a name
 of the server's own there and calls ``Session.deserialize_map``. "Switch to AMCL on this
 map" saves the SLAM map there and restarts the workbench on the running scenario with
@@ -33,11 +35,13 @@ from __future__ import annotations
 import atexit
 import dataclasses
 import html
+import io
 import math
 import shutil
 import tempfile
 import threading
 import time
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -258,9 +262,7 @@ class MapPanel:
             hint="/explore/frontiers: sets the explore node's visualize parameter")
         self.info = gui.add_html("")
         self.save = gui.add_button("Save map", icon=viser.Icon.DOWNLOAD,
-                                   hint="map_saver: YAML + PGM of /map; downloads the YAML")
-        self.save_image = gui.add_button("Download its PGM", icon=viser.Icon.PHOTO_DOWN,
-                                         disabled=True, hint="the image of the map just saved")
+                                   hint="map_saver: YAML + PGM of /map, downloaded as one .zip")
         self.serialize = gui.add_button("Serialize pose graph", icon=viser.Icon.DOWNLOAD,
                                         disabled=not slam)
         self.load = gui.add_upload_button("Load pose graph", icon=viser.Icon.UPLOAD,
@@ -275,7 +277,6 @@ class MapPanel:
             widget.on_update(lambda _: self._force())
         self.frontiers.on_update(self._on_frontiers)
         self.save.on_click(self._on_save)
-        self.save_image.on_click(self._on_save_image)
         self.serialize.on_click(self._on_serialize)
         self.load.on_upload(self._on_load)
         self.to_amcl.on_click(self._on_to_amcl)
@@ -536,17 +537,10 @@ class MapPanel:
             self._error(exc)
             return
         # Browsers hold back a second download from one click (Chromium asks first), so the
-        # image comes with its own click, from the same save.
-        event.client.send_file_download(files[0].name, files[0].read_bytes(), save_immediately=True)
-        self.save_image.label = f"Download {files[1].name}"
-        self.save_image.disabled = False
+        # pair goes as one archive.
+        archive = files[0].with_suffix(".zip")
+        event.client.send_file_download(archive.name, map_archive(files), save_immediately=True)
         self.last_error = ""
-
-    def _on_save_image(self, event: viser.GuiEvent) -> None:
-        if event.client is None or len(self.last_saved) != 2 or not self.last_saved[1].exists():
-            return
-        image = self.last_saved[1]
-        event.client.send_file_download(image.name, image.read_bytes(), save_immediately=True)
 
     def _on_serialize(self, event: viser.GuiEvent) -> None:
         if event.client is None:
@@ -586,6 +580,16 @@ class MapPanel:
     def _error(self, exc: Exception) -> None:
         self.last_error = f"{type(exc).__name__}: {exc}"
         self._checked_at = -math.inf
+
+
+def map_archive(files: list[Path]) -> bytes:
+    """A .zip of map_saver's files (the YAML, then its image) under their own base names, so
+    the YAML's relative ``image:`` finds the image once unzipped."""
+    buffer = io.BytesIO()
+    with zipfile.ZipFile(buffer, "w", compression=zipfile.ZIP_DEFLATED) as archive:
+        for path in files:
+            archive.writestr(path.name, path.read_bytes())
+    return buffer.getvalue()
 
 
 def _set_visualize(session: Session, value: bool) -> None:

@@ -1,7 +1,7 @@
 """The Map tab in a real (headless) Chromium: the live grid on the floor grows while the robot
-explores on its own (Explore button), seen from the top view as more white floor; Save map
-downloads a map_server YAML and the button under it that save's PGM (one download per click:
-browsers hold back a second one), a pair that loads back as the map saved; Stop exploring
+explores on its own (Explore button), seen from the top view as more white floor; one click
+on Save map downloads ONE .zip holding a map_server YAML + PGM pair (a browser holds back a
+second download from one click), a pair that loads back as the map saved; Stop exploring
 cancels the task.
 
 The workbench maps with slam_toolbox (``localization: slam``) when this navlab has it, else
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import importlib.util
 import io
+import zipfile
 from pathlib import Path
 from typing import Iterator
 
@@ -103,19 +104,23 @@ def test_the_grid_grows_while_the_robot_explores(map_tab, workbench):
 
 def test_save_downloads_a_yaml_and_pgm_pair(map_tab, workbench, tmp_path):
     page = map_tab
-    with page.expect_download(timeout=20_000) as yaml_info:
+    downloads = []
+    page.on("download", downloads.append)
+    with page.expect_download(timeout=20_000) as archive_info:
         page.get_by_role("button", name="Save map", exact=True).click()
-    image_button = page.get_by_role("button", name=f"Download {workbench.map_panel.last_saved[1].name}")
-    with page.expect_download(timeout=20_000) as image_info:
-        image_button.click()
-    downloads = [yaml_info.value, image_info.value]
-    names = sorted(d.suggested_filename for d in downloads)
-    assert names[0].endswith(".pgm") and names[1].endswith(".yaml")
-    assert Path(names[0]).stem == Path(names[1]).stem
-    for d in downloads:
-        d.save_as(tmp_path / d.suggested_filename)
-    loaded = load_map(tmp_path / names[1])
+    page.wait_for_timeout(1500)  # a second download from the same click would arrive by now
+    assert len(downloads) == 1, [d.suggested_filename for d in downloads]
+    archive = archive_info.value
+    assert archive.suggested_filename.endswith(".zip")
+    archive.save_as(tmp_path / archive.suggested_filename)
+    with zipfile.ZipFile(tmp_path / archive.suggested_filename) as z:
+        names = sorted(z.namelist())
+        assert len(names) == 2 and names[0].endswith(".pgm") and names[1].endswith(".yaml"), names
+        assert Path(names[0]).stem == Path(names[1]).stem
+        z.extractall(tmp_path / "unzipped")
+    loaded = load_map(tmp_path / "unzipped" / names[1])
     saved_from = workbench.map_panel.last_saved
+    assert [p.name for p in saved_from] == [names[1], names[0]]
     reference = load_map(saved_from[0])  # what map_saver wrote from /map, in the server's temp dir
     assert (loaded.info.width, loaded.info.height) == (reference.info.width, reference.info.height)
     assert np.array_equal(np.asarray(loaded.data), np.asarray(reference.data))
