@@ -1,10 +1,12 @@
 """The ``navlab`` command line.
 
     navlab serve [--host 127.0.0.1] [--port 8080] [--seed N] [--speed 1]
-                 [--allow-origin ORIGIN ...] [SCENARIO]
+                 [--allow-origin ORIGIN ...] [--per-client [--max-sessions N]
+                 [--idle-timeout S]] [SCENARIO]
     navlab run SCENARIO [--seed N] [--out DIR] [--duration S] [--set node.param=value ...]
                [--no-plots] [--quiet]
     navlab check FILE ...
+    navlab sweep SCENARIO --set node.param=v1,v2 ... [--seeds 0-19] [--jobs N | --ray ADDRESS]
     navlab --version
 
 ``SCENARIO`` is a scenario YAML file, or the name of one in ``scenarios/`` (``lab`` →
@@ -38,7 +40,7 @@ from core import paths
 SPEED_CHOICES = ("pause", "1", "2", "5", "max")
 EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sysexits.h)
 EXIT_TASK_FAILED = 1  # navlab run: the task failed; navlab check: a file has problems
-SUBCOMMANDS = ("serve", "run", "check", "replay")  # replay: app/cli_recording.py
+SUBCOMMANDS = ("serve", "run", "check", "replay", "sweep")  # replay: app/cli_recording.py
 MAX_SETS = 1000  # --set options in one run
 
 
@@ -70,8 +72,18 @@ def build_parser() -> argparse.ArgumentParser:
                        help="also accept the page's WebSocket from this origin, e.g. "
                             "https://lab.example:8443 (repeatable; by default only the page "
                             "itself may connect)")
+    serve.add_argument("--per-client", action="store_true",
+                       help="one session per browser, each in its own process (a class on one "
+                            "server; app/per_client.py); default: one shared session")
+    serve.add_argument("--max-sessions", type=_positive_int, default=8, metavar="N",
+                       help="with --per-client: sessions at most (default 8)")
+    serve.add_argument("--idle-timeout", type=_duration, default=120.0, metavar="S",
+                       help="with --per-client: a session ends S seconds after its last tab "
+                            "closed (default 120)")
     _add_run_parser(sub)
     _add_check_parser(sub)
+    from app import cli_sweep  # navlab sweep: settings x seeds (core.sweep)
+    cli_sweep.add_parser(sub)
     from app import cli_recording  # it imports this module's port_argument
     cli_recording.add_record_flags(serve)
     cli_recording.add_record_flags(sub.choices["run"])
@@ -234,8 +246,21 @@ def load_session(scenario: Path | None, seed: int | None, command: str = "serve"
         return None, EXIT_INTERNAL
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
 def serve(args: argparse.Namespace) -> int:
     """Build the session and the page, print the URL, and serve until Ctrl-C."""
+    if getattr(args, "per_client", False):
+        from app.per_client import serve_command
+        return serve_command(args)
     from app.server import Workbench  # viser is imported only when serving
 
     try:
@@ -379,6 +404,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return run(args)
     if args.command == "check":
         return check(args)
+    if args.command == "sweep":
+        from app.cli_sweep import sweep
+        return sweep(args)
     handlers = getattr(args, "_recording_handlers", None) or {}
     if args.command in handlers:  # replay, from app/cli_recording.py
         return handlers[args.command](args)
