@@ -7,6 +7,7 @@
                [--no-plots] [--quiet]
     navlab check FILE ...
     navlab sweep SCENARIO --set node.param=v1,v2 ... [--seeds 0-19] [--jobs N | --ray ADDRESS]
+    navlab grade EXERCISE SUBMISSION ... [--out DIR] [--jobs N] [--public]
     navlab --version
 
 ``SCENARIO`` is a scenario YAML file, or the name of one in ``scenarios/`` (``lab`` →
@@ -40,7 +41,7 @@ from core import paths
 SPEED_CHOICES = ("pause", "1", "2", "5", "max")
 EXIT_BAD_INPUT, EXIT_NO_SERVER, EXIT_INTERNAL = 2, 1, 70  # 70: EX_SOFTWARE (sysexits.h)
 EXIT_TASK_FAILED = 1  # navlab run: the task failed; navlab check: a file has problems
-SUBCOMMANDS = ("serve", "run", "check", "replay", "sweep")  # replay: app/cli_recording.py
+SUBCOMMANDS = ("serve", "run", "check", "replay", "sweep", "grade")  # replay: app/cli_recording.py
 MAX_SETS = 1000  # --set options in one run
 
 
@@ -84,6 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_check_parser(sub)
     from app import cli_sweep  # navlab sweep: settings x seeds (core.sweep)
     cli_sweep.add_parser(sub)
+    from app import cli_grade  # navlab grade: exercises (core.grading)
+    cli_grade.add_grade_parser(sub)
     from app import cli_recording  # it imports this module's port_argument
     cli_recording.add_record_flags(serve)
     cli_recording.add_record_flags(sub.choices["run"])
@@ -407,6 +410,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.command == "sweep":
         from app.cli_sweep import sweep
         return sweep(args)
+    if args.command == "grade":
+        from app.cli_grade import grade_command
+        return grade_command(args)
     handlers = getattr(args, "_recording_handlers", None) or {}
     if args.command in handlers:  # replay, from app/cli_recording.py
         return handlers[args.command](args)
