@@ -4,10 +4,12 @@ Cells become graph nodes with NavFn's traversal cost ``neutral_cost + cost_facto
 (NavFn's COST_NEUTRAL = 50, COST_FACTOR = 0.8); inscribed (253) and lethal (254) cells are
 walls; unknown (255) cells cost as much as the dearest free cell when ``allow_unknown``.
 Moves are 8-connected (no corner cutting), an edge costing its length in cells times the mean
-of its two cells' costs. Dijkstra runs in scipy's compiled ``csgraph.dijkstra``; ``use_astar``
-switches to a heapq A* with an admissible octile heuristic (same paths, but in pure Python it
-is several times slower than the compiled Dijkstra on cost-weighted maps, so the default stays
-Dijkstra as in Nav2). When the goal cannot be reached,
+of its two cells' costs. Dijkstra runs in a numba-compiled kernel (:func:`_dijkstra_kernel`: a
+binary heap with decrease-key, edge weights computed from the cell costs as it goes) from the
+start and stops once the goal is settled, as NavFn stops once its propagation reaches the
+start; the full search is run only when the goal is not reached (for the tolerance search).
+``use_astar`` switches to a heapq A* with an admissible octile heuristic (same path costs, but
+in pure Python, so the default stays Dijkstra as in Nav2). When the goal cannot be reached,
 the reachable cell nearest the goal within ``tolerance`` is used, as NavFn does. The cell path is
 then smoothed (Nav2 SimpleSmoother's data/smoothness gradient descent, never into an inscribed
 cell) and returned as a nav_msgs/Path with orientations along the path and the goal's
@@ -24,8 +26,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
+from numba import njit
 
 from core.nav.actions import ComputePathToPoseError
 from core.messages import Header, Path, Point, Pose, PoseStamped, Quaternion, Time
@@ -107,50 +108,109 @@ _MOVES = [(1, 0, 1.0), (-1, 0, 1.0), (0, 1, 1.0), (0, -1, 1.0),
           (1, 1, _SQRT2), (1, -1, _SQRT2), (-1, 1, _SQRT2), (-1, -1, _SQRT2)]
 
 
-@dataclass
-class _GridGraph:
-    """The fixed 8-neighbour edge structure of a grid shape, sorted by source cell."""
-
-    src: np.ndarray
-    dst: np.ndarray
-    length: np.ndarray
-    diagonal_edges: np.ndarray  # indices of the diagonal edges
-    corner_a: np.ndarray  # for each diagonal edge, the two side cells that must be free
-    corner_b: np.ndarray
-    matrix: csr_matrix  # the CSR structure, reused: each plan writes its weights into .data
+# The 8 moves as (dx, dy); the first four are straight, the last four diagonal.
+_DX = (1, -1, 0, 0, 1, 1, -1, -1)
+_DY = (0, 0, 1, -1, 1, -1, 1, -1)
 
 
-_GRAPHS: dict[tuple[int, int], _GridGraph] = {}
-# Dijkstra first searches up to this many times the neutral cost of the straight line.
-_SEARCH_LIMIT_FACTOR = 4.0
+@njit(cache=True)
+def _sift_up(heap_key: np.ndarray, heap_node: np.ndarray, pos: np.ndarray, i: int,
+             k: float, v: int) -> None:
+    """Place node ``v`` with key ``k`` at heap slot ``i`` or above."""
+    while i > 0:
+        parent = (i - 1) >> 1
+        if heap_key[parent] <= k:
+            break
+        u = heap_node[parent]
+        heap_key[i] = heap_key[parent]
+        heap_node[i] = u
+        pos[u] = i
+        i = parent
+    heap_key[i] = k
+    heap_node[i] = v
+    pos[v] = i
 
 
-def _grid_graph(size_x: int, size_y: int) -> _GridGraph:
-    key = (size_x, size_y)
-    if key in _GRAPHS:
-        return _GRAPHS[key]
-    mx, my = np.meshgrid(np.arange(size_x), np.arange(size_y))
-    mx, my = mx.ravel(), my.ravel()
-    parts = []
-    for dx, dy, length in _MOVES:
-        ok = (mx + dx >= 0) & (mx + dx < size_x) & (my + dy >= 0) & (my + dy < size_y)
-        s = my[ok] * size_x + mx[ok]
-        d = s + dy * size_x + dx
-        diag = dx != 0 and dy != 0
-        ca = s + dx if diag else np.full_like(s, -1)
-        cb = s + dy * size_x if diag else np.full_like(s, -1)
-        parts.append((s, d, np.full(len(s), length), ca, cb))
-    src, dst, length, ca, cb = (np.concatenate(p) for p in zip(*parts))
-    order = np.argsort(src, kind="stable")
-    src, dst, length, ca, cb = src[order], dst[order], length[order], ca[order], cb[order]
+@njit(cache=True)
+def _pop_root(heap_key: np.ndarray, heap_node: np.ndarray, pos: np.ndarray, size: int) -> int:
+    """Remove the root (read it first); returns the new size."""
+    pos[heap_node[0]] = -2  # settled
+    size -= 1
+    if size == 0:
+        return 0
+    k = heap_key[size]
+    v = heap_node[size]
+    i = 0
+    while True:
+        child = 2 * i + 1
+        if child >= size:
+            break
+        if child + 1 < size and heap_key[child + 1] < heap_key[child]:
+            child += 1
+        if heap_key[child] >= k:
+            break
+        heap_key[i] = heap_key[child]
+        heap_node[i] = heap_node[child]
+        pos[heap_node[i]] = i
+        i = child
+    heap_key[i] = k
+    heap_node[i] = v
+    pos[v] = i
+    return size
+
+
+@njit(cache=True)
+def _dijkstra_kernel(half: np.ndarray, passable: np.ndarray, size_x: int, size_y: int,
+                     start: int, stop_at: int, dist: np.ndarray, pred: np.ndarray) -> bool:
+    """Dijkstra over the 8-connected grid from ``start``: ``half`` is half of each cell's
+    traversal cost, ``passable`` (uint8) the cells a path may use. An edge u → v weighs its
+    length in cells times ``half[u] + half[v]``; a diagonal needs both side cells passable (no
+    corner cutting). Fills ``dist`` (inf where not reached) and ``pred`` (-1: none); stops once
+    ``stop_at`` is settled (-1: search everything). True when ``stop_at`` was settled.
+    The queue is a binary heap with decrease-key (``pos``: a cell's heap slot, -1 never
+    queued, -2 settled)."""
     n = size_x * size_y
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
-    matrix = csr_matrix((np.ones(len(dst)), dst, indptr), shape=(n, n))
-    diagonal = np.flatnonzero(ca >= 0)
-    graph = _GridGraph(src.astype(np.int32), dst.astype(np.int32), length, diagonal,
-                       ca[diagonal], cb[diagonal], matrix)
-    _GRAPHS[key] = graph
-    return graph
+    heap_key = np.empty(n, dtype=np.float64)
+    heap_node = np.empty(n, dtype=np.int32)
+    pos = np.full(n, -1, dtype=np.int32)
+    dist[:] = np.inf
+    pred[:] = -1
+    dist[start] = 0.0
+    _sift_up(heap_key, heap_node, pos, 0, 0.0, start)
+    size = 1
+    sqrt2 = math.sqrt(2.0)
+    while size > 0:
+        u = heap_node[0]
+        du = heap_key[0]
+        size = _pop_root(heap_key, heap_node, pos, size)
+        if u == stop_at:
+            return True
+        ux = u % size_x
+        uy = u // size_x
+        hu = half[u]
+        for k in range(8):
+            vx = ux + _DX[k]
+            vy = uy + _DY[k]
+            if vx < 0 or vy < 0 or vx >= size_x or vy >= size_y:
+                continue
+            v = vy * size_x + vx
+            if pos[v] == -2 or not passable[v]:
+                continue
+            if k >= 4:
+                if not passable[uy * size_x + vx] or not passable[vy * size_x + ux]:
+                    continue
+                nd = du + sqrt2 * (hu + half[v])
+            else:
+                nd = du + 1.0 * (hu + half[v])
+            if nd < dist[v]:
+                dist[v] = nd
+                pred[v] = u
+                i = pos[v]
+                if i < 0:
+                    i = size
+                    size += 1
+                _sift_up(heap_key, heap_node, pos, i, nd, v)
+    return stop_at < 0
 
 
 def _yaw_quaternion(yaw: float) -> Quaternion:
@@ -172,15 +232,17 @@ class NavfnPlanner:
     # --- costs ------------------------------------------------------------------------------
 
     def _cell_costs(self, costmap: Costmap2D, start: int) -> tuple[np.ndarray, np.ndarray]:
-        """Per-cell traversal cost (flat) and passable mask."""
+        """Per-cell traversal cost (flat) and passable mask: ``neutral_cost + cost_factor *
+        cost``, capped at an inscribed cell's (an unknown cell costs that much), through one
+        table of the 256 cost values."""
         raw = costmap.data.ravel()
         p = self.params
-        cost = p.neutral_cost + p.cost_factor * raw.astype(float)
-        passable = raw < INSCRIBED_INFLATED_OBSTACLE
-        if p.allow_unknown:
-            unknown = raw == NO_INFORMATION
-            passable |= unknown
-            cost[unknown] = p.neutral_cost + p.cost_factor * (INSCRIBED_INFLATED_OBSTACLE - 1)
+        cap = p.neutral_cost + p.cost_factor * (INSCRIBED_INFLATED_OBSTACLE - 1)
+        table = np.minimum(p.neutral_cost + p.cost_factor * np.arange(256, dtype=float), cap)
+        cost = table[raw]
+        open_table = np.arange(256) < INSCRIBED_INFLATED_OBSTACLE
+        open_table[NO_INFORMATION] = p.allow_unknown
+        passable = open_table[raw]
         # Let the robot out of an inscribed area around its own start.
         sx, sy = start % costmap.size_x, start // costmap.size_x
         r = int(_START_ESCAPE_RADIUS / costmap.resolution)
@@ -191,25 +253,19 @@ class NavfnPlanner:
         near = (np.hypot(xx - sx, yy - sy) <= r) & (win == INSCRIBED_INFLATED_OBSTACLE)
         passable[(yy[near] * costmap.size_x + xx[near])] = True
         passable[start] = True
-        cost = np.minimum(cost, p.neutral_cost + p.cost_factor * (INSCRIBED_INFLATED_OBSTACLE - 1))
         return cost, passable
 
     # --- search -----------------------------------------------------------------------------
 
     def _dijkstra(self, costmap: Costmap2D, cost: np.ndarray, passable: np.ndarray,
-                  start: int, limit: float = np.inf) -> tuple[np.ndarray, np.ndarray]:
-        g = _grid_graph(costmap.size_x, costmap.size_y)
-        # The edge structure is fixed; an edge into or out of a wall, or a diagonal that cuts
-        # a wall's corner, weighs +inf (never relaxed), so no per-plan graph is built.
-        blocked = np.where(passable, 0.0, np.inf)
-        half = 0.5 * cost + blocked  # length × (half[src] + half[dst]) is the edge's weight
-        weight = g.length * (half[g.src] + half[g.dst])
-        d = g.diagonal_edges
-        weight[d] += blocked[g.corner_a] + blocked[g.corner_b]
-        graph = g.matrix
-        graph.data = weight
-        dist, pred = dijkstra(graph, directed=True, indices=start, return_predecessors=True,
-                              limit=limit)
+                  start: int, stop_at: int = -1) -> tuple[np.ndarray, np.ndarray]:
+        """Distances and predecessors from ``start`` (see :func:`_dijkstra_kernel`); with
+        ``stop_at`` only that cell's predecessor chain is final."""
+        n = costmap.size_x * costmap.size_y
+        dist = np.empty(n, dtype=np.float64)
+        pred = np.empty(n, dtype=np.int32)
+        _dijkstra_kernel(0.5 * cost, passable.view(np.uint8), costmap.size_x, costmap.size_y,
+                         start, stop_at, dist, pred)
         return dist, pred
 
     def _astar(self, costmap: Costmap2D, cost: np.ndarray, passable: np.ndarray,
@@ -285,14 +341,11 @@ class NavfnPlanner:
         if self.params.use_astar and passable[g_idx]:
             cells = self._astar(costmap, cost, passable, s_idx, g_idx)
         if cells is None:
-            # Search only as far as a path to the goal could plausibly cost; every cell settled
-            # within the limit has its exact distance. If the goal is not among them (a long
-            # detour, or a goal in an obstacle needing the tolerance), search everything.
-            straight = math.hypot(g_cell[0] - s_cell[0], g_cell[1] - s_cell[1])
-            limit = _SEARCH_LIMIT_FACTOR * self.params.neutral_cost * (straight + 10.0)
-            dist, pred = self._dijkstra(costmap, cost, passable, s_idx, limit)
-            if not np.isfinite(dist[g_idx]):
-                dist, pred = self._dijkstra(costmap, cost, passable, s_idx)
+            # Stop once the goal is settled; when it is not reached (enclosed, or in an
+            # obstacle and needing the tolerance), every reachable cell's distance is needed.
+            # (A goal that is never settled leaves the search exhausted: dist is complete.)
+            dist, pred = self._dijkstra(costmap, cost, passable, s_idx,
+                                        g_idx if passable[g_idx] else -1)
             target = self._pick_target(costmap, dist, passable, g_idx, gx, gy)
             if target is None:
                 raise NoValidPathCouldBeFound(
@@ -358,24 +411,118 @@ class NavfnPlanner:
         return Path(header=header, poses=poses)
 
 
+@njit(cache=True)
+def _pairwise_leaf(a: np.ndarray, lo: int, n: int) -> float:
+    """numpy's pairwise summation of at most 128 values: 8 running sums, then the rest."""
+    if n < 8:
+        res = 0.0
+        for i in range(n):
+            res += a[lo + i]
+        return res
+    r0, r1, r2, r3 = a[lo], a[lo + 1], a[lo + 2], a[lo + 3]
+    r4, r5, r6, r7 = a[lo + 4], a[lo + 5], a[lo + 6], a[lo + 7]
+    i = 8
+    m = n - n % 8
+    while i < m:
+        r0 += a[lo + i]
+        r1 += a[lo + i + 1]
+        r2 += a[lo + i + 2]
+        r3 += a[lo + i + 3]
+        r4 += a[lo + i + 4]
+        r5 += a[lo + i + 5]
+        r6 += a[lo + i + 6]
+        r7 += a[lo + i + 7]
+        i += 8
+    res = ((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))
+    while i < n:
+        res += a[lo + i]
+        i += 1
+    return res
+
+
+@njit(cache=True)
+def _pairwise_sum(a: np.ndarray, lo: int, n: int) -> float:
+    """``a[lo:lo + n].sum()`` added in numpy's order (pairwise: halves cut at multiples of 8
+    down to blocks of 128), so the smoother stops at the very iteration the numpy version
+    did. The recursion runs on an explicit stack."""
+    if n <= 128:
+        return _pairwise_leaf(a, lo, n)
+    los = np.empty(64, dtype=np.int64)
+    ns = np.empty(64, dtype=np.int64)
+    phase = np.zeros(64, dtype=np.int64)  # 1: left half pending, 2: right half pending
+    left = np.empty(64)
+    d = 0
+    los[0] = lo
+    ns[0] = n
+    while True:
+        if ns[d] <= 128:
+            ret = _pairwise_leaf(a, los[d], ns[d])
+            d -= 1
+            while d >= 0 and phase[d] == 2:
+                ret = left[d] + ret
+                d -= 1
+            if d < 0:
+                return ret
+            left[d] = ret
+            phase[d] = 2
+            n2 = ns[d] // 2
+            n2 -= n2 % 8
+            los[d + 1] = los[d] + n2
+            ns[d + 1] = ns[d] - n2
+        else:
+            phase[d] = 1
+            n2 = ns[d] // 2
+            n2 -= n2 % 8
+            los[d + 1] = los[d]
+            ns[d + 1] = n2
+        phase[d + 1] = 0
+        d += 1
+
+
+@njit(cache=True)
+def _smooth_kernel(y: np.ndarray, orig: np.ndarray, data: np.ndarray, origin_x: float,
+                   origin_y: float, resolution: float, w_data: float, w_smooth: float,
+                   max_its: int, tolerance: float) -> None:
+    """:func:`smooth_points`' descent in place on ``y`` ((N, 2), N >= 3): the same arithmetic,
+    in the same order, as the numpy expression it replaces."""
+    m = y.shape[0] - 2
+    size_y, size_x = data.shape
+    new = np.empty((m, 2))
+    diff = np.empty(2 * m)
+    for _ in range(max_its):
+        for i in range(m):
+            j = i + 1
+            for k in range(2):
+                step = (w_data * (orig[j, k] - y[j, k])
+                        + w_smooth * (y[j - 1, k] + y[j + 1, k] - 2.0 * y[j, k]))
+                new[i, k] = y[j, k] + step
+            fx = np.floor((new[i, 0] - origin_x) / resolution)
+            fy = np.floor((new[i, 1] - origin_y) / resolution)
+            ok = fx >= 0 and fy >= 0 and fx < size_x and fy < size_y
+            if ok:
+                ok = data[int(fy), int(fx)] < INSCRIBED_INFLATED_OBSTACLE
+            if not ok:
+                new[i, 0] = y[j, 0]
+                new[i, 1] = y[j, 1]
+        for i in range(m):
+            diff[2 * i] = abs(new[i, 0] - y[i + 1, 0])
+            diff[2 * i + 1] = abs(new[i, 1] - y[i + 1, 1])
+        change = 0.0 + _pairwise_sum(diff, 0, 2 * m)
+        for i in range(m):
+            y[i + 1, 0] = new[i, 0]
+            y[i + 1, 1] = new[i, 1]
+        if change < tolerance:
+            break
+
+
 def smooth_points(pts: np.ndarray, costmap: Costmap2D, w_data: float = 0.2, w_smooth: float = 0.3,
                   max_its: int = 200, tolerance: float = 1e-10) -> np.ndarray:
     """Gradient-descent smoothing of a polyline (Nav2 SimpleSmoother's terms), ends fixed.
     A point that would move into an inscribed, lethal or unknown cell keeps its previous place."""
     if len(pts) < 3:
         return pts
-    orig = pts.copy()
-    y = pts.copy()
-    for _ in range(max_its):
-        step = w_data * (orig[1:-1] - y[1:-1]) + w_smooth * (y[:-2] + y[2:] - 2.0 * y[1:-1])
-        new = y[1:-1] + step
-        mx, my, inside = costmap.world_to_map_array(new[:, 0], new[:, 1])
-        ok = inside.copy()
-        ok[inside] = costmap.data[my[inside], mx[inside]] < INSCRIBED_INFLATED_OBSTACLE
-        new[~ok] = y[1:-1][~ok]
-        change = float(np.abs(new - y[1:-1]).sum())
-        y[1:-1] = new
-        if change < tolerance:
-            break
+    y = np.array(pts, dtype=np.float64, order="C")
+    _smooth_kernel(y, y.copy(), np.ascontiguousarray(costmap.data), float(costmap.origin_x),
+                   float(costmap.origin_y), float(costmap.resolution), float(w_data),
+                   float(w_smooth), int(max_its), float(tolerance))
     return y
-
