@@ -7,21 +7,38 @@ tab must remember lives in a :class:`LessonsState` the workbench keeps). A step 
 posted to the running session and applied between two steps. Either way the line under the
 button says what was done, or the error with the lesson's file and line; a refused step
 changes nothing.
+
+An exercise's page (``static/lessons/exercises/``, named by a ``scenarios/exercises/*.yaml``)
+also has a "Check my solution" button and an upload button. The button grades what the session
+runs now (the navigator's tree, or the parameters of the nodes the exercise takes, as
+``ros2 param dump`` writes them); the upload grades the file sent instead. Either way the
+submission is written under the exercise's own file name into a fresh temporary folder (no
+name or path from the browser is used), bounded in size, and graded on the exercise's public
+variants only by core.grading in a background process (one check at a time); the result
+shows under the buttons.
 """
 
 from __future__ import annotations
 
+import concurrent.futures
 import html
 import logging
+import multiprocessing
 import re
+import shutil
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Callable
 
 import viser
 
 from core.lessons import (LESSONS_DIR, Lesson, LessonError, TryStep, apply_to_session,
                           build_session, list_lessons)
+from core.grading import (MAX_SUBMISSION_BYTES, SUFFIXES, Exercise, ExerciseError, check_public,
+                          list_exercises)
 from core.session import Session
+from core.validate import CommandError
 
 from app.sim_loop import SimLoop
 
@@ -37,6 +54,7 @@ class LessonsState:
 
     lesson: str = ""  # the lesson's file name
     result: tuple[str, int, str, bool] | None = None  # lesson, step index, text, ok
+    check: tuple[str, str, bool] | None = None  # lesson, Check my solution's text, ok
 
 
 def result_html(text: str, ok: bool, expected_refusal: bool = False) -> str:
@@ -71,6 +89,58 @@ def markdown_chunks(text: str) -> list[str]:
     return [c for c in chunks if c.strip()]
 
 
+EXERCISES_DIR = LESSONS_DIR / "exercises"
+_POOL: concurrent.futures.ProcessPoolExecutor | None = None
+
+
+def check_pool() -> concurrent.futures.ProcessPoolExecutor:
+    """The one background process the page's checks run in (started on first use)."""
+    global _POOL
+    if _POOL is None:
+        _POOL = concurrent.futures.ProcessPoolExecutor(
+            max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    return _POOL
+
+
+def exercise_lessons() -> tuple[list[Lesson], dict[Path, Exercise]]:
+    """The exercises' lessons, and each lesson's exercise (by the lesson's file)."""
+    by_lesson = {e.lesson.resolve(): e for e in list_exercises()}
+    lessons = [lesson for lesson in list_lessons(EXERCISES_DIR)
+               if lesson.path.resolve() in by_lesson]
+    return lessons, by_lesson
+
+
+def check_html(text: str, ok: bool) -> str:
+    """The result of Check my solution: the grader's summary, line by line."""
+    colour = OK_COLOUR if ok else ERROR_COLOUR
+    lines = "<br>".join(html.escape(line) for line in text.splitlines())
+    return (f'<div class="exercise-check" style="color:{colour}; font-size:0.8em; '
+            f'font-family:monospace">{lines}</div>')
+
+
+def session_submission(session: Session, exercise: Exercise) -> str:
+    """What the session runs now, as the exercise's submission text (loop thread). Raises
+    ValueError saying what to do when there is nothing to grade."""
+    spec = exercise.submission
+    if spec.kind == "python":
+        raise ValueError(f"this exercise grades a Python file: upload your {spec.file}")
+    if spec.kind == "tree":
+        xml = session.behavior_tree_xml
+        if not xml:
+            raise ValueError("no tree loaded: load or edit one in the BT tab, or upload a file")
+        return xml
+    nodes = (spec.nodes if spec.kind == "parameters"
+             else ["ekf_filter_node", "laser_scan_matcher", "wheel_odometry"])
+    texts = []
+    for node in nodes:
+        try:
+            texts.append(session.dump_parameters(node))
+        except CommandError:
+            raise ValueError(f"this session runs no {node}: start the exercise's scene "
+                             f"({exercise.scenario.name}), or upload a file") from None
+    return "\n".join(texts)
+
+
 def plan_html(step: TryStep) -> str:
     """What the button will do, in grey under it until it is pressed."""
     return (f'<div class="lesson-plan" style="color:#666; font-size:0.8em">'
@@ -86,13 +156,21 @@ class LessonsPanel:
         self._content: list[Any] = []
         self._notes: list[Any] = []
         self.buttons: list[Any] = []
+        self.exercises: dict[Path, Exercise] = {}
+        self._checking = False
+        self.check_button = self.upload = self.check_result = None
+        exercises: list[Lesson] = []
         try:
             self.lessons = list_lessons()
-        except LessonError as exc:  # a broken lesson file: say which, show nothing else
-            self.lessons = []
+            exercises, self.exercises = exercise_lessons()
+        except (LessonError, ExerciseError) as exc:  # a broken file: say which
+            self.lessons = getattr(self, "lessons", [])
             gui.add_markdown(result_html(str(exc), ok=False))
         self.by_title = {f"{i + 1}. {lesson.title}": lesson
                          for i, lesson in enumerate(self.lessons)}
+        self.by_title.update({f"Exercise {i + 1}. {lesson.title.removeprefix('Exercise: ')}": lesson
+                              for i, lesson in enumerate(exercises)})
+        self.lessons = self.lessons + exercises
         if not self.lessons:
             self.picker = None
             return
@@ -113,6 +191,7 @@ class LessonsPanel:
         for handle in self._content:
             handle.remove()
         self._content, self._notes, self.buttons = [], [], []
+        self.check_button = self.upload = self.check_result = None
         if self.state.lesson != lesson.path.name:
             self.state.lesson, self.state.result = lesson.path.name, None
         with self.folder:
@@ -129,9 +208,99 @@ class LessonsPanel:
                 self._content += [button, note]
                 self.buttons.append(button)
                 self._notes.append(note)
+            exercise = self.exercises.get(lesson.path.resolve())
+            if exercise is not None:
+                self._add_check(lesson, exercise)
         result = self.state.result
         if result is not None and result[0] == lesson.path.name and result[1] < len(self._notes):
             self._show_result(lesson, result[1], result[2], result[3])
+
+    # --- Check my solution -------------------------------------------------------------------
+
+    def _add_check(self, lesson: Lesson, exercise: Exercise) -> None:
+        """The exercise's buttons and result line, under its text."""
+        spec = exercise.submission
+        self.check_button = self.gui.add_button(
+            "Check my solution", icon=viser.Icon.CHECKLIST, disabled=spec.kind == "python",
+            hint="grade what the session runs now on the exercise's public variant")
+        self.upload = self.gui.add_upload_button(
+            f"Upload {spec.file} to check", icon=viser.Icon.UPLOAD,
+            mime_type=",".join(SUFFIXES[spec.kind]))
+        shown = self.state.check
+        text = (check_html(shown[1], shown[2]) if shown is not None and shown[0] == lesson.path.name
+                else '<div class="exercise-check"></div>')
+        self.check_result = self.gui.add_markdown(text)
+        self.check_button.on_click(lambda _: self.check_session())
+        self.upload.on_upload(lambda _: self.check_upload())
+        self._content += [self.check_button, self.upload, self.check_result]
+
+    def _exercise(self) -> tuple[Lesson, Exercise] | None:
+        lesson = self.lesson
+        exercise = self.exercises.get(lesson.path.resolve()) if lesson is not None else None
+        return (lesson, exercise) if exercise is not None else None
+
+    def check_session(self) -> None:
+        """Grade what the running session has (read on the loop thread)."""
+        shown = self._exercise()
+        if shown is not None:
+            self.loop.session.post(self._check_from_session, *shown)
+
+    def _check_from_session(self, lesson: Lesson, exercise: Exercise) -> None:
+        try:
+            text = session_submission(self.loop.session, exercise)
+        except ValueError as exc:
+            self._show_check(lesson, str(exc), ok=False)
+            return
+        self._start_check(lesson, exercise, text.encode("utf-8"), "the session's")
+
+    def check_upload(self) -> None:
+        """Grade the uploaded file (its content only; the name the browser sends is unused)."""
+        shown = self._exercise()
+        if shown is None or self.upload is None:
+            return
+        uploaded = self.upload.value
+        content = bytes(uploaded.content) if uploaded is not None else b""
+        self._start_check(*shown, content, "the uploaded")
+
+    def _start_check(self, lesson: Lesson, exercise: Exercise, content: bytes, what: str) -> None:
+        spec = exercise.submission
+        if len(content) > MAX_SUBMISSION_BYTES:
+            self._show_check(lesson, f"refused: {what} {spec.file} is {len(content)} bytes; at most "
+                             f"{MAX_SUBMISSION_BYTES}", ok=False)
+            return
+        if self._checking:
+            self._show_check(lesson, "a check is already running; wait for its result", ok=False)
+            return
+        folder = Path(tempfile.mkdtemp(prefix="navlab-check-"))
+        file = folder / spec.file  # the exercise's name, never the browser's
+        file.write_bytes(content)
+        self._checking = True
+        self._show_check(lesson, f"checking {what} {spec.file} on the public variant…", ok=True)
+        try:
+            future = check_pool().submit(check_public, str(exercise.path), str(file), spec.file)
+        except Exception as exc:  # noqa: BLE001 - a pool that cannot start
+            self._checking = False
+            shutil.rmtree(folder, ignore_errors=True)
+            self._show_check(lesson, f"cannot start the check: {exc}", ok=False)
+            return
+        future.add_done_callback(lambda f: self._check_done(lesson, folder, f))
+
+    def _check_done(self, lesson: Lesson, folder: Path, future: concurrent.futures.Future) -> None:
+        self._checking = False
+        shutil.rmtree(folder, ignore_errors=True)
+        try:
+            score, max_score, summary = future.result(timeout=0)
+        except Exception as exc:  # noqa: BLE001 - the grader's process died
+            log.exception("Check my solution failed")
+            self._show_check(lesson, f"the check failed: {type(exc).__name__}: {exc}", ok=False)
+            return
+        self._show_check(lesson, summary, ok=score >= max_score)
+
+    def _show_check(self, lesson: Lesson, text: str, ok: bool) -> None:
+        self.state.check = (lesson.path.name, text, ok)
+        shown = self.lesson
+        if self.check_result is not None and shown is not None and shown.path == lesson.path:
+            self.check_result.content = check_html(text, ok)
 
     def _show_result(self, lesson: Lesson, index: int, text: str, ok: bool) -> None:
         """Remember the result and show it under the step's button if ``lesson`` is shown."""

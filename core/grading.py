@@ -688,3 +688,11 @@ def python_metrics(exercise: Exercise, session: Any, submission: Path, variant: 
         out[f"{target}_yaw_error_deg"] = abs(math.degrees(math.atan2(math.sin(dyaw),
                                                                      math.cos(dyaw))))
     return out
+
+
+def check_public(exercise: str | Path, submission: str | Path, label: str | None = None
+                 ) -> tuple[float, float, str]:
+    """The page's "Check my solution": grade on the public variants only; (score, max_score,
+    the summary a student reads)."""
+    result = grade(exercise, submission, public_only=True, label=label)
+    return result.score, result.max_score, result.summary()
