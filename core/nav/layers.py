@@ -11,16 +11,18 @@
   and ranges), loads its ``plugins`` and ``filters`` through :data:`LAYERS` (the one plugin
   loader for costmap layers) and builds the :class:`LayeredCostmap`.
 
-Everything is numpy; no clocks, no topics.
+Everything is numpy, with the ray walk compiled by numba; no clocks, no topics.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Protocol
 
 import numpy as np
+from numba import njit
 from scipy.ndimage import distance_transform_edt
 
 from core.io.params import ParameterSet
@@ -287,14 +289,14 @@ def _clip_to_grid(grid: Costmap2D, ox: float, oy: float, pts: np.ndarray) -> np.
     return (ox, oy) + d * np.clip(t, 0.0, 1.0)[:, None]
 
 
-def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
-                   max_range: float, min_range: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Cells on the lines from (ox, oy) to each end point, as Nav2's Bresenham ``raytraceLine``
-    walks them: one cell per step along the major axis, from the origin cell to the end cell
-    inclusive, cut at ``max_range`` and starting at ``min_range``. Returns flat (mx, my)."""
+def _ray_steps(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_range: float,
+               min_range: float) -> tuple | None:
+    """Per ray: the origin cell, the cell offsets to the end cell (dx, dy), the major-axis
+    step count n, the length in cells, the last step index walked and the first cell distance
+    kept (``min_range`` in cells); None when the origin is off the grid or there are no rays."""
     o = grid.world_to_map(ox, oy)
     if o is None or len(ends) == 0:
-        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+        return None
     ends = _clip_to_grid(grid, ox, oy, ends)
     emx, emy, inside = grid.world_to_map_array(ends[:, 0], ends[:, 1])
     emx, emy = np.clip(emx, 0, grid.size_x - 1), np.clip(emy, 0, grid.size_y - 1)
@@ -308,17 +310,65 @@ def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
     if min_cells > 0:
         keep = dist >= min_cells
         dx, dy, n, dist, length = dx[keep], dy[keep], n[keep], dist[keep], length[keep]
-    # All rays' steps in one flat array (ray r holds steps 0 … length[r]), not a padded grid.
-    counts = length + 1
-    ray = np.repeat(np.arange(len(counts)), counts)
-    k = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-    nn = np.maximum(n, 1)[ray]
-    cx = o[0] + np.sign(dx)[ray] * np.floor(k * np.abs(dx)[ray] / nn + 0.5).astype(np.int64)
-    cy = o[1] + np.sign(dy)[ray] * np.floor(k * np.abs(dy)[ray] / nn + 0.5).astype(np.int64)
-    if min_cells > 0:
-        near = (k * dist[ray] / nn) >= min_cells
-        cx, cy = cx[near], cy[near]
-    return cx, cy
+    return o, dx, dy, n, dist, length, min_cells
+
+
+@njit(cache=True)
+def _walk_rays(ox: int, oy: int, dx: np.ndarray, dy: np.ndarray, n: np.ndarray,
+               dist: np.ndarray, length: np.ndarray, min_cells: int, grid: np.ndarray,
+               value: int, out_x: np.ndarray, out_y: np.ndarray) -> int:
+    """Walk every ray's cells (see :func:`raytrace_cells`): into ``out_x`` / ``out_y`` when
+    they have room (returns the count), else set each cell of ``grid`` to ``value``."""
+    record = out_x.shape[0] > 0
+    count = 0
+    for r in range(dx.shape[0]):
+        nn = max(n[r], 1)
+        adx, ady = abs(dx[r]), abs(dy[r])
+        sx = 1 if dx[r] > 0 else (-1 if dx[r] < 0 else 0)
+        sy = 1 if dy[r] > 0 else (-1 if dy[r] < 0 else 0)
+        for k in range(length[r] + 1):
+            if min_cells > 0 and (k * dist[r] / nn) < min_cells:
+                continue
+            cx = ox + sx * int(np.floor(k * adx / nn + 0.5))
+            cy = oy + sy * int(np.floor(k * ady / nn + 0.5))
+            if record:
+                out_x[count] = cx
+                out_y[count] = cy
+                count += 1
+            else:
+                grid[cy, cx] = value
+    return count
+
+
+_NO_CELLS = np.zeros(0, dtype=np.int64)
+
+
+def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
+                   max_range: float, min_range: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Cells on the lines from (ox, oy) to each end point, as Nav2's Bresenham ``raytraceLine``
+    walks them: one cell per step along the major axis, from the origin cell to the end cell
+    inclusive, cut at ``max_range`` and starting at ``min_range``. Returns flat (mx, my)."""
+    rays = _ray_steps(grid, ox, oy, ends, max_range, min_range)
+    if rays is None:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    o, dx, dy, n, dist, length, min_cells = rays
+    total = int((length + 1).sum())
+    cx, cy = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
+    if total == 0:
+        return cx, cy
+    count = _walk_rays(o[0], o[1], dx, dy, n, dist, length, min_cells, grid.data, 0, cx, cy)
+    return cx[:count], cy[:count]
+
+
+def raytrace_clear(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_range: float,
+                   min_range: float = 0.0, value: int = FREE_SPACE) -> None:
+    """Set every cell :func:`raytrace_cells` returns to ``value`` (the obstacle layer's
+    clearing), without building the cell list."""
+    rays = _ray_steps(grid, ox, oy, ends, max_range, min_range)
+    if rays is None:
+        return
+    o, dx, dy, n, dist, length, min_cells = rays
+    _walk_rays(o[0], o[1], dx, dy, n, dist, length, min_cells, grid.data, value, _NO_CELLS, _NO_CELLS)
 
 
 class ObstacleLayer:
@@ -377,8 +427,7 @@ class ObstacleLayer:
         hits = np.ones(len(pts), dtype=bool) if hits is None else np.asarray(hits, dtype=bool)
         ox, oy = float(sensor_origin[0]), float(sensor_origin[1])
         if sp.clearing:
-            cx, cy = raytrace_cells(self.grid, ox, oy, pts, sp.raytrace_max_range, sp.raytrace_min_range)
-            self.grid.data[cy, cx] = FREE_SPACE
+            raytrace_clear(self.grid, ox, oy, pts, sp.raytrace_max_range, sp.raytrace_min_range)
         if sp.marking:
             d2 = ((pts - (ox, oy)) ** 2).sum(axis=1)
             mark = hits & (d2 < sp.obstacle_max_range ** 2) & (d2 >= sp.obstacle_min_range ** 2)
@@ -449,7 +498,14 @@ def inflation_cost(distance_cells: np.ndarray | float, resolution: float, inscri
 
 
 class InflationLayer:
-    """Inflates lethal cells of the master grid; distances by exact Euclidean distance transform."""
+    """Inflates lethal cells of the master grid; distances by exact Euclidean distance transform.
+
+    As Nav2's inflation layer, it works only where the costs can have changed: the layer keeps
+    the grid it was last given and what it made of it, and re-inflates the bounding box of the
+    changed cells grown by the inflation's reach (from a window one reach wider still, so every
+    obstacle that can matter is seen); everything else keeps its last inflated cost. A cell's
+    cost depends only on the cells within that reach, so the result is the full inflation's,
+    cell for cell."""
 
     clearable = False
     Params = InflationLayerParams
@@ -460,35 +516,70 @@ class InflationLayer:
         self.name = name
         self.set_params(params or InflationLayerParams())
         self.inscribed_radius = inscribed_radius
+        # (what the cache was made with, the last input grid, its inflation)
+        self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        self.windows = 0  # partial re-inflations (for tests)
 
     def set_params(self, params: InflationLayerParams) -> None:
         self.params = params
         self.enabled = params.enabled
 
     def match_size(self, master: Costmap2D) -> None:
-        pass
+        self._cache = None
 
     def update_origin(self, origin_x: float, origin_y: float) -> None:
         pass
 
     def reset(self) -> None:
-        pass
+        self._cache = None
 
-    def update_costs(self, master: Costmap2D, robot_pose: tuple[float, float, float]) -> None:
-        data = master.data
+    def reach_cells(self, resolution: float) -> int:
+        """How far (cells) a cell's inflated cost can depend on other cells, plus one."""
+        radius = max(0.0, math.ceil(self.params.inflation_radius / resolution))
+        inscribed = max(0.0, math.ceil(self.inscribed_radius / resolution))
+        return int(max(radius, inscribed)) + 1
+
+    def inflate(self, data: np.ndarray, resolution: float) -> np.ndarray:
+        """The inflation of a whole grid of costs, as a new array (``data`` untouched)."""
         seeds = data == LETHAL_OBSTACLE
         if self.params.inflate_around_unknown:
             seeds |= data == NO_INFORMATION
         if not seeds.any():
-            return
+            return data.copy()
         dist = distance_transform_edt(~seeds)
-        cost = inflation_cost(dist, master.resolution, self.inscribed_radius,
+        cost = inflation_cost(dist, resolution, self.inscribed_radius,
                               self.params.cost_scaling_factor, self.params.inflation_radius)
         unknown = data == NO_INFORMATION
         out = np.maximum(data, cost)
         threshold = 1 if self.params.inflate_unknown else INSCRIBED_INFLATED_OBSTACLE
         out[unknown] = np.where(cost[unknown] >= threshold, cost[unknown], NO_INFORMATION)
-        data[...] = out
+        return out
+
+    def update_costs(self, master: Costmap2D, robot_pose: tuple[float, float, float]) -> None:
+        data = master.data
+        key = (data.shape, master.resolution, self.inscribed_radius,
+               dataclasses.astuple(self.params))
+        cache = self._cache
+        if cache is None or cache[0] != key:
+            out = self.inflate(data, master.resolution)
+            self._cache = (key, data.copy(), out.copy())
+            data[...] = out
+            return
+        _, last_in, last_out = cache
+        changed = data != last_in
+        rows = np.flatnonzero(changed.any(axis=1))
+        if len(rows):
+            cols = np.flatnonzero(changed.any(axis=0))
+            h, w = data.shape
+            r = self.reach_cells(master.resolution)
+            y0, y1 = max(0, int(rows[0]) - r), min(h, int(rows[-1]) + 1 + r)
+            x0, x1 = max(0, int(cols[0]) - r), min(w, int(cols[-1]) + 1 + r)
+            wy0, wy1, wx0, wx1 = max(0, y0 - r), min(h, y1 + r), max(0, x0 - r), min(w, x1 + r)
+            window = self.inflate(data[wy0:wy1, wx0:wx1], master.resolution)
+            last_out[y0:y1, x0:x1] = window[y0 - wy0:y1 - wy0, x0 - wx0:x1 - wx0]
+            np.copyto(last_in, data)
+            self.windows += 1
+        np.copyto(data, last_out)
 
 
 # --- the costmap node's parameters ----------------------------------------------------------

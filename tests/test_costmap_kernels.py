@@ -1,0 +1,145 @@
+"""The costmap's fast paths against the code they replaced: the compiled ray walk (raytrace_cells,
+the obstacle layer's clearing) and the inflation layer's partial re-inflation, cell for cell on
+random cases. The oracles are the previous numpy implementations, kept here only for this."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from scipy.ndimage import distance_transform_edt
+
+from core.nav.costmap_2d import (FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, LETHAL_OBSTACLE,
+                                 NO_INFORMATION, Costmap2D)
+from core.nav.layers import (InflationLayer, InflationLayerParams, ObservationSourceParams,
+                             ObstacleLayer, _clip_to_grid, inflation_cost, raytrace_cells)
+
+
+def oracle_raytrace(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_range: float,
+                    min_range: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """The previous vectorised ray walk."""
+    o = grid.world_to_map(ox, oy)
+    if o is None or len(ends) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    ends = _clip_to_grid(grid, ox, oy, ends)
+    emx, emy, inside = grid.world_to_map_array(ends[:, 0], ends[:, 1])
+    emx, emy = np.clip(emx, 0, grid.size_x - 1), np.clip(emy, 0, grid.size_y - 1)
+    dx, dy = emx - o[0], emy - o[1]
+    n = np.maximum(np.abs(dx), np.abs(dy))
+    dist = np.hypot(dx, dy)
+    max_cells = grid.cell_distance(max_range)
+    min_cells = grid.cell_distance(min_range) if min_range > 0 else 0
+    scale = np.where(dist > 0, np.minimum(1.0, max_cells / np.maximum(dist, 1e-12)), 1.0)
+    length = np.floor(scale * n).astype(np.int64)
+    if min_cells > 0:
+        keep = dist >= min_cells
+        dx, dy, n, dist, length = dx[keep], dy[keep], n[keep], dist[keep], length[keep]
+    counts = length + 1
+    ray = np.repeat(np.arange(len(counts)), counts)
+    k = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    nn = np.maximum(n, 1)[ray]
+    cx = o[0] + np.sign(dx)[ray] * np.floor(k * np.abs(dx)[ray] / nn + 0.5).astype(np.int64)
+    cy = o[1] + np.sign(dy)[ray] * np.floor(k * np.abs(dy)[ray] / nn + 0.5).astype(np.int64)
+    if min_cells > 0:
+        near = (k * dist[ray] / nn) >= min_cells
+        cx, cy = cx[near], cy[near]
+    return cx, cy
+
+
+def oracle_inflate(layer: InflationLayer, data: np.ndarray, resolution: float) -> np.ndarray:
+    """The previous update_costs: the whole grid every time."""
+    data = data.copy()
+    seeds = data == LETHAL_OBSTACLE
+    if layer.params.inflate_around_unknown:
+        seeds |= data == NO_INFORMATION
+    if not seeds.any():
+        return data
+    dist = distance_transform_edt(~seeds)
+    cost = inflation_cost(dist, resolution, layer.inscribed_radius,
+                          layer.params.cost_scaling_factor, layer.params.inflation_radius)
+    unknown = data == NO_INFORMATION
+    out = np.maximum(data, cost)
+    threshold = 1 if layer.params.inflate_unknown else INSCRIBED_INFLATED_OBSTACLE
+    out[unknown] = np.where(cost[unknown] >= threshold, cost[unknown], NO_INFORMATION)
+    return out
+
+
+def random_grid(rng: np.random.Generator) -> Costmap2D:
+    g = Costmap2D(int(rng.integers(1, 90)), int(rng.integers(1, 90)), float(rng.choice([0.05, 0.1, 0.025])),
+                  float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+    return g
+
+
+def test_ray_walk_equals_the_vectorised_one():
+    rng = np.random.default_rng(4)
+    for _ in range(300):
+        g = random_grid(rng)
+        w, h = g.size_in_meters_x, g.size_in_meters_y
+        ox = g.origin_x + rng.uniform(-0.2, 1.2) * w
+        oy = g.origin_y + rng.uniform(-0.2, 1.2) * h
+        ends = np.column_stack([g.origin_x + rng.uniform(-1, 2, 50) * w, g.origin_y + rng.uniform(-1, 2, 50) * h])
+        max_range = float(rng.uniform(0.0, 6.0))
+        min_range = float(rng.choice([0.0, rng.uniform(0.0, 2.0)]))
+        got = raytrace_cells(g, ox, oy, ends, max_range, min_range)
+        want = oracle_raytrace(g, ox, oy, ends, max_range, min_range)
+        assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])
+
+
+def test_obstacle_layer_clears_the_cells_the_old_walk_cleared():
+    rng = np.random.default_rng(9)
+    for _ in range(60):
+        master = Costmap2D(int(rng.integers(10, 80)), int(rng.integers(10, 80)), 0.05)
+        src = ObservationSourceParams(clearing=True, marking=bool(rng.random() < 0.7),
+                                      raytrace_max_range=float(rng.uniform(0.5, 4.0)),
+                                      raytrace_min_range=float(rng.choice([0.0, 0.3])),
+                                      obstacle_max_range=float(rng.uniform(0.5, 3.0)))
+        layer = ObstacleLayer("obstacle_layer", None, {"scan": src})
+        layer.match_size(master)
+        layer.grid.data[...] = rng.choice([FREE_SPACE, LETHAL_OBSTACLE], size=layer.grid.data.shape)
+        expected = layer.grid.data.copy()
+        origin = (float(rng.uniform(0, master.size_in_meters_x)), float(rng.uniform(0, master.size_in_meters_y)))
+        pts = np.asarray(origin) + rng.normal(0.0, 1.5, (200, 2))
+        hits = rng.random(200) < 0.8
+        layer.add_observation(origin, pts, hits, "scan")
+        cx, cy = oracle_raytrace(layer.grid, *origin, pts, src.raytrace_max_range, src.raytrace_min_range)
+        expected[cy, cx] = FREE_SPACE
+        if src.marking:
+            d2 = ((pts - origin) ** 2).sum(axis=1)
+            mark = hits & (d2 < src.obstacle_max_range ** 2) & (d2 >= src.obstacle_min_range ** 2)
+            mx, my, inside = layer.grid.world_to_map_array(pts[mark, 0], pts[mark, 1])
+            expected[my[inside], mx[inside]] = LETHAL_OBSTACLE
+        assert np.array_equal(layer.grid.data, expected)
+
+
+def test_partial_reinflation_equals_inflating_everything():
+    rng = np.random.default_rng(7)
+    windows = 0
+    for case in range(30):
+        res = float(rng.choice([0.05, 0.1]))
+        params = InflationLayerParams(inflation_radius=float(rng.uniform(0.0, 0.8)),
+                                      cost_scaling_factor=float(rng.uniform(0.5, 12.0)),
+                                      inflate_unknown=bool(rng.random() < 0.3),
+                                      inflate_around_unknown=bool(rng.random() < 0.3))
+        layer = InflationLayer("inflation_layer", params, float(rng.uniform(0.0, 0.5)))
+        h, w = int(rng.integers(20, 120)), int(rng.integers(20, 120))
+        base = rng.choice([FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION, 100], size=(h, w),
+                          p=[0.9, 0.04, 0.04, 0.02]).astype(np.uint8)
+        for step in range(12):
+            kind = rng.random()
+            if kind < 0.6:  # a few cells change (a scan marking and clearing near the robot)
+                y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+                patch = base[y:y + 8, x:x + 8]
+                patch[...] = rng.choice([FREE_SPACE, LETHAL_OBSTACLE, NO_INFORMATION], size=patch.shape)
+            elif kind < 0.7:  # nothing changes
+                pass
+            elif kind < 0.8:  # everything is free: no seeds at all
+                base[...] = FREE_SPACE
+            elif kind < 0.9:  # a parameter changes
+                layer.set_params(dataclasses.replace(layer.params, cost_scaling_factor=float(rng.uniform(0.5, 12.0))))
+            else:  # the footprint changes
+                layer.inscribed_radius = float(rng.uniform(0.0, 0.5))
+            master = Costmap2D(w, h, res, data=base.copy())
+            layer.update_costs(master, (0.0, 0.0, 0.0))
+            assert np.array_equal(master.data, oracle_inflate(layer, base, res)), (case, step)
+        windows += layer.windows
+    assert windows > 50  # the partial path really ran
