@@ -8,7 +8,8 @@ only (../shared/reference/localization.md §1):
   Jacobian (ekf.cpp), and the control term (filter_base.cpp);
 * :mod:`.filter_base` — what every filter shares: first-measurement initialisation,
   predict-then-correct, Q·dt, dynamic process noise, sensor timeout;
-* :mod:`.ekf`, :mod:`.ukf` — the two filters on filterpy;
+* :mod:`.ekf`, :mod:`.ukf` — the two filters on filterpy (the EKF's predict and correct
+  compiled with numba in :mod:`.ekf_kernels`);
 * :mod:`.measurement` — turning odomN / poseN / twistN / imuN messages into measurements
   (masks, frames, differential, relative, two_d_mode, gating thresholds);
 * :mod:`.node` — ``ekf_filter_node`` / ``ukf_filter_node``: parameters, timer, outputs, TF.

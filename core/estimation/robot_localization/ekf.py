@@ -6,6 +6,10 @@
   ≥ 1e-9; angle innovations are wrapped; the measurement is refused when the squared Mahalanobis
   distance yᵀ S⁻¹ y reaches threshold²; else filterpy's update (K = P Hᵀ S⁻¹, x += K y, and the
   Joseph form P = (I − KH) P (I − KH)ᵀ + K R Kᵀ), then the angles are wrapped.
+
+Both steps run compiled (:mod:`.ekf_kernels`, numba) on filterpy's x and P, in place: the
+numpy path below (``Ekf(compiled=False)``) is the reference they are tested against and costs
+about 100 µs a measurement in call overhead; the kernels about 10.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 from filterpy.kalman import ExtendedKalmanFilter
 
+from core.estimation.robot_localization import ekf_kernels
 from core.estimation.robot_localization.filter_base import (FilterBase, measured_indices,
                                                             measurement_noise)
 from core.estimation.robot_localization.motion_model import transfer_function, transfer_jacobian
@@ -65,15 +70,21 @@ class _ExtendedKalmanFilter(ExtendedKalmanFilter):
 
 
 class Ekf(FilterBase):
-    """The extended Kalman filter of robot_localization."""
+    """The extended Kalman filter of robot_localization.
 
-    def __init__(self) -> None:
+    ``compiled`` (default): predict and correct in :mod:`.ekf_kernels`; False: the numpy
+    reference path on filterpy's update (the same numbers to rounding)."""
+
+    def __init__(self, compiled: bool = True) -> None:
+        self.compiled = compiled
         self.kf = _ExtendedKalmanFilter(dim_x=STATE_SIZE, dim_z=STATE_SIZE)
         self.kf.x = np.zeros(STATE_SIZE)
+        self.singular = 0  # measurements not fused because S could not be inverted
         super().__init__()
 
     def _set_state_storage(self, state: np.ndarray, covariance: np.ndarray) -> None:
-        self.kf.x, self.kf.P = state, covariance
+        self.kf.x = np.ascontiguousarray(state, dtype=np.float64)
+        self.kf.P = np.ascontiguousarray(covariance, dtype=np.float64)
 
     @property
     def state(self) -> np.ndarray:
@@ -81,7 +92,7 @@ class Ekf(FilterBase):
 
     @state.setter
     def state(self, value: np.ndarray) -> None:
-        self.kf.x = np.array(value, dtype=float)
+        self.kf.x = np.array(value, dtype=np.float64)  # a C-contiguous copy for the kernels
 
     @property
     def covariance(self) -> np.ndarray:
@@ -89,11 +100,26 @@ class Ekf(FilterBase):
 
     @covariance.setter
     def covariance(self, value: np.ndarray) -> None:
-        self.kf.P = np.array(value, dtype=float)
+        self.kf.P = np.array(value, dtype=np.float64)
+
+    def _storage(self) -> tuple[np.ndarray, np.ndarray]:
+        """filterpy's x and P as the kernels need them (float64, C order; in place)."""
+        kf = self.kf
+        x, p = kf.x, kf.P
+        if not (x.dtype == np.float64 and x.flags.c_contiguous and x.flags.writeable):
+            x = kf.x = np.array(x, dtype=np.float64)
+        if not (p.dtype == np.float64 and p.flags.c_contiguous and p.flags.writeable):
+            p = kf.P = np.array(p, dtype=np.float64)
+        return x, p
 
     def predict(self, reference_time: float, dt: float) -> None:
         """Ekf::predict: control, x ← F x (angles wrapped), P ← J P Jᵀ + Δ·Q."""
         self.apply_control(reference_time, dt)
+        if self.compiled:
+            x, p = self._storage()
+            q = np.asarray(self.noise_for_prediction(), dtype=np.float64)
+            ekf_kernels.predict(x, p, q, float(dt))
+            return
         kf = self.kf
         f = transfer_function(kf.x, dt)
         j = transfer_jacobian(kf.x, dt, f)
@@ -104,6 +130,18 @@ class Ekf(FilterBase):
 
     def correct(self, measurement: Measurement) -> bool:
         """Ekf::correct; returns False when nothing was fused (no valid entry, or gated out)."""
+        if self.compiled:
+            x, p = self._storage()
+            fused = ekf_kernels.correct(
+                x, p, np.asarray(measurement.values, dtype=np.float64),
+                np.asarray(measurement.covariance, dtype=np.float64),
+                np.asarray(measurement.update_vector, dtype=np.bool_),
+                float(measurement.mahalanobis_threshold))
+            if fused == -2:  # S singular: numpy's inv raises or returns garbage; fuse nothing
+                self.singular += 1
+            elif fused < 0:
+                self.rejected += 1
+            return fused > 0
         indices = measured_indices(measurement)
         if indices.size == 0:
             return False
