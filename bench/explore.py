@@ -1,6 +1,7 @@
 """Exploration benchmark: how much of the lab's reachable floor frontier exploration maps.
 
-    python bench/explore.py [--seeds 3] [--timeout 900] [--mapper ideal|slam]
+    python bench/explore.py [--seeds 3] [--timeout 900] [--mapper ideal|slam] [--noise medium]
+                            [--people]
 
 For each seed a session starts in the lab with no map and runs ``Session.explore()``
 (core.nav.explore, explore_lite's semantics) until no frontier is left or ``--timeout``
@@ -10,8 +11,13 @@ ground-truth map's floor reachable from the start that the final /map has observ
 ≥ 95 %, issue 12) and the CPU-time real-time factor.
 
 ``--mapper slam`` maps with the scenario's ``localization: slam`` (slam_toolbox's node,
-core/estimation/slam); ``--mapper ideal`` (the default while that node is not in the tree)
-with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
+core/estimation/slam, ``map_update_interval`` 1 s) with ``--noise`` wheel slip (medium, as
+issue 12's benchmark; people only with ``--people``) and prints besides: the IoU of occupied
+and of free cells against maps/lab.yaml (strict, and occupied with one cell of tolerance:
+tests/slam_support.py's ``wall_face_analysis`` says why the strict one stays near 0.5), the
+ATE of the SLAM vertices against the simulator's pose at their scans (rms / max), the loop
+closures and near-chain links, and the real-time factor of the whole loop while it maps and
+explores (simulated s / process CPU s). ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
 laser pose, the cells it passes or ends in taking the ground-truth map's values. The ideal
 mapper isolates exploration from SLAM error; the tests use it the same way.
 """
@@ -27,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 
 from core.component import Component  # noqa: E402
 from core.geometry import Pose2D  # noqa: E402
@@ -105,10 +112,15 @@ def ideal_session(seed: int, people: bool = True) -> tuple[Session, IdealScanMap
     return s, mapper, truth
 
 
-def run(seed: int, timeout: float, mapper: str) -> dict:
+def run(seed: int, timeout: float, mapper: str, noise: str = "medium",
+        people: bool = False) -> dict:
+    recorder = None
     if mapper == "slam":
-        s = Session(Scenario(seed=seed, localization="slam", map=None))
+        from slam_support import TruthRecorder, slam_scenario
+        s = Session(slam_scenario(seed, noise, people=people, navigation=True,
+                                  parameters={"map_update_interval": 1.0}))
         truth = Session(Scenario(seed=seed)).map
+        recorder = TruthRecorder(s)
     else:
         s, _, truth = ideal_session(seed)
     start = s.ground_truth_pose()
@@ -117,12 +129,24 @@ def run(seed: int, timeout: float, mapper: str) -> dict:
     result = s.run_until_complete(timeout)
     cpu = time.process_time() - cpu
     fb = handle.feedback
+    sim_s = s.time
+    if recorder is not None:
+        s.run(1.1)  # the last map update
     grid = s.latest("/map")
-    return {"seed": seed, "result": str(result), "msg": handle.result.error_msg if handle.result else "",
-            "sim_s": s.time, "goals": fb.goals_sent, "reached": fb.goals_reached,
-            "blacklisted": len(fb.blacklist),
-            "coverage": explored_fraction(grid, truth, start.x, start.y),
-            "rtf": s.time / cpu if cpu > 0 else math.inf}
+    out = {"seed": seed, "result": str(result), "msg": handle.result.error_msg if handle.result else "",
+           "sim_s": sim_s, "goals": fb.goals_sent, "reached": fb.goals_reached,
+           "blacklisted": len(fb.blacklist),
+           "coverage": explored_fraction(grid, truth, start.x, start.y),
+           "rtf": sim_s / cpu if cpu > 0 else math.inf}
+    if recorder is not None:
+        from slam_support import map_iou, occupied_iou_within_one_cell, trajectory_errors
+        occ, free, _ = map_iou(grid, truth)
+        e = trajectory_errors(s, recorder)
+        out.update(occ=occ, free=free, near=occupied_iou_within_one_cell(grid, truth),
+                   ate_rms=math.sqrt(float((e ** 2).mean())), ate_max=float(e.max()),
+                   loops=s.slam.loop_closures, near_chains=s.slam.near_chain_links,
+                   vertices=len(s.slam.graph.poses))
+    return out
 
 
 def main() -> None:
@@ -130,12 +154,24 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--timeout", type=float, default=900.0)
     ap.add_argument("--mapper", choices=("ideal", "slam"), default="ideal")
+    ap.add_argument("--noise", default="medium", help="wheel slip with --mapper slam")
+    ap.add_argument("--people", action="store_true", help="people walking, with --mapper slam")
     args = ap.parse_args()
+    rows = []
     for seed in range(args.seeds):
-        r = run(seed, args.timeout, args.mapper)
+        r = run(seed, args.timeout, args.mapper, args.noise, args.people)
+        rows.append(r)
         print(f"seed {r['seed']}: {r['result']} ({r['msg']}) in {r['sim_s']:.0f} s sim, "
               f"goals {r['goals']} sent / {r['reached']} reached / {r['blacklisted']} blacklisted, "
-              f"coverage {100 * r['coverage']:.1f} %, {r['rtf']:.1f}x real time (CPU)")
+              f"coverage {100 * r['coverage']:.1f} %, {r['rtf']:.1f}x real time (CPU)", flush=True)
+        if "occ" in r:
+            print(f"        IoU occupied {r['occ']:.3f} (±1 cell {r['near']:.3f}), free "
+                  f"{r['free']:.3f}; ATE rms {100 * r['ate_rms']:.1f} cm, max "
+                  f"{100 * r['ate_max']:.1f} cm; {r['vertices']} vertices, {r['loops']} loop "
+                  f"closures, {r['near_chains']} near-chain links", flush=True)
+    keys = [k for k in ("sim_s", "coverage", "rtf", "occ", "near", "free", "ate_rms", "ate_max")
+            if k in rows[0]]
+    print("mean: " + ", ".join(f"{k} {np.mean([r[k] for r in rows]):.3f}" for k in keys))
 
 
 if __name__ == "__main__":

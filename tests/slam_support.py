@@ -125,3 +125,65 @@ def trajectory_errors(s: Session, truth: TruthRecorder) -> np.ndarray:
         if g is not None:
             out.append(math.hypot(pose[0] - g.x, pose[1] - g.y))
     return np.array(out)
+
+
+def wall_face_analysis(s: Session, truth: TruthRecorder, slam: OccupancyGrid,
+                       ref: OccupancyGrid) -> dict[str, float]:
+    """Where the strict occupied IoU's mismatches lie (issue 12's "offset?" question).
+
+    * ``free_side_share``: the share of scan end points, placed at the simulator's TRUE pose of
+      their scan, that land in cells the truth calls free. The lab's wall faces lie on cell
+      boundaries and the lidar's range noise is σ 1 cm, so with no offset anywhere about half
+      land on the free side;
+    * ``missed``: true occupied cells the SLAM map knows but does not mark occupied;
+    * ``extra``, ``extra_beside_wall``: SLAM-occupied cells the truth calls free, and those of
+      them 4-adjacent to a true occupied cell;
+    * ``extra_ratio_median``: their median hits / passes (Karto marks > 0.1 occupied);
+    * ``best_shift_iou``: the strict occupied IoU with the SLAM grid shifted by one cell in
+      each of the four directions, the best of them (a one-sided offset would raise it)."""
+    full, b = on_truth_lattice(slam, ref)
+    known = (full >= 0) & (b >= 0)
+    s_occ, t_occ = (full == 100) & known, (b == 100) & known
+    extra = s_occ & ~t_occ
+    beside = ndimage.binary_dilation(b == 100, structure=ndimage.generate_binary_structure(2, 1))
+    res = ref.info.resolution
+    ox, oy = ref.info.origin.position.x, ref.info.origin.position.y
+    node = s.slam
+    free = total = 0
+    for rec in node.records:
+        g = truth.poses.get(rec.stamp_ns)
+        if g is None:
+            continue
+        laser = Pose2D(g.x, g.y, g.yaw)
+        lo = node.laser_offset
+        lx = laser.x + math.cos(laser.yaw) * lo[0] - math.sin(laser.yaw) * lo[1]
+        ly = laser.y + math.sin(laser.yaw) * lo[0] + math.cos(laser.yaw) * lo[1]
+        r = rec.ranges.astype(float)
+        a = laser.yaw + lo[2] + rec.angle_min + rec.angle_increment * np.arange(len(r))
+        ok = np.isfinite(r) & (r > rec.range_min) & (r < rec.range_max)
+        ix = np.floor((lx + r[ok] * np.cos(a[ok]) - ox) / res).astype(np.int64)
+        iy = np.floor((ly + r[ok] * np.sin(a[ok]) - oy) / res).astype(np.int64)
+        inside = (ix >= 0) & (ix < b.shape[1]) & (iy >= 0) & (iy < b.shape[0])
+        free += int((b[iy[inside], ix[inside]] == 0).sum())
+        total += int(inside.sum())
+    counts = node.counts
+    x0, y0 = int(round(ox / res)), int(round(oy / res))
+    box = (x0, y0, x0 + b.shape[1] - 1, y0 + b.shape[0] - 1)
+    counts.occupancy(box)  # grows the count arrays over the box
+    sl = (slice(y0 - counts.oy, y0 - counts.oy + b.shape[0]),
+          slice(x0 - counts.ox, x0 - counts.ox + b.shape[1]))
+    passes, hits = counts.passes[sl], counts.hits[sl]
+    ratio = np.divide(hits, passes, out=np.zeros(passes.shape), where=passes > 0)
+
+    def strict(f: np.ndarray) -> float:
+        k = (f >= 0) & (b >= 0)
+        p, q = (f == 100) & k, (b == 100) & k
+        return float((p & q).sum()) / max(float((p | q).sum()), 1.0)
+
+    shifts = [np.roll(full, d, axis=ax) for d in (1, -1) for ax in (0, 1)]
+    return {"free_side_share": free / max(total, 1), "missed": float((t_occ & ~s_occ).sum()),
+            "extra": float(extra.sum()), "extra_beside_wall": float((extra & beside).sum()),
+            "true_occupied": float(t_occ.sum()),
+            "extra_ratio_median": float(np.median(ratio[extra])) if extra.any() else 0.0,
+            "best_shift_iou": max(strict(f) for f in shifts)}
+

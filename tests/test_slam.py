@@ -374,3 +374,74 @@ def test_bad_parameter_files_name_file_and_line(tmp_path, body, line, words):
     for w in words:
         assert w in str(err.value)
     assert not topics._topic("/scan").subscribers  # nothing subscribed
+
+
+# --- Karto's LinkNearChains ---------------------------------------------------------------------
+
+ROOM = [(0, 0), (6, 0), (6, 3), (3, 3), (3, 5), (0, 5), (0, 0)]
+PILLAR = [(2.0, 1.5), (2.4, 1.5), (2.4, 1.9), (2.0, 1.9), (2.0, 1.5)]
+
+
+def room_scan(pose, stamp_ns: int, beams: int = 360) -> LaserScan:
+    """An exact ray-cast scan of ROOM + PILLAR from ``pose`` (laser = base)."""
+    from core.sim.lidar import cast_rays
+    segs = np.array([[*a, *b] for outline in (ROOM, PILLAR) for a, b in zip(outline, outline[1:])],
+                    dtype=float)
+    inc = 2 * math.pi / beams
+    angles = -math.pi + inc * np.arange(beams)
+    r = cast_rays(segs, pose[0], pose[1], pose[2], angles, 12.0)
+    return scan(np.where(np.isfinite(r), r, np.inf), angle_min=-math.pi, increment=inc,
+                stamp_ns=stamp_ns)
+
+
+def lap_poses(step: float = 0.3) -> list[np.ndarray]:
+    """Round the pillar anticlockwise from (1, 0.8), then along the first leg again."""
+    corners = [(1.0, 0.8), (4.0, 0.8), (4.0, 2.4), (1.0, 2.4), (1.0, 0.8), (3.4, 0.8)]
+    out = []
+    for a, b in zip(corners, corners[1:]):
+        k = int(round(math.hypot(b[0] - a[0], b[1] - a[1]) / step))
+        yaw = math.atan2(b[1] - a[1], b[0] - a[0])
+        out += [np.array([a[0] + (b[0] - a[0]) * i / k, a[1] + (b[1] - a[1]) * i / k, yaw])
+                for i in range(k)]
+    return out
+
+
+def lap_node(**params) -> tuple[SlamToolboxNode, list[np.ndarray]]:
+    n = node({"use_scan_matching": True, "do_loop_closing": True, "resolution": 0.05,
+              "minimum_travel_distance": 0.25, "loop_match_minimum_chain_size": 4, **params})
+    truth = lap_poses()
+    for i, pose in enumerate(truth):
+        drift = np.array([0.004 * i, -0.002 * i, 0.0015 * i])  # odometry drifting away
+        n.add_scan(room_scan(pose, i * 10**9), pose + drift)
+    return n, truth
+
+
+def test_near_chains_link_the_second_pass_to_the_first():
+    from core.estimation.slam.pose_graph import NEAR_CHAIN, relative
+    n, truth = lap_node()
+    assert n.loop_closures >= 1  # what connects the second pass to the first in the graph
+    first_lap = 30  # vertices 0..29 go round the pillar once (9.2 m in 0.3 m steps)
+    near = [e for e in n.graph.edges if e.kind == NEAR_CHAIN]
+    assert near, "no near-chain edge"
+    assert n.status().near_chain_links == len(near)
+    for e in near:
+        # from the lap's first leg (y 0.8, x 1..4) to a scan of the return, far past the
+        # running buffer's reach in the sequence
+        assert e.source < 10 and e.target - e.source > 20, (e.source, e.target)
+        # the edge measures the true relative pose (the odometry had drifted by then)
+        expected = relative(truth[e.source], truth[e.target])
+        assert np.hypot(*(e.measurement[:2] - expected[:2])) < 0.03, (e.measurement, expected)
+        assert abs(e.measurement[2] - expected[2]) < 0.02
+    last = len(truth) - 1
+    chains = n.near_chains(last)
+    assert chains and all(last not in c and max(c) < first_lap for c in chains)  # not its own run
+    assert any(e.target >= first_lap for e in near)  # the second pass along the first leg
+    assert all(len(c) >= 4 for c in chains)
+    # the running chain of the last scan is never a near chain
+    assert not any(last - 1 in c for c in chains)
+    # without loop closing nothing connects the passes: no near chain is reachable
+    m, _ = lap_node(do_loop_closing=False)
+    assert not any(e.kind == NEAR_CHAIN for e in m.graph.edges) and m.near_chains(last) == []
+    # a chain shorter than loop_match_minimum_chain_size is not matched
+    k, _ = lap_node(loop_match_minimum_chain_size=40)
+    assert not any(e.kind == NEAR_CHAIN for e in k.graph.edges)

@@ -21,7 +21,7 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from slam_support import (LOOP_TOUR, TruthRecorder, drive_to, drive_tour, grid_array,  # noqa: E402
                           map_iou, occupied_iou_within_one_cell, slam_scenario,
-                          trajectory_errors, truth_grid)
+                          trajectory_errors, truth_grid, wall_face_analysis)
 
 from core.io.map_server import load_map  # noqa: E402
 from core.scenario import Scenario  # noqa: E402
@@ -55,6 +55,28 @@ def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
     assert len(errors) > 40
     assert math.sqrt((errors ** 2).mean()) < ATE_RMS_MAX and errors.max() < ATE_MAX, errors
     assert s.slam.loop_closures >= 1
+
+
+def test_strict_occupied_iou_is_wall_faces_on_cell_boundaries_not_an_offset(toured):
+    """Issue 12 asked whether the strict occupied IoU (0.49) hides an offset. It does not:
+    at the TRUE poses half the end points (measured 0.504) fall on the free side of the walls
+    (faces on cell boundaries, range noise σ 1 cm), so Karto's rule (hits / passes > 0.1)
+    marks the free-side cell too (median ratio 0.41): every true wall cell the SLAM map knows
+    is occupied in it (725 of 725), the 749 extra cells all but 5 lie beside a true wall, on
+    all four sides (E 214, W 132, N 169, S 235), and no one-cell shift of the grid helps
+    (best 0.52). The walls are 2 cells thick in truth and the laser sees only their face:
+    the SLAM map's wall is the face cell plus the free-side cell, the truth's known part of it
+    one cell, hence about 1/2."""
+    s, truth, _ = toured
+    grid, ref = s.latest("/map"), truth_grid()
+    w = wall_face_analysis(s, truth, grid, ref)
+    assert 0.45 < w["free_side_share"] < 0.55, w
+    assert w["missed"] <= 0.02 * w["true_occupied"], w
+    assert w["extra_beside_wall"] >= 0.98 * w["extra"], w
+    assert 0.1 < w["extra_ratio_median"] < 0.6, w
+    assert w["best_shift_iou"] < 0.6, w
+    occupied, _, _ = map_iou(grid, ref)
+    assert abs(occupied - w["true_occupied"] / (w["true_occupied"] + w["extra"])) < 0.02
 
 
 def test_topics_as_slam_toolbox_publishes_them(toured):
@@ -121,6 +143,39 @@ def test_serialized_graph_localizes_without_growing(toured, tmp_path):
     assert math.hypot(pose.pose.pose.position.x - t.x, pose.pose.pose.position.y - t.y) < 0.05
     loc.run(loc.slam.params.map_update_interval + 0.1)
     assert np.array_equal(grid_array(loc.latest("/map")), before)
+
+
+@pytest.mark.parametrize("closing", [True, False])
+def test_localization_started_half_a_metre_off_snaps_back(toured, tmp_path, closing):
+    """slam_toolbox's localization mode told the robot is 0.5 m from where it is: the first
+    scan's match against the graph (± 0.25 m sequential search) lands 12 cm off (response
+    0.73); the relocalization search (the loop matcher's 8 m coarse search on the graph's
+    chains, response 0.98) puts it back within 2 cm. Without loop closing there is no such
+    search and the estimate stays about 12 cm off (measured 0.12, 0.12, 0.13 m)."""
+    s, _, _ = toured
+    path = tmp_path / "graph.npz"
+    if not path.exists():
+        s.serialize_map(path)
+    loc = Session(slam_scenario(1, "medium", parameters={"mode": "localization",
+                                                          "do_loop_closing": closing}))
+    truth = TruthRecorder(loc)
+    start = loc.ground_truth_pose()
+    off = (start.x + 0.3, start.y + 0.4, start.yaw)  # 0.5 m off
+    loc.deserialize_map(path, initial_pose=off)
+    poses = []
+    loc.topics.subscribe("/pose", poses.append)
+    drive_to(loc, 1.45, 2.2)
+    assert loc.slam.scans_processed >= 2 and len(poses) >= 2
+    errors = []
+    for msg in poses:
+        t = truth.poses[msg.header.stamp.nanoseconds()]
+        errors.append(math.hypot(msg.pose.pose.position.x - t.x, msg.pose.pose.position.y - t.y))
+    if closing:
+        assert loc.slam.relocalizations >= 1
+        assert errors[0] < 0.05 and max(errors) < 0.05, errors  # snapped back at the first scan
+    else:
+        assert loc.slam.relocalizations == 0
+        assert min(errors) > 0.08, errors
 
 
 def test_loop_closure_reduces_the_error_of_the_same_scans():

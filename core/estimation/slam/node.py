@@ -14,7 +14,10 @@ next), ignores ``throttle_scans`` / ``minimum_time_interval``; the scan is proce
 laser moved ``minimum_travel_distance`` or turned ``minimum_travel_heading`` since the last
 processed one (the first scan always). The pose predicted from odometry is refined by
 correlative scan matching against the running buffer (core.estimation.slam.scan_matcher), the
-scan becomes a vertex linked to the previous one, and, with ``do_loop_closing``, a loop closure
+scan becomes a vertex linked to the previous one and to near chains (Karto's LinkNearChains:
+runs of older vertices within ``link_scan_maximum_distance``, reached through the graph but not
+its own running chain, matched without penalty; their matches are averaged into its pose, see
+:meth:`SlamToolboxNode.near_chains`), and, with ``do_loop_closing``, a loop closure
 is searched among older vertices within ``loop_search_maximum_distance`` (a chain of at least
 ``loop_match_minimum_chain_size`` vertices not linked to the current one; coarse match with the
 loop matcher, then fine with the sequential one); a closure optimises the graph with GTSAM and
@@ -24,7 +27,11 @@ the scans it moved are raytraced again. ``/map`` is rebuilt at most once per
 
 Modes: ``mapping``; ``localization`` on a deserialized graph (:meth:`deserialize_map`): scans are
 matched against the graph's nearest vertices and a short buffer of recent scans, which are not
-added to the graph, so the map does not change. Services as methods: :meth:`serialize_map`,
+added to the graph, so the map does not change. The first scan after deserialize_map and any
+poor match (response below ``loop_match_minimum_response_fine``) start the relocalization
+search that Karto's loop closure gives slam_toolbox's localization mode: the loop matcher's
+wide coarse search (``loop_search_space_dimension``) against the graph's chains near the
+estimate. Services as methods: :meth:`serialize_map`,
 :meth:`deserialize_map`, :meth:`pause_new_measurements`, :meth:`clear_changes` (with
 :meth:`move_node`, an interactive-mode edit that is kept pending until cleared).
 
@@ -49,8 +56,8 @@ from core.estimation.slam import serialization
 from core.estimation.slam.occupancy_grid import CountGrid, ScanCells, raytrace, union_box
 from core.estimation.slam.params import (NODE_NAME, SlamToolboxParams, declare_slam_parameters,
                                          effective_resolution, refusal)
-from core.estimation.slam.pose_graph import (LOOP_CLOSURE, SEQUENTIAL, PoseGraph, compose,
-                                             relative, rotate_covariance)
+from core.estimation.slam.pose_graph import (LOOP_CLOSURE, NEAR_CHAIN, SEQUENTIAL, PoseGraph,
+                                             compose, relative, rotate_covariance, weighted_mean)
 from core.estimation.slam.scan_matcher import MAX_LOOP_POINTS, MatcherSettings, ScanMatcher
 from core.geometry import Pose2D
 from core.messages import (NANOS_PER_SEC, ColorRGBA, Header, LaserScan, MapMetaData, Marker,
@@ -98,6 +105,7 @@ class SlamStatus:
     paused: bool
     last_response: float
     pending_changes: int
+    near_chain_links: int = 0
 
 
 class SlamToolboxNode(Component):
@@ -142,6 +150,8 @@ class SlamToolboxNode(Component):
         self.paused = False
         self.pending_changes: dict[int, np.ndarray] = {}
         self.loop_closures = 0
+        self.near_chain_links = 0
+        self.relocalizations = 0  # localization mode: scans placed by the relocalization search
         self.last_loop_closure_ns: int | None = None
         self.scans_received = self.scans_processed = 0
         self.last_response = 0.0
@@ -249,6 +259,7 @@ class SlamToolboxNode(Component):
         self.graph, self.records = graph, records
         self.laser_offset = data.laser_offset.copy()
         self.loop_closures = sum(1 for e in graph.edges if e.kind == LOOP_CLOSURE)
+        self.near_chain_links = sum(1 for e in graph.edges if e.kind == NEAR_CHAIN)
         self._last_index = None
         self._last_localized = None
         self._localization_buffer.clear()
@@ -360,6 +371,7 @@ class SlamToolboxNode(Component):
             pose, cov = self._match_running(rec, predicted, last)
             index = self._add_vertex(rec, pose)
             self._link(last, index, cov, SEQUENTIAL)
+            self._link_near_chains(index, pose, cov)
             if self.params.do_loop_closing:
                 self._try_close_loop(index)
         self._last_index = index
@@ -468,12 +480,84 @@ class SlamToolboxNode(Component):
             return center, ODOMETRY_COVARIANCE.copy()
         return result.pose, result.covariance
 
+    # --- near chains (Karto's LinkNearChains) ----------------------------------------------------
+
+    def near_chains(self, index: int) -> list[list[int]]:
+        """FindNearChains: for each vertex linked to ``index`` through edges within
+        link_scan_maximum_distance (FindNearLinkedScans), the run of consecutive vertices
+        around it that stay within that distance of ``index``; a run that reaches ``index``
+        itself (its own running chain) is not a near chain. Each vertex joins one run."""
+        p = self.params
+        poses = self.graph.poses
+        ref = poses[index]
+        limit2 = p.link_scan_maximum_distance ** 2 + 1e-9
+
+        def near(k: int) -> bool:
+            return (poses[k][0] - ref[0]) ** 2 + (poses[k][1] - ref[1]) ** 2 < limit2
+
+        processed: set[int] = set()
+        chains: list[list[int]] = []
+        for j in sorted(self._near_linked(index, p.link_scan_maximum_distance)):
+            if j == index or j in processed:
+                continue
+            processed.add(j)
+            valid, chain = True, collections.deque([j])
+            for step, stop in ((-1, -1), (1, len(poses))):
+                for k in range(j + step, stop, step):
+                    valid &= k != index
+                    if not near(k):
+                        break
+                    if step < 0:
+                        chain.appendleft(k)
+                    else:
+                        chain.append(k)
+                    processed.add(k)
+            if valid:
+                chains.append(list(chain))
+        return chains
+
+    def _link_near_chains(self, index: int, pose: np.ndarray, cov: np.ndarray) -> int:
+        """LinkNearChains: match the new scan (no penalty, sequential search space, centred
+        on its matched pose) against each near chain of at least loop_match_minimum_chain_size
+        vertices; a response ≥ link_match_minimum_response_fine links the chain's vertex
+        nearest the match to the scan (an edge of kind NEAR_CHAIN). The scan's pose becomes
+        Karto's weighted mean of its running-buffer match and the chain matches. Returns the
+        number of edges added."""
+        p = self.params
+        rec = self.records[index]
+        if not p.use_scan_matching or len(rec.points) == 0:
+            return 0
+        means, covariances = [pose], [cov]
+        for chain in self.near_chains(index):
+            if len(chain) < p.loop_match_minimum_chain_size:
+                continue
+            reference = np.concatenate([self._world_points(j) for j in chain])
+            if len(reference) == 0:
+                continue
+            result = self.sequential.match(self.sequential.grid_for(reference), rec.points,
+                                           pose, refine=True, penalize=False)
+            if result.response < p.link_match_minimum_response_fine - 1e-9:
+                continue
+            poses = np.array([self.graph.poses[j] for j in chain])
+            closest = chain[int(np.argmin(np.hypot(poses[:, 0] - result.pose[0],
+                                                   poses[:, 1] - result.pose[1])))]
+            self._link(closest, index, result.covariance, NEAR_CHAIN,
+                       measured_target=result.pose)
+            means.append(result.pose)
+            covariances.append(result.covariance)
+        if len(means) > 1:
+            self.graph.poses[index] = weighted_mean(means, covariances)
+            self._trace(index)
+        self.near_chain_links += len(means) - 1
+        return len(means) - 1
+
     # --- loop closure (Karto's TryCloseLoop) ------------------------------------------------------
 
-    def _near_linked(self, index: int) -> set[int]:
-        """FindNearLinkedScans: vertices reachable through edges, staying within
-        loop_search_maximum_distance of ``index``."""
-        limit = self.params.loop_search_maximum_distance
+    def _near_linked(self, index: int, limit: float | None = None) -> set[int]:
+        """FindNearLinkedScans: vertices reachable through edges, staying within ``limit``
+        (loop_search_maximum_distance unless given) of ``index``."""
+        if limit is None:
+            limit = self.params.loop_search_maximum_distance
         ref = self.graph.poses[index]
         adjacency: dict[int, list[int]] = collections.defaultdict(list)
         for e in self.graph.edges:
@@ -542,8 +626,12 @@ class SlamToolboxNode(Component):
     # --- localization mode ------------------------------------------------------------------------
 
     def _localize(self, scan: LaserScan, odom: np.ndarray, laser: np.ndarray) -> bool:
-        """Localization on the graph: match against the nearest vertices and the recent scans;
-        nothing is added to the graph."""
+        """Localization on the graph (Karto's ProcessLocalization): match against the nearest
+        vertices and the recent scans; on the first scan after deserialize_map (where Karto's
+        TryCloseLoop finds no vertex linked to the scan yet) and whenever that match is poor
+        (response below loop_match_minimum_response_fine), the relocalization search of
+        :meth:`_relocalize`, whose pose wins when its response is higher. Nothing is added to
+        the graph."""
         if self._last_localized is not None and not self._moved_enough(self._last_localized[0], odom):
             return False
         rec = self._record(scan.header.stamp.nanoseconds(), odom, scan.ranges, scan.angle_min,
@@ -556,7 +644,16 @@ class SlamToolboxNode(Component):
             predicted = compose(last_pose, relative(last_odom, odom))
         near = self._nearest_vertices(predicted, self.params.scan_buffer_size)
         extra = [_transform(pose, r.points) for r, pose in self._localization_buffer]
+        self.last_response = 0.0
         pose, cov = self._match_against(rec, predicted, near, extra)
+        first = self._last_localized is None
+        if (self.params.do_loop_closing and self.params.use_scan_matching
+                and (first or self.last_response < self.params.loop_match_minimum_response_fine)):
+            found = self._relocalize(rec, predicted)
+            if found is not None and found[2] > self.last_response:
+                pose, cov, self.last_response = found
+                self.relocalizations += 1
+                self._localization_buffer.clear()  # the recent scans were placed wrongly
         self._localization_buffer.append((rec, pose))
         self._last_localized = (odom.copy(), pose)
         self.last_covariance = cov
@@ -564,6 +661,59 @@ class SlamToolboxNode(Component):
         self._map_to_odom_known = True
         self._publish_pose(pose, cov, scan.header.stamp)
         return True
+
+    def _candidate_chains(self, center: np.ndarray) -> list[list[int]]:
+        """The runs of consecutive graph vertices within loop_search_maximum_distance of
+        ``center``, each at least loop_match_minimum_chain_size long (FindPossibleLoopClosure's
+        chains; in localization no vertex is linked to the scan being localized)."""
+        p = self.params
+        if not self.graph.poses:
+            return []
+        poses = np.array(self.graph.poses)
+        inside = np.hypot(poses[:, 0] - center[0], poses[:, 1] - center[1]) <= p.loop_search_maximum_distance
+        chains, run = [], []
+        for j, ok in enumerate(inside):
+            if ok:
+                run.append(j)
+            else:
+                if len(run) >= p.loop_match_minimum_chain_size:
+                    chains.append(run)
+                run = []
+        if len(run) >= p.loop_match_minimum_chain_size:
+            chains.append(run)
+        return chains
+
+    def _relocalize(self, rec: ScanRecord, predicted: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, float] | None:
+        """The search slam_toolbox's localization mode gets from Karto's TryCloseLoop on the
+        deserialized graph: for each candidate chain near the predicted pose, the loop
+        matcher's coarse search (± loop_search_space_dimension / 2 at
+        2·loop_search_space_resolution, no penalty, no refinement), accepted when its response
+        > loop_match_minimum_response_coarse and its x / y variances <
+        loop_match_maximum_variance_coarse, then the sequential matcher's fine match there (no
+        penalty), accepted when ≥ loop_match_minimum_response_fine. Of the accepted chains
+        the best fine response wins (Karto links each and optimises; the localization buffer
+        keeps no graph of its own here). None when no chain passes."""
+        p = self.params
+        if len(rec.points) == 0:
+            return None
+        best: tuple[np.ndarray, np.ndarray, float] | None = None
+        for chain in self._candidate_chains(predicted):
+            reference = np.concatenate([self._world_points(j) for j in chain])
+            if len(reference) == 0:
+                continue
+            coarse = self.loop.match(self.loop.grid_for(reference), rec.points, predicted,
+                                     refine=False, penalize=False)
+            if not (coarse.response > p.loop_match_minimum_response_coarse
+                    and coarse.covariance[0, 0] < p.loop_match_maximum_variance_coarse
+                    and coarse.covariance[1, 1] < p.loop_match_maximum_variance_coarse):
+                continue
+            fine = self.sequential.match(self.sequential.grid_for(reference), rec.points,
+                                         coarse.pose, refine=True, penalize=False)
+            if fine.response >= p.loop_match_minimum_response_fine and (
+                    best is None or fine.response > best[2]):
+                best = (fine.pose, fine.covariance, fine.response)
+        return best
 
     # --- outputs ----------------------------------------------------------------------------------
 
@@ -680,9 +830,10 @@ class SlamToolboxNode(Component):
         nodes = Marker(header=header, ns="nodes", id=0, type=Marker.SPHERE_LIST,
                        scale=Vector3(0.1, 0.1, 0.1), color=ColorRGBA(1.0, 0.0, 0.0, 1.0),
                        points=pts)
-        lines = {SEQUENTIAL: [], LOOP_CLOSURE: []}
-        for e in self.graph.edges:
-            lines[e.kind] += [pts[e.source], pts[e.target]]
+        lines: dict[int, list[Point]] = {SEQUENTIAL: [], LOOP_CLOSURE: []}
+        for e in self.graph.edges:  # near-chain links are scan-matching links too
+            lines[LOOP_CLOSURE if e.kind == LOOP_CLOSURE else SEQUENTIAL] += [pts[e.source],
+                                                                              pts[e.target]]
         edges = Marker(header=header, ns="edges", id=1, type=Marker.LINE_LIST,
                        scale=Vector3(0.02, 0.0, 0.0), color=ColorRGBA(0.0, 0.0, 1.0, 1.0),
                        points=lines[SEQUENTIAL])
@@ -703,7 +854,8 @@ class SlamToolboxNode(Component):
     def status(self) -> SlamStatus:
         return SlamStatus(self.params.mode, len(self.graph.poses), len(self.graph.edges),
                           self.loop_closures, self.scans_received, self.scans_processed,
-                          self.paused, self.last_response, len(self.pending_changes))
+                          self.paused, self.last_response, len(self.pending_changes),
+                          self.near_chain_links)
 
 
 def _transform(pose: np.ndarray, points: np.ndarray) -> np.ndarray:

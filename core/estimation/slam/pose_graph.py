@@ -9,12 +9,27 @@ prior (Karto fixes the first node)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import gtsam
 import numpy as np
 
-SEQUENTIAL, LOOP_CLOSURE = 0, 1
+SEQUENTIAL, LOOP_CLOSURE, NEAR_CHAIN = 0, 1, 2  # NEAR_CHAIN: Karto's LinkNearChains
+
+
+def weighted_mean(means: list[np.ndarray], covariances: list[np.ndarray]) -> np.ndarray:
+    """Karto's ComputeWeightedMean: positions weighted by (Σ C⁻¹)⁻¹ · Cᵢ⁻¹ (the heading
+    term of the product included, as Karto multiplies the whole pose), the heading the
+    circular mean of the headings."""
+    inverses = [np.linalg.inv(np.asarray(c, dtype=float) + np.eye(3) * 1e-12) for c in covariances]
+    of_sum = np.linalg.inv(sum(inverses))
+    acc = np.zeros(3)
+    for m, inv in zip(means, inverses):
+        acc += of_sum @ inv @ np.asarray(m, dtype=float)
+    yaw = math.atan2(float(np.mean([math.sin(m[2]) for m in means])),
+                     float(np.mean([math.cos(m[2]) for m in means])))
+    return np.array([acc[0], acc[1], yaw])
 PRIOR_SIGMAS = np.array([1e-4, 1e-4, 1e-5])
 
 
@@ -45,7 +60,7 @@ def _wrap(a: float) -> float:
 class Edge:
     source: int
     target: int
-    kind: int  # SEQUENTIAL or LOOP_CLOSURE
+    kind: int  # SEQUENTIAL, LOOP_CLOSURE or NEAR_CHAIN
     measurement: np.ndarray  # target in source's frame
     covariance: np.ndarray  # in source's frame
 

@@ -19,7 +19,7 @@ scan_info          (N, 4) f8     angle_min, angle_increment, range_min, range_ma
 ranges             (N, B) f4     the ranges (NaN padding)
 beam_count         (N,) int64    beams of each scan
 edges              (M, 2) int64  source, target vertex
-edge_kind          (M,) int64    0 sequential (scan matching), 1 loop closure
+edge_kind          (M,) int64    0 sequential (scan matching), 1 loop closure, 2 near chain
 edge_measurement   (M, 3) f8     target in source's frame (x, y, yaw)
 edge_covariance    (M, 3, 3) f8  the measurement's covariance in source's frame
 =================  ============  =========================================================
@@ -167,8 +167,8 @@ def read(path: str | os.PathLike) -> PoseGraphData:
         if not np.allclose(c, c.T, atol=1e-9) or np.linalg.eigvalsh(c).min() <= 0:
             raise PoseGraphFileError(f"{path}: key 'edge_covariance': entry {i} is not symmetric "
                                      f"positive definite")
-    if np.any((data.edge_kind != 0) & (data.edge_kind != 1)):
-        raise PoseGraphFileError(f"{path}: key 'edge_kind': values must be 0 or 1")
+    if np.any((data.edge_kind < 0) | (data.edge_kind > 2)):
+        raise PoseGraphFileError(f"{path}: key 'edge_kind': values must be 0, 1 or 2")
     return data
 
 
