@@ -25,6 +25,7 @@ from dataclasses import dataclass
 from typing import Any, Callable, Mapping, Protocol
 
 import numpy as np
+from numba import njit
 
 from core.geometry import normalize_angle
 from core.messages import Header, Path, Pose, PoseStamped, Twist, TwistStamped
@@ -288,15 +289,8 @@ class RegulatedPurePursuitController:
         search = self.params.max_robot_pose_search_dist
         if search <= 0.0:
             search = self._costmap_extent()
-        seg = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
-        upper = int(np.searchsorted(seg, search, side="right"))
-        upper = max(1, min(upper, len(xy)))
-        d = np.hypot(xy[:, 0] - rx, xy[:, 1] - ry)
-        begin = int(np.argmin(d[:upper]))
         extent = self._costmap_extent()
-        beyond = np.flatnonzero(d[begin:] > extent)
-        end = begin + int(beyond[0]) if len(beyond) else len(xy)
-        end = max(end, begin + 1)
+        begin, end = _plan_window(self._plan_xyyaw, rx, ry, search, extent)
         c, s = math.cos(ryaw), math.sin(ryaw)
         px, py = xy[begin:end, 0] - rx, xy[begin:end, 1] - ry
         local = np.column_stack([c * px + s * py, -s * px + c * py,
@@ -500,6 +494,40 @@ class RegulatedPurePursuitController:
             self.has_reached_xy_tolerance = self.has_reached_xy_tolerance or close
             return self.has_reached_xy_tolerance
         return close
+
+
+@njit(cache=True)
+def _plan_window(plan: np.ndarray, rx: float, ry: float, search: float,
+                 extent: float) -> tuple[int, int]:
+    """Nav2 ``transformGlobalPlan``'s pruning on (N, 3) plan rows: ``begin`` is the pose nearest
+    the robot (first of equals) among those within ``search`` of path length from the plan's
+    start (at least the first), ``end`` the first pose after it farther than ``extent`` from
+    the robot (at least ``begin + 1``; N when none)."""
+    n = plan.shape[0]
+    upper = 1  # poses whose path length from the start is <= search (seg[0] = 0 counts)
+    acc = 0.0
+    if not 0.0 <= search:
+        upper = 0
+    for i in range(1, n):
+        acc += math.hypot(plan[i, 0] - plan[i - 1, 0], plan[i, 1] - plan[i - 1, 1])
+        if acc <= search:
+            upper = i + 1
+        else:
+            break
+    upper = max(1, min(upper, n))
+    begin = 0
+    best = math.inf
+    for i in range(upper):
+        d = math.hypot(plan[i, 0] - rx, plan[i, 1] - ry)
+        if d < best or i == 0:
+            best = d
+            begin = i
+    end = n
+    for i in range(begin, n):
+        if math.hypot(plan[i, 0] - rx, plan[i, 1] - ry) > extent:
+            end = i
+            break
+    return begin, max(end, begin + 1)
 
 
 def _path_xyyaw(path: Path) -> np.ndarray:

@@ -13,6 +13,7 @@ import math
 from typing import Sequence
 
 import numpy as np
+from numba import njit
 
 from core.io.yaml_files import YamlFileError, parse_yaml
 from core.nav.costmap_2d import LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
@@ -195,24 +196,44 @@ def in_collision(costmap: Costmap2D, x: float, y: float, yaw: float, footprint: 
     return bool(not track_unknown_space and np.any(costs == NO_INFORMATION))
 
 
+@njit(cache=True)
+def _first_collision_kernel(x: np.ndarray, y: np.ndarray, c: np.ndarray, s: np.ndarray,
+                            px: np.ndarray, py: np.ndarray, data: np.ndarray, origin_x: float,
+                            origin_y: float, resolution: float, unknown_is_bad: bool) -> int:
+    """:func:`first_collision` over precomputed cos / sin of the poses' yaws: the same
+    arithmetic as the numpy version, pose by pose, stopping at the first collision (-1: none)."""
+    size_y, size_x = data.shape
+    for k in range(x.shape[0]):
+        cx = np.floor((x[k] - origin_x) / resolution)
+        cy = np.floor((y[k] - origin_y) / resolution)
+        if not (cx >= 0 and cy >= 0 and cx < size_x and cy < size_y):
+            continue  # centre off the map: not a collision (Nav2 warns and lets it pass)
+        for j in range(px.shape[0]):
+            wx = x[k] + c[k] * px[j] - s[k] * py[j]
+            wy = y[k] + s[k] * px[j] + c[k] * py[j]
+            mx = np.floor((wx - origin_x) / resolution)
+            my = np.floor((wy - origin_y) / resolution)
+            if not (mx >= 0 and my >= 0 and mx < size_x and my < size_y):
+                return k  # the footprint leaves the map
+            cost = data[int(my), int(mx)]
+            if cost == LETHAL_OBSTACLE or (unknown_is_bad and cost == NO_INFORMATION):
+                return k
+    return -1
+
+
 def first_collision(costmap: Costmap2D, poses: np.ndarray, footprint: np.ndarray,
                     track_unknown_space: bool = False) -> int | None:
     """The index of the first of ``poses`` ((K, 3): x, y, yaw) at which :func:`in_collision`
-    holds, or None: the same test for a whole forward-simulated trajectory at once."""
+    holds, or None: the same test for a whole forward-simulated trajectory at once (compiled;
+    it stops at the first colliding pose)."""
     if len(poses) == 0:
         return None
     pts = footprint_samples(footprint, costmap.resolution)
-    x, y, yaw = poses[:, 0:1], poses[:, 1:2], poses[:, 2:3]
-    c, s = np.cos(yaw), np.sin(yaw)
-    wx = x + c * pts[:, 0] - s * pts[:, 1]  # (K, P)
-    wy = y + s * pts[:, 0] + c * pts[:, 1]
-    mx, my, inside = costmap.world_to_map_array(wx, wy)
-    costs = costmap.data[np.where(inside, my, 0), np.where(inside, mx, 0)]
-    bad = costs == LETHAL_OBSTACLE
-    if not track_unknown_space:
-        bad |= costs == NO_INFORMATION
-    hit = (bad & inside).any(axis=1) | ~inside.all(axis=1)
-    cx, cy, _ = costmap.world_to_map_array(poses[:, 0], poses[:, 1])
-    hit &= (cx >= 0) & (cy >= 0) & (cx < costmap.size_x) & (cy < costmap.size_y)  # centre on map
-    found = np.flatnonzero(hit)
-    return int(found[0]) if found.size else None
+    poses = np.asarray(poses, dtype=np.float64)
+    yaw = poses[:, 2]
+    hit = _first_collision_kernel(np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1]),
+                                  np.cos(yaw), np.sin(yaw), np.ascontiguousarray(pts[:, 0]),
+                                  np.ascontiguousarray(pts[:, 1]), costmap.data,
+                                  float(costmap.origin_x), float(costmap.origin_y),
+                                  float(costmap.resolution), not track_unknown_space)
+    return None if hit < 0 else int(hit)
