@@ -87,8 +87,9 @@ def test_ray_walk_equals_the_vectorised_one():
 
 def test_obstacle_layer_clears_the_cells_the_old_walk_cleared():
     rng = np.random.default_rng(9)
-    for _ in range(60):
-        master = Costmap2D(int(rng.integers(10, 80)), int(rng.integers(10, 80)), 0.05)
+    for _ in range(300):
+        master = Costmap2D(int(rng.integers(1, 80)), int(rng.integers(1, 80)), float(rng.choice([0.05, 0.1])),
+                           float(rng.uniform(-2, 2)), float(rng.uniform(-2, 2)))
         src = ObservationSourceParams(clearing=True, marking=bool(rng.random() < 0.7),
                                       raytrace_max_range=float(rng.uniform(0.5, 4.0)),
                                       raytrace_min_range=float(rng.choice([0.0, 0.3])),
@@ -97,8 +98,12 @@ def test_obstacle_layer_clears_the_cells_the_old_walk_cleared():
         layer.match_size(master)
         layer.grid.data[...] = rng.choice([FREE_SPACE, LETHAL_OBSTACLE], size=layer.grid.data.shape)
         expected = layer.grid.data.copy()
-        origin = (float(rng.uniform(0, master.size_in_meters_x)), float(rng.uniform(0, master.size_in_meters_y)))
+        origin = (master.origin_x + float(rng.uniform(-0.1, 1.0)) * master.size_in_meters_x,
+                  master.origin_y + float(rng.uniform(-0.1, 1.0)) * master.size_in_meters_y)
         pts = np.asarray(origin) + rng.normal(0.0, 1.5, (200, 2))
+        pts[:10] = origin  # zero-length rays
+        pts[10:20, 0] = origin[0]  # vertical and horizontal rays
+        pts[20:30, 1] = origin[1]
         hits = rng.random(200) < 0.8
         layer.add_observation(origin, pts, hits, "scan")
         cx, cy = oracle_raytrace(layer.grid, *origin, pts, src.raytrace_max_range, src.raytrace_min_range)

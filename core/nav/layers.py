@@ -315,11 +315,10 @@ def _ray_steps(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_rang
 
 @njit(cache=True)
 def _walk_rays(ox: int, oy: int, dx: np.ndarray, dy: np.ndarray, n: np.ndarray,
-               dist: np.ndarray, length: np.ndarray, min_cells: int, grid: np.ndarray,
-               value: int, out_x: np.ndarray, out_y: np.ndarray) -> int:
-    """Walk every ray's cells (see :func:`raytrace_cells`): into ``out_x`` / ``out_y`` when
-    they have room (returns the count), else set each cell of ``grid`` to ``value``."""
-    record = out_x.shape[0] > 0
+               dist: np.ndarray, length: np.ndarray, min_cells: int, out_x: np.ndarray,
+               out_y: np.ndarray) -> int:
+    """Every ray's cells (see :func:`raytrace_cells`) into ``out_x`` / ``out_y``; returns the
+    count."""
     count = 0
     for r in range(dx.shape[0]):
         nn = max(n[r], 1)
@@ -329,18 +328,10 @@ def _walk_rays(ox: int, oy: int, dx: np.ndarray, dy: np.ndarray, n: np.ndarray,
         for k in range(length[r] + 1):
             if min_cells > 0 and (k * dist[r] / nn) < min_cells:
                 continue
-            cx = ox + sx * int(np.floor(k * adx / nn + 0.5))
-            cy = oy + sy * int(np.floor(k * ady / nn + 0.5))
-            if record:
-                out_x[count] = cx
-                out_y[count] = cy
-                count += 1
-            else:
-                grid[cy, cx] = value
+            out_x[count] = ox + sx * int(np.floor(k * adx / nn + 0.5))
+            out_y[count] = oy + sy * int(np.floor(k * ady / nn + 0.5))
+            count += 1
     return count
-
-
-_NO_CELLS = np.zeros(0, dtype=np.int64)
 
 
 def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
@@ -356,19 +347,70 @@ def raytrace_cells(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray,
     cx, cy = np.empty(total, dtype=np.int64), np.empty(total, dtype=np.int64)
     if total == 0:
         return cx, cy
-    count = _walk_rays(o[0], o[1], dx, dy, n, dist, length, min_cells, grid.data, 0, cx, cy)
+    count = _walk_rays(o[0], o[1], dx, dy, n, dist, length, min_cells, cx, cy)
     return cx[:count], cy[:count]
+
+
+@njit(cache=True, error_model="numpy")
+def _clear_rays_kernel(ox: float, oy: float, px: np.ndarray, py: np.ndarray, o0: int, o1: int,
+                       grid_x: float, grid_y: float, resolution: float, max_cells: int,
+                       min_cells: int, data: np.ndarray, value: int) -> None:
+    """:func:`raytrace_clear` in one pass per ray: :func:`_clip_to_grid`, the end cell, the
+    step count and cut of :func:`_ray_steps`, then :func:`_walk_rays`, with the same float
+    operations in the same order (numpy's division semantics)."""
+    size_y, size_x = data.shape
+    x1 = grid_x + size_x * resolution - 0.001
+    y1 = grid_y + size_y * resolution - 0.001
+    for r in range(px.shape[0]):
+        dxw = px[r] - ox
+        dyw = py[r] - oy
+        t = 1.0
+        if px[r] < grid_x:
+            t = min(t, (grid_x - ox) / dxw)
+        if px[r] > x1:
+            t = min(t, (x1 - ox) / dxw)
+        if py[r] < grid_y:
+            t = min(t, (grid_y - oy) / dyw)
+        if py[r] > y1:
+            t = min(t, (y1 - oy) / dyw)
+        t = min(max(t, 0.0), 1.0)
+        emx = int(np.floor((ox + dxw * t - grid_x) / resolution))
+        emy = int(np.floor((oy + dyw * t - grid_y) / resolution))
+        emx = min(max(emx, 0), size_x - 1)
+        emy = min(max(emy, 0), size_y - 1)
+        dx = emx - o0
+        dy = emy - o1
+        adx, ady = abs(dx), abs(dy)
+        n = max(adx, ady)
+        dist = math.hypot(float(dx), float(dy))
+        scale = min(1.0, max_cells / max(dist, 1e-12)) if dist > 0 else 1.0
+        length = int(np.floor(scale * n))
+        if min_cells > 0 and not dist >= min_cells:
+            continue
+        nn = max(n, 1)
+        sx = 1 if dx > 0 else (-1 if dx < 0 else 0)
+        sy = 1 if dy > 0 else (-1 if dy < 0 else 0)
+        for k in range(length + 1):
+            if min_cells > 0 and (k * dist / nn) < min_cells:
+                continue
+            data[o1 + sy * int(np.floor(k * ady / nn + 0.5)),
+                 o0 + sx * int(np.floor(k * adx / nn + 0.5))] = value
 
 
 def raytrace_clear(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_range: float,
                    min_range: float = 0.0, value: int = FREE_SPACE) -> None:
     """Set every cell :func:`raytrace_cells` returns to ``value`` (the obstacle layer's
     clearing), without building the cell list."""
-    rays = _ray_steps(grid, ox, oy, ends, max_range, min_range)
-    if rays is None:
+    o = grid.world_to_map(ox, oy)
+    if o is None or len(ends) == 0:
         return
-    o, dx, dy, n, dist, length, min_cells = rays
-    _walk_rays(o[0], o[1], dx, dy, n, dist, length, min_cells, grid.data, value, _NO_CELLS, _NO_CELLS)
+    ends = np.asarray(ends, dtype=np.float64)
+    max_cells = grid.cell_distance(max_range)
+    min_cells = grid.cell_distance(min_range) if min_range > 0 else 0
+    _clear_rays_kernel(float(ox), float(oy), np.ascontiguousarray(ends[:, 0]),
+                       np.ascontiguousarray(ends[:, 1]), o[0], o[1], float(grid.origin_x),
+                       float(grid.origin_y), float(grid.resolution), max_cells, min_cells,
+                       grid.data, value)
 
 
 class ObstacleLayer:
