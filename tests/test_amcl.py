@@ -233,6 +233,26 @@ def test_likelihood_field_cube_sum_with_numbers():
     assert shifted.weights(particle, beams((1.0, 0.0)))[0] == pytest.approx(1 + pz_lf(0.2, 3.0, p) ** 3)
 
 
+def test_compiled_end_point_sums_match_nav2s_cells_on_and_off_the_map():
+    """The numba kernel sums the field at exactly the cells nav2's rounding gives (computed here
+    in numpy, float64), for random particles all over and beyond a map, the laser off-centre."""
+    rng = np.random.default_rng(7)
+    m = wall_map()
+    model = LikelihoodFieldModel(LaserModelParams(), m, laser_pose=(0.13, -0.04))
+    field = rng.random((m.size_y + 2) * (m.size_x + 2))
+    poses = np.column_stack([rng.uniform(-1.0, 5.0, 300), rng.uniform(-1.0, 4.0, 300),
+                             rng.uniform(-4.0, 4.0, 300)])
+    ranges, bearings = rng.uniform(0.05, 3.0, 45), rng.uniform(-math.pi, math.pi, 45)
+    i, j = model.end_point_cells(poses, ranges, bearings)
+    expected = field.take(m.padded_index(i, j)).sum(axis=1)
+    assert ((i < 0) | (i >= m.size_x)).any() and ((j < 0) | (j >= m.size_y)).any()  # off-map too
+    np.testing.assert_allclose(model.end_point_sums(poses, ranges, bearings, field), expected,
+                               rtol=1e-12)
+    # a NaN pose reads the padding, never memory outside the field
+    nan_pose = np.array([[math.nan, 1.0, 0.0]])
+    assert np.isfinite(model.end_point_sums(nan_pose, ranges, bearings, field)).all()
+
+
 def test_beam_subsampling_steps():
     p = LaserModelParams(max_beams=60)
     m = wall_map()

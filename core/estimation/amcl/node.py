@@ -363,8 +363,7 @@ class AmclNode:
     def laser_received(self, scan: LaserScan, odom_pose: np.ndarray) -> None:
         """laserReceived, with the odom pose of the base at the scan stamp already looked up."""
         laser = self._laser_for(scan)
-        data = self._laser_data(scan, laser) if laser is not None else None
-        if data is None:
+        if laser is None or not self._scan_usable(scan):
             return
         force_publication = False
         if not self._pf_init:
@@ -382,8 +381,8 @@ class AmclNode:
                 self.motion_model.odometry_update(self.pf.poses, odom_pose, delta, self.rng)
             self._force_update = False
         resampled = False
-        if self._laser_update:
-            self._update_filter(data, odom_pose)
+        if self._laser_update:  # the scan becomes LaserData only for an update (as updateFilter)
+            self._update_filter(self._laser_data(scan, laser), odom_pose)
             self._resample_count += 1
             if self._resample_count % self.params.resample_interval == 0:
                 self.pf.resample()
@@ -436,17 +435,22 @@ class AmclNode:
             self.laser_model.laser_pose = (tr.x, tr.y)
         return laser
 
-    def _laser_data(self, scan: LaserScan, laser: Laser) -> LaserData | None:
-        """The ranges as nav2 prepares them: limits applied, short readings → range_max, beam
-        angles in the base frame (handles lasers mounted upside-down)."""
-        p = self.params
+    def _scan_usable(self, scan: LaserScan) -> bool:
+        """A scan with a finite positive range_max, finite angles and ranges; else warned and
+        discarded (before it can move the filter)."""
         if not (math.isfinite(scan.range_max) and scan.range_max > 0.0):
             self.warnings.append(f"wrong range_max of laser scan data: {scan.range_max}. The scan "
                                  "will be discarded")
-            return None
+            return False
         if not (math.isfinite(scan.angle_min) and math.isfinite(scan.angle_increment)) or len(scan.ranges) == 0:
             self.warnings.append("laser scan with non-finite angles or no ranges: discarded")
-            return None
+            return False
+        return True
+
+    def _laser_data(self, scan: LaserScan, laser: Laser) -> LaserData:
+        """The ranges as nav2 prepares them (a usable scan): limits applied, short readings →
+        range_max, beam angles in the base frame (handles lasers mounted upside-down)."""
+        p = self.params
         range_max = min(scan.range_max, p.laser_max_range) if p.laser_max_range > 0 else scan.range_max
         range_min = max(scan.range_min, p.laser_min_range) if p.laser_min_range > 0 else scan.range_min
         ranges = np.asarray(scan.ranges, dtype=float)

@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from core.estimation.amcl.amcl_map import FREE, AmclMap
 
@@ -67,6 +68,37 @@ def laser_poses(poses: np.ndarray, laser_pose: tuple[float, float]) -> tuple[np.
     return poses[:, 0] + lx * c - ly * s, poses[:, 1] + lx * s + ly * c, c, s
 
 
+@njit(cache=True)
+def _end_point_sums(poses: np.ndarray, laser_x: float, laser_y: float, rc: np.ndarray,
+                    rs: np.ndarray, field: np.ndarray, origin_x: float, origin_y: float,
+                    resolution: float, size_x: int, size_y: int) -> np.ndarray:
+    """Σ over the beams of ``field`` (a padded, flattened map field) at each particle's beam end
+    points: the likelihood field's kernel, compiled. The end point of beam b from the particle
+    (x, y, θ) is the laser (x, y) + R(θ)·(rc[b], rs[b]), its cell nav2's rounding
+    ``floor((x − origin) / res + 0.5)``, clipped to [−1, size] (off the map: the padding)."""
+    n, m = poses.shape[0], rc.shape[0]
+    row = size_x + 2
+    hi_x, hi_y = float(size_x + 1), float(size_y + 1)
+    u = rc / resolution  # the beam's end point in the laser frame, in cells
+    v = rs / resolution
+    out = np.empty(n)
+    for k in range(n):
+        c, s = math.cos(poses[k, 2]), math.sin(poses[k, 2])
+        # grid coordinates + the rounding's 0.5 + the padding's 1: clipped to [0, size + 1]
+        # they are >= 0, so truncation is the floor
+        gx = (poses[k, 0] + laser_x * c - laser_y * s - origin_x) / resolution + 1.5
+        gy = (poses[k, 1] + laser_x * s + laser_y * c - origin_y) / resolution + 1.5
+        total = 0.0
+        for b in range(m):
+            i = gx + c * u[b] - s * v[b]
+            j = gy + s * u[b] + c * v[b]
+            i = min(i, hi_x) if i > 0.0 else 0.0  # NaN → 0: never an index off the field
+            j = min(j, hi_y) if j > 0.0 else 0.0
+            total += field[int(j) * row + int(i)]
+        out[k] = total
+    return out
+
+
 class LaserModel:
     """Common part: the map, the laser pose in the base frame, the parameters."""
 
@@ -99,6 +131,18 @@ class LaserModel:
         hx = x[:, None] + c[:, None] * rc - s[:, None] * rs
         hy = y[:, None] + s[:, None] * rc + c[:, None] * rs
         return self.map.world_to_grid(hx, hy)
+
+    def end_point_sums(self, poses: np.ndarray, ranges: np.ndarray, bearings: np.ndarray,
+                       field: np.ndarray) -> np.ndarray:
+        """Σ over the beams of the padded ``field`` at each particle's end points (the cells of
+        :meth:`end_point_cells`, in float64 as nav2; compiled, no particles × beams arrays)."""
+        m = self.map
+        lx, ly = self.laser_pose
+        return _end_point_sums(np.ascontiguousarray(poses, dtype=np.float64), float(lx), float(ly),
+                               np.ascontiguousarray(ranges * np.cos(bearings), dtype=np.float64),
+                               np.ascontiguousarray(ranges * np.sin(bearings), dtype=np.float64),
+                               field, float(m.origin_x), float(m.origin_y), float(m.resolution),
+                               int(m.size_x), int(m.size_y))
 
     def end_point_indices(self, poses: np.ndarray, ranges: np.ndarray,
                           bearings: np.ndarray) -> np.ndarray:
@@ -154,8 +198,7 @@ class LikelihoodFieldModel(LaserModel):
         r = data.ranges[idx]
         keep = (r < data.range_max) & ~np.isnan(r)  # max-range readings and NaN are ignored
         r, b = r[keep], data.bearings[idx][keep]
-        field = self.pz_cubed_field(data.range_max)
-        return 1.0 + field.take(self.end_point_indices(poses, r, b)).sum(axis=1)
+        return 1.0 + self.end_point_sums(poses, r, b, self.pz_cubed_field(data.range_max))
 
 
 class LikelihoodFieldProbModel(LaserModel):
@@ -187,10 +230,11 @@ class LikelihoodFieldProbModel(LaserModel):
         r, b = data.ranges[idx], data.bearings[idx]
         keep = (r < data.range_max) & ~np.isnan(r)  # max-range readings and NaN are ignored
         self.last_skipped_beams, self.last_skip_error = 0, False
+        if not (p.do_beamskip and converged):  # beam skipping only once the set has converged
+            return np.exp(self.end_point_sums(poses, r[keep], b[keep],
+                                              self.log_pz_field(data.range_max)))
         cells = self.end_point_indices(poses, r[keep], b[keep])
         log_pz = self.log_pz_field(data.range_max).take(cells)
-        if not (p.do_beamskip and converged):  # beam skipping only once the set has converged
-            return np.exp(log_pz.sum(axis=1))
         # a beam "agrees" where its end point is on the map within beam_skip_distance of a wall
         near = m.padded(m.occ_dist < p.beam_skip_distance, 0.0).take(cells) > 0.5
         integrate = near.sum(axis=0) / len(poses) > p.beam_skip_threshold
