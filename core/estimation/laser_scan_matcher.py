@@ -26,6 +26,13 @@ then inflated where scan matching is known to fail:
 The pose covariance is the per-scan covariance compounded along the path (conservative: KISS-ICP
 registers to a local map, so its errors do not add up as a random walk); the twist covariance is
 the per-scan one over dt².
+
+The analysis (normals, the association with the previous scan, the thinning and the information
+matrix, its inverse and the 2×2 eigen-decomposition) runs as one compiled pass (numba,
+:func:`_analyse`) beside KISS-ICP: as numpy calls it cost more than the registration itself.
+:func:`scan_normals`, :func:`information_matrix`, :func:`voxel_thin` and
+``PlanarIcpOdometry(compiled=False)`` keep the numpy statement of the same steps, the reference
+tests/test_laser_scan_matcher_kernels.py holds the compiled pass to.
 """
 
 from __future__ import annotations
@@ -40,6 +47,7 @@ from kiss_icp.config import KISSConfig
 from kiss_icp.config.config import (AdaptiveThresholdConfig, DataConfig, MappingConfig,
                                     RegistrationConfig)
 from kiss_icp.kiss_icp import KissICP
+from numba import njit
 
 from core.geometry import Pose2D, normalize_angle
 from core.messages import Header, LaserScan, Odometry, TFMessage, Time, Twist, Vector3
@@ -130,7 +138,7 @@ class MatchQuality:
     spinning: bool = False
     flags: tuple[str, ...] = ()
     covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # x, y, yaw
-    seconds: float = 0.0  # wall time of this scan (register + analysis)
+    seconds: float = 0.0  # CPU time of this scan (register + analysis)
 
 
 def scan_points(scan: LaserScan, min_range: float, max_range: float) -> np.ndarray:
@@ -182,10 +190,13 @@ def voxel_thin(points: np.ndarray, cell: float) -> np.ndarray:
 class _BearingIndex:
     """One scan's points (base frame) with normals, looked up by their bearing from the laser."""
 
-    def __init__(self, points: np.ndarray, normals: np.ndarray, laser: Pose2D) -> None:
+    def __init__(self, points: np.ndarray, normals: np.ndarray, laser: Pose2D,
+                 slots: np.ndarray | None = None) -> None:
         self.points, self.normals, self.laser = points, normals, laser
-        self.slots = np.full(_BEARING_BINS, -1, dtype=np.int64)
-        self.slots[self._bins(points)] = np.arange(len(points))
+        if slots is None:
+            slots = np.full(_BEARING_BINS, -1, dtype=np.int64)
+            slots[self._bins(points)] = np.arange(len(points))
+        self.slots = slots
 
     def _bins(self, base_points: np.ndarray) -> np.ndarray:
         o = self.laser
@@ -196,6 +207,154 @@ class _BearingIndex:
     def lookup(self, base_points: np.ndarray) -> np.ndarray:
         """For each point, the index of the point on the same bearing, or -1."""
         return self.slots[self._bins(base_points)]
+
+
+# --- the compiled analysis ------------------------------------------------------------------------
+
+
+@njit(cache=True)
+def _bin(px: float, py: float, ox: float, oy: float, oyaw: float) -> int:
+    """The bearing slot of a base-frame point seen from the laser at (ox, oy, oyaw)."""
+    bearing = math.atan2(py - oy, px - ox) - oyaw
+    k = int(np.rint(bearing * (_BEARING_BINS / (2 * math.pi))))
+    return k % _BEARING_BINS
+
+
+@njit(cache=True)
+def _normals(points: np.ndarray, half_window: int, max_gap: float) -> tuple[np.ndarray, np.ndarray]:
+    """scan_normals, as loops."""
+    n, k = points.shape[0], half_window
+    normals = np.zeros((n, 2))
+    valid = np.zeros(n, dtype=np.bool_)
+    if n < 2 * k + 1:
+        return normals, valid
+    jumps = np.zeros(n, dtype=np.int64)  # gaps > max_gap before each beam
+    for i in range(1, n):
+        dx, dy = points[i, 0] - points[i - 1, 0], points[i, 1] - points[i - 1, 1]
+        jumps[i] = jumps[i - 1] + (1 if math.sqrt(dx * dx + dy * dy) > max_gap else 0)
+    for i in range(k, n - k):
+        if jumps[i + k] != jumps[i - k]:
+            continue
+        tx, ty = points[i + k, 0] - points[i - k, 0], points[i + k, 1] - points[i - k, 1]
+        length = math.sqrt(tx * tx + ty * ty)
+        if length > 1e-6:
+            valid[i] = True
+            normals[i, 0], normals[i, 1] = -ty / length, tx / length
+    return normals, valid
+
+
+@njit(cache=True)
+def _analyse(points: np.ndarray, laser: np.ndarray, step: np.ndarray, prev_points: np.ndarray,
+             prev_normals: np.ndarray, prev_slots: np.ndarray, prev_laser: np.ndarray,
+             has_previous: bool, cell: float, dynamic_distance: float, half_window: int,
+             max_gap: float):
+    """One scan's analysis. ``points``: the scan in the base frame, beam order; ``laser``: the
+    laser's (x, y, yaw) in the base frame (``prev_laser`` at the previous scan); ``step``:
+    (x, y, yaw) since the previous scan.
+    Returns (points with normals, their normals, their bearing slots, residual RMS against the
+    previous scan, share of moved points, information of the thinned points)."""
+    normals, valid = _normals(points, half_window, max_gap)
+    m = 0
+    for i in range(points.shape[0]):
+        if valid[i]:
+            m += 1
+    pts = np.empty((m, 2))
+    nrm = np.empty((m, 2))
+    j = 0
+    for i in range(points.shape[0]):
+        if valid[i]:
+            pts[j, 0], pts[j, 1] = points[i, 0], points[i, 1]
+            nrm[j, 0], nrm[j, 1] = normals[i, 0], normals[i, 1]
+            j += 1
+    ox, oy, oyaw = laser[0], laser[1], laser[2]
+    # against the previous scan: each point into the previous base frame, met on its bearing
+    rms, moved_share = 0.0, 0.0
+    if has_previous and m > 0 and prev_points.shape[0] > 0:
+        c, s = math.cos(step[2]), math.sin(step[2])
+        close, moved, still2 = 0, 0, 0.0
+        for i in range(m):
+            cx = c * pts[i, 0] - s * pts[i, 1] + step[0]
+            cy = s * pts[i, 0] + c * pts[i, 1] + step[1]
+            index = prev_slots[_bin(cx, cy, prev_laser[0], prev_laser[1], prev_laser[2])]
+            if index < 0:
+                continue
+            dx, dy = cx - prev_points[index, 0], cy - prev_points[index, 1]
+            if dx * dx + dy * dy >= _ASSOCIATION_DISTANCE ** 2:
+                continue
+            close += 1
+            along = abs(dx * prev_normals[index, 0] + dy * prev_normals[index, 1])
+            if along > dynamic_distance:
+                moved += 1
+            else:
+                still2 += along * along
+        if close > 0:
+            still = close - moved
+            rms = math.sqrt(still2 / still) if still > 0 else 0.0
+            moved_share = moved / close
+    slots = np.full(_BEARING_BINS, -1, dtype=np.int64)
+    for i in range(m):
+        slots[_bin(pts[i, 0], pts[i, 1], ox, oy, oyaw)] = i
+    # the information of the points thinned as KISS-ICP thins its source (voxel_thin)
+    info = np.zeros((3, 3))
+    if m >= 3:
+        keys = np.empty(m, dtype=np.int64)
+        for i in range(m):
+            keys[i] = (np.int64(math.floor(pts[i, 0] / cell)) * 1_000_003
+                       + np.int64(math.floor(pts[i, 1] / cell)))
+        order = np.argsort(keys, kind="mergesort")  # stable: the first of each cell leads
+        keep = np.zeros(m, dtype=np.bool_)
+        for r in range(m):
+            if r == 0 or keys[order[r]] != keys[order[r - 1]]:
+                keep[order[r]] = True
+        for i in range(m):
+            if keep[i]:
+                nx, ny = nrm[i, 0], nrm[i, 1]
+                jac = (nx, ny, pts[i, 0] * ny - pts[i, 1] * nx)
+                for a in range(3):
+                    for b in range(3):
+                        info[a, b] += jac[a] * jac[b]
+    return pts, nrm, slots, rms, moved_share, info
+
+
+@njit(cache=True)
+def _inverse3(a: np.ndarray) -> np.ndarray:
+    """The inverse of a symmetric positive definite 3×3 matrix (the adjugate over the
+    determinant; pinv's answer for info + 1e-9·I, whose condition stays far below 1e15)."""
+    out = np.empty((3, 3))
+    out[0, 0] = a[1, 1] * a[2, 2] - a[1, 2] * a[2, 1]
+    out[0, 1] = a[0, 2] * a[2, 1] - a[0, 1] * a[2, 2]
+    out[0, 2] = a[0, 1] * a[1, 2] - a[0, 2] * a[1, 1]
+    out[1, 0] = a[1, 2] * a[2, 0] - a[1, 0] * a[2, 2]
+    out[1, 1] = a[0, 0] * a[2, 2] - a[0, 2] * a[2, 0]
+    out[1, 2] = a[0, 2] * a[1, 0] - a[0, 0] * a[1, 2]
+    out[2, 0] = a[1, 0] * a[2, 1] - a[1, 1] * a[2, 0]
+    out[2, 1] = a[0, 1] * a[2, 0] - a[0, 0] * a[2, 1]
+    out[2, 2] = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+    det = a[0, 0] * out[0, 0] + a[0, 1] * out[1, 0] + a[0, 2] * out[2, 0]
+    return out / det
+
+
+def _eigh2(a: float, b: float, d: float) -> tuple[float, float, tuple[float, float]]:
+    """Eigenvalues (ascending) of [[a, b], [b, d]] and the unit eigenvector of the smaller."""
+    mean, half = 0.5 * (a + d), 0.5 * (a - d)
+    radius = math.hypot(half, b)
+    low, high = mean - radius, mean + radius
+    if radius == 0.0:
+        return low, high, (1.0, 0.0)
+    # (b, low − a) and (low − d, b) both solve it; take the longer for accuracy
+    v1, v2 = (b, low - a), (low - d, b)
+    vx, vy = v1 if math.hypot(*v1) >= math.hypot(*v2) else v2
+    norm = math.hypot(vx, vy)
+    return low, high, (vx / norm, vy / norm)
+
+
+def _rigid_inverse(m: np.ndarray) -> np.ndarray:
+    """The inverse of a 4×4 rigid transform (Rᵀ, −Rᵀt)."""
+    out = np.eye(4)
+    r = m[:3, :3].T
+    out[:3, :3] = r
+    out[:3, 3] = -r @ m[:3, 3]
+    return out
 
 
 def _se2(m: np.ndarray) -> Pose2D:
@@ -225,8 +384,10 @@ class PlanarIcpOdometry:
     """KISS-ICP on planar scans, with a covariance per scan (no clock, no topics)."""
 
     def __init__(self, params: LaserScanMatcherParameters, max_range: float,
-                 min_range: float = 0.0) -> None:
+                 min_range: float = 0.0, compiled: bool = True) -> None:
+        """``compiled`` False: the numpy statement of the analysis (the reference)."""
         self.params = params
+        self.compiled = compiled
         self.max_range = max_range
         self.icp = KissICP(self._kiss_config(params, max_range, min_range))
         self.pose = Pose2D()  # the base in odom
@@ -250,22 +411,23 @@ class PlanarIcpOdometry:
     def register(self, points: np.ndarray, timestamps: np.ndarray | None = None) -> tuple[Pose2D, MatchQuality]:
         """Register one scan ((N, 2) laser-frame points); returns the base-frame step since the
         previous scan and its quality (covariance of the step in ``quality.covariance``)."""
-        start = _time.perf_counter()
+        start = _time.process_time()
         cloud = np.column_stack([points, np.zeros(len(points))])
         stamps = np.array([]) if timestamps is None or not self.params.deskew else timestamps
         before = self.icp.last_pose.copy()
         _, source = self.icp.register_frame(cloud, stamps)
         lo = _matrix(self.laser_offset)
-        delta = lo @ np.linalg.inv(before) @ self.icp.last_pose @ np.linalg.inv(lo)
+        delta = lo @ _rigid_inverse(before) @ self.icp.last_pose @ _rigid_inverse(lo)
         step = _se2(delta)
-        quality = self._quality(self._to_base(points), np.asarray(source)[:, :2], step)
+        analyse = self._quality if self.compiled else self._quality_reference
+        quality = analyse(self._to_base(points), np.asarray(source)[:, :2], step)
         self.frames += 1
         if self.frames > 1:
             self.pose_covariance = compound_covariance(self.pose, step, self.pose_covariance,
                                                        quality.covariance)
         moved = self.pose.compose(step)
         self.pose = Pose2D(moved.x, moved.y, normalize_angle(moved.yaw))
-        quality.seconds = _time.perf_counter() - start
+        quality.seconds = _time.process_time() - start
         return step, quality
 
     def _to_base(self, points: np.ndarray) -> np.ndarray:
@@ -274,6 +436,42 @@ class PlanarIcpOdometry:
         return points @ np.array([[c, -s], [s, c]]).T + (o.x, o.y)
 
     def _quality(self, points: np.ndarray, source: np.ndarray, step: Pose2D) -> MatchQuality:
+        """:meth:`_quality_reference` in one compiled pass (:func:`_analyse`)."""
+        p = self.params
+        previous, o = self._previous, self.laser_offset
+        if previous is None:
+            empty = np.zeros((0, 2))
+            prev = (empty, empty, np.full(_BEARING_BINS, -1, dtype=np.int64), np.zeros(3))
+        else:
+            pl = previous.laser
+            prev = (previous.points, previous.normals, previous.slots, np.array([pl.x, pl.y, pl.yaw]))
+        pts, nrm, slots, residual, dynamic, info = _analyse(
+            np.ascontiguousarray(points, dtype=np.float64), np.array([o.x, o.y, o.yaw]),
+            np.array([step.x, step.y, step.yaw]), *prev, previous is not None,
+            1.5 * p.voxel_size, p.dynamic_distance, 3, 0.15)
+        self._previous = _BearingIndex(pts, nrm, o, slots)
+        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
+        if not (len(pts) >= 3 and len(source)):
+            info = np.zeros((3, 3))
+        else:
+            q.points = len(source)
+        sigma2 = max(p.range_sigma, residual) ** 2
+        cov = sigma2 * _inverse3(info + np.eye(3) * 1e-9)
+        return self._flagged(q, self._inflate(cov, info, step, q, compiled=True))
+
+    def _flagged(self, q: MatchQuality, covariance: np.ndarray) -> MatchQuality:
+        p = self.params
+        q.covariance, flags = covariance, []
+        if q.weak_direction is not None:
+            flags.append("degenerate")
+        if q.spinning:
+            flags.append("rotation")
+        if q.dynamic_ratio > p.dynamic_ratio:
+            flags.append("dynamic")
+        q.flags = tuple(flags)
+        return q
+
+    def _quality_reference(self, points: np.ndarray, source: np.ndarray, step: Pose2D) -> MatchQuality:
         """``points``: the whole scan in the base frame, beam order; ``source``: the points
         KISS-ICP registered (its voxel-downsampled scan, laser frame)."""
         p = self.params
@@ -292,15 +490,7 @@ class PlanarIcpOdometry:
             q.points = len(source)
         sigma2 = max(p.range_sigma, residual) ** 2
         cov = sigma2 * np.linalg.pinv(info + np.eye(3) * 1e-9)
-        q.covariance, flags = self._inflate(cov, info, step, q), []
-        if q.weak_direction is not None:
-            flags.append("degenerate")
-        if q.spinning:
-            flags.append("rotation")
-        if q.dynamic_ratio > p.dynamic_ratio:
-            flags.append("dynamic")
-        q.flags = tuple(flags)
-        return q
+        return self._flagged(q, self._inflate(cov, info, step, q))
 
     def _against_previous(self, pts: np.ndarray, nrm: np.ndarray, step: Pose2D) -> tuple[float, float]:
         """RMS point-to-line residual to the previous scan, and the share of moved points.
@@ -327,15 +517,19 @@ class PlanarIcpOdometry:
         rms = float(np.sqrt(np.mean(still * still))) if still.size else 0.0
         return rms, float(moved.mean())
 
-    def _inflate(self, cov: np.ndarray, info: np.ndarray, step: Pose2D, q: MatchQuality) -> np.ndarray:
+    def _inflate(self, cov: np.ndarray, info: np.ndarray, step: Pose2D, q: MatchQuality,
+                 compiled: bool = False) -> np.ndarray:
         p = self.params
         distance, turn = math.hypot(step.x, step.y), abs(step.yaw)
         cov = cov.copy()
-        w, v = np.linalg.eigh(info[:2, :2])
-        q.translation_ratio = float(w[0] / w[1]) if w[1] > 0 else 0.0
+        if compiled:
+            low, high, weak = _eigh2(float(info[0, 0]), float(info[0, 1]), float(info[1, 1]))
+        else:
+            w, v = np.linalg.eigh(info[:2, :2])
+            low, high, weak = float(w[0]), float(w[1]), (float(v[0, 0]), float(v[1, 0]))
+        q.translation_ratio = low / high if high > 0 else 0.0
         if q.translation_ratio < p.degenerate_ratio:
-            weak = v[:, 0]
-            q.weak_direction = (float(weak[0]), float(weak[1]))
+            q.weak_direction = weak
             cov[:2, :2] += p.degenerate_variance * np.outer(weak, weak)
         q.spinning = turn > p.spin_min_rotation and distance < p.spin_max_translation
         k_rot = p.spin_rotation_noise if q.spinning else p.rotation_noise
@@ -372,7 +566,7 @@ class LaserScanMatcher:
         self.quality = MatchQuality()
         self._last_stamp_ns: int | None = None
         self.scans = 0
-        self.seconds = 0.0  # wall time spent matching
+        self.seconds = 0.0  # CPU time spent matching (time.process_time)
         self.flag_counts: dict[str, int] = {}  # scans flagged degenerate / rotation / dynamic
         self.parameters.add_on_set_parameters_callback(self._on_set)
         self.parameters.add_post_set_parameters_callback(self._post_set)
