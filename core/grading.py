@@ -488,6 +488,14 @@ def check_submission(exercise: Exercise, submission: Path) -> None:
         read_text_file(submission, MAX_SUBMISSION_BYTES, "submission")
     except (YamlFileError, OSError, ValueError) as exc:
         raise SubmissionError(str(exc)) from None
+    if spec.kind == "tree":  # as navlab check reads it: XML, node names, ports
+        from core.check import check_files
+
+        problems = [f.text.replace(str(submission), submission.name)
+                    for report in check_files([str(submission)]) for f in report.findings
+                    if f.problem]
+        if problems:
+            raise SubmissionError(_short("\n".join(problems[:5])))
     if spec.kind in ("ekf", "parameters"):
         from core.io.params import ParamsError, load_params
 
