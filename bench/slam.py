@@ -12,9 +12,12 @@ operator who steers on the true pose, so every run of a seed sees the same scans
 * ``odom+loop`` raw odometry with loop closing: what loop closure alone corrects.
 
 Printed per run: IoU of occupied and of free cells against maps/lab.yaml over the cells both
-know, the occupied IoU with one cell (5 cm) of tolerance (tests/slam_support.py says why the
-strict one stays near 0.5 on the lab's cell-aligned walls), the vertex position error
+know, the occupied IoU with one cell (5 cm) of tolerance (the strict one stays near 0.5: the
+lab's wall faces lie on cell boundaries, half the end points fall on the free side with the
+lidar's 1 cm range noise and Karto's hits / passes > 0.1 marks that cell too; no offset, see
+tests/slam_support.py's ``wall_face_analysis``), the vertex position error
 (rms / max, "ATE") against the simulator's pose at each scan, the loop closures, the
+near-chain links (Karto's LinkNearChains), the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
 in CPU time (simulated seconds / process CPU seconds, the tour only).
 Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping.
@@ -61,6 +64,7 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
     return {"occ": occ, "free": free, "known": known, "near": occupied_iou_within_one_cell(grid, ref),
             "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
             "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
+            "near_chains": s.slam.near_chain_links,
             "vertices": s.slam.status().vertices}
 
 
@@ -73,7 +77,7 @@ def main() -> None:
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
     print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} "
-          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'RTF':>6}")
+          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'RTF':>6}")
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
     for seed in range(a.seeds):
         for name, params in VARIANTS.items():
@@ -81,7 +85,7 @@ def main() -> None:
             rows[name].append(r)
             print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:10.3f} "
                   f"{r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} {r['loops']:5d} "
-                  f"{r['rtf']:6.1f}", flush=True)
+                  f"{r['near_chains']:4d} {r['rtf']:6.1f}", flush=True)
         corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
         corr_odom = rows["odometry"][-1]["rms"] - rows["odom+loop"][-1]["rms"]
         print(f"{seed:>4} correction by loop closure (ATE rms without - with): "
@@ -90,7 +94,8 @@ def main() -> None:
     for name, rs in rows.items():
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
         print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:10.3f} "
-              f"{m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} {m['loops']:5.1f} {m['rtf']:6.1f}")
+              f"{m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} {m['loops']:5.1f} "
+              f"{m['near_chains']:4.1f} {m['rtf']:6.1f}")
 
 
 if __name__ == "__main__":

@@ -520,7 +520,8 @@ class SlamToolboxNode(Component):
         """LinkNearChains: match the new scan (no penalty, sequential search space, centred
         on its matched pose) against each near chain of at least loop_match_minimum_chain_size
         vertices; a response ≥ link_match_minimum_response_fine links the chain's vertex
-        nearest the match to the scan (an edge of kind NEAR_CHAIN). The scan's pose becomes
+        nearest the scan (when within link_scan_maximum_distance) to it, an edge of kind
+        NEAR_CHAIN holding the match. The scan's pose becomes
         Karto's weighted mean of its running-buffer match and the chain matches. Returns the
         number of edges added."""
         p = self.params
@@ -528,6 +529,7 @@ class SlamToolboxNode(Component):
         if not p.use_scan_matching or len(rec.points) == 0:
             return 0
         means, covariances = [pose], [cov]
+        linked = 0
         for chain in self.near_chains(index):
             if len(chain) < p.loop_match_minimum_chain_size:
                 continue
@@ -538,18 +540,22 @@ class SlamToolboxNode(Component):
                                            pose, refine=True, penalize=False)
             if result.response < p.link_match_minimum_response_fine - 1e-9:
                 continue
+            # LinkChainToScan: the chain's vertex nearest the scan's pose, if within
+            # link_scan_maximum_distance (the match counts in the mean either way)
             poses = np.array([self.graph.poses[j] for j in chain])
-            closest = chain[int(np.argmin(np.hypot(poses[:, 0] - result.pose[0],
-                                                   poses[:, 1] - result.pose[1])))]
-            self._link(closest, index, result.covariance, NEAR_CHAIN,
-                       measured_target=result.pose)
+            d = np.hypot(poses[:, 0] - pose[0], poses[:, 1] - pose[1])
+            closest = int(np.argmin(d))
+            if d[closest] ** 2 < p.link_scan_maximum_distance ** 2 + 1e-9:
+                self._link(chain[closest], index, result.covariance, NEAR_CHAIN,
+                           measured_target=result.pose)
+                linked += 1
             means.append(result.pose)
             covariances.append(result.covariance)
         if len(means) > 1:
             self.graph.poses[index] = weighted_mean(means, covariances)
             self._trace(index)
-        self.near_chain_links += len(means) - 1
-        return len(means) - 1
+        self.near_chain_links += linked
+        return linked
 
     # --- loop closure (Karto's TryCloseLoop) ------------------------------------------------------
 
@@ -602,7 +608,8 @@ class SlamToolboxNode(Component):
             return False
         reference = np.concatenate([self._world_points(j) for j in chain])
         current = self.graph.poses[index].copy()
-        coarse = self.loop.match(self.loop.grid_for(reference), rec.points, current, refine=False)
+        coarse = self.loop.match(self.loop.grid_for(reference), rec.points, current,
+                                 refine=False, penalize=False)  # Karto: no penalty, no refinement
         if not (coarse.response > p.loop_match_minimum_response_coarse
                 and coarse.covariance[0, 0] < p.loop_match_maximum_variance_coarse
                 and coarse.covariance[1, 1] < p.loop_match_maximum_variance_coarse):
