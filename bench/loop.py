@@ -1,6 +1,6 @@
 """Loop benchmark: the real-time factor of the whole navigating loop, and where its time goes.
 
-    python bench/loop.py [--seconds 120] [--breakdown]
+    python bench/loop.py [--seconds 120] [--breakdown] [--config "ekf + amcl" ...]
 
 The P3DX drives a fixed round of four goals across the lab (Nav2's default tree, replanning at
 1 Hz, RPP, both costmaps, the people walking) for ``--seconds`` of simulated time, in three
@@ -16,6 +16,9 @@ The real-time factor is simulated seconds over the process CPU seconds the loop 
 (``time.process_time``: what the loop costs, not what other programs on the machine took).
 ``--breakdown`` adds, per configuration, each component's own CPU time per simulated second
 (its update, or its topic callbacks), the way a profiler's "tottime" splits a run.
+``--config`` (repeatable) runs only the named configurations; the first one run is the peer.
+To compare two versions of the code, run both at the same time (CPU time, so each is charged
+only its own work) and compare per component.
 """
 
 from __future__ import annotations
@@ -95,9 +98,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds each")
     parser.add_argument("--breakdown", action="store_true", help="CPU time per component")
+    parser.add_argument("--config", action="append", choices=sorted(CONFIGS),
+                        help="run only this configuration (repeatable); default: all three")
     args = parser.parse_args()
+    if not args.seconds > 0:
+        parser.error(f"--seconds: expected > 0, got {args.seconds}")
     rows, peer = [], None
     for label, config in CONFIGS.items():
+        if args.config and label not in args.config:
+            continue
         session = make_session(config)
         breakdown = Breakdown(session) if args.breakdown else None
         cpu, reached = drive(session, args.seconds)

@@ -560,6 +560,7 @@ class InflationLayer:
         self.inscribed_radius = inscribed_radius
         # (what the cache was made with, the last input grid, its inflation)
         self._cache: tuple[tuple, np.ndarray, np.ndarray] | None = None
+        self._table: tuple[tuple, np.ndarray] | None = None
         self.windows = 0  # partial re-inflations (for tests)
 
     def set_params(self, params: InflationLayerParams) -> None:
@@ -588,14 +589,33 @@ class InflationLayer:
             seeds |= data == NO_INFORMATION
         if not seeds.any():
             return data.copy()
-        dist = distance_transform_edt(~seeds)
-        cost = inflation_cost(dist, resolution, self.inscribed_radius,
-                              self.params.cost_scaling_factor, self.params.inflation_radius)
+        # The nearest seed of every cell (scipy's exact feature transform); the cost depends
+        # only on the integer squared distance k (the distance is sqrt(k), as scipy computes
+        # it), so it is read from a table of inflation_cost over k up to the reach.
+        ft = distance_transform_edt(~seeds, return_distances=False, return_indices=True)
+        iy, ix = np.indices(data.shape, dtype=ft.dtype)
+        dy, dx = ft[0] - iy, ft[1] - ix
+        k = dy * dy + dx * dx
+        table = self._cost_table(resolution)
+        cost = table[np.minimum(k, len(table) - 1)]
         unknown = data == NO_INFORMATION
         out = np.maximum(data, cost)
         threshold = 1 if self.params.inflate_unknown else INSCRIBED_INFLATED_OBSTACLE
         out[unknown] = np.where(cost[unknown] >= threshold, cost[unknown], NO_INFORMATION)
         return out
+
+    def _cost_table(self, resolution: float) -> np.ndarray:
+        """:func:`inflation_cost` at distance sqrt(k) cells for k = 0 … reach², then one 0 for
+        every k beyond (no cell that far gets any cost)."""
+        key = (resolution, self.inscribed_radius, dataclasses.astuple(self.params))
+        if self._table is None or self._table[0] != key:
+            reach = self.reach_cells(resolution)
+            d = np.sqrt(np.arange(reach * reach + 1, dtype=np.float64))
+            table = np.append(inflation_cost(d, resolution, self.inscribed_radius,
+                                             self.params.cost_scaling_factor,
+                                             self.params.inflation_radius), np.uint8(0))
+            self._table = (key, table)
+        return self._table[1]
 
     def update_costs(self, master: Costmap2D, robot_pose: tuple[float, float, float]) -> None:
         data = master.data
