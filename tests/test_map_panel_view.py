@@ -160,6 +160,22 @@ def test_saved_files_go_to_the_server_temp_dir_and_amcl_runs_on_them(bench):
     assert np.array_equal(np.asarray(amcl.map.data), np.asarray(s.latest("/map").data))
 
 
+def test_save_map_archive_holds_the_pair_that_loads_as_saved(bench, tmp_path):
+    import io
+    import zipfile
+
+    from core.io.map_server import load_map
+    panel, s = bench.map_panel, bench.session
+    with bench.loop.lock:
+        files = panel.save_files(s)
+    with zipfile.ZipFile(io.BytesIO(mp.map_archive(files))) as z:
+        assert z.namelist() == [files[0].name, files[1].name]  # the YAML, then its image
+        z.extractall(tmp_path)
+    loaded, saved = load_map(tmp_path / files[0].name), load_map(files[0])
+    assert (loaded.info.width, loaded.info.height) == (saved.info.width, saved.info.height)
+    assert np.array_equal(np.asarray(loaded.data), np.asarray(saved.data))
+
+
 def test_switch_to_amcl_restarts_the_workbench_on_the_saved_map():
     import time
     from types import SimpleNamespace

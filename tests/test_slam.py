@@ -445,3 +445,18 @@ def test_near_chains_link_the_second_pass_to_the_first():
     # a chain shorter than loop_match_minimum_chain_size is not matched
     k, _ = lap_node(loop_match_minimum_chain_size=40)
     assert not any(e.kind == NEAR_CHAIN for e in k.graph.edges)
+
+
+def test_karto_weighted_mean_of_matches():
+    from core.estimation.slam.pose_graph import weighted_mean
+    a, b = np.array([1.0, 2.0, 0.1]), np.array([1.2, 2.4, 0.3])
+    same = np.diag([0.01, 0.01, 0.001])
+    assert weighted_mean([a, b], [same, same]) == pytest.approx([1.1, 2.2, 0.2], abs=1e-9)
+    tight = np.diag([0.0001, 0.0001, 0.001])  # a hundred times surer of b's position
+    m = weighted_mean([a, b], [same, tight])
+    assert m[:2] == pytest.approx(b[:2] + (a[:2] - b[:2]) / 101, abs=1e-9)
+    # headings: the circular mean, across ±π too
+    m = weighted_mean([np.array([0, 0, math.pi - 0.1]), np.array([0, 0, -math.pi + 0.1])],
+                      [same, same])
+    assert abs(abs(m[2]) - math.pi) < 1e-9
+
