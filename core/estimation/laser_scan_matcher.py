@@ -673,4 +673,4 @@ def _six(cov3: np.ndarray) -> list[float]:
     out = np.diag([0.0, 0.0, _PLANAR_VARIANCE, _PLANAR_VARIANCE, _PLANAR_VARIANCE, 0.0])
     idx = [0, 1, 5]
     out[np.ix_(idx, idx)] = cov3
-    return [float(v) for v in out.ravel()]
+    return out.ravel().tolist()  # Python floats

@@ -124,6 +124,16 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.array([ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx])
 
 
+def _rigid_inverse(m: np.ndarray) -> np.ndarray:
+    """The inverse of a 4×4 rigid transform, (Rᵀ, −Rᵀt): what np.linalg.inv gives a pose
+    matrix, without LAPACK's call overhead."""
+    out = np.eye(4)
+    r = m[:3, :3].T
+    out[:3, :3] = r
+    out[:3, 3] = -(r @ m[:3, 3])
+    return out
+
+
 def _vec(v) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=float)
 
@@ -207,11 +217,12 @@ class MeasurementQueue:
     def odometry(self, config: InputConfig, msg: Odometry) -> None:
         """nav_msgs/Odometry → ``<topic>_pose`` (to world_frame) and ``<topic>_twist``."""
         stamp = msg.header.stamp.nanoseconds()
-        mask = np.array(config.update_vector, dtype=bool)
-        if mask[:6].any():
+        vector = config.update_vector
+        mask = np.array(vector, dtype=bool)
+        if any(vector[:6]):
             pose = PoseWithCovarianceStamped(header=msg.header, pose=msg.pose)
             self._pose(config.topic + "_pose", config, pose, mask, msg.child_frame_id)
-        if mask[6:12].any():
+        if any(vector[6:12]):
             name = config.topic + "_twist"
             if self._accept(name, stamp):
                 prepared = self._twist(msg.twist.twist, _cov6(msg.twist.covariance),
@@ -289,7 +300,7 @@ class MeasurementQueue:
                   stamp: int, frame: str, child: str, mask: np.ndarray) -> _Prepared | None:
         if config.relative:
             origin = self.initial.setdefault(name, measured)
-            measured = np.linalg.inv(origin) @ measured
+            measured = _rigid_inverse(origin) @ measured
         world = self.lookup(self.frames.world_frame, frame, stamp)
         if world is None:
             return None
@@ -326,7 +337,7 @@ class MeasurementQueue:
         to_base = self.lookup(self.frames.base_link_frame, child, stamp)
         if to_base is None:
             return None
-        delta = np.linalg.inv(prev_pose) @ measured  # the motion in the previous body frame
+        delta = _rigid_inverse(prev_pose) @ measured  # the motion in the previous body frame
         out = _empty()
         if to_base is _IDENTITY:
             out.values[6:9] = delta[:3, 3] / dt
@@ -399,7 +410,7 @@ class MeasurementQueue:
         else:
             if config.relative:
                 origin = self.initial.setdefault(name, pose)
-                pose = np.linalg.inv(origin) @ pose
+                pose = _rigid_inverse(origin) @ pose
             prepared = _empty()
             prepared.values[3:6] = matrix_to_rpy(pose[:3, :3])
             prepared.covariance[3:6, 3:6] = cov[3:, 3:]

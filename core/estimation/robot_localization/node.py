@@ -298,10 +298,10 @@ class RosFilterNode(Component):
                         child_frame_id=self.config.base_link_frame_output)
         odom.pose.pose = Pose(position=Point(*map(float, x[0:3])),
                               orientation=Quaternion.from_rpy(*map(float, x[3:6])))
-        odom.pose.covariance = [float(v) for v in p[0:6, 0:6].ravel()]
+        odom.pose.covariance = p[0:6, 0:6].ravel().tolist()  # Python floats
         odom.twist.twist = Twist(linear=Vector3(*map(float, x[6:9])),
                                  angular=Vector3(*map(float, x[9:12])))
-        odom.twist.covariance = [float(v) for v in p[6:12, 6:12].ravel()]
+        odom.twist.covariance = p[6:12, 6:12].ravel().tolist()
         return odom
 
     def _publish_tf(self, odom: Odometry, stamp_ns: int) -> None:
@@ -342,7 +342,7 @@ class RosFilterNode(Component):
         msg.accel = AccelWithCovariance(
             accel=Accel(linear=Vector3(*map(float, x[12:15])),
                         angular=Vector3(*map(float, self._angular_acceleration))),
-            covariance=[float(v) for v in cov.ravel()])
+            covariance=cov.ravel().tolist())
         return msg
 
     # --- services -------------------------------------------------------------------------------
