@@ -6,7 +6,9 @@ the pose graph serializes and localizes, and Nav2 runs on the growing /map.
 Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.49, free
 0.976 over 32 000 known cells; vertex error rms 0.010 m, max 0.017 m; 2 loop closures. The
 occupied IoU is low because Karto's rule (hits / passes > 0.1) marks the cell in front of a wall
-too: 1 538 of 1 543 occupied cells lie within one cell of a true wall.
+too (the faces lie on cell boundaries; no offset: see
+test_strict_occupied_iou_is_wall_faces_on_cell_boundaries_not_an_offset). Localization mode
+started 0.5 m off snaps back through the relocalization search.
 """
 
 from __future__ import annotations
