@@ -4,9 +4,11 @@ transformGlobalPlan. The oracles are the previous implementations, kept here onl
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from core.nav.controller import _plan_window
+from core.nav.controller import _first_at_least, _path_length, _plan_window, _to_robot_frame
 from core.nav.costmap_2d import LETHAL_OBSTACLE, NO_INFORMATION, Costmap2D
 from core.nav.footprint import P3DX_FOOTPRINT, first_collision, footprint_from_radius, footprint_samples
 
@@ -78,3 +80,24 @@ def test_plan_window_equals_the_numpy_pruning():
         extent = float(rng.uniform(0.1, 3.0))
         assert _plan_window(plan, float(rx), float(ry), search, extent) == \
             oracle_window(plan, float(rx), float(ry), search, extent)
+
+
+def test_plan_helpers_equal_their_numpy_expressions():
+    rng = np.random.default_rng(14)
+    for _ in range(300):
+        n = int(rng.integers(1, 300))
+        plan = np.cumsum(rng.normal(0, 0.05, (n, 3)), axis=0) + rng.normal(0, 1.0, 3)
+        rx, ry, ryaw = (float(v) for v in rng.normal(0, 1.0, 3))
+        begin = int(rng.integers(0, n))
+        end = int(rng.integers(begin + 1, n + 1))
+        c, s = math.cos(ryaw), math.sin(ryaw)
+        out = np.empty((end - begin, 3))
+        _to_robot_frame(plan, begin, end, rx, ry, c, s, out)
+        px, py = plan[begin:end, 0] - rx, plan[begin:end, 1] - ry
+        assert np.array_equal(out[:, 0], c * px + s * py)
+        assert np.array_equal(out[:, 1], -s * px + c * py)
+        dist = float(rng.uniform(0.0, 3.0))
+        idx = np.flatnonzero(np.hypot(plan[:, 0], plan[:, 1]) >= dist)
+        assert _first_at_least(plan, dist) == (int(idx[0]) if len(idx) else -1)
+        if n > 1:
+            assert _path_length(plan) == float(np.hypot(*np.diff(plan[:, :2], axis=0).T).sum())

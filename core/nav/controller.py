@@ -33,6 +33,7 @@ from core.nav.actions import FollowPathError
 from core.nav.costmap_2d import FREE_SPACE, INSCRIBED_INFLATED_OBSTACLE, NO_INFORMATION
 from core.nav.footprint import first_collision
 from core.nav.layers import LayeredCostmap
+from core.nav.planner import _pairwise_sum
 from core.nav.node_utils import at_most, parameters_from
 from core.parameters import param
 
@@ -291,10 +292,10 @@ class RegulatedPurePursuitController:
             search = self._costmap_extent()
         extent = self._costmap_extent()
         begin, end = _plan_window(self._plan_xyyaw, rx, ry, search, extent)
-        c, s = math.cos(ryaw), math.sin(ryaw)
-        px, py = xy[begin:end, 0] - rx, xy[begin:end, 1] - ry
-        local = np.column_stack([c * px + s * py, -s * px + c * py,
-                                 np.arctan2(np.sin(yaw[begin:end] - ryaw), np.cos(yaw[begin:end] - ryaw))])
+        local = np.empty((end - begin, 3))
+        _to_robot_frame(self._plan_xyyaw, begin, end, rx, ry, math.cos(ryaw), math.sin(ryaw), local)
+        dyaw = yaw[begin:end] - ryaw
+        local[:, 2] = np.arctan2(np.sin(dyaw), np.cos(dyaw))
         self.global_plan.poses = self.global_plan.poses[begin:]
         self._plan_xyyaw = self._plan_xyyaw[begin:]
         if len(local) == 0:
@@ -313,9 +314,8 @@ class RegulatedPurePursuitController:
     def lookahead_point(dist: float, plan: np.ndarray, interpolate_after_goal: bool = False) -> tuple[float, float, float]:
         """The plan point at ``dist`` from the robot (robot frame): the first pose at least
         ``dist`` away, moved back onto the circle along its segment; the last pose if none."""
-        r = np.hypot(plan[:, 0], plan[:, 1])
-        idx = np.flatnonzero(r >= dist)
-        if len(idx) == 0:
+        i = _first_at_least(plan, dist)
+        if i < 0:
             last = plan[-1]
             if interpolate_after_goal and len(plan) > 1:
                 prev = plan[-2]
@@ -324,7 +324,6 @@ class RegulatedPurePursuitController:
                 x, y = circle_segment_intersection((last[0], last[1]), far, dist)
                 return x, y, float(last[2])
             return float(last[0]), float(last[1]), float(last[2])
-        i = int(idx[0])
         if i == 0:
             return float(plan[0, 0]), float(plan[0, 1]), float(plan[0, 2])
         x, y = circle_segment_intersection((plan[i - 1, 0], plan[i - 1, 1]), (plan[i, 0], plan[i, 1]), dist)
@@ -386,7 +385,7 @@ class RegulatedPurePursuitController:
             cost_vel = self._cost_velocity(v, pose_cost)
         v = max(min(cost_vel, curvature_vel), p.regulated_linear_scaling_min_speed)
         # Approach: slow down over the last approach_velocity_scaling_dist of the path.
-        remaining = float(np.hypot(*np.diff(plan[:, :2], axis=0).T).sum()) if len(plan) > 1 else 0.0
+        remaining = _path_length(plan) if len(plan) > 1 else 0.0
         if remaining < p.approach_velocity_scaling_dist:
             to_last = math.hypot(plan[-1, 0], plan[-1, 1])
             approach = v * to_last / p.approach_velocity_scaling_dist
@@ -528,6 +527,37 @@ def _plan_window(plan: np.ndarray, rx: float, ry: float, search: float,
             end = i
             break
     return begin, max(end, begin + 1)
+
+
+@njit(cache=True)
+def _to_robot_frame(plan: np.ndarray, begin: int, end: int, rx: float, ry: float, c: float,
+                    s: float, out: np.ndarray) -> None:
+    """Rows ``begin:end`` of the plan's x, y rotated into the robot frame (``c``, ``s``: cos and
+    sin of the robot's yaw) into ``out[:, :2]``."""
+    for i in range(begin, end):
+        px = plan[i, 0] - rx
+        py = plan[i, 1] - ry
+        out[i - begin, 0] = c * px + s * py
+        out[i - begin, 1] = -s * px + c * py
+
+
+@njit(cache=True)
+def _first_at_least(plan: np.ndarray, dist: float) -> int:
+    """The first plan row at least ``dist`` from the origin (-1: none)."""
+    for i in range(plan.shape[0]):
+        if math.hypot(plan[i, 0], plan[i, 1]) >= dist:
+            return i
+    return -1
+
+
+@njit(cache=True)
+def _path_length(plan: np.ndarray) -> float:
+    """The length of the plan's polyline, summed in numpy's (pairwise) order."""
+    n = plan.shape[0]
+    seg = np.empty(n - 1)
+    for i in range(n - 1):
+        seg[i] = math.hypot(plan[i + 1, 0] - plan[i, 0], plan[i + 1, 1] - plan[i, 1])
+    return 0.0 + _pairwise_sum(seg, 0, n - 1)
 
 
 def _path_xyyaw(path: Path) -> np.ndarray:
