@@ -83,7 +83,7 @@ def test_the_reference_passes_and_the_wrong_one_fails_with_a_useful_message(exer
     for t in failed:
         assert t.score == 0 and t.value is not None
         # the check, the value measured, the threshold, and by how much it missed
-        assert re.search(r"needs (≤|≥|=|in) ", t.output), t.output
+        assert re.search(r"\(needs (≤ |≥ |in |True|False)", t.output), t.output
         assert "over the maximum" in t.output or "under the minimum" in t.output \
             or "needs True" in t.output, t.output
     assert "FAIL" in bad.summary() and "PASS" in good.summary()
