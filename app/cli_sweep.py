@@ -176,7 +176,7 @@ def _fmt(stats, digits: int = 3, unit: str = "") -> str:
     text = f"{stats.mean:.{digits}f}"
     if not math.isnan(stats.std):
         text += f" ± {stats.std:.{digits}f}"
-    return f"{text} (med {stats.median:.{digits}f}){unit}"
+    return f"{text} ({stats.median:.{digits}f}){unit}"
 
 
 def print_summary(plan, outcome) -> None:
@@ -186,7 +186,7 @@ def print_summary(plan, outcome) -> None:
 
     from core.io.run_plots import LABELS
 
-    console = Console()
+    console = Console() if sys.stdout.isatty() else Console(width=200)  # a file: no wrapping
     names = [n for n in LABELS if any(n in s.ate for s in outcome.summaries)]
     table = Table(title=f"sweep of {plan.scenario.name}: {outcome.ran} runs now, "
                         f"{outcome.skipped} found done (mean ± std, median)")

@@ -520,7 +520,13 @@ def write_plots(out: Path, summaries: Sequence[ConfigSummary]) -> list[Path]:
     from core.io.run_plots import COLOURS, LABELS, _pyplot
 
     plt = _pyplot()
-    labels = [s.label.replace(", ", "\n") for s in summaries]
+    labels = ["\n".join(s.config.values()) or "default" for s in summaries]  # values only
+    xlabel = " / ".join(summaries[0].config) if summaries else ""  # the settings' names
+    rotation = 30 if len(summaries) > 6 else 0
+
+    def ticks(ax) -> None:
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8, rotation=rotation)
+        ax.set_xlabel(xlabel, fontsize=8)
     names = [n for n in ESTIMATES if any(n in s.ate for s in summaries)]
     written = []
     width = max(6.0, 1.3 * len(summaries) + 2)
@@ -534,7 +540,7 @@ def write_plots(out: Path, summaries: Sequence[ConfigSummary]) -> list[Path]:
             patch.set_alpha(0.5)
         ax.set_ylabel("ATE (m)")
         ax.set_title(LABELS.get(name, name), fontsize=10)
-        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+        ticks(ax)
         ax.grid(axis="y", alpha=0.3)
     if not names:
         axes[0, 0].text(0.5, 0.5, "no estimate in these runs", ha="center")
@@ -550,7 +556,7 @@ def write_plots(out: Path, summaries: Sequence[ConfigSummary]) -> list[Path]:
         ax.text(i, 100 * s.success_rate + 1, f"{s.successes}/{s.runs}", ha="center", fontsize=8)
     ax.set_ylim(0, 110)
     ax.set_ylabel("success rate (%)")
-    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+    ticks(ax)
     fig.tight_layout()
     written.append(out / "sweep_success.png")
     fig.savefig(written[-1], dpi=100, bbox_inches="tight")
@@ -559,7 +565,7 @@ def write_plots(out: Path, summaries: Sequence[ConfigSummary]) -> list[Path]:
     fig, ax = plt.subplots(figsize=(width, 3.2))
     ax.boxplot([s.sim_times if s.sim_times else [math.nan] for s in summaries])
     ax.set_ylabel("simulated time to the end (s)")
-    ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=8)
+    ticks(ax)
     ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     written.append(out / "sweep_time.png")

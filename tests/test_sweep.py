@@ -180,16 +180,20 @@ def test_through_a_local_ray_instance(local_sweep, tmp_path):
 
 
 def test_cli_sweep_writes_the_table_and_resumes(local_sweep, tmp_path, capsys):
-    plan, _, tmp, _ = local_sweep
+    plan, outcome, _, _ = local_sweep
     out = tmp_path / "cli"
-    args = ["sweep", str(plan.scenario), "--set", f"{Q}[0]=0.05,0.0001", "--seeds", "0-2",
+    args = ["sweep", str(plan.scenario), "--set", f"{Q}[0]=0.05,0.0001", "--seeds", "1",
             "--jobs", "2", "--out", str(out), "--no-plots"]
     assert main(args) == 0
     printed = capsys.readouterr().out
     assert "ATE filtered" in printed and "0.0001" in printed and "100%" in printed
-    assert (out / "results.csv").read_bytes() == (tmp / "out" / "results.csv").read_bytes()
-    assert main(args + ["--quiet"]) == 0
+    assert "2 runs now, 0 found done" in printed
+    assert _rows(out / "results.csv") == [r for r in outcome.rows if r["seed"] == "1"]
+    assert (out / "summary.csv").is_file() and not (out / "sweep_ate.png").exists()
+    assert main(args + ["--quiet"]) == 0  # all done: nothing runs, nothing printed
     assert capsys.readouterr().out == ""
+    assert main(args) == 0
+    assert "0 runs now, 2 found done" in capsys.readouterr().out
 
 
 def test_two_sets_multiply_and_index_several_items(tmp_path):
@@ -238,9 +242,10 @@ def test_bad_seeds_and_scenarios_are_refused(tmp_path, capsys):
     assert main(["sweep", "no_such_scenario", "--seeds", "0"]) == 2
     assert "no such file" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
-    bad.write_text("world: nowhere.yaml\n")
-    assert main(["sweep", str(bad), "--seeds", "0", "--out", str(tmp_path / "o")]) == 2
-    assert "bad.yaml" in capsys.readouterr().err
+    bad.write_text(_scenario(tmp_path).read_text().replace("seed: 4", "seed: four"))
+    assert main(["sweep", str(bad), "--out", str(tmp_path / "o")]) == 2  # the scenario's seed
+    assert "bad.yaml:9" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
     with pytest.raises(SystemExit):
         build_parser().parse_args(["sweep", "x", "--jobs", "2", "--ray", "local"])
 
@@ -279,3 +284,24 @@ def test_ray_missing_gives_a_clear_message(tmp_path, monkeypatch, capsys):
                  "--out", str(out)]) == 2
     assert "pip install 'navlab[cluster]'" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_the_readmes_sweep_commands_are_valid():
+    """Every ``navlab sweep`` command in the README parses and validates (nothing runs)."""
+    import shlex
+
+    from app.cli import resolve_scenario
+    from app.cli_sweep import parse_settings
+
+    text = (paths.ROOT / "README.md").read_text()
+    block = text.split("## Parameter sweeps", 1)[1].split("```bash\n", 1)[1].split("```", 1)[0]
+    commands = [shlex.split(c.replace("\\\n", " ")) for c in block.split("\nnavlab ") if c.strip()]
+    assert len(commands) == 2
+    for words in commands:
+        words = [w for w in words if w != "navlab"]
+        words = words[:words.index("#")] if "#" in words else words
+        args = build_parser().parse_args(words)
+        plan = SweepPlan(resolve_scenario(args.scenario), parse_settings(args.sets),
+                         parse_seeds(args.seeds))
+        validate_plan(plan)
+        assert plan.run_count >= 6
