@@ -4,6 +4,9 @@ Casting works segment by segment: each segment covers a contiguous run of beam i
 from the laser, so only those (beam, segment) pairs are intersected and the nearest hit per
 beam is kept. The cost grows with beams × segments-per-beam rather than beams × all segments.
 The robot's own body is not among the segments, so it never shadows the scan.
+
+:func:`cast_rays` runs that as one compiled loop (numba, :func:`_cast`); :func:`cast_rays_numpy`
+is the same computation as numpy array operations, the reference it is tested against.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,60 @@ def cast_rays(segments: np.ndarray, x: float, y: float, yaw: float,
     With ``oriented``, segments are edges of counter-clockwise polygons and the edges facing
     away from the laser are skipped (back-face culling: they can never be the first hit).
     """
+    n_beams = len(angles)
+    if len(segments) == 0 or n_beams == 0:
+        return np.full(n_beams, np.inf)
+    start = float(angles[0])
+    inc = float(angles[1] - angles[0]) if n_beams > 1 else 1.0
+    cos_table, sin_table = _direction_table(start, inc, n_beams)
+    return _cast(np.ascontiguousarray(segments, dtype=np.float64), float(x), float(y), float(yaw),
+                 start, inc, cos_table, sin_table, float(max_range), bool(oriented))
+
+
+@njit(cache=True, error_model="numpy")
+def _cast(segments: np.ndarray, x: float, y: float, yaw: float, start: float, inc: float,
+          cos_table: np.ndarray, sin_table: np.ndarray, max_range: float,
+          oriented: bool) -> np.ndarray:
+    """cast_rays_numpy's steps, one segment at a time (division by zero gives inf/nan and no
+    hit, as numpy's does)."""
+    n_beams = cos_table.shape[0]
+    ranges = np.full(n_beams, np.inf)
+    c, s = math.cos(yaw), math.sin(yaw)
+    two_pi = 2.0 * math.pi
+    for k in range(segments.shape[0]):
+        px, py = segments[k, 0] - x, segments[k, 1] - y
+        qx, qy = segments[k, 2] - x, segments[k, 3] - y
+        ax, ay = c * px + s * py, c * py - s * px
+        bx, by = c * qx + s * qy, c * qy - s * qx
+        if oriented and not (bx - ax) * ay - (by - ay) * ax > 0.0:
+            continue
+        a1 = (math.atan2(ay, ax) - start) % two_pi
+        a2 = (math.atan2(by, bx) - start) % two_pi
+        diff = (a2 - a1) % two_pi
+        if diff <= math.pi:
+            lo, span = a1, diff
+        else:
+            lo, span = a2, two_pi - diff
+        ex, ey = bx - ax, by - ay
+        for wrap in range(2):
+            low = lo if wrap == 0 else lo - two_pi
+            high = low + span
+            first = max(int(math.ceil(low / inc)), 0)
+            last = min(int(math.floor(high / inc)), n_beams - 1)
+            for beam in range(first, last + 1):
+                dx, dy = cos_table[beam], sin_table[beam]
+                denom = dx * ey - dy * ex
+                t = (ax * ey - ay * ex) / denom
+                u = (ax * dy - ay * dx) / denom
+                if t > 0.0 and u >= -1e-9 and u <= 1.0 + 1e-9 and t <= max_range:
+                    if t < ranges[beam]:
+                        ranges[beam] = t
+    return ranges
+
+
+def cast_rays_numpy(segments: np.ndarray, x: float, y: float, yaw: float,
+                    angles: np.ndarray, max_range: float, oriented: bool = False) -> np.ndarray:
+    """:func:`cast_rays` as numpy array operations (the reference of the compiled loop)."""
     n_beams = len(angles)
     ranges = np.full(n_beams, np.inf)
     if len(segments) == 0 or n_beams == 0:
