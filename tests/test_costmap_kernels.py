@@ -148,3 +148,24 @@ def test_partial_reinflation_equals_inflating_everything():
             assert np.array_equal(master.data, oracle_inflate(layer, base, res)), (case, step)
         windows += layer.windows
     assert windows > 50  # the partial path really ran
+
+
+def test_inflation_by_rim_stamps_equals_the_distance_transform():
+    """Random grids with thick blocks (seeds inside them stamp nothing), unknown patches, every
+    flag, radii from none to wide, inscribed radii beyond the inflation radius."""
+    rng = np.random.default_rng(21)
+    for _ in range(200):
+        h, w = int(rng.integers(1, 70)), int(rng.integers(1, 70))
+        data = rng.choice([FREE_SPACE, 30, 200], size=(h, w), p=[0.9, 0.05, 0.05]).astype(np.uint8)
+        for _ in range(int(rng.integers(0, 6))):
+            y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+            data[y:y + int(rng.integers(1, 12)), x:x + int(rng.integers(1, 12))] = \
+                rng.choice([LETHAL_OBSTACLE, NO_INFORMATION])
+        data[rng.random((h, w)) < rng.uniform(0, 0.03)] = LETHAL_OBSTACLE
+        res = float(rng.choice([0.025, 0.05, 0.1]))
+        params = InflationLayerParams(inflation_radius=float(rng.choice([0.0, rng.uniform(0.0, 1.0)])),
+                                      cost_scaling_factor=float(rng.choice([0.0, rng.uniform(0.1, 20.0)])),
+                                      inflate_unknown=bool(rng.random() < 0.5),
+                                      inflate_around_unknown=bool(rng.random() < 0.5))
+        layer = InflationLayer("inflation_layer", params, float(rng.uniform(0.0, 0.6)))
+        assert np.array_equal(layer.inflate(data, res), oracle_inflate(layer, data, res))

@@ -539,6 +539,60 @@ def inflation_cost(distance_cells: np.ndarray | float, resolution: float, inscri
     return cost.astype(np.uint8)
 
 
+@njit(cache=True)
+def _inflate_kernel(data: np.ndarray, table: np.ndarray, k_max: int, around_unknown: bool,
+                    threshold: int, out: np.ndarray) -> bool:
+    """:meth:`InflationLayer.inflate` for a non-increasing ``table`` (cost by squared cell
+    distance, 0 beyond ``k_max``): each rim seed stamps ``table[k]`` over its disc, keeping the
+    largest; then the layer's rule for known and unknown cells into ``out``. False (``out``
+    untouched) when there is no seed at all."""
+    h, w = data.shape
+    cost = np.zeros((h, w), dtype=np.uint8)
+    r = 0
+    while (r + 1) * (r + 1) <= k_max:
+        r += 1
+    found = False
+    for y in range(h):
+        for x in range(w):
+            v = data[y, x]
+            if not (v == LETHAL_OBSTACLE or (around_unknown and v == NO_INFORMATION)):
+                continue
+            found = True
+            cost[y, x] = table[0]
+            rim = False
+            for dy, dx in ((0, 1), (0, -1), (1, 0), (-1, 0)):
+                ny, nx = y + dy, x + dx
+                if 0 <= ny < h and 0 <= nx < w:
+                    nv = data[ny, nx]
+                    if not (nv == LETHAL_OBSTACLE or (around_unknown and nv == NO_INFORMATION)):
+                        rim = True
+            if not rim:
+                continue
+            for dy in range(-r, r + 1):
+                yy = y + dy
+                if yy < 0 or yy >= h:
+                    continue
+                for dx in range(-r, r + 1):
+                    xx = x + dx
+                    k = dx * dx + dy * dy
+                    if xx < 0 or xx >= w or k > k_max:
+                        continue
+                    c = table[k]
+                    if c > cost[yy, xx]:
+                        cost[yy, xx] = c
+    if not found:
+        return False
+    for y in range(h):
+        for x in range(w):
+            v = data[y, x]
+            c = cost[y, x]
+            if v == NO_INFORMATION:
+                out[y, x] = c if c >= threshold else NO_INFORMATION
+            else:
+                out[y, x] = c if c > v else v
+    return True
+
+
 class InflationLayer:
     """Inflates lethal cells of the master grid; distances by exact Euclidean distance transform.
 
@@ -583,24 +637,34 @@ class InflationLayer:
         return int(max(radius, inscribed)) + 1
 
     def inflate(self, data: np.ndarray, resolution: float) -> np.ndarray:
-        """The inflation of a whole grid of costs, as a new array (``data`` untouched)."""
+        """The inflation of a whole grid of costs, as a new array (``data`` untouched).
+
+        The cost is a non-increasing function of the integer squared distance k to the nearest
+        seed (lethal, or unknown with ``inflate_around_unknown``), tabled once
+        (:meth:`_cost_table`); every cell takes the largest table value over the seeds within
+        reach (:func:`_inflate_kernel`), which is the nearest seed's. Only seeds on an
+        obstacle's rim stamp their disc: any other seed has a seed neighbour nearer to every
+        free cell. (Should the table ever increase, scipy's exact distance transform is used.)"""
+        table = self._cost_table(resolution)
+        threshold = 1 if self.params.inflate_unknown else INSCRIBED_INFLATED_OBSTACLE
+        if np.all(table[1:] <= table[:-1]):
+            nonzero = np.flatnonzero(table)
+            k_max = int(nonzero[-1]) if len(nonzero) else 0
+            out = np.empty_like(data)
+            if not _inflate_kernel(np.ascontiguousarray(data), table, k_max,
+                                   self.params.inflate_around_unknown, threshold, out):
+                return data.copy()
+            return out
         seeds = data == LETHAL_OBSTACLE
         if self.params.inflate_around_unknown:
             seeds |= data == NO_INFORMATION
         if not seeds.any():
             return data.copy()
-        # The nearest seed of every cell (scipy's exact feature transform); the cost depends
-        # only on the integer squared distance k (the distance is sqrt(k), as scipy computes
-        # it), so it is read from a table of inflation_cost over k up to the reach.
-        ft = distance_transform_edt(~seeds, return_distances=False, return_indices=True)
-        iy, ix = np.indices(data.shape, dtype=ft.dtype)
-        dy, dx = ft[0] - iy, ft[1] - ix
-        k = dy * dy + dx * dx
-        table = self._cost_table(resolution)
-        cost = table[np.minimum(k, len(table) - 1)]
+        dist = distance_transform_edt(~seeds)
+        cost = inflation_cost(dist, resolution, self.inscribed_radius,
+                              self.params.cost_scaling_factor, self.params.inflation_radius)
         unknown = data == NO_INFORMATION
         out = np.maximum(data, cost)
-        threshold = 1 if self.params.inflate_unknown else INSCRIBED_INFLATED_OBSTACLE
         out[unknown] = np.where(cost[unknown] >= threshold, cost[unknown], NO_INFORMATION)
         return out
 
