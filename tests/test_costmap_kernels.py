@@ -169,3 +169,21 @@ def test_inflation_by_rim_stamps_equals_the_distance_transform():
                                       inflate_around_unknown=bool(rng.random() < 0.5))
         layer = InflationLayer("inflation_layer", params, float(rng.uniform(0.0, 0.6)))
         assert np.array_equal(layer.inflate(data, res), oracle_inflate(layer, data, res))
+
+
+def test_update_with_max_equals_the_numpy_rule():
+    from core.nav.layers import _update_with_max
+    rng = np.random.default_rng(22)
+    values = np.array([0, 1, 100, 252, 253, 254, 255], dtype=np.uint8)
+    for case in range(50):
+        master = rng.choice(values, size=(int(rng.integers(1, 40)), int(rng.integers(1, 40))))
+        layer = rng.choice(values, size=master.shape)
+        if case % 5 == 0:  # strided views write through too
+            master = np.repeat(master, 2, axis=1)[:, ::2]
+            layer = np.repeat(layer, 2, axis=1)[:, ::2]
+            assert not master.flags.c_contiguous
+        expected = master.copy()
+        take = (layer != NO_INFORMATION) & ((expected == NO_INFORMATION) | (expected < layer))
+        expected[take] = layer[take]
+        _update_with_max(master, layer)
+        assert np.array_equal(master, expected)

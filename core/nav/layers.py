@@ -182,8 +182,23 @@ class StaticLayer:
 def _update_with_max(master: np.ndarray, layer: np.ndarray) -> None:
     """Nav2 ``updateWithMax``: unknown layer cells are skipped; a known layer cell replaces an
     unknown or lower master cell."""
-    take = (layer != NO_INFORMATION) & ((master == NO_INFORMATION) | (master < layer))
-    master[take] = layer[take]
+    if master.shape != layer.shape:
+        raise ValueError(f"updateWithMax: layer of shape {layer.shape} over a master of "
+                         f"shape {master.shape}")
+    if not master.flags.c_contiguous:  # no flat view to write through
+        take = (layer != NO_INFORMATION) & ((master == NO_INFORMATION) | (master < layer))
+        master[take] = layer[take]
+        return
+    _update_with_max_kernel(master.reshape(-1), np.ascontiguousarray(layer).reshape(-1))
+
+
+@njit(cache=True)
+def _update_with_max_kernel(master: np.ndarray, layer: np.ndarray) -> None:
+    """:func:`_update_with_max` over flat views."""
+    for i in range(master.shape[0]):
+        v = layer[i]
+        if v != NO_INFORMATION and (master[i] == NO_INFORMATION or master[i] < v):
+            master[i] = v
 
 
 # --- obstacle layer -----------------------------------------------------------------------
