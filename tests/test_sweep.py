@@ -6,7 +6,6 @@ results.csv, and bad settings / seeds are refused before anything runs."""
 from __future__ import annotations
 
 import csv
-import json
 import math
 from pathlib import Path
 
@@ -14,11 +13,10 @@ import pytest
 
 from app.cli import build_parser, main
 from core import Session, paths
-from core.sweep import (ESTIMATES, Setting, SweepError, SweepPlan, apply_settings, parse_seeds,
-                        run_one, run_sweep, split_values, validate_plan)
+from core.sweep import (Setting, SweepError, SweepPlan, apply_settings, parse_seeds,
+                        run_sweep, split_values, validate_plan)
 
 Q = "ekf_filter_node.process_noise_covariance"
-SETTINGS_2 = [Setting("ekf_filter_node", "process_noise_covariance", (0.05, 0.0001), index=0)]
 
 
 def _scenario(tmp_path: Path) -> Path:
@@ -33,10 +31,9 @@ def _scenario(tmp_path: Path) -> Path:
     return path
 
 
-def _q(settings=None, index=0):
-    """Setting x and y variance of Q together (two items of one array)."""
-    return settings or [Setting("ekf_filter_node", "process_noise_covariance", (0.05, 0.0001),
-                                index=index)]
+def _q() -> list[Setting]:
+    """Two values of Q's x variance (item 0 of the EKF's process_noise_covariance)."""
+    return [Setting("ekf_filter_node", "process_noise_covariance", (0.05, 0.0001), index=0)]
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -257,15 +254,21 @@ def test_values_split_on_commas_outside_brackets():
 
 
 def test_a_run_the_session_refuses_is_a_row_not_a_crash(tmp_path):
-    scenario = tmp_path / "wall.yaml"
-    scenario.write_text(_scenario(tmp_path).read_text().replace("[3.0, 1.0, 0]", "[30.0, 1.0, 0]"))
-    plan = SweepPlan(scenario, [], seeds=[0])
-    validate_plan(plan)
-    row = run_one(plan, plan.runs()[0])
-    assert row["seed"] == "0" and row["outcome"] in ("error", "failed", "timed_out")
-    assert row["success"] == "False"
-    assert set(row) == set(plan.columns())
-    assert all(f"ate_{n}_m" in row for n in ESTIMATES)
+    scenario = tmp_path / "tree.yaml"
+    tree = paths.TREES / "navigate_w_replanning_and_recovery.xml"  # reads a goal: not a free tree
+    scenario.write_text(_scenario(tmp_path).read_text().replace(
+        "{kind: goal, pose: [3.0, 1.0, 0]}", f"{{kind: tree, tree: {tree}}}"))
+    plan = SweepPlan(scenario, [], seeds=[0, 1])
+    validate_plan(plan)  # the file is fine; the run is what fails
+    outcome = run_sweep(plan, tmp_path / "out", jobs=1)
+    assert [(r["seed"], r["outcome"], r["success"]) for r in outcome.rows] == \
+        [("0", "error", "False"), ("1", "error", "False")]
+    assert "tree.yaml:10: field 'task'" in outcome.rows[0]["error"]
+    assert "navigation tree" in outcome.rows[0]["error"]
+    assert all(set(r) == set(plan.columns()) for r in outcome.rows)
+    (summary,) = outcome.summaries
+    assert (summary.label, summary.runs, summary.success_rate) == ("default", 2, 0.0)
+    assert run_sweep(plan, tmp_path / "out", jobs=1).ran == 0  # recorded: not run again
 
 
 def test_ray_missing_gives_a_clear_message(tmp_path, monkeypatch, capsys):
