@@ -120,14 +120,21 @@ def _sparse_components(keys: np.ndarray) -> np.ndarray:
 
 
 def weighted_stats(poses: np.ndarray, weights: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
-    """(Σw, mean, cov) as pf_cluster_stats computes them."""
+    """(Σw, mean, cov) as pf_cluster_stats computes them.
+
+    Elementwise products and sums, not BLAS dot / matmul: OpenBLAS runs those on its thread
+    pool for large sets, and its threads spin on a loaded machine (a 20000-particle set took
+    20 ms instead of 1 ms of CPU); the core runs no threads."""
+    x, y = poses[:, 0], poses[:, 1]
     w = weights.sum()
-    m = np.array([weights @ poses[:, 0], weights @ poses[:, 1],
-                  weights @ np.cos(poses[:, 2]), weights @ np.sin(poses[:, 2])])
+    wx, wy = weights * x, weights * y
+    m = np.array([wx.sum(), wy.sum(), (weights * np.cos(poses[:, 2])).sum(),
+                  (weights * np.sin(poses[:, 2])).sum()])
     mean = np.array([m[0] / w, m[1] / w, math.atan2(m[3], m[2])])
     cov = np.zeros((3, 3))
-    xy = poses[:, :2]
-    cov[:2, :2] = (xy * weights[:, None]).T @ xy / w - np.outer(mean[:2], mean[:2])
+    cov[0, 0] = (wx * x).sum() / w - mean[0] * mean[0]
+    cov[0, 1] = cov[1, 0] = (wx * y).sum() / w - mean[0] * mean[1]
+    cov[1, 1] = (wy * y).sum() / w - mean[1] * mean[1]
     cov[2, 2] = -2.0 * math.log(max(math.hypot(m[2], m[3]) / w, 1e-300))
     return float(w), mean, cov
 
@@ -178,7 +185,9 @@ class ParticleFilter:
         values, vectors = np.linalg.eigh((cov + cov.T) / 2.0)
         std = np.sqrt(np.maximum(values, 0.0))
         e = self.rng.standard_normal((self.max_samples, 3)) * std
-        self.poses = np.asarray(mean, dtype=float)[None, :] + e @ vectors.T
+        # e @ vectorsᵀ column by column (elementwise: no BLAS thread pool, see weighted_stats)
+        offsets = (e[:, :, None] * vectors.T[None, :, :]).sum(axis=1)
+        self.poses = np.asarray(mean, dtype=float)[None, :] + offsets
         self._reset_set()
 
     def init_model(self) -> None:
