@@ -93,7 +93,8 @@ def test_obstacle_layer_clears_the_cells_the_old_walk_cleared():
         src = ObservationSourceParams(clearing=True, marking=bool(rng.random() < 0.7),
                                       raytrace_max_range=float(rng.uniform(0.5, 4.0)),
                                       raytrace_min_range=float(rng.choice([0.0, 0.3])),
-                                      obstacle_max_range=float(rng.uniform(0.5, 3.0)))
+                                      obstacle_max_range=float(rng.uniform(0.5, 3.0)),
+                                      obstacle_min_range=float(rng.choice([0.0, 0.2])))
         layer = ObstacleLayer("obstacle_layer", None, {"scan": src})
         layer.match_size(master)
         layer.grid.data[...] = rng.choice([FREE_SPACE, LETHAL_OBSTACLE], size=layer.grid.data.shape)

@@ -428,6 +428,27 @@ def raytrace_clear(grid: Costmap2D, ox: float, oy: float, ends: np.ndarray, max_
                        grid.data, value)
 
 
+@njit(cache=True)
+def _mark_kernel(px: np.ndarray, py: np.ndarray, hits: np.ndarray, ox: float, oy: float,
+                 max2: float, min2: float, grid_x: float, grid_y: float, resolution: float,
+                 data: np.ndarray, value: int) -> None:
+    """The obstacle layer's marking: each hit whose squared distance from (ox, oy) is in
+    [min2, max2) sets its cell (if on the grid) to ``value``."""
+    size_y, size_x = data.shape
+    for i in range(px.shape[0]):
+        if not hits[i]:
+            continue
+        dx = px[i] - ox
+        dy = py[i] - oy
+        d2 = dx * dx + dy * dy
+        if not (d2 < max2 and d2 >= min2):
+            continue
+        mx = np.floor((px[i] - grid_x) / resolution)
+        my = np.floor((py[i] - grid_y) / resolution)
+        if mx >= 0 and my >= 0 and mx < size_x and my < size_y:
+            data[int(my), int(mx)] = value
+
+
 class ObstacleLayer:
     """Marks sensor hits as lethal and clears along each ray; marks persist until cleared.
 
@@ -485,11 +506,12 @@ class ObstacleLayer:
         ox, oy = float(sensor_origin[0]), float(sensor_origin[1])
         if sp.clearing:
             raytrace_clear(self.grid, ox, oy, pts, sp.raytrace_max_range, sp.raytrace_min_range)
-        if sp.marking:
-            d2 = ((pts - (ox, oy)) ** 2).sum(axis=1)
-            mark = hits & (d2 < sp.obstacle_max_range ** 2) & (d2 >= sp.obstacle_min_range ** 2)
-            mx, my, inside = self.grid.world_to_map_array(pts[mark, 0], pts[mark, 1])
-            self.grid.data[my[inside], mx[inside]] = LETHAL_OBSTACLE
+        if sp.marking and len(pts):
+            g = self.grid
+            _mark_kernel(np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1]),
+                         np.ascontiguousarray(hits), ox, oy, sp.obstacle_max_range ** 2,
+                         sp.obstacle_min_range ** 2, float(g.origin_x), float(g.origin_y),
+                         float(g.resolution), g.data, LETHAL_OBSTACLE)
 
     def clear_area(self, x0: float, y0: float, x1: float, y1: float, invert: bool = False) -> None:
         """Reset the cells strictly inside the world box (or, with ``invert``, all the others)
