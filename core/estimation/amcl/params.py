@@ -227,20 +227,21 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   noise from turning) 0.05, so that a wheel slipping while the robot turns against a person or
 #   an obstacle does not lose the filter;
 # * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
-# * max_particles 20000 and resample_interval 2 for global localization: the lab is nearly
-#   symmetric under a 180° turn, and the cube-sum likelihood field rates the mirrored pose almost
-#   as well as the true one (≈ 7.5 against 9 in the failures bench/localization.py showed).
-#   The true pose always scores best, but 20000 uniform particles may leave none within a few
-#   cm / degrees of it, and KLD shrinks the set to ~500 within 5 s: global localization in
-#   15/20 seeds within 60 s. 50000 particles resampled every 3rd update reach 19/20, but one
-#   seed of 20 then lost track after converging (tracking is what a user navigates on), and the
-#   longer interval degenerates the likelihood_field_prob / beam models; 20000 at interval 4
-#   reached 18/20 (one run of 20 seeds each, ±1-2). Kept: 20000 / 2, which tracks in every seed;
+# * max_particles 20000, resample_interval 2 and pf_err 0.02 for global localization: the lab is
+#   nearly symmetric under a 180° turn (its table legs, column and store room are what tell the
+#   halves apart), and the cube-sum likelihood field rates the mirrored pose almost as well as
+#   the true one. 20000 uniform particles leave few within ~0.2 m / 10° of the truth, and with
+#   Nav2's pf_err 0.05 KLD cuts the set to ~500 within 5 s, often before the true cluster has
+#   won; pf_err 0.02 keeps 2.5× as many while several hypotheses live (a converged set still
+#   holds min_particles + 1: KLD's bound stays under 500 for its few bins). Measured
+#   (bench/localization.py, 20 seeds each, one run so ±1-2): pf_err 0.05 18/20, 0.02 19/20;
+#   max_beams 180 15/20 (a sharper likelihood starves the near-truth particles); interval 1
+#   lost 2 of the first 7 seeds; 50000 / interval 3 reached 19/20 in the last session;
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
-    "max_particles": 20000, "resample_interval": 2,
+    "max_particles": 20000, "resample_interval": 2, "pf_err": 0.02,
     "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
 }
