@@ -51,6 +51,10 @@ VARIANTS = {
     "twist": {"odom0_config": [False] * 6 + [True, False, False, False, False, True] + [False] * 3,
               "odom1_config": [False] * 6 + [True, True, False, False, False, True] + [False] * 3,
               "odom0_differential": False, "odom1_differential": False},
+    # the file's inputs with the scan matcher's yaw fused as well: no yaw lag while turning
+    # (tests/test_ekf_yaw_lag.py: vyaw-only yaw comes one measurement period late)
+    "lidar_yaw": {"odom1_config": [True, True, True, False, False, True] + [False] * 5 + [True]
+                  + [False] * 3},
     "lidar_pose": {"odom0_config": [False] * 6 + [True, False, False, False, False, True] + [False] * 3,
                    "odom1_config": [True, True, False, False, False, True] + [False] * 9,
                    "odom0_differential": False, "odom1_differential": False},
@@ -118,7 +122,7 @@ def build(seed: int, noise: str, variant: str) -> tuple[Session, dict]:
 
 
 def replay_us(node, measurements: list, repeats: int = 3) -> float:
-    """µs per measurement (predict + correct) re-fusing the run's measurements in a fresh filter
+    """CPU µs per measurement (predict + correct) re-fusing the run's measurements in a fresh filter
     of the same configuration: the filter alone, best of ``repeats`` (the loop's own figure
     also carries the cache misses of the simulation and KISS-ICP running between)."""
     best = math.inf
@@ -126,10 +130,10 @@ def replay_us(node, measurements: list, repeats: int = 3) -> float:
         f = type(node.filter)()
         f.process_noise, f.initial_covariance = node.filter.process_noise, node.filter.initial_covariance
         f.reset()
-        start = time.perf_counter()
+        start = time.process_time()
         for m in measurements:
             f.process_measurement(m)
-        best = min(best, time.perf_counter() - start)
+        best = min(best, time.process_time() - start)
     return 1e6 * best / max(1, len(measurements))
 
 

@@ -668,9 +668,12 @@ class LaserScanMatcher:
             self.topics.publish("/tf", TFMessage(transforms=[ts]), self.name)
 
 
+_SIX_TEMPLATE = np.diag([0.0, 0.0, _PLANAR_VARIANCE, _PLANAR_VARIANCE, _PLANAR_VARIANCE, 0.0]).ravel()
+_SIX_SLOTS = np.array([6 * r + c for r in (0, 1, 5) for c in (0, 1, 5)])  # x, y, yaw in the 6×6
+
+
 def _six(cov3: np.ndarray) -> list[float]:
     """A ROS 6×6 covariance (x, y, z, roll, pitch, yaw) from an (x, y, yaw) one."""
-    out = np.diag([0.0, 0.0, _PLANAR_VARIANCE, _PLANAR_VARIANCE, _PLANAR_VARIANCE, 0.0])
-    idx = [0, 1, 5]
-    out[np.ix_(idx, idx)] = cov3
-    return out.ravel().tolist()  # Python floats
+    out = _SIX_TEMPLATE.copy()
+    out[_SIX_SLOTS] = np.asarray(cov3, dtype=float).ravel()
+    return out.tolist()  # Python floats

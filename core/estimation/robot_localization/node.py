@@ -93,8 +93,8 @@ class RosFilterNode(Component):
         self._last_published_ns: int | None = None
         self._last_rates: tuple[np.ndarray, float] | None = None
         self._angular_acceleration = np.zeros(3)
-        self.update_seconds = 0.0  # wall time of the timer callbacks (for benchmarks)
-        self.fuse_seconds = 0.0  # wall time of predict + correct per measurement, summed
+        self.update_seconds = 0.0  # CPU time of the timer callbacks (for benchmarks)
+        self.fuse_seconds = 0.0  # CPU time of predict + correct per measurement, summed
         self.updates = 0  # measurements fused
         self._apply(self.config, first=True)
         self._subscribe()
@@ -247,22 +247,22 @@ class RosFilterNode(Component):
         """RosFilter::periodicUpdate."""
         if not self.enabled:
             return
-        start = _time.perf_counter()
+        start = _time.process_time()
         self._drain()
         f, config = self.filter, self.config
         now = now_ns * 1e-9
         predict_now = config.predict_to_current_time
         if self.queue.queue:
             for measurement in self.queue.pop_until(now_ns):
-                t0 = _time.perf_counter()
+                t0 = _time.process_time()
                 f.process_measurement(measurement)
-                self.fuse_seconds += _time.perf_counter() - t0
+                self.fuse_seconds += _time.process_time() - t0
                 self.updates += 1
         elif f.initialized and now - f.last_measurement_time >= config.sensor_timeout:
             predict_now = True
         if f.initialized and predict_now:
             f.predict_to(now_ns)
-        self.update_seconds += _time.perf_counter() - start
+        self.update_seconds += _time.process_time() - start
         self._publish()
 
     # --- output ---------------------------------------------------------------------------------
