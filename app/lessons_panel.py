@@ -23,9 +23,11 @@ from __future__ import annotations
 import concurrent.futures
 import html
 import logging
-import multiprocessing
+import json
 import re
 import shutil
+import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,8 +37,8 @@ import viser
 
 from core.lessons import (LESSONS_DIR, Lesson, LessonError, TryStep, apply_to_session,
                           build_session, list_lessons)
-from core.grading import (MAX_SUBMISSION_BYTES, SUFFIXES, Exercise, ExerciseError, check_public,
-                          list_exercises)
+from core import paths
+from core.grading import MAX_SUBMISSION_BYTES, SUFFIXES, Exercise, ExerciseError, list_exercises
 from core.session import Session
 from core.validate import CommandError
 
@@ -90,16 +92,32 @@ def markdown_chunks(text: str) -> list[str]:
 
 
 EXERCISES_DIR = LESSONS_DIR / "exercises"
-_POOL: concurrent.futures.ProcessPoolExecutor | None = None
+CHECK_TIMEOUT_S = 300.0  # a public check runs one variant: well under a minute
+_POOL: concurrent.futures.ThreadPoolExecutor | None = None
 
 
-def check_pool() -> concurrent.futures.ProcessPoolExecutor:
-    """The one background process the page's checks run in (started on first use)."""
+def check_pool() -> concurrent.futures.ThreadPoolExecutor:
+    """The one thread that waits for the page's checks (each runs in a process of its own)."""
     global _POOL
     if _POOL is None:
-        _POOL = concurrent.futures.ProcessPoolExecutor(
-            max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+        _POOL = concurrent.futures.ThreadPoolExecutor(max_workers=1,
+                                                      thread_name_prefix="check-solution")
     return _POOL
+
+
+def run_check(exercise: Path, file: Path) -> tuple[float, float, str]:
+    """``navlab grade EXERCISE FILE --public`` in a child process (the server's own process
+    never runs the student's submission); (score, max_score, summary)."""
+    out = file.parent / "grade"
+    proc = subprocess.run([sys.executable, "-m", "app", "grade", str(exercise), str(file),
+                           "--public", "--no-plots", "--out", str(out)],
+                          capture_output=True, text=True, timeout=CHECK_TIMEOUT_S, cwd=paths.ROOT)
+    folder = out / file.stem
+    if proc.returncode != 0 or not (folder / "results.json").is_file():
+        tail = "\n".join((proc.stderr or "").strip().splitlines()[-4:])
+        raise RuntimeError(f"the grader stopped (status {proc.returncode}): {tail}")
+    doc = json.loads((folder / "results.json").read_text(encoding="utf-8"))
+    return doc["score"], doc["max_score"], (folder / "summary.txt").read_text(encoding="utf-8")
 
 
 def exercise_lessons() -> tuple[list[Lesson], dict[Path, Exercise]]:
@@ -108,6 +126,12 @@ def exercise_lessons() -> tuple[list[Lesson], dict[Path, Exercise]]:
     lessons = [lesson for lesson in list_lessons(EXERCISES_DIR)
                if lesson.path.resolve() in by_lesson]
     return lessons, by_lesson
+
+
+def _exercise_title(lesson: Lesson) -> str:
+    """"Exercise: recover from ..." → "Recover from ..." (the picker numbers it)."""
+    title = lesson.title.removeprefix("Exercise:").strip()
+    return title[:1].upper() + title[1:]
 
 
 def check_html(text: str, ok: bool) -> str:
@@ -168,7 +192,7 @@ class LessonsPanel:
             gui.add_markdown(result_html(str(exc), ok=False))
         self.by_title = {f"{i + 1}. {lesson.title}": lesson
                          for i, lesson in enumerate(self.lessons)}
-        self.by_title.update({f"Exercise {i + 1}. {lesson.title.removeprefix('Exercise: ')}": lesson
+        self.by_title.update({f"Exercise {i + 1}. {_exercise_title(lesson)}": lesson
                               for i, lesson in enumerate(exercises)})
         self.lessons = self.lessons + exercises
         if not self.lessons:
@@ -277,7 +301,7 @@ class LessonsPanel:
         self._checking = True
         self._show_check(lesson, f"checking {what} {spec.file} on the public variant…", ok=True)
         try:
-            future = check_pool().submit(check_public, str(exercise.path), str(file), spec.file)
+            future = check_pool().submit(run_check, exercise.path, file)
         except Exception as exc:  # noqa: BLE001 - a pool that cannot start
             self._checking = False
             shutil.rmtree(folder, ignore_errors=True)

@@ -1,6 +1,6 @@
 """Check my solution in a real (headless) Chromium: on an exercise's page of the Lessons tab,
 the tree the session runs now is graded on the public variant in a background process and the
-score shows in the tab; an uploaded wrong tree fails with what failed and by how much (under
+score shows in the tab (navlab grade --public in a child process); an uploaded wrong tree fails with what failed and by how much (under
 the exercise's file name, never the browser's); an upload over the size bound is refused."""
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ def test_check_my_solution_grades_the_session_tree_and_an_upload(page, workbench
     poll(lambda: "goal sent" in "\n".join(page.locator(".lesson-result").all_inner_texts()))
     page.get_by_role("button", name="Check my solution").click()
     poll(lambda: "checking the session's recovery.xml" in check_text(page), timeout=10)
-    poll(lambda: "10 / 10" in check_text(page), timeout=240)
+    poll(lambda: "recovery: 10 / 10" in check_text(page), timeout=240)
     shown = check_text(page)
     assert "[PASS] public seed 0: reached the goal" in shown
     assert "hidden" not in shown  # the public variant only
@@ -47,7 +47,7 @@ def test_check_my_solution_grades_the_session_tree_and_an_upload(page, workbench
     upload.set_input_files(files=[{"name": "..%2F..%2Fevil.xml", "mimeType": "text/xml",
                                    "buffer": WRONG.read_bytes()}])
     poll(lambda: "checking the uploaded recovery.xml" in check_text(page), timeout=10)
-    poll(lambda: "recovery.xml: 3 / 10" in check_text(page), timeout=240)
+    poll(lambda: "recovery: 3 / 10" in check_text(page), timeout=240)
     shown = check_text(page)
     assert "[FAIL] public seed 0: reached the goal (0/4)" in shown
     assert "over the maximum 0.5" in shown and "Hint:" in shown
