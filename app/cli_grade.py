@@ -126,7 +126,9 @@ def grade_command(args: argparse.Namespace) -> int:
         for call in calls:
             report(*grade_one(*call))
     else:
-        context = multiprocessing.get_context("spawn")  # no fork of a process holding numba
+        # fork: this process has run no session (no numba, no threads of the engine), and a
+        # spawned child would re-run ``python -m app``'s unguarded main module
+        context = multiprocessing.get_context("fork")
         with concurrent.futures.ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [pool.submit(grade_one, *call) for call in calls]
             for future in concurrent.futures.as_completed(futures):
