@@ -460,3 +460,29 @@ def test_karto_weighted_mean_of_matches():
                       [same, same])
     assert abs(abs(m[2]) - math.pi) < 1e-9
 
+
+
+@pytest.mark.parametrize("closing", [True, False])
+def test_localization_relocalizes_after_a_poor_match(tmp_path, closing):
+    """Localization on a serialized graph; the odometry then claims 1.1 m more than the robot
+    moved: the match around that prediction is poor (measured response 0.16 < 0.45), the
+    relocalization search finds the true pose (response 0.98); without loop closing it
+    stays off (measured 0.87 m)."""
+    lap, _ = lap_node()
+    path = lap.serialize_map(tmp_path / "lap")
+    n = node({"use_scan_matching": True, "resolution": 0.05, "mode": "localization",
+              "loop_match_minimum_chain_size": 4, "do_loop_closing": closing})
+    n.deserialize_map(path, initial_pose=(1.5, 0.8, 0.0))
+    here, there = np.array([1.5, 0.8, 0.0]), np.array([2.1, 0.8, 0.0])
+    assert n.add_scan(room_scan(here, 0), here)  # odom = map for this scan
+    assert np.hypot(*(n._last_localized[1][:2] - here[:2])) < 0.02
+    first = n.relocalizations
+    assert first == (1 if closing else 0)  # the first scan after deserialize_map searches
+    assert n.add_scan(room_scan(there, 10**9), here + np.array([1.6, 0.5, 0.0]))
+    error = np.hypot(*(n._last_localized[1][:2] - there[:2]))
+    if closing:
+        assert n.relocalizations == first + 1 and n.last_response > 0.9
+        assert error < 0.02, n._last_localized
+    else:
+        assert error > 0.5 and n.last_response < 0.45
+    assert n.status().vertices == lap.status().vertices  # nothing added to the graph
