@@ -117,9 +117,9 @@ def sweep(args: argparse.Namespace) -> int:
         plan = SweepPlan(scenario, settings, seeds, duration=args.duration)
         validate_plan(plan)
         if args.ray is not None:
-            from core.sweep import _import_ray
+            from core.sweep import check_ray
 
-            _import_ray()
+            check_ray(args.ray)
     except FileNotFoundError as exc:
         return refuse(str(exc))
     except (ValueError, BTError) as exc:  # SweepError, ScenarioError: file:line:field

@@ -605,8 +605,8 @@ def run_sweep(plan: SweepPlan, out: str | Path, jobs: int | None = None,
     rows saved: the outcome says ``interrupted``."""
     if validate:
         validate_plan(plan)
-    if ray_address is not None:
-        _import_ray()  # refused before anything runs
+    if ray_address is not None:  # refused before anything runs
+        check_ray(ray_address)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     columns = plan.columns()
@@ -688,6 +688,30 @@ def _import_ray() -> Any:
     except ImportError:
         raise SweepError(RAY_EXTRA_HINT) from None
     return ray
+
+
+def check_ray(address: str) -> None:
+    """SweepError unless Ray is installed and, for a ``HOST:PORT`` address, a head answers."""
+    ray = _import_ray()
+    if address not in ("local", "auto") and not ray.is_initialized():
+        _check_reachable(address)
+
+
+def _check_reachable(address: str, timeout_s: float = 5.0) -> None:
+    """A ``HOST:PORT`` head (the GCS port, 6379 by default) must accept a TCP connection
+    within ``timeout_s``: Ray itself retries an unreachable one for minutes."""
+    import socket
+
+    if "://" in address:  # ray://HOST:PORT (Ray Client): Ray's own checks
+        return
+    host, sep, port = address.rpartition(":")
+    if not sep or not port.isdigit() or not host:
+        raise SweepError(f"--ray {address}: expected local, auto or HOST:PORT")
+    try:
+        socket.create_connection((host.strip("[]"), int(port)), timeout=timeout_s).close()
+    except OSError as exc:
+        raise SweepError(f"--ray {address}: no Ray head answers there ({exc.strerror or exc}); "
+                         f"start one with `ray start --head`, or use --ray local") from None
 
 
 def _run_on_ray(plan: SweepPlan, pending: list[SweepRun],

@@ -308,3 +308,15 @@ def test_the_readmes_sweep_commands_are_valid():
                          parse_seeds(args.seeds))
         validate_plan(plan)
         assert plan.run_count >= 6
+
+
+def test_an_unreachable_ray_head_is_refused_at_once(tmp_path, capsys):
+    pytest.importorskip("ray")
+    scenario = _scenario(tmp_path)
+    for address, message in (("127.0.0.1:1", "no Ray head answers there"),
+                             ("nohost", "expected local, auto or HOST:PORT")):
+        out = tmp_path / "out"
+        assert main(["sweep", str(scenario), "--seeds", "0", "--ray", address,
+                     "--out", str(out)]) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
