@@ -193,9 +193,10 @@ def bench_timing(particles: int, params: dict, profile: bool = False) -> float:
     return statistics.median(times)
 
 
-def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float]:
+def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, float]:
     """Real-time factor of scenarios/lab_amcl.yaml navigating to (8.0, 1.5) with
-    ``localization`` (amcl or ground_truth), and AMCL's share of it (CPU time, process_time)."""
+    ``localization`` (amcl or ground_truth), AMCL's share of it and AMCL's CPU seconds per
+    simulated second (CPU time, process_time)."""
     scenario = load_scenario(paths.SCENARIOS / "lab_amcl.yaml")
     scenario.localization = localization
     if localization != "amcl":
@@ -217,7 +218,7 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float]:
     t = time.process_time()
     session.run(seconds)
     wall = time.process_time() - t
-    return seconds / wall, spent[0] / wall
+    return seconds / wall, spent[0] / wall, spent[0] / seconds
 
 
 def parse_sets(items: list[str]) -> dict:
@@ -290,9 +291,10 @@ def main() -> None:
                   + (" (target <= 5 ms)" if n == 2000 else ""))
     if "rtf" in parts:
         for localization in ("ground_truth", "amcl"):
-            rtf, share = bench_rtf(localization)
+            rtf, share, per_second = bench_rtf(localization)
             print(f"[rtf] lab_amcl.yaml navigating, localization {localization}: real-time factor (CPU) "
-                  f"{rtf:.2f}" + (f", AMCL {100 * share:.0f} % of the loop's CPU time" if share else ""))
+                  f"{rtf:.2f}" + (f", AMCL {100 * share:.0f} % of the loop's CPU time "
+                                  f"({per_second * 1e3:.1f} ms per simulated second)" if share else ""))
 
 
 if __name__ == "__main__":
