@@ -313,44 +313,39 @@ def validate_plan(plan: SweepPlan) -> None:
     from core.session import Session
 
     session = Session(plan.scenario, seed=plan.seeds[0])
+    base = _base_values(session, plan)
     for setting in plan.settings:  # each value on its own first: the message names it
         for value in setting.values:
-            refused = _apply_fresh(session, [(setting, value)], plan)
+            refused = _apply_fresh(session, base, [(setting, value)])
             if refused is not None:
                 raise SweepError(f"{refused} (value {cell(value)})")
     if len(plan.settings) > 1 and len(plan.configurations()) <= 1000:
         for config in plan.configurations():  # the nodes' own cross-checks
-            refused = _apply_fresh(session, list(zip(plan.settings, config)), plan)
+            refused = _apply_fresh(session, base, list(zip(plan.settings, config)))
             if refused is not None:
                 raise SweepError(f"{refused} (configuration {plan.label(config)})")
 
 
-def _apply_fresh(session: Any, items: list[tuple[Setting, Any]], plan: SweepPlan) -> str | None:
-    """Apply ``items`` over the scenario's own values of every swept parameter, so that each
-    check starts from the same state."""
-    base = _base_values(session, plan)
-    by_node: dict[str, dict[str, Any]] = {}
-    for setting in plan.settings:
-        by_node.setdefault(setting.node, {})[setting.param] = base[(setting.node, setting.param)]
-    for node, values in by_node.items():
-        session.set_parameters_atomically(node, values)  # back to the scenario's values
+def _apply_fresh(session: Any, base: dict[str, dict[str, Any]],
+                 items: list[tuple[Setting, Any]]) -> str | None:
+    """Put every swept parameter back to the scenario's value (``base``: node -> name ->
+    value), then apply ``items``: each check starts from the same state."""
+    for node, values in base.items():
+        session.set_parameters_atomically(node, values)
     return apply_settings(session, items)
 
 
-def _base_values(session: Any, plan: SweepPlan) -> dict[tuple[str, str], Any]:
-    cached = getattr(session, "_sweep_base_values", None)
-    if cached is not None:
-        return cached
+def _base_values(session: Any, plan: SweepPlan) -> dict[str, dict[str, Any]]:
+    """The scenario's values of the swept parameters, by node."""
     from core.validate import CommandError
 
-    base = {}
+    base: dict[str, dict[str, Any]] = {}
     for setting in plan.settings:
         try:
-            base[(setting.node, setting.param)] = session.get_parameters(
-                setting.node, [setting.param])[0]
+            value = session.get_parameters(setting.node, [setting.param])[0]
         except CommandError as exc:
             raise SweepError(f"--set {setting.name}: {exc}") from None
-    session._sweep_base_values = base
+        base.setdefault(setting.node, {})[setting.param] = value
     return base
 
 
