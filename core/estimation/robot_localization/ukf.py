@@ -79,6 +79,23 @@ class _UnscentedKalmanFilter(UnscentedKalmanFilter):
         self.x_prior, self.P_prior = self.x.copy(), self.P.copy()
         self.uncorrected = True
 
+    def update_selected(self, z: np.ndarray, r: np.ndarray, indices: np.ndarray) -> None:
+        """filterpy's ``update`` for h(x) = x[indices] (a selection), with the measurement
+        sigma points taken as one slice instead of 31 calls of h: the same steps (S, S⁻¹,
+        Pxz, K, y, x += K y, P −= K S Kᵀ) and the same stored results."""
+        self.sigmas_h = self.sigmas_f[:, indices]
+        zp, self.S = unscented_transform(self.sigmas_h, self.Wm, self.Wc, r, self.z_mean,
+                                         self.residual_z)
+        self.SI = self.inv(self.S)
+        pxz = self.cross_variance(self.x, zp, self.sigmas_f, self.sigmas_h)
+        self.K = pxz @ self.SI
+        self.y = self.residual_z(z, zp)
+        self.x = self.state_add(self.x, self.K @ self.y)
+        self.P = self.P - self.K @ (self.S @ self.K.T)
+        self.z = z.copy()
+        self.x_post, self.P_post = self.x.copy(), self.P.copy()
+        self._log_likelihood = self._likelihood = self._mahalanobis = None
+
     def cross_variance(self, x, z, sigmas_f, sigmas_h):
         dx = self.residual_x(sigmas_f, x)
         dz = self.residual_z(sigmas_h, z)
@@ -151,7 +168,7 @@ class Ukf(FilterBase):
         z = measurement.values[indices]
         before = ukf.x.copy(), ukf.P.copy(), ukf.sigmas_f
         ukf.residual_z = _residual(_ANGLE_MASK[indices])
-        ukf.update(z, R=r, UT=unscented_transform, hx=lambda x: x[indices])
+        ukf.update_selected(z, r, indices)
         threshold = measurement.mahalanobis_threshold
         if float(ukf.y @ ukf.SI @ ukf.y) >= threshold * threshold:
             ukf.x, ukf.P, ukf.sigmas_f = before
