@@ -654,9 +654,15 @@ def _ignore_sigint() -> None:
 
 def _run_in_processes(plan: SweepPlan, pending: list[SweepRun],
                       record: Callable[[dict[str, str]], None], jobs: int) -> None:
+    import multiprocessing
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(pending)), initializer=_ignore_sigint)
+    # forkserver: the workers fork from a fresh one-thread process that has imported the
+    # engine, not from this one, whose progress bar (a thread) may hold a lock at the fork
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["core.session", "core.sweep"])
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(pending)), mp_context=context,
+                               initializer=_ignore_sigint)
     futures = {pool.submit(run_one, plan, run) for run in pending}
     try:
         while futures:
