@@ -6,10 +6,11 @@ scan's stamp), ``/people_markers`` (visualization_msgs/MarkerArray) and the TF b
 Static things (walls, furniture, the robot's meshes) are sent once; the static world goes as
 one mesh per material (a few objects, not one per box), which software WebGL (SwiftShader,
 what many laptops and every CI browser have) draws fluidly; so does the lighting: plain lights
-without shadows or an environment map unless the Sim tab turns them on. The robot's frames
-share one label (the TF tab can label every frame). Each refresh only moves nodes that moved
-and replaces the scan points; the occupancy image is re-encoded only when ``/map``
-changes, people only when a new marker array arrives. All refresh methods run in the
+without shadows or an environment map unless the Sim tab turns them on, and the floor's grid
+is one texture. The robot's frames share one label and one set of axes (the TF tab can show
+every frame). Each refresh only moves nodes that moved and replaces the scan points; the
+occupancy image is re-encoded only when ``/map`` changes, people only when a new marker array
+arrives. All refresh methods run in the
 sim-loop thread.
 """
 
@@ -145,6 +146,28 @@ def occupancy_rgb(grid: OccupancyGrid, upsample: int = MAP_UPSAMPLE) -> np.ndarr
     return np.repeat(grey[:, :, None], 3, axis=2)
 
 
+FLOOR_COLOR = (238, 238, 233)
+FLOOR_CELL = (0.5, (215, 215, 210), 1)      # m between lines, colour, line width in pixels
+FLOOR_SECTION = (1.0, (185, 185, 180), 2)
+FLOOR_PX_PER_M = 40
+
+
+def floor_grid_rgb(size: float, px_per_m: int = FLOOR_PX_PER_M) -> np.ndarray:
+    """A ``size`` × ``size`` m floor as an RGB image: 0.5 m cell lines and darker 1 m
+    section lines on a light ground, lines centred on multiples of their spacing from the
+    image's centre (where the floor's centre is)."""
+    n = max(2, int(round(size * px_per_m)))
+    image = np.empty((n, n, 3), np.uint8)
+    image[:] = FLOOR_COLOR
+    offset = (np.arange(n) + 0.5) / px_per_m - size / 2   # m from the centre, per pixel
+    for step, colour, width in (FLOOR_CELL, FLOOR_SECTION):
+        distance = np.abs(offset - step * np.round(offset / step)) * px_per_m  # in pixels
+        on = distance < width / 2
+        image[on, :] = colour
+        image[:, on] = colour
+    return image
+
+
 LABEL_CROWD_RADIUS = 0.35  # m: frames closer than this (in x, y) share a label column
 LABEL_STEP = 0.12  # m between stacked labels
 
@@ -204,20 +227,15 @@ class SceneView:
         self.robot_pose = session.ground_truth_pose()  # as drawn (app.camera_view follows it)
 
     def _add_floor(self, centre: tuple[float, float], size: float) -> None:
-        """An opaque plane with 0.5 m cells and 1 m sections drawn as lines: what viser's grid
-        shows, at a fraction of its per-pixel cost in software WebGL."""
-        scene, (cx, cy), h = self.server.scene, centre, size / 2
-        plane = np.array([(-h, -h, 0), (h, -h, 0), (h, h, 0), (-h, h, 0)], np.float32)
-        scene.add_mesh_simple("/floor", plane, np.array([[0, 1, 2], [0, 2, 3]], np.uint32),
-                              color=(238, 238, 233), position=(cx, cy, 0.0), cast_shadow=False)
-        for name, step, colour, z in (("cells", 0.5, (215, 215, 210), 0.001),
-                                      ("sections", 1.0, (185, 185, 180), 0.0015)):
-            ticks = np.arange(-h, h + 1e-9, step)
-            lines = [((t, -h, z), (t, h, z)) for t in ticks] + [((-h, t, z), (h, t, z))
-                                                                 for t in ticks]
-            scene.add_line_segments(f"/floor/{name}", np.array(lines, np.float32), colour,
-                                    thickness=1.0, thickness_units="screen",
-                                    position=(0.0, 0.0, 0.0))
+        """The floor with 0.5 m cells and 1 m sections, as one textured plane: one draw call
+        of an unlit texture instead of a lit plane and two sets of screen-space lines (which
+        cost a software-WebGL frame about a third of its time, measured by bench/page.py's
+        notes), and at no cost per pixel beyond the texture lookup."""
+        (cx, cy) = centre
+        self.server.scene.add_image("/floor", floor_grid_rgb(size), render_width=size,
+                                    render_height=size, format="png",
+                                    position=(cx, cy, 0.0), cast_shadow=False,
+                                    receive_shadow=False)
 
     def _add_world(self, world: World) -> None:
         """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
@@ -236,7 +254,10 @@ class SceneView:
             self.world_meshes[name] = len(boxes)
 
     def set_fancy_lighting(self, on: bool) -> None:
-        """Shadows and the environment map (costly in software WebGL) or plain lights."""
+        """Shadows and the environment map (costly in software WebGL) or plain lights:
+        viser's two default directional lights (from above and below) and one hemisphere
+        light for fill where the environment map would give it. Each light is paid for at
+        every lit pixel of every frame, so there are no more than these."""
         scene = self.server.scene
         self.fancy_lighting = on
         scene.configure_environment_map("warehouse" if on else None)
@@ -244,9 +265,7 @@ class SceneView:
         if not on and not hasattr(self, "_plain_lights"):
             self._plain_lights = (
                 scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
-                                           ground_color=(120, 120, 110), intensity=1.6),
-                scene.add_light_directional("/lights/sun", color=(255, 255, 255),
-                                            intensity=1.2, wxyz=(0.92, 0.2, 0.3, 0.0)))
+                                           ground_color=(120, 120, 110), intensity=1.6),)
         for light in getattr(self, "_plain_lights", ()):
             light.visible = not on
 
@@ -415,8 +434,8 @@ class SceneView:
             if key != node.key:  # only what moved goes to the browser
                 node.key = key
                 node.frame.wxyz, node.frame.position = wxyz, xyz
-            node.frame.visible = True
             shown = highlight or frame_id not in on_robot or frame_id == self._robot_root
+            node.frame.visible = shown  # the robot's links: axes and label with the root's
             text = self._label_text(frame_id, highlight, on_robot)
             if node.label.text != text:
                 node.label.text = text

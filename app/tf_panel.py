@@ -215,8 +215,9 @@ class TfPanel:
         gui.add_markdown("**Tree** (as `view_frames` draws it)")
         self.authority = gui.add_markdown("…")
         self.tree = gui.add_html("…")
-        self.label_all = gui.add_checkbox("Label every frame in 3D", initial_value=False,
-                                          hint="off: the robot's frames share one label")
+        self.label_all = gui.add_checkbox(
+            "Label every frame in 3D", initial_value=False,
+            hint="off: the robot's frames share one label and one set of axes")
         self.label_all.on_update(lambda _: scene.set_label_all_frames(self.label_all.value))
         gui.add_markdown("**Frames** (`tf2` buffer)")
         self.table = gui.add_markdown("…")
