@@ -190,8 +190,8 @@ class MeasurementQueue:
 
     def _enqueue(self, name: str, stamp_ns: int, prepared: _Prepared, threshold: float) -> None:
         if self.frames.two_d_mode:
-            force_two_d(prepared)
-        if not prepared.mask.any():
+            force_two_d(prepared)  # which measures something: the mask is never empty
+        elif not prepared.mask.any():
             return
         self._sequence += 1
         heapq.heappush(self.queue, Measurement(stamp_ns, self._sequence, name, prepared.values,
@@ -465,10 +465,11 @@ class MeasurementQueue:
         return state, covariance
 
 
+_TWO_D = np.array(TWO_D_FORCED)
+
+
 def force_two_d(prepared: _Prepared) -> None:
     """two_d_mode: z, roll, pitch, vz, vroll, vpitch, az measured as 0 with variance 1e-6."""
-    for i in TWO_D_FORCED:
-        prepared.values[i] = 0.0
-        prepared.covariance[i, i] = TWO_D_VARIANCE
-        prepared.mask[i] = True
-
+    prepared.values[_TWO_D] = 0.0
+    prepared.covariance[_TWO_D, _TWO_D] = TWO_D_VARIANCE
+    prepared.mask[_TWO_D] = True
