@@ -6,8 +6,8 @@ A workbench (no browser) on the default lab, paused; a NavigateToPose goal acros
 then ``--refreshes`` times: 0.05 s of simulated time (the 1× pace of a 20 Hz refresh), then
 one ``Workbench._refresh`` (scene, TF, drive, BT, Nav overlays, Nav panel, status line),
 timed alone, in wall time and in the CPU time of the loop thread (``time.thread_time``, which
-other processes on a busy machine barely disturb). ``--overlays all`` also turns on the global costmap (off by default on the
-page). Printed: refresh p50 / p95 / mean in milliseconds, and the mean of each part (scene,
+other processes on a busy machine barely disturb). ``--overlays all`` also turns on the
+global costmap (off by default on the page). Printed: refresh p50 / p95 / mean in milliseconds, and the mean of each part (scene,
 TF tab, BT tab, Nav overlays, Nav tab, status line, ...) in thread CPU time.
 
     python bench/page.py --browser [--seconds 4]
@@ -15,16 +15,22 @@ TF tab, BT tab, Nav overlays, Nav tab, status line, ...) in thread CPU time.
 The page as a student sees it: the workbench running in its loop thread at 1x, opened in a
 real headless Chromium (software WebGL: SwiftShader, the flags of DESIGN.md, 1400 x 900).
 Printed: frames per second (requestAnimationFrame callbacks counted over ``--seconds``) in
-the default state and while navigating to a goal across the room, and the latency from a
-click to the panel's change: at "max" speed, a click on "1x" until the status line says
-"speed 1x" (the loop must let the page's command through), and a click on the TF tab until
-its table shows.
+the default state and while navigating to a goal across the room, with the frames three.js
+drew per second, its draw calls and triangles a frame and the CPU seconds per second the
+browser's GPU process (SwiftShader) spent; and the latency from a click to the panel's
+change: at "max" speed, a click on "1x" until the status line says "speed 1x" (the loop must
+let the page's command through), and a click on the TF tab until its table shows. A click is
+a mouse press at the control's centre, as a person gives it (Playwright's ``locator.click``
+first waits for two steady animation frames, which at a few frames per second is most of
+the figure). The machine's load average is printed too: software WebGL shares the CPU with
+everything else, so on a busy machine the figures say more about the machine than the page.
 """
 
 from __future__ import annotations
 
 import argparse
 import collections
+import os
 import statistics
 import sys
 import time
@@ -86,18 +92,72 @@ FPS_JS = """(ms) => new Promise(done => {
     requestAnimationFrame(frame); })"""
 
 
-def click_latency(page, click: Callable[[], None], changed: str) -> float:
-    """Seconds from ``click()`` until the JS predicate ``changed`` holds on the page."""
+RENDER_INFO_JS = """() => { const i = window.__viserTestpoints.rendererInfo;
+    return [i.render.frame, i.render.calls, i.render.triangles]; }"""
+
+
+def click_latency(page, locator, changed: str) -> float:
+    """Seconds from a mouse press on ``locator``'s centre until the JS predicate ``changed``
+    holds on the page (polled once a frame, i.e. once the change can have been drawn)."""
+    locator.scroll_into_view_if_needed()
+    box = locator.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     t0 = time.perf_counter()
-    click()
+    page.mouse.click(x, y)
     page.wait_for_function(changed, timeout=30_000, polling="raf")
     return time.perf_counter() - t0
 
 
-def browse(seconds: float) -> dict[str, float]:
-    """fps (default, navigating) and click latencies (s) of the page in headless Chromium."""
-    import tempfile
+def _gpu_process_cpu_s(browser_pid: int | None) -> float:
+    """CPU seconds the browser's GPU process has used (Linux /proc; 0 where unknown)."""
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/cmdline", "rb") as f:
+                cmd = f.read()
+            if b"--type=gpu-process" not in cmd:
+                continue
+            with open(f"/proc/{entry}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+            if browser_pid is not None and int(fields[1]) != browser_pid:  # ppid
+                continue
+            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        except (OSError, IndexError, ValueError):
+            continue
+    return 0.0
 
+
+def _frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
+    """rAF frames per second over ``seconds``, three.js renders per second, draw calls and
+    triangles of the last render, GPU-process CPU seconds per second."""
+    frame0, _, _ = page.evaluate(RENDER_INFO_JS)
+    cpu0, t0 = _gpu_process_cpu_s(browser_pid), time.perf_counter()
+    fps = page.evaluate(FPS_JS, seconds * 1000)
+    wall = time.perf_counter() - t0
+    frame1, calls, triangles = page.evaluate(RENDER_INFO_JS)
+    return {"fps": fps, "renders": (frame1 - frame0) / wall, "calls": calls,
+            "triangles": triangles, "gpu_cpu": (_gpu_process_cpu_s(browser_pid) - cpu0) / wall}
+
+
+def _browser_pid() -> int | None:
+    """The newest chromium browser process of ours (its GPU process is a child of it)."""
+    newest = None
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    cmd = f.read()
+            except OSError:
+                continue
+            if cmd.startswith(b"/usr/bin/chromium") and b"--type=" not in cmd:
+                newest = max(newest or 0, int(entry))
+    return newest
+
+
+def browse(seconds: float) -> dict[str, float]:
+    """fps (default, navigating), what the renderer did, and click latencies (s) of the page
+    in headless Chromium."""
     from playwright.sync_api import sync_playwright
 
     wb = Workbench(Session(), port=0)
@@ -113,11 +173,15 @@ def browse(seconds: float) -> dict[str, float]:
             page.wait_for_function("() => window.__viserMutable?.nodeRefFromName?.['/robot']",
                                    timeout=60_000)
             page.wait_for_timeout(3000)  # the first frames, the map image
-            out["fps_default"] = page.evaluate(FPS_JS, seconds * 1000)
+            pid = _browser_pid()
+            out["load"] = os.getloadavg()[0]
+            for key, value in _frames(page, seconds, pid).items():
+                out[f"default_{key}"] = value
             with wb.loop.lock:
                 wb.session.go_to_pose(*GOAL)
             page.wait_for_timeout(1000)
-            out["fps_navigating"] = page.evaluate(FPS_JS, seconds * 1000)
+            for key, value in _frames(page, seconds, pid).items():
+                out[f"navigating_{key}"] = value
             page.get_by_role("tab", name="Sim").click()
             page.get_by_role("button", name="max").click()
             page.wait_for_function("() => document.body.innerText.includes('speed max')",
@@ -126,12 +190,12 @@ def browse(seconds: float) -> dict[str, float]:
             with wb.loop.lock:
                 sim0 = wb.session.time
             out["click_1x_at_max_s"] = click_latency(
-                page, lambda: page.get_by_role("button", name="1×").click(),
+                page, page.get_by_role("button", name="1×"),
                 "() => document.body.innerText.includes('speed 1×')")
             with wb.loop.lock:
                 out["sim_s_before_1x"] = wb.session.time - sim0
             out["click_tf_tab_s"] = click_latency(
-                page, lambda: page.get_by_role("tab", name="TF").click(),
+                page, page.get_by_role("tab", name="TF"),
                 "() => document.body.innerText.includes('Live lookup')")
             browser.close()
     finally:
@@ -148,11 +212,17 @@ def main() -> None:
     args = parser.parse_args()
     if args.browser:
         figures = browse(args.seconds)
-        print(f"[page/browser] fps default {figures['fps_default']:.1f}, "
-              f"navigating {figures['fps_navigating']:.1f}; click latency: 1x at max "
+        for mode in ("default", "navigating"):
+            f = {k: figures[f"{mode}_{k}"] for k in ("renders", "calls", "triangles", "gpu_cpu")}
+            print(f"[page/browser] {mode}: three.js drew {f['renders']:.1f} frames/s, "
+                  f"{f['calls']} draw calls and {f['triangles']} triangles a frame; GPU process "
+                  f"{f['gpu_cpu']:.2f} CPU s/s")
+        print(f"[page/browser] fps default {figures['default_fps']:.1f}, "
+              f"navigating {figures['navigating_fps']:.1f}; click latency: 1x at max "
               f"{1e3 * figures['click_1x_at_max_s']:.0f} ms "
               f"({figures['sim_s_before_1x']:.1f} sim s incl. 2 s of max), "
-              f"TF tab {1e3 * figures['click_tf_tab_s']:.0f} ms")
+              f"TF tab {1e3 * figures['click_tf_tab_s']:.0f} ms; load average "
+              f"{figures['load']:.1f} on {os.cpu_count()} CPUs")
         return
     wall, cpu, spent = measure(args.refreshes, args.overlays == "all")
     for what, times in (("wall", wall), ("cpu", cpu)):
