@@ -7,8 +7,9 @@ then ``--refreshes`` times: 0.05 s of simulated time (the 1× pace of a 20 Hz re
 one ``Workbench._refresh`` (scene, TF, drive, BT, Nav overlays, Nav panel, status line),
 timed alone, in wall time and in the CPU time of the loop thread (``time.thread_time``, which
 other processes on a busy machine barely disturb). ``--overlays all`` also turns on the
-global costmap (off by default on the page). Printed: refresh p50 / p95 / mean in milliseconds, and the mean of each part (scene,
-TF tab, BT tab, Nav overlays, Nav tab, status line, ...) in thread CPU time.
+global costmap (off by default on the page). Printed: refresh p50 / p95 / mean in
+milliseconds, and the mean of each part (scene, TF tab, BT tab, Nav overlays, Nav tab, status
+line, ...) in thread CPU time.
 
     python bench/page.py --browser [--seconds 4]
 
