@@ -154,15 +154,17 @@ FLOOR_PX_PER_M = 40
 
 def floor_grid_rgb(size: float, px_per_m: int = FLOOR_PX_PER_M) -> np.ndarray:
     """A ``size`` × ``size`` m floor as an RGB image: 0.5 m cell lines and darker 1 m
-    section lines on a light ground, lines centred on multiples of their spacing from the
-    image's centre (where the floor's centre is)."""
+    section lines on a light ground, on multiples of their spacing from the image's centre
+    (where the floor's centre is). A line ``w`` pixels wide covers the pixels whose left
+    edge lies within ``[-w/2, w/2)`` pixels of it, so it is ``w`` pixels wide wherever it
+    falls."""
     n = max(2, int(round(size * px_per_m)))
     image = np.empty((n, n, 3), np.uint8)
     image[:] = FLOOR_COLOR
-    offset = (np.arange(n) + 0.5) / px_per_m - size / 2   # m from the centre, per pixel
+    edge = np.arange(n) / px_per_m - size / 2   # m from the centre, each pixel's left edge
     for step, colour, width in (FLOOR_CELL, FLOOR_SECTION):
-        distance = np.abs(offset - step * np.round(offset / step)) * px_per_m  # in pixels
-        on = distance < width / 2
+        signed = (edge - step * np.round(edge / step)) * px_per_m  # pixels from the line
+        on = (signed >= -width / 2 - 1e-6) & (signed < width / 2 - 1e-6)
         image[on, :] = colour
         image[:, on] = colour
     return image
