@@ -232,11 +232,17 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   halves apart), and the cube-sum likelihood field rates the mirrored pose almost as well as
 #   the true one. 20000 uniform particles leave few within ~0.2 m / 10° of the truth, and with
 #   Nav2's pf_err 0.05 KLD cuts the set to ~500 within 5 s, often before the true cluster has
-#   won; pf_err 0.02 keeps 2.5× as many while several hypotheses live (a converged set still
-#   holds min_particles + 1: KLD's bound stays under 500 for its few bins). Measured
-#   (bench/localization.py, 20 seeds each, one run so ±1-2): pf_err 0.05 18/20, 0.02 19/20;
-#   max_beams 180 15/20 (a sharper likelihood starves the near-truth particles); interval 1
-#   lost 2 of the first 7 seeds; 50000 / interval 3 reached 19/20 in the last session;
+#   won; pf_err 0.02 keeps 2.5× as many while several hypotheses live. A converged set mostly
+#   holds min_particles + 1 still (median 501 while tracking; 2-4 % of the time more, after a
+#   random injection spreads it over more bins or it collapses into one bin, k = 1 → max).
+#   Measured (bench/localization.py, 20 seeds each, one run so ±1-2): pf_err 0.05 18/20, 0.02
+#   19/20 (the failure, seed 6, is the mirrored pose); max_beams 180 15/20 (a sharper
+#   likelihood starves the near-truth particles); interval 1 lost 2 of the first 7 seeds;
+#   50000 / interval 3 reached 19/20 in the last session, but tracked at 5.2 cm / 2.75° RMS
+#   (20 seeds) because of seed 1: there the robot ends wedged at (0.79, 2.10), the truth still,
+#   while the fused odometry turns a few degrees, less than update_min_a, so AMCL (rightly, as
+#   nav2) does no update and the error grows to 11 cm / 9° — a trajectory that seed's random
+#   draws lead to (AMCL draws from the session's generator), not a filter divergence;
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
