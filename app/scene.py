@@ -10,8 +10,7 @@ without shadows or an environment map unless the Sim tab turns them on, and the 
 is one texture. The robot's frames share one label and one set of axes (the TF tab can show
 every frame). Each refresh only moves nodes that moved and replaces the scan points; the
 occupancy image is re-encoded only when ``/map`` changes, people only when a new marker array
-arrives. All refresh methods run in the
-sim-loop thread.
+arrives. All refresh methods run in the sim-loop thread.
 """
 
 from __future__ import annotations
@@ -230,9 +229,9 @@ class SceneView:
 
     def _add_floor(self, centre: tuple[float, float], size: float) -> None:
         """The floor with 0.5 m cells and 1 m sections, as one textured plane: one draw call
-        of an unlit texture instead of a lit plane and two sets of screen-space lines (which
-        cost a software-WebGL frame about a third of its time, measured by bench/page.py's
-        notes), and at no cost per pixel beyond the texture lookup."""
+        of an unlit texture instead of a lit plane and two sets of screen-space lines, which
+        in headless Chromium's SwiftShader cost a rendered frame 15-35 % of its time
+        (A/B in one session, on a loaded 2-core machine)."""
         (cx, cy) = centre
         self.server.scene.add_image("/floor", floor_grid_rgb(size), render_width=size,
                                     render_height=size, format="png",
