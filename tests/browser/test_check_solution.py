@@ -22,9 +22,20 @@ def check_text(page) -> str:
     return "\n".join(page.locator(".exercise-check").all_inner_texts())
 
 
+def wait_for_result(page, panel, want: str) -> None:
+    """Until the tab shows ``want`` (a check runs one simulated variant in a child process:
+    tens of seconds on a loaded machine)."""
+    try:
+        poll(lambda: want in check_text(page), timeout=400)
+    except BaseException:
+        raise AssertionError(f"waiting for {want!r}; the panel has {panel.state.check!r}, "
+                             f"the page shows {check_text(page)!r}") from None
+
+
 def test_check_my_solution_grades_the_session_tree_and_an_upload(page, workbench):
+    page.set_default_timeout(120_000)  # a loaded 2-core machine takes 40 s for a tab click
     page.get_by_role("tab", name="Lessons").click()
-    page.get_by_text("Lesson text", exact=True).wait_for(timeout=10_000)
+    page.get_by_text("Lesson text", exact=True).wait_for(timeout=120_000)
     panel = workbench.lessons_panel
     page.locator(f"[id='{panel.picker._impl.uuid}']").click()
     page.get_by_role("option", name=EXERCISE, exact=True).click()
@@ -37,7 +48,7 @@ def test_check_my_solution_grades_the_session_tree_and_an_upload(page, workbench
     poll(lambda: "goal sent" in "\n".join(page.locator(".lesson-result").all_inner_texts()))
     page.get_by_role("button", name="Check my solution").click()
     poll(lambda: "checking the session's recovery.xml" in check_text(page), timeout=10)
-    poll(lambda: "recovery: 10 / 10" in check_text(page), timeout=240)
+    wait_for_result(page, panel, "recovery: 10 / 10")
     shown = check_text(page)
     assert "[PASS] public seed 0: reached the goal" in shown
     assert "hidden" not in shown  # the public variant only
@@ -47,7 +58,7 @@ def test_check_my_solution_grades_the_session_tree_and_an_upload(page, workbench
     upload.set_input_files(files=[{"name": "..%2F..%2Fevil.xml", "mimeType": "text/xml",
                                    "buffer": WRONG.read_bytes()}])
     poll(lambda: "checking the uploaded recovery.xml" in check_text(page), timeout=10)
-    poll(lambda: "recovery: 3 / 10" in check_text(page), timeout=240)
+    wait_for_result(page, panel, "recovery: 3 / 10")
     shown = check_text(page)
     assert "[FAIL] public seed 0: reached the goal (0/4)" in shown
     assert "over the maximum 0.5" in shown and "Hint:" in shown
