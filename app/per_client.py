@@ -99,8 +99,9 @@ class ClassConfig:
 
 def worker_main(stdin: Any = None, ready_fd: int | None = None) -> int:
     """``python -m app.per_client``: one Workbench on 127.0.0.1 (a free port, a token
-    required) until it has had no client for ``idle_timeout_s`` or the front is gone (its
-    end of stdin closed). Reads its settings as one JSON line on stdin and answers one JSON
+    required) until it has had no client (and no request passed on by the front, which
+    writes a line on stdin for each) for ``idle_timeout_s``, or the front is gone (its end
+    of stdin closed). Reads its settings as one JSON line on stdin and answers one JSON
     line on stdout, ``{"port": P, "token": T}`` or ``{"error": text}``; anything printed
     afterwards goes to stderr."""
     stdin = stdin or sys.stdin.buffer
@@ -128,10 +129,13 @@ def worker_main(stdin: Any = None, ready_fd: int | None = None) -> int:
     try:
         while True:
             readable, _, _ = select.select([stdin], [], [], WORKER_IDLE_POLL_S)
-            if readable and not stdin.read1(1024):
-                break  # the front is gone
+            touched = False
+            if readable:
+                if not stdin.read1(1024):
+                    break  # the front is gone
+                touched = True  # the front passed a request on: the page is loading
             now = time.monotonic()
-            if wb.server.get_clients():
+            if touched or wb.server.get_clients():
                 idle_since = now
             elif now - idle_since >= idle_timeout_s:
                 break
@@ -153,6 +157,12 @@ class Worker:
     @property
     def alive(self) -> bool:
         return self.process.returncode is None
+
+    def touch(self) -> None:
+        """Tell the worker a request came for it (its idle clock starts again): a page
+        still loading has no WebSocket client yet."""
+        if self.process.stdin is not None and not self.process.stdin.is_closing():
+            self.process.stdin.write(b"\n")
 
 
 # --- the front -------------------------------------------------------------------------------
@@ -429,6 +439,7 @@ class ClassServer:
                 "127.0.0.1", worker.port, limit=MAX_RESPONSE_HEAD_BYTES)
         except OSError:
             raise BadRequest(503, "navlab: this session has ended: reload the page") from None
+        worker.touch()
         lines = [f"{head.method} {head.target} {head.version}"]
         lines += [f"{k}: {v}" for k, v in head.headers if k.lower() != "cookie"]
         lines.append(f"Cookie: navlab-token-{worker.port}={worker.token}")

@@ -85,6 +85,14 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICK
 
 
+def resident_mb(pid: int) -> float:
+    """Resident memory of process ``pid`` in MB."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return 0.0
+
+
 def new_session(port: int) -> str:
     """``GET /`` as a browser: the session cookie the front sets."""
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=300)
@@ -161,14 +169,15 @@ async def measure(front: ClassServerThread, max_sessions: int, seconds: float) -
         rtfs = [c.rtf(since, until) for c in clients]
         per_sim = [c / max(s, 1e-9) for c, s in
                    zip(cpu, [c.sim_advance(since, until) for c in clients])]
-        row = {"n": n, "rtf": rtfs, "cpu_per_sim_s": statistics.median(per_sim),
+        rss = statistics.median(resident_mb(pid) for pid in pids)
+        row = {"n": n, "rtf": rtfs, "cpu_per_sim_s": statistics.median(per_sim), "rss_mb": rss,
                "front_cpu_per_s": front_cpu / (until - since), "start_s": started_s}
         rows.append(row)
         print(f"N={n}: real-time factor per session "
               f"{' '.join(f'{r:.2f}' for r in rtfs)} (min {min(rtfs):.2f}); "
               f"worker CPU {row['cpu_per_sim_s']:.2f} s per sim s (median); "
               f"front + clients {row['front_cpu_per_s']:.2f} CPU s/s; "
-              f"session start {started_s:.1f} s", flush=True)
+              f"session start {started_s:.1f} s; {rss:.0f} MB resident per worker", flush=True)
     for task in tasks:
         task.cancel()
     await asyncio.gather(*tasks, return_exceptions=True)

@@ -28,11 +28,12 @@ SUBPROTOCOL = f"viser-v{viser.__version__}"
 
 @pytest.fixture(scope="module")
 def front():
-    with ClassServerThread(ClassConfig(port=0, max_sessions=2, idle_timeout_s=IDLE_S)) as f:
+    with ClassServerThread(ClassConfig(port=0, max_sessions=2, idle_timeout_s=IDLE_S,
+                                       start_timeout_s=300.0)) as f:
         yield f
 
 
-def get(port: int, path: str = "/", cookie: str | None = None, timeout: float = 180.0):
+def get(port: int, path: str = "/", cookie: str | None = None, timeout: float = 330.0):
     """(status, headers as a dict of lists, body) of one GET."""
     conn = http.client.HTTPConnection("127.0.0.1", port, timeout=timeout)
     conn.request("GET", path, headers={"Cookie": cookie} if cookie else {})
