@@ -263,3 +263,25 @@ def test_navlab_grade_bad_input_exits_2(tmp_path, capsys):
     assert "no_such_exercise" in capsys.readouterr().err
     assert main(["grade", str(TF), str(tmp_path)]) == 2  # an empty folder
     assert "no submissions" in capsys.readouterr().err
+
+
+def test_the_session_parameters_are_a_submission_the_grader_takes(tmp_path):
+    """Check my solution's "what the session runs now": ros2 param dump of the exercise's
+    nodes, which the grader's own checks accept."""
+    from app.lessons_panel import session_submission
+    from core.grading import check_submission
+    from core.session import Session
+
+    session = Session(EXERCISES_DIR / "scenes" / "kidnap.yaml")
+    assert session.set_parameters_atomically(
+        "amcl", {"recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5}).successful
+    exercise = load_exercise(AMCL)
+    text = session_submission(session, exercise)
+    assert "recovery_alpha_fast: 0.5" in text
+    (tmp_path / "amcl.yaml").write_text(text)
+    check_submission(exercise, tmp_path / "amcl.yaml")  # raises if refused
+    assert session_submission(session, load_exercise(TREE)) == session.behavior_tree_xml
+    with pytest.raises(ValueError, match="upload your laser_pose.py"):
+        session_submission(session, load_exercise(TF))
+    with pytest.raises(ValueError, match="runs no slam_toolbox"):
+        session_submission(session, load_exercise(EXERCISES_DIR / "06_slam_map_iou.yaml"))

@@ -1,13 +1,13 @@
 # Exercise 3: tune Nav2's controller so the robot runs the 6.55 m of the south corridor in
 # 11 s of simulated time, without touching anything. Submitted: a ROS 2 parameter file for
-# controller_server (regulated pure pursuit) and velocity_smoother.
+# controller_server (regulated pure pursuit).
 title: Tune the controller for a corridor sprint
 lesson: ../../static/lessons/exercises/03_corridor_sprint.md
 scenario: scenes/corridor_sprint.yaml
 submission:
   kind: parameters
   file: nav2_sprint.yaml
-  nodes: [controller_server, velocity_smoother]
+  nodes: [controller_server]
 checks:
   - {name: reached the goal, metric: success, equals: true, points: 3}
   - {name: time to the goal (s), metric: sim_time_s, max: 11.0, points: 4,
