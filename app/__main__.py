@@ -4,7 +4,14 @@ import sys
 
 from app.cli import SUBCOMMANDS, main
 
-argv = sys.argv[1:]
-if not argv or argv[0] not in SUBCOMMANDS:
-    argv = ["serve", *argv]
-sys.exit(main(argv))
+
+def run() -> int:
+    """``navlab serve`` unless the first argument names a subcommand."""
+    argv = sys.argv[1:]
+    if not argv or argv[0] not in SUBCOMMANDS:
+        argv = ["serve", *argv]
+    return main(argv)
+
+
+if __name__ == "__main__":  # a spawned worker process imports this module again
+    sys.exit(run())
