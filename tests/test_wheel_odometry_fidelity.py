@@ -108,3 +108,21 @@ def test_a_faster_reader_sees_the_last_10_hz_message_at_most_90_ms_old():
     # a fresh message is the truth; an old one is as far behind as the robot went meanwhile
     assert max(e for a, e in errors if a == 0) < 5e-4
     assert max(e for a, e in errors[100:] if a == 90_000_000) > 0.03
+
+
+def test_braking_after_a_turn_keeps_turning_as_the_decel_limit_says_and_odometry_sees_it():
+    # "It turns at rest": after drive() returns the robot still brakes at RotDecel 100°/s², so
+    # a 0.5 rad/s turn goes on for ω²/(2·α) ≈ 4.1° with the motors still running, not at rest.
+    s = session()
+    s.drive(0.0, 0.5, 2.0)
+    before = s.ground_truth_pose()
+    odom_before = Pose2D.from_pose(s.latest("/RosAria/pose").pose.pose)
+    s.run(1.0)
+    after = s.ground_truth_pose()
+    odom_after = Pose2D.from_pose(s.latest("/RosAria/pose").pose.pose)
+    braked = normalize_angle(after.yaw - before.yaw)
+    alpha = s.sim.robot.params.rot_decel
+    assert braked == pytest.approx(0.5 ** 2 / (2 * alpha), abs=math.radians(0.3))
+    assert math.degrees(braked) == pytest.approx(4.1, abs=0.3)
+    assert normalize_angle(odom_after.yaw - odom_before.yaw) == pytest.approx(braked, abs=1e-4)
+    assert s.sim.robot.angular == 0.0
