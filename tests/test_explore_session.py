@@ -151,8 +151,11 @@ def test_explored_map_saved_then_amcl_localizes_and_navigates_on_it(explored, tm
     assert amcl.amcl is not None and amcl.scenario.map == saved.yaml_path
     amcl.go_to_pose(4.6, 3.9, 0.0)
     assert amcl.run_until_complete(120) == TaskResult.SUCCEEDED
-    truth, estimate = amcl.ground_truth_pose(), amcl.latest("/amcl_pose").pose.pose.position
-    assert math.hypot(truth.x - estimate.x, truth.y - estimate.y) < 0.2
+    # where the robot is now by AMCL's map -> odom and the odometry since (/amcl_pose is only
+    # published on a filter update, up to update_min_d = 0.25 m before the goal)
+    truth = amcl.ground_truth_pose()
+    estimate = amcl.tf.lookup_transform("map", "base_footprint", 0).transform.translation
+    assert math.hypot(truth.x - estimate.x, truth.y - estimate.y) < 0.1
 
 
 def _slam_session():
