@@ -311,16 +311,9 @@ def apply_sets(session, sets: list[tuple[str, str, object]]) -> str | None:
     by_node: dict[str, dict[str, object]] = {}
     for node, param, value in sets:
         by_node.setdefault(node, {})[param] = value
-    from core.validate import CommandError
+    from core.sweep import apply_node_values
 
-    for node, values in by_node.items():
-        try:
-            result = session.set_parameters_atomically(node, values)
-        except CommandError as exc:
-            return f"--set {node}.{next(iter(values))}: {exc}"
-        if not result.successful:
-            return f"--set on {node}: {result.reason}"
-    return None
+    return apply_node_values(session, by_node)
 
 
 def run(args: argparse.Namespace) -> int:

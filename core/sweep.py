@@ -247,6 +247,14 @@ def apply_settings(session: Any, items: Iterable[tuple[Setting, Any]]) -> str | 
         current = list(current)
         current[setting.index] = value
         values[setting.param] = current
+    return apply_node_values(session, by_node)
+
+
+def apply_node_values(session: Any, by_node: dict[str, dict[str, Any]]) -> str | None:
+    """``set_parameters_atomically`` once per node of ``by_node`` ({node: {param: value}}),
+    for ``--set`` of ``navlab run`` and ``navlab sweep``: the first refusal as text, or None."""
+    from core.validate import CommandError
+
     for node, values in by_node.items():
         try:
             result = session.set_parameters_atomically(node, values)
