@@ -34,7 +34,7 @@ import signal
 import sys
 import time
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 from core import paths
 
@@ -184,25 +184,23 @@ def _origin(text: str) -> str:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def port_argument(text: str) -> int:
-    """argparse type: a TCP port number 0-65535."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a port number 0-65535, got {text!r}") from None
-    if not 0 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"expected a port number 0-65535, got {value}")
-    return value
+def int_argument(lo: int, hi: int | None, expected: str) -> Callable[[str], int]:
+    """An argparse type for an integer in [lo, hi] (hi None: no bound); ``expected`` says
+    what in the error, as in "expected a port number 0-65535, got 'http'"."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if value < lo or (hi is not None and value > hi):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {value}")
+        return value
+    return parse
 
 
-def _seed(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {value}")
-    return value
+port_argument = int_argument(0, 65535, "a port number 0-65535")
+_seed = int_argument(0, None, "a non-negative integer")
+_positive_int = int_argument(1, None, "a positive integer")
 
 
 def resolve_scenario(name: str | None) -> Path | None:
@@ -247,16 +245,6 @@ def load_session(scenario: Path | None, seed: int | None, command: str = "serve"
         print(f"navlab {command}: internal error while reading {source}: "
               f"{type(exc).__name__}: {str(exc)[:500]}", file=sys.stderr)
         return None, EXIT_INTERNAL
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
-    return value
 
 
 def serve(args: argparse.Namespace) -> int:

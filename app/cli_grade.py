@@ -19,6 +19,8 @@ import re
 import sys
 from pathlib import Path
 
+from app.cli import int_argument
+
 EXIT_BAD_INPUT = 2
 MAX_SUBMISSIONS = 2000
 
@@ -45,14 +47,7 @@ def add_grade_parser(sub) -> None:
     grade.add_argument("--no-plots", action="store_true", help="write no PNG plot")
 
 
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of processes, got {text!r}") from None
-    if not 1 <= value <= 64:
-        raise argparse.ArgumentTypeError(f"expected 1 to 64 processes, got {value}")
-    return value
+_jobs = int_argument(1, 64, "1 to 64 processes")
 
 
 def collect(paths: list[str], suffixes: tuple[str, ...], file_name: str) -> list[tuple[str, Path]]:

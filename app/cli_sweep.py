@@ -19,6 +19,8 @@ import math
 import sys
 from pathlib import Path
 
+from app.cli import int_argument
+
 EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports Ctrl-C
 MAX_JOBS = 1024
 
@@ -58,14 +60,7 @@ def add_parser(sub) -> None:
     sweep.add_argument("--quiet", action="store_true", help="no progress bar, no summary table")
 
 
-def _jobs(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number of processes, got {text!r}") from None
-    if not 1 <= value <= MAX_JOBS:
-        raise argparse.ArgumentTypeError(f"expected 1 to {MAX_JOBS} processes, got {value}")
-    return value
+_jobs = int_argument(1, MAX_JOBS, f"1 to {MAX_JOBS} processes")
 
 
 def _duration(text: str) -> float:
