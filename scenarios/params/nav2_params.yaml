@@ -181,7 +181,7 @@ amcl:
     max_particles: 20000  # Nav2: 2000 (navlab's lab profile: global localization)
     min_particles: 500
     odom_frame_id: "odom"
-    pf_err: 0.02  # Nav2: 0.05 (navlab's lab profile: global localization)
+    pf_err: 0.05
     pf_z: 0.99
     recovery_alpha_fast: 0.5  # Nav2: 0.0 (navlab's lab profile)
     recovery_alpha_slow: 0.05  # Nav2: 0.0 (navlab's lab profile)

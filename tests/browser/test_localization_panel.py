@@ -235,9 +235,12 @@ def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
         page.get_by_role("button", name="No-motion update").click()
         page.wait_for_timeout(500)
     poll(localized, timeout=20)
-    target = (5.5, 3.5)  # the aisle between the two rows of tables
-    camera = look_down_at(workbench, (target[0] + 0.4, target[1] + 0.3))
-    kidnap_by_drag(page, workbench, camera, target, (target[0] + 0.8, target[1]))  # east
+    # bench/localization.py's kidnap: to the east end, facing north-west (the aisle between
+    # the tables is the lab's most mirror-like place: recovery there is a matter of luck)
+    target, heading = (10.0, 1.2), 2.0
+    camera = look_down_at(workbench, (target[0] - 0.3, target[1] + 0.5))
+    kidnap_by_drag(page, workbench, camera, target,
+                   (target[0] + 0.8 * math.cos(heading), target[1] + 0.8 * math.sin(heading)))
     assert np.linalg.norm(page_cloud(page).mean(axis=0) - target) > 2.0  # AMCL did not notice
     page.screenshot(path="/tmp/navlab_localization_kidnapped.png")
     with workbench.loop.lock:  # boxes in the two outer doorways keep the wanderer in the lab

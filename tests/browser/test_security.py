@@ -58,12 +58,12 @@ def own_origin(wb: Workbench) -> str:
 
 async def open_client(wb: Workbench, path: str = "", origin: str | None = None):
     """A raw client with the page's origin, listed by viser (it sent its camera)."""
-    before = len(wb.server.get_clients())
+    before = set(wb.server.get_clients())  # ids: another test's page may leave meanwhile
     ws = await connect(f"ws://127.0.0.1:{wb.port}{path}", origin=origin or own_origin(wb),
                        subprotocols=[SUBPROTOCOL], max_size=None)
     await ws.send(encode(camera_message()))
-    deadline = time.monotonic() + 10
-    while len(wb.server.get_clients()) <= before:
+    deadline = time.monotonic() + 30  # a loaded machine: viser lists it within seconds
+    while not set(wb.server.get_clients()) - before:
         assert time.monotonic() < deadline, "viser never listed the raw client"
         await asyncio.sleep(0.05)
     return ws

@@ -227,7 +227,8 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   noise from turning) 0.05, so that a wheel slipping while the robot turns against a person or
 #   an obstacle does not lose the filter;
 # * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
-# * max_particles 20000, resample_interval 2 and pf_err 0.02 for global localization: the lab is
+# * max_particles 20000 and resample_interval 2 for global localization (pf_err stays Nav2's
+#   0.05, see the end of this item): the lab is
 #   nearly symmetric under a 180° turn (its table legs, column and store room are what tell the
 #   halves apart), and the cube-sum likelihood field rates the mirrored pose almost as well as
 #   the true one. 20000 uniform particles leave few within ~0.2 m / 10° of the truth, and with
@@ -236,7 +237,10 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   holds min_particles + 1 still (median 501 while tracking; 2-4 % of the time more, after a
 #   random injection spreads it over more bins or it collapses into one bin, k = 1 → max).
 #   Measured (bench/localization.py, 20 seeds each, one run so ±1-2): pf_err 0.05 18/20, 0.02
-#   19/20 (the failure, seed 6, is the mirrored pose); max_beams 180 15/20 (a sharper
+#   19/20 (the failure, seed 6, is the mirrored pose) — within the noise of one 20-seed run
+#   (tracking yaw on seeds 20-39 is 3.7° against 2.0° on seeds 0-19), while 0.02 keeps KLD's
+#   set 2.5× larger after a pose estimate (more CPU, a slower visible shrink), so Nav2's 0.05
+#   stays; max_beams 180 15/20 (a sharper
 #   likelihood starves the near-truth particles); interval 1 lost 2 of the first 7 seeds;
 #   50000 / interval 3 reached 19/20 in the last session, but tracked at 5.2 cm / 2.75° RMS
 #   (20 seeds) because of seed 1: there the robot ends wedged at (0.79, 2.10), the truth still,
@@ -248,6 +252,6 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
-    "max_particles": 20000, "resample_interval": 2, "pf_err": 0.02,
+    "max_particles": 20000, "resample_interval": 2,
     "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
 }
