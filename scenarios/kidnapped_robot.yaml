@@ -2,7 +2,8 @@
 # up and put down across the lab without odometry or AMCL knowing. With Nav2's default
 # recovery_alpha_slow / _fast of 0 (set here; the lab profile's are 0.05 / 0.5) AMCL injects no
 # random particles, so it never finds the robot again: the scans disagree with where AMCL puts
-# the robot, the controller fails, recovery after recovery, and the task times out metres from
+# the robot, the controller fails, recovery after recovery, and the task times out (or ends
+# "succeeded" where AMCL believes the goal is) metres from
 # its goal (results.json's final_goal_error_m); errors.png shows every estimate's error jump
 # at 6 s. Remove the two alphas, or call
 # Session.reinitialize_global_localization() after the kidnap, to watch it recover.

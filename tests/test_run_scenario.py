@@ -55,10 +55,12 @@ def _expect_blocked_corridor(r):
 
 def _expect_kidnapped_robot(r):
     assert r.events == ["6.00 s: kidnapped to (7, 6, 180°)"]
-    # with Nav2's recovery alphas of 0 AMCL stays lost, and the task does not end well
-    assert r.outcome in ("failed", "timed_out") and not r.success
+    # with Nav2's recovery alphas of 0 AMCL stays lost: the task fails, times out, or
+    # "succeeds" where AMCL believes the goal is; either way the robot is not at its goal
     assert r.recoveries >= 1
     assert r.final_goal_error_m > 1.0
+    if r.outcome == "succeeded":
+        assert r.estimates["amcl"].final_error_m > r.final_goal_error_m - 1.0  # AMCL's belief
     assert r.estimates["amcl"].final_error_m > 2.0
     assert r.estimates["wheel_odometry"].final_error_m > 3.0
 
