@@ -220,3 +220,50 @@ def test_fused_odometry_beats_the_wheel_odometry():
 def _error(start: Pose2D, truth: Pose2D, msg) -> float:
     est = start.compose(Pose2D.from_pose(msg.pose.pose))
     return math.hypot(est.x - truth.x, est.y - truth.y)
+
+
+def _kidnapped(min_agreement: float) -> tuple[Run, list[float], float]:
+    """Drive 3 s east along the aisle, stop, pick the robot up to the lab's east end (facing
+    north-west, bench/localization.py's kidnap) and drive 3 s more. Returns the run, the
+    agreement of each scan, and how far the lidar pose moved over the scan after the kidnap."""
+    run = Run(lab(people=False, start=(0.5, 3.55, 0.0)), min_agreement=min_agreement)
+    run.drive(0.4, 0.0, 3.0)
+    run.drive(0.0, 0.0, 2.0)  # at rest: KISS-ICP's constant-velocity guess is no motion
+    before = len(run.records)
+    run.session.teleport_robot(10.0, 1.2, 2.0)
+    run.drive(0.0, 0.0, 0.2)
+    first = run.records[before]
+    was, now = (Pose2D.from_pose(r[0].pose.pose) for r in (run.records[before - 1], first))
+    run.drive(0.3, 0.2, 3.0)
+    return run, [r[2].agreement for r in run.records], math.hypot(now.x - was.x, now.y - was.y)
+
+
+def test_a_kidnap_is_rejected_and_the_map_reseeded():
+    """Picked up and put down 8 m away, the first scan does not agree with the previous one
+    (KISS-ICP would fit it to the old local map): it is refused, the step is the motion
+    prediction (none, at rest), and the map starts again from it, so the motion after the
+    kidnap is tracked as well as before it. Every other scan agrees (>= 0.8)."""
+    run, agreement, jump = _kidnapped(0.5)
+    rejected = [k for k, r in enumerate(run.records) if r[2].rejected]
+    assert run.matcher.flag_counts.get("rejected", 0) == 1 and len(rejected) == 1
+    k = rejected[0]
+    assert agreement[k] < 0.1 and min(agreement[:k] + agreement[k + 1:]) > 0.8
+    assert "rejected" in run.records[k][2].flags
+    assert jump < 0.01  # the guess at rest (KISS-ICP's jitter): odometry does not notice it
+    cov = np.asarray(run.records[k][0].twist.covariance).reshape(6, 6)
+    assert cov[0, 0] > 0.5  # (0.1 m)² over (0.1 s)²: the EKF leans on the wheels for it
+    # after it, the lidar odometry follows the robot's motion from the new place
+    base_truth, base_est = run.records[k][1], Pose2D.from_pose(run.records[k][0].pose.pose)
+    truth = base_truth.inverse().compose(run.records[-1][1])
+    est = base_est.inverse().compose(Pose2D.from_pose(run.records[-1][0].pose.pose))
+    assert math.hypot(truth.x, truth.y) > 0.7  # it drove
+    assert math.hypot(truth.x - est.x, truth.y - est.y) < 0.02
+    assert abs(math.degrees(normalize_angle(truth.yaw - est.yaw))) < 0.5
+
+
+def test_without_the_check_kiss_icp_takes_the_kidnap_as_motion():
+    """``min_agreement`` 0 takes every registration, as KISS-ICP does: the same kidnap then
+    shows up as a motion of the lidar odometry that never happened, and nothing is flagged."""
+    run, _, jump = _kidnapped(0.0)
+    assert run.matcher.flag_counts.get("rejected", 0) == 0
+    assert jump > 0.1, jump

@@ -47,6 +47,8 @@ def test_compiled_analysis_matches_the_numpy_statement(drive):
         assert q.flags == q_ref.flags and q.points == q_ref.points
         assert q.residual_rms == pytest.approx(q_ref.residual_rms, rel=1e-9, abs=1e-12)
         assert q.dynamic_ratio == pytest.approx(q_ref.dynamic_ratio, rel=1e-9, abs=1e-12)
+        assert q.agreement == pytest.approx(q_ref.agreement, rel=1e-9, abs=1e-12)
+        assert q.rejected == q_ref.rejected
         assert q.translation_ratio == pytest.approx(q_ref.translation_ratio, rel=1e-7, abs=1e-12)
         assert np.allclose(q.covariance, q_ref.covariance, rtol=1e-7, atol=1e-15)
         flagged.update(q.flags)

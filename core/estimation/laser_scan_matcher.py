@@ -23,6 +23,10 @@ then inflated where scan matching is known to fail:
 * **people (dynamic points)**: the share of points that moved against the previous scan (a
   point-to-line residual beyond ``dynamic_distance``) scales the whole covariance up.
 
+A registration the previous scan does not confirm (``min_agreement``: the robot was picked
+up and put down elsewhere) is refused: the motion prediction stands in for it and KISS-ICP's
+local map is re-seeded from that scan (:meth:`PlanarIcpOdometry.register` says why).
+
 The pose covariance is the per-scan covariance compounded along the path (conservative: KISS-ICP
 registers to a local map, so its errors do not add up as a random walk); the twist covariance is
 the per-scan one over dt².
@@ -124,6 +128,14 @@ class LaserScanMatcherParameters:
                                     "which a point counts as moved (m)", range=(0.001, 10.0))
     dynamic_ratio: float = param(0.03, "Share of moved points that doubles the covariance",
                                  range=(1e-4, 1.0))
+    min_agreement: float = param(0.5, "Share of the scan's points on the previous scan's "
+                                 "lines (at the registered step) below which the registration "
+                                 "is rejected and the local map re-seeded; 0 = take every one, "
+                                 "as KISS-ICP", range=(0.0, 1.0))
+    rejected_translation_sigma: float = param(0.1, "σ of a rejected scan's step, the motion "
+                                              "prediction taken instead (m)", range=(0.0, 10.0))
+    rejected_rotation_sigma: float = param(0.1, "σ of a rejected scan's rotation (rad)",
+                                           range=(0.0, 10.0))
 
 
 @dataclass
@@ -135,6 +147,8 @@ class MatchQuality:
     translation_ratio: float = 1.0  # λmin/λmax of the translation information
     weak_direction: tuple[float, float] | None = None  # base frame, when degenerate
     dynamic_ratio: float = 0.0
+    agreement: float = 1.0  # share of the matched points on the previous scan's lines
+    rejected: bool = False  # the registration was refused (see PlanarIcpOdometry.register)
     spinning: bool = False
     flags: tuple[str, ...] = ()
     covariance: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))  # x, y, yaw
@@ -252,7 +266,11 @@ def _analyse(points: np.ndarray, laser: np.ndarray, step: np.ndarray, prev_point
     laser's (x, y, yaw) in the base frame (``prev_laser`` at the previous scan); ``step``:
     (x, y, yaw) since the previous scan.
     Returns (points with normals, their normals, their bearing slots, residual RMS against the
-    previous scan, share of moved points, information of the thinned points)."""
+    previous scan, share of moved points, share of agreeing points, information of the thinned
+    points). A point is matched when the previous scan has a point on its bearing, close when
+    that point is within _ASSOCIATION_DISTANCE, moved when it is farther than
+    ``dynamic_distance`` from its line; the moved share is of the close points, the agreeing
+    share (close and not moved) of the matched ones (1.0 with nothing to compare)."""
     normals, valid = _normals(points, half_window, max_gap)
     m = 0
     for i in range(points.shape[0]):
@@ -268,16 +286,17 @@ def _analyse(points: np.ndarray, laser: np.ndarray, step: np.ndarray, prev_point
             j += 1
     ox, oy, oyaw = laser[0], laser[1], laser[2]
     # against the previous scan: each point into the previous base frame, met on its bearing
-    rms, moved_share = 0.0, 0.0
+    rms, moved_share, agreement = 0.0, 0.0, 1.0
     if has_previous and m > 0 and prev_points.shape[0] > 0:
         c, s = math.cos(step[2]), math.sin(step[2])
-        close, moved, still2 = 0, 0, 0.0
+        matched, close, moved, still2 = 0, 0, 0, 0.0
         for i in range(m):
             cx = c * pts[i, 0] - s * pts[i, 1] + step[0]
             cy = s * pts[i, 0] + c * pts[i, 1] + step[1]
             index = prev_slots[_bin(cx, cy, prev_laser[0], prev_laser[1], prev_laser[2])]
             if index < 0:
                 continue
+            matched += 1
             dx, dy = cx - prev_points[index, 0], cy - prev_points[index, 1]
             if dx * dx + dy * dy >= _ASSOCIATION_DISTANCE ** 2:
                 continue
@@ -291,6 +310,8 @@ def _analyse(points: np.ndarray, laser: np.ndarray, step: np.ndarray, prev_point
             still = close - moved
             rms = math.sqrt(still2 / still) if still > 0 else 0.0
             moved_share = moved / close
+        if matched > 0:
+            agreement = (close - moved) / matched
     slots = np.full(_BEARING_BINS, -1, dtype=np.int64)
     for i in range(m):
         slots[_bin(pts[i, 0], pts[i, 1], ox, oy, oyaw)] = i
@@ -313,7 +334,7 @@ def _analyse(points: np.ndarray, laser: np.ndarray, step: np.ndarray, prev_point
                 for a in range(3):
                     for b in range(3):
                         info[a, b] += jac[a] * jac[b]
-    return pts, nrm, slots, rms, moved_share, info
+    return pts, nrm, slots, rms, moved_share, agreement, info
 
 
 @njit(cache=True)
@@ -410,17 +431,49 @@ class PlanarIcpOdometry:
 
     def register(self, points: np.ndarray, timestamps: np.ndarray | None = None) -> tuple[Pose2D, MatchQuality]:
         """Register one scan ((N, 2) laser-frame points); returns the base-frame step since the
-        previous scan and its quality (covariance of the step in ``quality.covariance``)."""
+        previous scan and its quality (covariance of the step in ``quality.covariance``).
+
+        The steps of ``KissICP.register_frame`` (deskew, voxelize, align to the local map from
+        the constant-velocity guess, then update the threshold, the map and the motion), with
+        one check between the alignment and the updates, which KISS-ICP does not make: a
+        registration that the previous scan does not confirm (fewer than ``min_agreement`` of
+        the scan's matched points on the previous scan's lines at the registered step) is
+        refused. The robot was picked up and put down elsewhere (``Session.teleport_robot``),
+        or the scan is blocked: ICP then fits the new scan to whatever lies near in the old
+        local map and reports a motion that never happened (measured on the lab: 0.03-0.3 m
+        on the first scan after a kidnap, and the bogus step then lives on in KISS-ICP's
+        constant-velocity guess, its adaptive threshold and its map, so later scans jump by
+        metres). A refused scan keeps the motion prediction as its step, with the
+        ``rejected_*_sigma`` covariance, feeds nothing to the adaptive threshold, and re-seeds
+        the local map with itself at the predicted pose: odometry does not notice the
+        kidnap, as wheel odometry does not, and the scans after it register in the new place.
+        On the lab the agreement is >= 0.7 while driving (people walking included) and <= 0.1
+        after a kidnap (tests/test_laser_scan_matcher.py)."""
         start = _time.process_time()
+        p, icp = self.params, self.icp
         cloud = np.column_stack([points, np.zeros(len(points))])
-        stamps = np.array([]) if timestamps is None or not self.params.deskew else timestamps
-        before = self.icp.last_pose.copy()
-        _, source = self.icp.register_frame(cloud, stamps)
-        lo = _matrix(self.laser_offset)
-        delta = lo @ _rigid_inverse(before) @ self.icp.last_pose @ _rigid_inverse(lo)
-        step = _se2(delta)
+        stamps = np.array([]) if timestamps is None or not p.deskew else timestamps
+        frame = icp.preprocessor.preprocess(cloud, stamps, icp.last_delta)
+        source, frame_downsample = icp.voxelize(frame)
+        sigma = icp.adaptive_threshold.get_threshold()
+        guess = icp.last_pose @ icp.last_delta
+        new_pose = icp.registration.align_points_to_map(
+            points=source, voxel_map=icp.local_map, initial_guess=guess,
+            max_correspondance_distance=3 * sigma, kernel=sigma)
+        lo, lo_inverse = _matrix(self.laser_offset), _rigid_inverse(_matrix(self.laser_offset))
+        step = _se2(lo @ _rigid_inverse(icp.last_pose) @ new_pose @ lo_inverse)
         analyse = self._quality if self.compiled else self._quality_reference
         quality = analyse(self._to_base(points), np.asarray(source)[:, :2], step)
+        if self.frames > 0 and quality.agreement < p.min_agreement:
+            new_pose = guess
+            step = _se2(lo @ _rigid_inverse(icp.last_pose) @ new_pose @ lo_inverse)
+            quality = self._rejected(quality)
+            icp.local_map.clear()
+        else:
+            icp.adaptive_threshold.update_model_deviation(np.linalg.inv(guess) @ new_pose)
+        icp.local_map.update(frame_downsample, new_pose)
+        icp.last_delta = np.linalg.inv(icp.last_pose) @ new_pose
+        icp.last_pose = new_pose
         self.frames += 1
         if self.frames > 1:
             self.pose_covariance = compound_covariance(self.pose, step, self.pose_covariance,
@@ -429,6 +482,15 @@ class PlanarIcpOdometry:
         self.pose = Pose2D(moved.x, moved.y, normalize_angle(moved.yaw))
         quality.seconds = _time.process_time() - start
         return step, quality
+
+    def _rejected(self, q: MatchQuality) -> MatchQuality:
+        """A refused registration's quality: the prediction's covariance, flag ``rejected``."""
+        p = self.params
+        q.rejected = True
+        q.covariance = np.diag([p.rejected_translation_sigma ** 2, p.rejected_translation_sigma ** 2,
+                                p.rejected_rotation_sigma ** 2])
+        q.flags = q.flags + ("rejected",)
+        return q
 
     def _to_base(self, points: np.ndarray) -> np.ndarray:
         o = self.laser_offset
@@ -445,12 +507,12 @@ class PlanarIcpOdometry:
         else:
             pl = previous.laser
             prev = (previous.points, previous.normals, previous.slots, np.array([pl.x, pl.y, pl.yaw]))
-        pts, nrm, slots, residual, dynamic, info = _analyse(
+        pts, nrm, slots, residual, dynamic, agreement, info = _analyse(
             np.ascontiguousarray(points, dtype=np.float64), np.array([o.x, o.y, o.yaw]),
             np.array([step.x, step.y, step.yaw]), *prev, previous is not None,
             1.5 * p.voxel_size, p.dynamic_distance, 3, 0.15)
         self._previous = _BearingIndex(pts, nrm, o, slots)
-        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
+        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic, agreement=agreement)
         if not (len(pts) >= 3 and len(source)):
             info = np.zeros((3, 3))
         else:
@@ -477,9 +539,9 @@ class PlanarIcpOdometry:
         p = self.params
         normals, valid = scan_normals(points)
         pts, nrm = points[valid], normals[valid]
-        residual, dynamic = self._against_previous(pts, nrm, step)
+        residual, dynamic, agreement = self._against_previous(pts, nrm, step)
         self._previous = _BearingIndex(pts, nrm, self.laser_offset)
-        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic)
+        q = MatchQuality(residual_rms=residual, dynamic_ratio=dynamic, agreement=agreement)
         info = np.zeros((3, 3))
         if len(pts) >= 3 and len(source):
             # What ICP used: KISS-ICP's source is the scan thinned to one point per
@@ -492,30 +554,34 @@ class PlanarIcpOdometry:
         cov = sigma2 * np.linalg.pinv(info + np.eye(3) * 1e-9)
         return self._flagged(q, self._inflate(cov, info, step, q))
 
-    def _against_previous(self, pts: np.ndarray, nrm: np.ndarray, step: Pose2D) -> tuple[float, float]:
-        """RMS point-to-line residual to the previous scan, and the share of moved points.
+    def _against_previous(self, pts: np.ndarray, nrm: np.ndarray,
+                          step: Pose2D) -> tuple[float, float, float]:
+        """RMS point-to-line residual to the previous scan, the share of moved points (of
+        those close to a previous point) and the share of agreeing points (close and not
+        moved, of those the previous scan has a point on the bearing of; 1.0 with nothing to
+        compare).
 
         Projective association, as PL-ICP's: each point goes into the previous laser frame and
         meets the previous scan's point on the same bearing."""
         previous = self._previous
         if previous is None or len(pts) == 0 or len(previous.points) == 0:
-            return 0.0, 0.0
+            return 0.0, 0.0, 1.0
         c, s = math.cos(step.yaw), math.sin(step.yaw)
         current = pts @ np.array([[c, -s], [s, c]]).T + (step.x, step.y)  # previous base frame
         index = previous.lookup(current)
         matched = index >= 0
         if not matched.any():
-            return 0.0, 0.0
+            return 0.0, 0.0, 1.0
         current, index = current[matched], index[matched]
         offset = current - previous.points[index]
         close = np.einsum("ij,ij->i", offset, offset) < _ASSOCIATION_DISTANCE ** 2
         if not close.any():
-            return 0.0, 0.0
+            return 0.0, 0.0, 0.0
         along = np.abs(np.einsum("ij,ij->i", offset[close], previous.normals[index[close]]))
         moved = along > self.params.dynamic_distance
         still = along[~moved]
         rms = float(np.sqrt(np.mean(still * still))) if still.size else 0.0
-        return rms, float(moved.mean())
+        return rms, float(moved.mean()), still.size / len(index)
 
     def _inflate(self, cov: np.ndarray, info: np.ndarray, step: Pose2D, q: MatchQuality,
                  compiled: bool = False) -> np.ndarray:
