@@ -45,6 +45,7 @@ from core.nav.bt_navigator import BtNavigator
 from core.nav.explore import ExploreGoal, ExploreServer
 from core.nav.simple_commander import SimpleCommander
 from core.nav.stack import Nav2Stack
+from core.nav.wander import Wanderer, WanderNode
 from core.parameter_sources import ParameterSources, ScenarioNav2Stack
 from core.parameters import (LoadResult, NodeParameters, ParameterDescriptor, ParameterError,
                              ParameterNotDeclaredError, ParameterRegistry, SetParametersResult)
@@ -327,6 +328,26 @@ class Session(SimpleCommander):
     def emergency_stop(self) -> None:
         """Stop the motors at once (the drive panel's red button)."""
         self.sim.robot.stop()
+
+    def wander(self, enabled: bool = True, speed: float = 0.5, react_at: float = 1.3,
+               stop_at: float = 0.8) -> None:
+        """Roam the lab with core.nav.wander's scan-reactive wanderer, run as a node of the loop
+        (``/cmd_vel`` every 0.1 s of simulated time, its steering from a child of ``rng``), so
+        the drive is the same headless and on the page; ``enabled`` False removes it and sends
+        one zero Twist. A reset removes it too."""
+        if not isinstance(enabled, bool):
+            raise CommandError(f"wander: enabled must be true or false, got {validate.shown(enabled)}")
+        options = dict(speed=validate.number("wander", "speed", speed, 0.0, 2.0, "m/s"),
+                       react_at=validate.number("wander", "react_at", react_at, 0.1, 10.0, "m"),
+                       stop_at=validate.number("wander", "stop_at", stop_at, 0.0, 10.0, "m"))
+        self.scheduler.remove(WanderNode.name)
+        if not enabled:
+            self.send_cmd_vel(0.0, 0.0)
+            return
+        driver = Wanderer(self.rng.spawn(1)[0], **options)
+        period = hz_to_period_ns(WanderNode.rate_hz)
+        self.scheduler.add(WanderNode(self.topics, driver),
+                           (self.clock.now_ns // period + 1) * period)
 
     def set_robot_pose(self, x: float, y: float, yaw: float) -> None:
         """Pick the robot up and put it down at (x, y, yaw) in map (odometry does not notice).

@@ -4,6 +4,10 @@ It reads ``/scan`` and sends ``/cmd_vel`` as a teleop node would (call it every 
 simulated time): ahead at ``speed`` with a little random steering, and when something is
 within ``react_at`` in front of the robot's width, slower (stopping ``stop_at`` short) and
 turning towards the more open side. The benchmarks and the localization tests drive with it.
+
+:class:`WanderNode` runs it as a component of the session's loop, at 10 Hz of simulated time
+(``Session.wander``): the driving then depends on the simulated clock only, not on how fast a
+script or the page's loop thread happens to run, so a run with a page is the same as without.
 """
 
 from __future__ import annotations
@@ -13,7 +17,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from core.messages import LaserScan
+from core.component import Component
+from core.messages import LaserScan, Twist, Vector3
+from core.topics import TopicBus
 
 ROBOT_HALF_WIDTH = 0.3  # m: the corridor ahead that counts as "in front"
 
@@ -47,3 +53,23 @@ class Wanderer:
 
     def __call__(self, session) -> None:
         session.send_cmd_vel(*self.command(session.latest("/scan")))
+
+
+class WanderNode(Component):
+    """The wanderer as a node of the loop: every 0.1 s of simulated time it reads the latest
+    ``/scan`` from the bus and publishes one ``/cmd_vel`` (publisher ``wanderer``)."""
+
+    name = "wanderer"
+    rate_hz = 10.0
+
+    def __init__(self, topics: TopicBus, wanderer: Wanderer, scan_topic: str = "/scan",
+                 cmd_vel_topic: str = "/cmd_vel") -> None:
+        self.topics, self.wanderer = topics, wanderer
+        self.scan_topic, self.cmd_vel_topic = scan_topic, cmd_vel_topic
+        self.commands = 0
+
+    def update(self, now_ns: int) -> None:
+        v, w = self.wanderer.command(self.topics.latest(self.scan_topic))
+        self.topics.publish(self.cmd_vel_topic, Twist(linear=Vector3(v, 0.0, 0.0),
+                                                      angular=Vector3(0.0, 0.0, w)), self.name)
+        self.commands += 1
