@@ -22,6 +22,13 @@ The distance field is computed (scipy's Euclidean distance transform) on cells o
 ``max(resolution, min(2·resolution, σ/4))``: for the sequential matcher (1 cm, σ 10 cm) 2 cm
 cells, which keeps a rebuild near 10 ms; a deviation from Karto's 1 cm grid of at most
 1.4 cm in the distance, small against σ.
+
+The inner loops (the response of every candidate pose, the field's distances) run compiled
+(core.estimation.slam.matcher_kernels); ``use_kernels=False`` keeps the numpy code, which
+tests/test_slam_matcher_kernels.py checks them against bit for bit. The coarse search sums
+the float32 field in float64, where these sums are exact (the order of the additions changes
+no bit, on any BLAS); before, a float32 BLAS product summed them, with last-bit differences
+of ~1e-8 in a response.
 """
 
 from __future__ import annotations
@@ -31,6 +38,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+
+from core.estimation.slam import matcher_kernels
 
 DISTANCE_PENALTY_GAIN = 0.2  # Karto's constants (ScanMatcher::CorrelateScan)
 ANGLE_PENALTY_GAIN = 0.2
@@ -68,7 +77,8 @@ class MatchResult:
 class CorrelationGrid:
     """The smeared field of reference points (world coordinates), padded for the search."""
 
-    def __init__(self, points: np.ndarray, resolution: float, smear: float, margin: float) -> None:
+    def __init__(self, points: np.ndarray, resolution: float, smear: float, margin: float,
+                 use_kernels: bool = True) -> None:
         self.cell = max(resolution, min(2.0 * resolution, smear / 4.0)) if smear > 0 else resolution
         pad = margin + 3.0 * smear + 2 * self.cell
         lo = points.min(axis=0) - pad
@@ -78,8 +88,6 @@ class CorrelationGrid:
         self.nx, self.ny = int(shape[0]), int(shape[1])
         ix = ((points[:, 0] - lo[0]) / self.cell).astype(np.int64)
         iy = ((points[:, 1] - lo[1]) / self.cell).astype(np.int64)
-        empty = np.ones((self.ny, self.nx), dtype=bool)
-        empty[iy, ix] = False
         if smear > 0:
             # the distance from each cell centre to the nearest reference point itself: the
             # distance transform (on cells twice as large where σ allows, for speed) finds the
@@ -93,17 +101,25 @@ class CorrelationGrid:
             hollow[iy // k, ix // k] = False
             near = ndimage.distance_transform_edt(hollow, return_distances=False, return_indices=True)
             flat = (near[0] * nx_c + near[1])
-            if k > 1:
-                flat = np.repeat(np.repeat(flat, k, axis=0), k, axis=1)[:self.ny, :self.nx]
             cx = (lo[0] + (np.arange(self.nx) + 0.5) * self.cell).astype(np.float32)
             cy = (lo[1] + (np.arange(self.ny) + 0.5) * self.cell).astype(np.float32)
-            dx = px.ravel().astype(np.float32)[flat] - cx[None, :]
-            dy = py.ravel().astype(np.float32)[flat] - cy[:, None]
-            d2 = dx * dx + dy * dy
-            field = np.exp(d2 * np.float32(-0.5 / smear ** 2))
-            field[d2 > np.float32((3.0 * smear) ** 2)] = 0.0
+            scale = np.float32(-0.5 / smear ** 2)
+            limit = np.float32((3.0 * smear) ** 2)
+            if use_kernels:
+                d2 = matcher_kernels.nearest_point_d2(px.ravel().astype(np.float32),
+                                                      py.ravel().astype(np.float32),
+                                                      flat, k, cx, cy)
+            else:
+                if k > 1:
+                    flat = np.repeat(np.repeat(flat, k, axis=0), k, axis=1)[:self.ny, :self.nx]
+                dx = px.ravel().astype(np.float32)[flat] - cx[None, :]
+                dy = py.ravel().astype(np.float32)[flat] - cy[:, None]
+                d2 = dx * dx + dy * dy
+            field = np.exp(d2 * scale)
+            field[d2 > limit] = 0.0
         else:
-            field = (~empty).astype(float)
+            field = np.zeros((self.ny, self.nx))
+            field[iy, ix] = 1.0
         self.field = field.astype(np.float32).ravel()
         self.margin_cells = int(math.ceil(margin / self.cell)) + 1
 
@@ -133,13 +149,14 @@ def subsample(points: np.ndarray, n: int = MAX_MATCH_POINTS) -> np.ndarray:
 class ScanMatcher:
     """Correlative matching of base-frame points against a CorrelationGrid."""
 
-    def __init__(self, settings: MatcherSettings) -> None:
+    def __init__(self, settings: MatcherSettings, use_kernels: bool = True) -> None:
         self.s = settings
+        self.use_kernels = use_kernels  # False: the numpy code, the kernels' test oracle
 
     def grid_for(self, reference_points: np.ndarray) -> CorrelationGrid:
         s = self.s
         return CorrelationGrid(reference_points, s.resolution, s.smear_deviation,
-                               s.search_dimension / 2.0)
+                               s.search_dimension / 2.0, self.use_kernels)
 
     def match(self, grid: CorrelationGrid, points_base: np.ndarray, center: np.ndarray,
               refine: bool = True, penalize: bool = True) -> MatchResult:
@@ -205,16 +222,26 @@ class ScanMatcher:
             iy = np.where(out, lim, iy)
             base = iy * grid.nx + ix  # (K, N)
             shift = (sh[:, None] * grid.nx + sh[None, :]).ravel()  # (dy, dx) → (M*M,)
-            valid = (~out).astype(np.float32)
-            resp = np.empty((k, m * m))
-            for a in range(k):  # one angle at a time: (M*M, N) gathers, masked sum by BLAS
-                resp[a] = grid.field[base[a][None, :] + shift[:, None]] @ valid[a]
+            if self.use_kernels:
+                resp = matcher_kernels.integer_responses(grid.field, base, ~out, shift)
+            else:
+                # one angle at a time: (M*M, N) gathers, masked sum by BLAS; in float64,
+                # where these sums are exact (see matcher_kernels), so the kernel's equal
+                valid = (~out).astype(np.float64)
+                resp = np.empty((k, m * m))
+                for a in range(k):
+                    resp[a] = grid.field[base[a][None, :] + shift[:, None]].astype(np.float64) @ valid[a]
             resp /= n
         else:
             dy, dx = np.meshgrid(offsets, offsets, indexing="ij")
-            xs = wx[:, None, :] + dx.ravel()[None, :, None]
-            ys = wy[:, None, :] + dy.ravel()[None, :, None]
-            resp = grid.lookup(xs, ys).sum(axis=2) / n
+            if self.use_kernels:
+                resp = matcher_kernels.bilinear_responses(
+                    grid.field, grid.nx, grid.ny, float(grid.origin[0]), float(grid.origin[1]),
+                    cell, wx, wy, dx.ravel(), dy.ravel()) / n
+            else:
+                xs = wx[:, None, :] + dx.ravel()[None, :, None]
+                ys = wy[:, None, :] + dy.ravel()[None, :, None]
+                resp = grid.lookup(xs, ys).sum(axis=2) / n
         dy, dx = np.meshgrid(offsets, offsets, indexing="ij")
         cx = search_center[0] + dx.ravel()
         cy = search_center[1] + dy.ravel()
