@@ -11,11 +11,12 @@ operator who steers on the true pose, so every run of a seed sees the same scans
   (the scenario's odom → base_footprint) on the same processed scans,
 * ``odom+loop`` raw odometry with loop closing: what loop closure alone corrects.
 
-Printed per run: IoU of occupied and of free cells against maps/lab.yaml over the cells both
-know, the occupied IoU with one cell (5 cm) of tolerance (the strict one stays near 0.5: the
-lab's wall faces lie on cell boundaries, half the end points fall on the free side with the
-lidar's 1 cm range noise and Karto's hits / passes > 0.1 marks that cell too; no offset, see
-tests/slam_support.py's ``wall_face_analysis``), the vertex position error
+Printed per run: IoU of occupied and of free cells against the world's truth on the SLAM
+grid's own lattice (tests/slam_support.py's ``lattice_truth``: slam_toolbox's origin is the raw
+box minimum of the scans) over the cells both know, the occupied IoU with one cell (5 cm) of
+tolerance, the strict occupied IoU against maps/lab.yaml's 5 cm lattice (``file``: the lab's
+wall faces lie on its cell boundaries, so it stays near 0.5), the grid's full rebuilds because
+its origin moved (``rebuilds``), the vertex position error
 (rms / max, "ATE") against the simulator's pose at each scan, the loop closures, the
 near-chain links (Karto's LinkNearChains), the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
@@ -37,7 +38,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from slam_support import (TruthRecorder, drive_tour, map_iou,  # noqa: E402
+from slam_support import (TruthRecorder, drive_tour, lattice_truth, map_iou,  # noqa: E402
                           occupied_iou_within_one_cell, slam_scenario, trajectory_errors,
                           truth_grid)
 
@@ -58,10 +59,13 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
     cpu = time.process_time() - t0
     sim = s.time - sim0
     s.run(1.1)  # the last map update
-    grid, ref = s.latest("/map"), truth_grid()
+    grid = s.latest("/map")
+    ref = lattice_truth(grid)
     occ, free, known = map_iou(grid, ref)
+    file_occ, _, _ = map_iou(grid, truth_grid())
     e = trajectory_errors(s, truth)
     return {"occ": occ, "free": free, "known": known, "near": occupied_iou_within_one_cell(grid, ref),
+            "file": file_occ, "rebuilds": s.slam.lattice_rebuilds,
             "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
             "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
             "near_chains": s.slam.near_chain_links,
@@ -76,16 +80,18 @@ def main() -> None:
     ap.add_argument("--people", action="store_true")
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
-    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} "
-          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'RTF':>6}")
+    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} {'file':>5} "
+          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'rebuilds':>8} "
+          f"{'RTF':>6}")
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
     for seed in range(a.seeds):
         for name, params in VARIANTS.items():
             r = run(seed, a.noise, a.odometry, a.people, params)
             rows[name].append(r)
             print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:10.3f} "
-                  f"{r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} {r['loops']:5d} "
-                  f"{r['near_chains']:4d} {r['rtf']:6.1f}", flush=True)
+                  f"{r['file']:5.2f} {r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} "
+                  f"{r['loops']:5d} {r['near_chains']:4d} {r['rebuilds']:8d} {r['rtf']:6.1f}",
+                  flush=True)
         corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
         corr_odom = rows["odometry"][-1]["rms"] - rows["odom+loop"][-1]["rms"]
         print(f"{seed:>4} correction by loop closure (ATE rms without - with): "
@@ -94,8 +100,8 @@ def main() -> None:
     for name, rs in rows.items():
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
         print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:10.3f} "
-              f"{m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} {m['loops']:5.1f} "
-              f"{m['near_chains']:4.1f} {m['rtf']:6.1f}")
+              f"{m['file']:5.2f} {m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} "
+              f"{m['loops']:5.1f} {m['near_chains']:4.1f} {m['rebuilds']:8.1f} {m['rtf']:6.1f}")
 
 
 if __name__ == "__main__":

@@ -1,5 +1,10 @@
 """Helpers shared by the slam_toolbox tests and bench/slam.py: a scripted cmd_vel tour (a
-teleop operator who sees the true pose) and the map / trajectory metrics."""
+teleop operator who sees the true pose) and the map / trajectory metrics.
+
+The ground truth of a SLAM map is :func:`lattice_truth`: the lab world's geometry rasterised
+on the SLAM grid's own lattice (its origin, resolution and size; core.sim.lattice_truth says
+exactly what counts as occupied, free and unknown), not maps/lab.yaml, whose 5 cm lattice has
+the lab's wall faces on cell boundaries where slam_toolbox's raw origin does not."""
 
 from __future__ import annotations
 
@@ -9,11 +14,14 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from core.estimation.slam.occupancy_grid import karto_dimensions
 from core.geometry import Pose2D, normalize_angle
 from core.io.map_server import load_map
-from core.messages import OccupancyGrid
+from core.messages import MapMetaData, OccupancyGrid, Point, Pose
 from core.scenario import Scenario
 from core.session import Session
+from core.sim.lattice_truth import truth_on_lattice
+from core.sim.world import World, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference" / "ros_params"
@@ -69,7 +77,48 @@ def drive_tour(s: Session, waypoints=LOOP_TOUR, speed: float = 0.4) -> None:
 
 
 def truth_grid() -> OccupancyGrid:
+    """maps/lab.yaml: the world on its own 5 cm lattice (origin -0.35, -0.35)."""
     return load_map(ROOT / "maps" / "lab.yaml")
+
+
+_WORLD: list[World] = []
+
+
+def lab_world() -> World:
+    if not _WORLD:
+        _WORLD.append(load_world(ROOT / "maps" / "lab_world.yaml"))
+    return _WORLD[0]
+
+
+def lattice_truth(grid: OccupancyGrid, world: World | None = None) -> OccupancyGrid:
+    """The world's ground truth on ``grid``'s lattice (same info: origin, resolution, size):
+    occupied where an obstacle overlaps the cell or a noiseless beam's end point on a face
+    falls in it, unknown where the start pose cannot reach, free otherwise
+    (core.sim.lattice_truth.truth_on_lattice)."""
+    info = grid.info
+    data = truth_on_lattice(world or lab_world(), (info.origin.position.x, info.origin.position.y),
+                            info.resolution, info.width, info.height)
+    meta = MapMetaData(resolution=info.resolution, width=info.width, height=info.height,
+                       origin=Pose(position=Point(info.origin.position.x, info.origin.position.y, 0.0)))
+    return OccupancyGrid(header=grid.header, info=meta, data=data.reshape(-1))
+
+
+def grid_on_lattice(s: Session, lattice: tuple[float, float]) -> OccupancyGrid:
+    """The SLAM node's grid rebuilt from the same scans at the same poses on another lattice
+    (cell boundaries at ``lattice + k·resolution``), over the box of the scans; the node's own
+    counts are rebuilt on its lattice afterwards."""
+    node = s.slam
+    own = node.counts.lattice
+    res = node.resolution
+    x0, y0, w, h = karto_dimensions([r.cells.extent for r in node.records], res)
+    width = int(math.ceil((x0 + w * res - lattice[0]) / res))
+    height = int(math.ceil((y0 + h * res - lattice[1]) / res))
+    node._retrace_all(tuple(lattice))
+    data = node.counts.occupancy((0, 0, width - 1, height - 1))
+    node._retrace_all(own)
+    meta = MapMetaData(resolution=res, width=width, height=height,
+                       origin=Pose(position=Point(float(lattice[0]), float(lattice[1]), 0.0)))
+    return OccupancyGrid(info=meta, data=data.reshape(-1))
 
 
 def grid_array(grid: OccupancyGrid) -> np.ndarray:
@@ -77,8 +126,10 @@ def grid_array(grid: OccupancyGrid) -> np.ndarray:
 
 
 def on_truth_lattice(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[np.ndarray, np.ndarray]:
-    """The SLAM grid laid on the truth's lattice (both have 5 cm cells on multiples of 5 cm;
-    -1 where the SLAM grid does not reach), and the truth's cells."""
+    """The SLAM grid laid on the truth's lattice (same resolution; the origins' offset rounded
+    to whole cells: none for a truth from :func:`lattice_truth`, a shift of under half a cell
+    onto maps/lab.yaml's lattice; -1 where the SLAM grid does not reach), and the truth's
+    cells."""
     res = truth.info.resolution
     assert abs(slam.info.resolution - res) < 1e-9
     a, b = grid_array(slam), grid_array(truth)
@@ -105,10 +156,9 @@ def map_iou(slam: OccupancyGrid, truth: OccupancyGrid) -> tuple[float, float, in
 def occupied_iou_within_one_cell(slam: OccupancyGrid, truth: OccupancyGrid) -> float:
     """Occupied IoU with one cell (5 cm) of tolerance, over the cells the SLAM grid knows: a
     SLAM wall cell next to a true wall cell matches it, and a true wall cell the SLAM map knows
-    is missed only with no SLAM wall cell beside it. The lab's walls lie on cell boundaries,
-    where a beam's end point falls on either side with the range noise, so slam_toolbox's rule
-    (hits / (hits + misses) ≥ 0.1) marks both cells; the strict IoU of :func:`map_iou` then
-    counts the free-side one as wrong and cannot pass about 0.5."""
+    is missed only with no SLAM wall cell beside it. It forgives what the strict IoU of
+    :func:`map_iou` counts when a wall face lies near a cell boundary: the lidar's range
+    noise puts end points on both sides, Karto's rule (hits / passes > 0.1) marks both cells."""
     full, b = on_truth_lattice(slam, truth)
     s_occ, t_occ = full == 100, (b == 100) & (full >= 0)
     grow = lambda m: ndimage.binary_dilation(m, structure=np.ones((3, 3), bool))
@@ -129,18 +179,14 @@ def trajectory_errors(s: Session, truth: TruthRecorder) -> np.ndarray:
 
 def wall_face_analysis(s: Session, truth: TruthRecorder, slam: OccupancyGrid,
                        ref: OccupancyGrid) -> dict[str, float]:
-    """Where the strict occupied IoU's mismatches lie (issue 12's "offset?" question).
+    """Where the strict occupied IoU's mismatches lie, ``ref`` the truth on some lattice.
 
     * ``free_side_share``: the share of scan end points, placed at the simulator's TRUE pose of
-      their scan, that land in cells the truth calls free. The lab's wall faces lie on cell
-      boundaries and the lidar's range noise is σ 1 cm, so with no offset anywhere about half
-      land on the free side;
+      their scan, that land in cells ``ref`` calls free: with the range noise (σ 1 cm) about
+      half when the wall faces lie on ``ref``'s cell boundaries, few when they lie inside cells;
     * ``missed``: true occupied cells the SLAM map knows but does not mark occupied;
     * ``extra``, ``extra_beside_wall``: SLAM-occupied cells the truth calls free, and those of
-      them 4-adjacent to a true occupied cell;
-    * ``extra_ratio_median``: their median hits / passes (Karto marks > 0.1 occupied);
-    * ``best_shift_iou``: the strict occupied IoU with the SLAM grid shifted by one cell in
-      each of the four directions, the best of them (a one-sided offset would raise it)."""
+      them 4-adjacent to a true occupied cell; ``true_occupied``: true occupied cells known."""
     full, b = on_truth_lattice(slam, ref)
     known = (full >= 0) & (b >= 0)
     s_occ, t_occ = (full == 100) & known, (b == 100) & known
@@ -154,36 +200,17 @@ def wall_face_analysis(s: Session, truth: TruthRecorder, slam: OccupancyGrid,
         g = truth.poses.get(rec.stamp_ns)
         if g is None:
             continue
-        laser = Pose2D(g.x, g.y, g.yaw)
         lo = node.laser_offset
-        lx = laser.x + math.cos(laser.yaw) * lo[0] - math.sin(laser.yaw) * lo[1]
-        ly = laser.y + math.sin(laser.yaw) * lo[0] + math.cos(laser.yaw) * lo[1]
+        lx = g.x + math.cos(g.yaw) * lo[0] - math.sin(g.yaw) * lo[1]
+        ly = g.y + math.sin(g.yaw) * lo[0] + math.cos(g.yaw) * lo[1]
         r = rec.ranges.astype(float)
-        a = laser.yaw + lo[2] + rec.angle_min + rec.angle_increment * np.arange(len(r))
+        a = g.yaw + lo[2] + rec.angle_min + rec.angle_increment * np.arange(len(r))
         ok = np.isfinite(r) & (r > rec.range_min) & (r < rec.range_max)
         ix = np.floor((lx + r[ok] * np.cos(a[ok]) - ox) / res).astype(np.int64)
         iy = np.floor((ly + r[ok] * np.sin(a[ok]) - oy) / res).astype(np.int64)
         inside = (ix >= 0) & (ix < b.shape[1]) & (iy >= 0) & (iy < b.shape[0])
         free += int((b[iy[inside], ix[inside]] == 0).sum())
         total += int(inside.sum())
-    counts = node.counts
-    x0, y0 = int(round(ox / res)), int(round(oy / res))
-    box = (x0, y0, x0 + b.shape[1] - 1, y0 + b.shape[0] - 1)
-    counts.occupancy(box)  # grows the count arrays over the box
-    sl = (slice(y0 - counts.oy, y0 - counts.oy + b.shape[0]),
-          slice(x0 - counts.ox, x0 - counts.ox + b.shape[1]))
-    passes, hits = counts.passes[sl], counts.hits[sl]
-    ratio = np.divide(hits, passes, out=np.zeros(passes.shape), where=passes > 0)
-
-    def strict(f: np.ndarray) -> float:
-        k = (f >= 0) & (b >= 0)
-        p, q = (f == 100) & k, (b == 100) & k
-        return float((p & q).sum()) / max(float((p | q).sum()), 1.0)
-
-    shifts = [np.roll(full, d, axis=ax) for d in (1, -1) for ax in (0, 1)]
     return {"free_side_share": free / max(total, 1), "missed": float((t_occ & ~s_occ).sum()),
             "extra": float(extra.sum()), "extra_beside_wall": float((extra & beside).sum()),
-            "true_occupied": float(t_occ.sum()),
-            "extra_ratio_median": float(np.median(ratio[extra])) if extra.any() else 0.0,
-            "best_shift_iou": max(strict(f) for f in shifts)}
-
+            "true_occupied": float(t_occ.sum())}

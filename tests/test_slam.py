@@ -66,57 +66,100 @@ def row_at(n: SlamToolboxNode, y: float = 0.0) -> tuple[np.ndarray, int]:
 # --- the OccupancyGrid's rules -------------------------------------------------------------
 
 
+# Ranges end 0.07 past a cell boundary: the grid's width is Karto's Round(box width /
+# resolution), so an end point in the last half cell of the box falls off the grid.
+
+
 def test_min_pass_through_two_a_cell_needs_three_passes():
     n = node()
-    feed(n, [(scan([1.05]), (0, 0, 0))] * 2)
+    feed(n, [(scan([1.07]), (0, 0, 0))])
+    # one reading: 1 pass on the laser's cell to the one before the hit, 2 passes and 1 hit on
+    # the end cell (Karto's TraceLine includes it, the hit adds one more): all unknown
+    assert set(np.unique(n.occupancy_grid().data)) == {-1}
+    feed(n, [(scan([1.07]), (0, 0, 0))])
     row, x0 = row_at(n)
-    assert set(np.unique(n.occupancy_grid().data)) == {-1}  # 2 passes: not > MinPassThrough
-    feed(n, [(scan([1.05]), (0, 0, 0))])
+    assert list(row[x0:x0 + 10]) == [-1] * 10  # 2 passes: not > MinPassThrough
+    assert row[x0 + 10] == 100  # 4 passes, 2 hits
+    feed(n, [(scan([1.07]), (0, 0, 0))])
     row, x0 = row_at(n)
     assert list(row[x0:x0 + 10]) == [0] * 10  # the laser's cell to the one before the hit
-    assert row[x0 + 10] == 100  # 3 passes, 3 hits
+    assert row[x0 + 10] == 100  # 6 passes, 3 hits
     assert set(np.unique(n.occupancy_grid().data)) <= {-1, 0, 100}
 
 
 @pytest.mark.parametrize("through, hits, expected", [
-    (10, 1, 0),    # 1 / 11 = 0.09 ≤ 0.1: free
-    (9, 1, 0),     # 1 / 10 = 0.1, not > 0.1: free
-    (8, 1, 100),   # 1 / 9 = 0.11 > 0.1: occupied
-    (10, 2, 100),  # 2 / 12
+    (10, 1, 0),    # 1 / (10 + 2) = 0.08 ≤ 0.1: free
+    (8, 1, 0),     # 1 / 10 = 0.1, not > 0.1: free
+    (7, 1, 100),   # 1 / 9 = 0.11 > 0.1: occupied
+    (10, 2, 100),  # 2 / 14
 ])
 def test_occupancy_threshold_on_the_hit_ratio(through, hits, expected):
     n = node()
-    feed(n, [(scan([2.05]), (0, 0, 0))] * through + [(scan([1.05]), (0, 0, 0))] * hits)
+    feed(n, [(scan([2.07]), (0, 0, 0))] * through + [(scan([1.07]), (0, 0, 0))] * hits)
     row, x0 = row_at(n)
     assert row[x0 + 10] == expected
-    assert row[x0 + 20] == (100 if through >= 3 else -1)
+    assert row[x0 + 20] == (100 if through >= 2 else -1)
 
 
 def test_max_range_and_bad_readings():
     n = node({"max_laser_range": 1.0})
-    # beams along +x: beyond max_laser_range (traced to 1 m, no hit); at range_max: skipped;
-    # NaN and below range_min: skipped
-    rays = [(5.0, 0.0), (12.0, math.pi / 2), (float("nan"), math.pi), (0.1, -math.pi / 2)]
+    # along +x: beyond max_laser_range (traced to 1 m, no hit); at range_max: skipped; NaN and
+    # below range_min: skipped; one valid reading (0.99 m at 0.2 rad) spans the box
+    rays = [(5.0, 0.0), (12.0, math.pi / 2), (float("nan"), math.pi), (0.1, -math.pi / 2),
+            (0.99, 0.2)]
     for r, a in rays:
         feed(n, [(scan([r], angle_min=a), (0, 0, 0))] * 3)
     data, ox, oy = cells(n)
-    x0, y0 = int(round(-ox / 0.1)), int(round(-oy / 0.1))
-    assert list(data[y0, x0:x0 + 10]) == [0] * 10  # free up to the threshold
-    assert 100 not in data  # no hit anywhere
-    assert data.shape == (1, 11)  # the box: the laser and the traced end points only
+    assert (ox, oy) == (0.0, 0.0)  # the box minimum: the laser
+    # the box is the laser and the valid end point only (Karto's LocalizedRangeScan::Update):
+    # x 0 .. 0.975, y 0 .. 0.197, Round(9.75) x Round(1.97) cells; the end of the traced ray
+    # (x 1.0, cell 10) falls off the grid
+    assert data.shape == (2, 10)
+    assert list(data[0]) == [0] * 10  # free up to the threshold
+    assert data[1, 9] == 100 and (data == 100).sum() == 1  # only the valid reading's end
 
 
 def test_grid_grows_with_the_scans_bounding_box():
     n = node()
-    feed(n, [(scan([1.05]), (0, 0, 0))] * 3)
+    feed(n, [(scan([1.07]), (0, 0, 0))] * 3)
     g1 = n.occupancy_grid()
-    feed(n, [(scan([1.05]), (-3.0, 2.0, math.pi / 2))] * 3)
+    feed(n, [(scan([1.07]), (-3.0, 2.0, math.pi / 2))] * 3)
     g2 = n.occupancy_grid()
-    assert g2.info.origin.position.x < g1.info.origin.position.x - 2.9
+    assert g2.info.origin.position.x == pytest.approx(-3.0) and g2.info.origin.position.y == 0.0
     assert g2.info.width > g1.info.width + 25 and g2.info.height > g1.info.height + 25
     data, ox, oy = cells(n)
     # the first scan's hit cell keeps its place in the grown grid
     assert data[int(round(-oy / 0.1)), int(round((1.0 - ox) / 0.1))] == 100
+
+
+def test_origin_is_the_raw_box_minimum_and_the_counts_equal_a_full_rebuild():
+    """Karto's ComputeDimensions: the origin is the minimum of the scans' boxes (laser positions
+    and valid end points), not snapped to the resolution; a scan that moves the minimum moves
+    the lattice, and the counts kept across it equal the scans raytraced afresh."""
+    fan = scan(list(np.linspace(1.3, 2.9, 40)), angle_min=2.2, increment=0.05)
+    poses = [(0.0, 0.0, 0.0), (0.33, -0.21, 0.4), (-0.47, 0.12, -0.3), (0.2, 0.3, 0.1)]
+    grown, fresh = node(), node()
+    origins = []
+    for i, pose in enumerate(poses):
+        feed(grown, [(fan, pose)] * (i + 1))  # publishes between scans
+        origins.append(grown.occupancy_grid().info.origin.position)
+    for i, pose in enumerate(poses):
+        feed(fresh, [(fan, pose)] * (i + 1))
+    g, f = grown.occupancy_grid(), fresh.occupancy_grid()
+    # the first three scans move the minimum, the fourth is added to the counts on its lattice
+    assert len({(o.x, o.y) for o in origins}) == 3 and (origins[2].x, origins[2].y) == (origins[3].x, origins[3].y)
+    assert grown.lattice_rebuilds == 3
+    assert (g.info.width, g.info.height) == (f.info.width, f.info.height)
+    assert np.array_equal(np.asarray(g.data), np.asarray(f.data))
+    pts = []
+    for pose in poses:
+        a = pose[2] + 2.2 + 0.05 * np.arange(40)
+        r = np.asarray(fan.ranges, dtype=np.float32).astype(float)
+        pts += [np.array([pose[:2]]), np.stack([pose[0] + r * np.cos(a), pose[1] + r * np.sin(a)], 1)]
+    lo, hi = np.vstack(pts).min(axis=0), np.vstack(pts).max(axis=0)
+    assert (g.info.origin.position.x, g.info.origin.position.y) == pytest.approx(tuple(lo), abs=1e-9)
+    assert abs(lo[0] / 0.1 - round(lo[0] / 0.1)) > 1e-3
+    assert (g.info.width, g.info.height) == tuple(int(math.floor(v + 0.5)) for v in (hi - lo) / 0.1)
 
 
 def test_counts_rule_vectorised():

@@ -1,13 +1,13 @@
 """slam_toolbox in a session (scenario ``localization: slam``, ``map: null``): a scripted cmd_vel
-tour of the lab maps it (IoU against maps/lab.yaml, the world's map), the trajectory stays
-within centimetres of the truth, a loop closes and helps, the map saves and reloads for AMCL,
-the pose graph serializes and localizes, and Nav2 runs on the growing /map.
+tour of the lab maps it (IoU against the world's truth on the SLAM grid's own lattice), the
+trajectory stays within centimetres of the truth, a loop closes and helps, the map saves and
+reloads for AMCL, the pose graph serializes and localizes, and Nav2 runs on the growing /map.
 
-Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.49, free
-0.976 over 32 000 known cells; vertex error rms 0.010 m, max 0.017 m; 2 loop closures. The
-occupied IoU is low because Karto's rule (hits / passes > 0.1) marks the cell in front of a wall
-too (the faces lie on cell boundaries; no offset: see
-test_strict_occupied_iou_is_wall_faces_on_cell_boundaries_not_an_offset). Localization mode
+Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.95, free
+0.998 over 31 900 known cells (truth: slam_support.lattice_truth); vertex error rms 0.010 m,
+max 0.017 m; 2 loop closures. Against maps/lab.yaml's lattice, whose cell boundaries hold the
+lab's wall faces, the same map scored 0.49 (see
+test_strict_occupied_iou_is_where_the_lattice_puts_the_wall_faces). Localization mode
 started 0.5 m off snaps back through the relocalization search.
 """
 
@@ -22,16 +22,16 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from slam_support import (LOOP_TOUR, TruthRecorder, drive_to, drive_tour, grid_array,  # noqa: E402
-                          map_iou, occupied_iou_within_one_cell, slam_scenario,
-                          trajectory_errors, truth_grid, wall_face_analysis)
+                          grid_on_lattice, lattice_truth, map_iou, occupied_iou_within_one_cell,
+                          slam_scenario, trajectory_errors, truth_grid, wall_face_analysis)
 
 from core.io.map_server import load_map  # noqa: E402
 from core.scenario import Scenario  # noqa: E402
 from core.session import Session  # noqa: E402
 from core.validate import CommandError  # noqa: E402
 
-IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.42, 0.95  # measured 0.485 / 0.975
-IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.96 (seed 0)
+IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.90, 0.95  # issue 12's target 0.90; measured 0.95 / 0.998
+IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.99 (seed 0)
 ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.010 / 0.018 m
 
 
@@ -49,9 +49,10 @@ def toured():
 def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
     s, truth, _ = toured
     grid = s.latest("/map")
-    occupied, free, known = map_iou(grid, truth_grid())
+    ref = lattice_truth(grid)
+    occupied, free, known = map_iou(grid, ref)
     assert occupied > IOU_OCCUPIED_MIN and free > IOU_FREE_MIN, (occupied, free)
-    assert occupied_iou_within_one_cell(grid, truth_grid()) > IOU_OCCUPIED_WITHIN_ONE_CELL_MIN
+    assert occupied_iou_within_one_cell(grid, ref) > IOU_OCCUPIED_WITHIN_ONE_CELL_MIN
     assert known > 25_000  # most of the lab's 12 x 8 m seen
     errors = trajectory_errors(s, truth)
     assert len(errors) > 40
@@ -59,26 +60,63 @@ def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
     assert s.slam.loop_closures >= 1
 
 
-def test_strict_occupied_iou_is_wall_faces_on_cell_boundaries_not_an_offset(toured):
-    """Issue 12 asked whether the strict occupied IoU (0.49) hides an offset. It does not:
-    at the TRUE poses half the end points (measured 0.504) fall on the free side of the walls
-    (faces on cell boundaries, range noise σ 1 cm), so Karto's rule (hits / passes > 0.1)
-    marks the free-side cell too (median ratio 0.41): every true wall cell the SLAM map knows
-    is occupied in it (725 of 725), the 749 extra cells all but 5 lie beside a true wall, on
-    all four sides (E 214, W 132, N 169, S 235), and no one-cell shift of the grid helps
-    (best 0.52). The walls are 2 cells thick in truth and the laser sees only their face:
-    the SLAM map's wall is the face cell plus the free-side cell, the truth's known part of it
-    one cell, hence about 1/2."""
+def test_grid_is_kartos_geometry_and_equals_a_full_rebuild(toured):
+    """The origin is the raw minimum of the scans' bounding boxes (laser positions and valid
+    end points), width / height Round(size / resolution); the published grid, made from
+    running counts (rebuilt when the origin moved), equals all scans raytraced again."""
+    s, _, _ = toured
+    grid, node = s.latest("/map"), s.slam
+    points = []
+    for rec, pose in zip(node.records, node.graph.poses):
+        c, si = math.cos(pose[2]), math.sin(pose[2])
+        lo = node.laser_offset
+        laser = np.array([pose[0] + c * lo[0] - si * lo[1], pose[1] + si * lo[0] + c * lo[1]])
+        r = rec.ranges.astype(float)
+        a = pose[2] + lo[2] + rec.angle_min + rec.angle_increment * np.arange(len(r))
+        ok = np.isfinite(r) & (r > rec.range_min) & (r < min(rec.range_max, node.params.max_laser_range))
+        points += [laser[None], laser + np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], 1)]
+    pts = np.vstack(points)
+    lo_, hi_ = pts.min(axis=0), pts.max(axis=0)
+    res = grid.info.resolution
+    assert (grid.info.origin.position.x, grid.info.origin.position.y) == pytest.approx(tuple(lo_), abs=1e-9)
+    assert abs(lo_[0] / res - round(lo_[0] / res)) > 1e-3  # not snapped to the resolution
+    assert (grid.info.width, grid.info.height) == tuple(int(math.floor(v + 0.5)) for v in (hi_ - lo_) / res)
+    assert node.lattice_rebuilds >= 1  # the origin moved while the lab was being seen
+    published = grid_array(grid).copy()
+    node._retrace_all()
+    assert np.array_equal(grid_array(node.occupancy_grid()), published)
+
+
+def test_strict_occupied_iou_is_where_the_lattice_puts_the_wall_faces(toured):
+    """The strict occupied IoU was 0.49 against maps/lab.yaml: that lattice (multiples of 5 cm)
+    has the lab's wall faces on cell boundaries, so at the TRUE poses half the end points fall
+    in the free-side cell (range noise σ 1 cm) and Karto's rule (hits / passes > 0.1) marks it
+    too. slam_toolbox's raw origin (the box minimum, a door jamb's outer face minus the noise)
+    puts the faces inside cells: few end points on the free side, the SLAM wall one cell thick
+    like the truth's known part. The same scans at the same poses rebuilt on the 5 cm lattice
+    score far lower against the truth on that lattice."""
     s, truth, _ = toured
-    grid, ref = s.latest("/map"), truth_grid()
-    w = wall_face_analysis(s, truth, grid, ref)
-    assert 0.45 < w["free_side_share"] < 0.55, w
-    assert w["missed"] <= 0.02 * w["true_occupied"], w
-    assert w["extra_beside_wall"] >= 0.98 * w["extra"], w
-    assert 0.1 < w["extra_ratio_median"] < 0.6, w
-    assert w["best_shift_iou"] < 0.6, w
+    grid = s.latest("/map")
+    ref = lattice_truth(grid)
+    own = wall_face_analysis(s, truth, grid, ref)
+    assert own["free_side_share"] < 0.1, own
+    assert own["extra_beside_wall"] >= 0.95 * own["extra"], own
+    assert own["missed"] <= 0.02 * own["true_occupied"], own
     occupied, _, _ = map_iou(grid, ref)
-    assert abs(occupied - w["true_occupied"] / (w["true_occupied"] + w["extra"])) < 0.02
+    res = grid.info.resolution
+    ox, oy = grid.info.origin.position.x, grid.info.origin.position.y
+    snapped = grid_on_lattice(s, (math.floor(ox / res) * res, math.floor(oy / res) * res))
+    snapped_ref = lattice_truth(snapped)
+    # maps/lab.yaml's cells are the polygons' (positive overlap): half the end points free-side
+    on_5cm = wall_face_analysis(s, truth, snapped, truth_grid())
+    assert 0.4 < on_5cm["free_side_share"] < 0.6, on_5cm
+    file_occupied, _, _ = map_iou(snapped, truth_grid())  # the old measure
+    assert file_occupied < 0.6, file_occupied
+    # the lattice truth counts a +x / +y face's end points in the free-side cell: a quarter
+    assert 0.15 < wall_face_analysis(s, truth, snapped, snapped_ref)["free_side_share"] < 0.35
+    snapped_occupied, _, _ = map_iou(snapped, snapped_ref)
+    assert snapped_occupied < occupied - 0.15, (snapped_occupied, occupied)
+    assert np.array_equal(grid_array(s.slam.occupancy_grid()), grid_array(grid))  # node restored
 
 
 def test_topics_as_slam_toolbox_publishes_them(toured):

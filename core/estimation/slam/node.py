@@ -53,7 +53,7 @@ import numpy as np
 
 from core.component import Component
 from core.estimation.slam import serialization
-from core.estimation.slam.occupancy_grid import CountGrid, ScanCells, raytrace, union_box
+from core.estimation.slam.occupancy_grid import CountGrid, ScanCells, karto_dimensions, raytrace
 from core.estimation.slam.params import (NODE_NAME, SlamToolboxParams, declare_slam_parameters,
                                          effective_resolution, refusal)
 from core.estimation.slam.pose_graph import (LOOP_CLOSURE, NEAR_CHAIN, SEQUENTIAL, PoseGraph,
@@ -73,7 +73,6 @@ MAP_TOPIC = "/map"
 GRAPH_TOPIC = "/slam_toolbox/graph_visualization"
 MAX_BEAMS = 10_000  # a scan with more readings is refused (bounded work per scan)
 ODOMETRY_COVARIANCE = np.diag([0.01, 0.01, 0.005])  # a link without scan matching
-_RERASTER_SHIFT = 0.25  # re-trace a scan moved by more than this share of a cell
 
 
 @dataclass
@@ -136,6 +135,7 @@ class SlamToolboxNode(Component):
         self.laser_offset: np.ndarray | None = None  # laser in base (x, y, yaw)
         self._laser_frame = ""
         self.counts = CountGrid(self.resolution)
+        self.lattice_rebuilds = 0  # full retraces because the grid's origin moved
         self.map_to_odom = np.array(self.params.map_start_pose, dtype=float)
         self._map_to_odom_known = False
         self._last_index: int | None = None  # vertex of the last scan processed in this run
@@ -744,13 +744,11 @@ class SlamToolboxNode(Component):
         return -1
 
     def _trace(self, index: int) -> None:
-        """(Re)raytrace scan ``index`` at its corrected pose if it moved, updating the counts."""
+        """(Re)raytrace scan ``index`` at its corrected pose if it moved at all, updating the
+        counts (so the grid is exactly all scans raytraced at their corrected poses)."""
         rec, pose = self.records[index], self.graph.poses[index]
         if rec.cells is not None and rec.cells_pose is not None:
-            moved = math.hypot(*(pose[:2] - rec.cells_pose[:2]))
-            turn = abs(math.atan2(math.sin(pose[2] - rec.cells_pose[2]),
-                                  math.cos(pose[2] - rec.cells_pose[2])))
-            if moved < _RERASTER_SHIFT * self.resolution and turn * 10.0 < _RERASTER_SHIFT * self.resolution:
+            if np.array_equal(pose, rec.cells_pose):
                 return
             self.counts.add(rec.cells, -1)
         laser_world = compose(pose, self.laser_offset)
@@ -763,13 +761,14 @@ class SlamToolboxNode(Component):
         r = np.minimum(r, limit)
         c, s = np.cos(laser_world[2] + a), np.sin(laser_world[2] + a)
         ends = np.stack([laser_world[0] + r * c, laser_world[1] + r * s], axis=1)
-        rec.cells = raytrace(laser_world[:2], ends, hit, self.resolution)
+        rec.cells = raytrace(laser_world[:2], ends, hit, self.resolution, self.counts.lattice)
         rec.cells_pose = pose.copy()
         self.counts.add(rec.cells, +1)
         self._map_dirty = True
 
-    def _retrace_all(self) -> None:
-        self.counts = CountGrid(self.resolution)
+    def _retrace_all(self, lattice: tuple[float, float] | None = None) -> None:
+        """Raytrace every scan again at its corrected pose (on ``lattice``, default the current)."""
+        self.counts = CountGrid(self.resolution, self.counts.lattice if lattice is None else lattice)
         for rec in self.records:
             rec.cells = rec.cells_pose = None
         for i in range(len(self.records)):
@@ -807,16 +806,27 @@ class SlamToolboxNode(Component):
                 self._publish_map(self._last_scan_stamp_ns or now_ns)
 
     def occupancy_grid(self, stamp_ns: int = 0) -> OccupancyGrid | None:
-        """The grid from all processed scans at their corrected poses (None before a scan)."""
-        boxes = [r.cells.box for r in self.records if r.cells is not None]
-        if not boxes:
+        """The grid from all processed scans at their corrected poses (None before a scan), on
+        Karto's geometry: origin the raw minimum of the scans' bounding boxes, width / height
+        rounded (core.estimation.slam.occupancy_grid). When that minimum moved since the counts
+        were made, every scan is raytraced again on the new lattice first."""
+        extents = [r.cells.extent for r in self.records if r.cells is not None]
+        if not extents:
             return None
-        box = union_box(boxes)
-        data = self.counts.occupancy(box)
+        ox, oy, width, height = karto_dimensions(extents, self.resolution)
+        for _ in range(3):  # after one full retrace every extent is at its scan's current pose
+            if (ox, oy) == self.counts.lattice:
+                break
+            self._retrace_all((ox, oy))
+            self.lattice_rebuilds += 1
+            extents = [r.cells.extent for r in self.records if r.cells is not None]
+            ox, oy, width, height = karto_dimensions(extents, self.resolution)
+        width, height = max(width, 1), max(height, 1)
+        data = self.counts.occupancy((0, 0, width - 1, height - 1))
         res = self.resolution
         info = MapMetaData(map_load_time=Time.from_nanoseconds(stamp_ns), resolution=res,
                            width=int(data.shape[1]), height=int(data.shape[0]),
-                           origin=Pose(position=Point(box[0] * res, box[1] * res, 0.0)))
+                           origin=Pose(position=Point(ox, oy, 0.0)))
         return OccupancyGrid(header=Header(stamp=Time.from_nanoseconds(stamp_ns),
                                            frame_id=self.params.map_frame),
                              info=info, data=data.ravel())
