@@ -1,16 +1,23 @@
 """Localization benchmark: nav2_amcl on the lab map, against the simulator's ground truth.
 
-    python bench/localization.py [--seeds 20] [--profile lab|nav2] [--set name=value ...]
-                                 [--only tracking,global,kidnap,timing,rtf] [--cprofile]
-                                 [--odometry ekf|wheel] [--undo-map-quirk]
+    python bench/localization.py [--seeds 20] [--first-seed 0] [--jobs 1] [--profile lab|nav2]
+                                 [--set name=value ...] [--only tracking,global,kidnap,timing,rtf]
+                                 [--cprofile] [--odometry ekf|wheel] [--undo-map-quirk]
 
 For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
 wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
 the ground-truth localization keeps driving nothing else):
 
 1. tracking: start 0.5 m / 20° off (covariance 0.5², 0.5², (π/12)²), drive 90 s; convergence
-   time (error < 0.15 m and < 5° for 3 s) and RMS position / yaw error after convergence, of
-   the estimate the robot uses: map → odom (AMCL) · odom → base (now), every 0.1 s;
+   time (error < 0.15 m and < 5° for 3 s) and RMS position / yaw error after convergence of two
+   estimates:
+
+   * *composed* — the estimate the robot uses: map → odom (AMCL, from its last update) ·
+     odom → base (the EKF, now), every 0.1 s. It adds to AMCL's own error the odometry's
+     increment since AMCL's last update (0.1 m / 0.1 rad ago at most), so the EKF's yaw lag while
+     turning shows here. The issue's target (≤ 5 cm / 2°) is on this one;
+   * *at updates* — each ``/amcl_pose`` (published on every resample) against the truth at its
+     scan's stamp: what nav2_amcl itself gets right, without the odometry since;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s;
 3. kidnap: start at the true pose, drive 20 s, teleport the robot (odometry does not notice),
@@ -28,13 +35,20 @@ normal run is what nav2's half-cell quirk (reproduced on purpose) costs in accur
 more particles for global localization); ``--profile nav2`` is Nav2's defaults unmodified.
 Targets (issue 11): ≤ 5 cm / 2° RMS, global localization in ≥ 18/20 seeds within 60 s,
 update ≤ 5 ms at 2000 particles.
+
+``--jobs N`` runs the seeds of tracking, global and kidnap in N processes (each seed is its own
+seeded session, so the figures are those of ``--jobs 1``); ``--first-seed`` starts the seeds
+elsewhere than 0 (``--first-seed 20 --seeds 20``: seeds 20-39).
 """
 
 from __future__ import annotations
 
 import argparse
+import concurrent.futures
 import copy
 import cProfile
+import functools
+import multiprocessing
 import json
 import math
 import pstats
@@ -126,9 +140,40 @@ def settle_time(samples, pos: float, yaw: float, hold: float) -> float | None:
     return None
 
 
-def bench_tracking(seed: int, params: dict) -> tuple[float | None, float, float, np.ndarray]:
-    """(convergence time, RMS position, RMS yaw, signed (x, y) offsets after convergence)."""
+@dataclass
+class Tracking:
+    """One tracking run: convergence time (None: never), the composed estimate's RMS position
+    (m) and yaw (rad) error after convergence with its signed (x, y) offsets, and the RMS
+    errors of ``/amcl_pose`` at its scans' stamps after convergence (with their count)."""
+
+    converged: float | None
+    pos: float
+    yaw: float
+    offsets: np.ndarray
+    amcl_pos: float = math.nan
+    amcl_yaw: float = math.nan
+    amcl_count: int = 0
+
+
+def bench_tracking(seed: int, params: dict) -> Tracking:
     run = start(seed, params)
+    truth_at: dict[int, Pose2D] = {}  # scan stamp (ns) → the true pose it was cast from
+    amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
+
+    def on_scan(msg) -> None:
+        truth_at[msg.header.stamp.nanoseconds()] = run.session.ground_truth_pose()
+        while len(truth_at) > 50:  # AMCL waits for a scan's TF up to transform_tolerance (1 s)
+            del truth_at[next(iter(truth_at))]
+
+    def on_amcl_pose(msg: PoseWithCovarianceStamped) -> None:
+        gt = truth_at.get(msg.header.stamp.nanoseconds())
+        if gt is not None:
+            p = Pose2D.from_pose(msg.pose.pose)
+            amcl.append((msg.header.stamp.nanoseconds() * 1e-9, math.hypot(p.x - gt.x, p.y - gt.y),
+                         abs(normalize_angle(p.yaw - gt.yaw))))
+
+    run.session.topics.subscribe("/scan", on_scan)
+    run.session.topics.subscribe("/amcl_pose", on_amcl_pose)
     initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
                  (0.25, 0.25, (math.pi / 12) ** 2))
     t0 = run.session.time
@@ -139,11 +184,17 @@ def bench_tracking(seed: int, params: dict) -> tuple[float | None, float, float,
     conv = settle_time(samples, 0.15, math.radians(5), 3.0)
     keep = [k for k, (t, e) in enumerate(samples) if conv is not None and t >= conv]
     if not keep:
-        return None, math.nan, math.nan, np.zeros((0, 2))
+        return Tracking(None, math.nan, math.nan, np.zeros((0, 2)))
     after = [samples[k][1] for k in keep]
     pos = math.sqrt(sum(e[0] ** 2 for e in after) / len(after))
     yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
-    return conv - t0, pos, yaw, np.array([offsets[k] for k in keep])
+    at_updates = [a for a in amcl if a[0] >= conv]
+    out = Tracking(conv - t0, pos, yaw, np.array([offsets[k] for k in keep]))
+    if at_updates:
+        out.amcl_pos = math.sqrt(sum(a[1] ** 2 for a in at_updates) / len(at_updates))
+        out.amcl_yaw = math.sqrt(sum(a[2] ** 2 for a in at_updates) / len(at_updates))
+        out.amcl_count = len(at_updates)
+    return out
 
 
 def bench_global(seed: int, params: dict, seconds: float = 60.0) -> float | None:
@@ -221,6 +272,22 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, f
     return seconds / wall, spent[0] / wall, spent[0] / seconds
 
 
+def _configure(odometry: str, undo_map_quirk: bool) -> None:
+    """A worker's module settings (the command line's --odometry and --undo-map-quirk)."""
+    global ODOMETRY, UNDO_MAP_QUIRK
+    ODOMETRY, UNDO_MAP_QUIRK = odometry, undo_map_quirk
+
+
+def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
+    """``[fn(seed, params) for seed in seeds]``, in ``jobs`` worker processes when > 1."""
+    if jobs <= 1:
+        return [fn(s, params) for s in seeds]
+    with concurrent.futures.ProcessPoolExecutor(
+            max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
+            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK)) as pool:
+        return list(pool.map(functools.partial(fn, params=params), seeds))
+
+
 def parse_sets(items: list[str]) -> dict:
     out = {}
     for item in items:
@@ -236,6 +303,8 @@ def fmt(v: float | None, unit: str = "s") -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
+    parser.add_argument("--first-seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes for the seeds")
     parser.add_argument("--profile", choices=("lab", "nav2"), default="lab")
     parser.add_argument("--set", nargs="*", default=[], help="name=value overrides (JSON values)")
     parser.add_argument("--only", default="tracking,global,kidnap,timing,rtf")
@@ -244,33 +313,43 @@ def main() -> None:
     parser.add_argument("--undo-map-quirk", action="store_true",
                         help="AMCL's map origin moved half a cell (measures the quirk's cost)")
     args = parser.parse_args()
-    global ODOMETRY, UNDO_MAP_QUIRK
-    ODOMETRY, UNDO_MAP_QUIRK = args.odometry, args.undo_map_quirk
+    if args.jobs < 1 or args.seeds < 1 or args.first_seed < 0:
+        parser.error("--jobs and --seeds must be >= 1, --first-seed >= 0")
+    _configure(args.odometry, args.undo_map_quirk)
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
     print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
           + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else ""))
-    seeds = range(args.seeds)
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     if "tracking" in parts:
-        rows = [bench_tracking(s, params) for s in seeds]
-        ok = [r for r in rows if r[0] is not None]
+        rows = per_seed(bench_tracking, seeds, params, args.jobs)
+        ok = [r for r in rows if r.converged is not None]
         for s, r in zip(seeds, rows):
-            print(f"[tracking] seed {s:2d}: converged {fmt(r[0])}, RMS {r[1] * 100:.1f} cm / "
-                  f"{math.degrees(r[2]):.2f}°")
+            print(f"[tracking] seed {s:2d}: converged {fmt(r.converged)}, RMS {r.pos * 100:.1f} cm / "
+                  f"{math.degrees(r.yaw):.2f}° composed, {r.amcl_pos * 100:.1f} cm / "
+                  f"{math.degrees(r.amcl_yaw):.2f}° /amcl_pose at its scans ({r.amcl_count})")
         if ok:
-            pos = math.sqrt(statistics.mean(r[1] ** 2 for r in ok))
-            yaw = math.degrees(math.sqrt(statistics.mean(r[2] ** 2 for r in ok)))
-            offsets = np.vstack([r[3] for r in ok])
+            pos = math.sqrt(statistics.mean(r.pos ** 2 for r in ok))
+            yaw = math.degrees(math.sqrt(statistics.mean(r.yaw ** 2 for r in ok)))
+            upd = [r for r in ok if r.amcl_count]
+            n = sum(r.amcl_count for r in upd) or 1
+            amcl_pos = math.sqrt(sum(r.amcl_pos ** 2 * r.amcl_count for r in upd) / n)
+            amcl_yaw = math.degrees(math.sqrt(sum(r.amcl_yaw ** 2 * r.amcl_count for r in upd) / n))
+            offsets = np.vstack([r.offsets for r in ok])
             bias = offsets.mean(axis=0)
             spread = math.sqrt(((offsets - bias) ** 2).sum(axis=1).mean())
             print(f"[tracking] from 0.5 m / 20°: {len(ok)}/{len(rows)} converged, median "
-                  f"{statistics.median(r[0] for r in ok):.1f} s, max {max(r[0] for r in ok):.1f} s; "
-                  f"RMS after convergence {pos * 100:.1f} cm / {yaw:.2f}° (target <= 5 cm / 2°)")
+                  f"{statistics.median(r.converged for r in ok):.1f} s, max "
+                  f"{max(r.converged for r in ok):.1f} s; RMS after convergence {pos * 100:.1f} cm / "
+                  f"{yaw:.2f}° composed (map → odom · odom → base now; target <= 5 cm / 2°), "
+                  f"median seed {statistics.median(math.degrees(r.yaw) for r in ok):.2f}°")
+            print(f"[tracking] AMCL at its updates (/amcl_pose vs truth at the scan stamp): "
+                  f"{amcl_pos * 100:.1f} cm / {amcl_yaw:.2f}° RMS over {n} poses")
             print(f"[tracking] of which a constant offset ({bias[0] * 100:+.1f}, {bias[1] * 100:+.1f}) cm "
                   f"(AMCL's half-cell map lookup: expected (-2.5, -2.5)) and {spread * 100:.1f} cm RMS "
                   f"about it")
     if "global" in parts:
-        times = [bench_global(s, params) for s in seeds]
+        times = per_seed(bench_global, seeds, params, args.jobs)
         for s, t in zip(seeds, times):
             print(f"[global] seed {s:2d}: {fmt(t)}")
         ok = [t for t in times if t is not None]
@@ -278,7 +357,7 @@ def main() -> None:
         print(f"[global] converged in {len(ok)}/{len(times)} seeds within 60 s of driving{med} "
               f"(target >= {math.ceil(0.9 * len(times))}/{len(times)})")
     if "kidnap" in parts:
-        times = [bench_kidnap(s, params) for s in seeds]
+        times = per_seed(bench_kidnap, seeds, params, args.jobs)
         for s, t in zip(seeds, times):
             print(f"[kidnap] seed {s:2d}: {fmt(t)}")
         ok = [t for t in times if t is not None]
