@@ -72,33 +72,27 @@ def row_at(n: SlamToolboxNode, y: float = 0.0) -> tuple[np.ndarray, int]:
 
 def test_min_pass_through_two_a_cell_needs_three_passes():
     n = node()
-    feed(n, [(scan([1.07]), (0, 0, 0))])
-    # one reading: 1 pass on the laser's cell to the one before the hit, 2 passes and 1 hit on
-    # the end cell (Karto's TraceLine includes it, the hit adds one more): all unknown
-    assert set(np.unique(n.occupancy_grid().data)) == {-1}
-    feed(n, [(scan([1.07]), (0, 0, 0))])
-    row, x0 = row_at(n)
-    assert list(row[x0:x0 + 10]) == [-1] * 10  # 2 passes: not > MinPassThrough
-    assert row[x0 + 10] == 100  # 4 passes, 2 hits
+    feed(n, [(scan([1.07]), (0, 0, 0))] * 2)
+    assert set(np.unique(n.occupancy_grid().data)) == {-1}  # 2 passes: not > MinPassThrough
     feed(n, [(scan([1.07]), (0, 0, 0))])
     row, x0 = row_at(n)
     assert list(row[x0:x0 + 10]) == [0] * 10  # the laser's cell to the one before the hit
-    assert row[x0 + 10] == 100  # 6 passes, 3 hits
+    assert row[x0 + 10] == 100  # 3 passes, 3 hits
     assert set(np.unique(n.occupancy_grid().data)) <= {-1, 0, 100}
 
 
 @pytest.mark.parametrize("through, hits, expected", [
-    (10, 1, 0),    # 1 / (10 + 2) = 0.08 ≤ 0.1: free
-    (8, 1, 0),     # 1 / 10 = 0.1, not > 0.1: free
-    (7, 1, 100),   # 1 / 9 = 0.11 > 0.1: occupied
-    (10, 2, 100),  # 2 / 14
+    (10, 1, 0),    # 1 / 11 = 0.09 ≤ 0.1: free
+    (9, 1, 0),     # 1 / 10 = 0.1, not > 0.1: free
+    (8, 1, 100),   # 1 / 9 = 0.11 > 0.1: occupied
+    (10, 2, 100),  # 2 / 12
 ])
 def test_occupancy_threshold_on_the_hit_ratio(through, hits, expected):
     n = node()
     feed(n, [(scan([2.07]), (0, 0, 0))] * through + [(scan([1.07]), (0, 0, 0))] * hits)
     row, x0 = row_at(n)
     assert row[x0 + 10] == expected
-    assert row[x0 + 20] == (100 if through >= 2 else -1)
+    assert row[x0 + 20] == (100 if through >= 3 else -1)
 
 
 def test_max_range_and_bad_readings():
