@@ -1,7 +1,7 @@
 """Exploration benchmark: how much of the lab's reachable floor frontier exploration maps.
 
     python bench/explore.py [--seeds 3] [--timeout 900] [--mapper ideal|slam] [--noise medium]
-                            [--people]
+                            [--people] [--breakdown]
 
 For each seed a session starts in the lab with no map and runs ``Session.explore()``
 (core.nav.explore, explore_lite's semantics) until no frontier is left or ``--timeout``
@@ -17,7 +17,11 @@ and of free cells against maps/lab.yaml (strict, and occupied with one cell of t
 tests/slam_support.py's ``wall_face_analysis`` says why the strict one stays near 0.5), the
 ATE of the SLAM vertices against the simulator's pose at their scans (rms / max), the loop
 closures and near-chain links, and the real-time factor of the whole loop while it maps and
-explores (simulated s / process CPU s). ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
+explores (simulated s / process CPU s). ``--breakdown`` adds each component's own CPU time per
+simulated second (bench/loop.py's Breakdown; the timing wrappers slow the run a little).
+``map_update_interval`` is 1 s here as in scenarios/lab_slam.yaml, the scenario the page
+opens (slam_toolbox's yaml has 5 s, its code default 10 s; scenarios/explore_lab.yaml keeps
+10 s). ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
 laser pose, the cells it passes or ends in taking the ground-truth map's values. The ideal
 mapper isolates exploration from SLAM error; the tests use it the same way.
 """
@@ -113,7 +117,7 @@ def ideal_session(seed: int, people: bool = True) -> tuple[Session, IdealScanMap
 
 
 def run(seed: int, timeout: float, mapper: str, noise: str = "medium",
-        people: bool = False) -> dict:
+        people: bool = False, breakdown: bool = False) -> dict:
     recorder = None
     if mapper == "slam":
         from slam_support import TruthRecorder, slam_scenario
@@ -124,8 +128,12 @@ def run(seed: int, timeout: float, mapper: str, noise: str = "medium",
     else:
         s, _, truth = ideal_session(seed)
     start = s.ground_truth_pose()
+    handle = s.explore()  # before the breakdown: it wraps the components scheduled now
+    timer = None
+    if breakdown:
+        from loop import Breakdown
+        timer = Breakdown(s)
     cpu = time.process_time()
-    handle = s.explore()
     result = s.run_until_complete(timeout)
     cpu = time.process_time() - cpu
     fb = handle.feedback
@@ -138,6 +146,8 @@ def run(seed: int, timeout: float, mapper: str, noise: str = "medium",
            "blacklisted": len(fb.blacklist),
            "coverage": explored_fraction(grid, truth, start.x, start.y),
            "rtf": sim_s / cpu if cpu > 0 else math.inf}
+    if timer is not None:
+        out["breakdown"] = [(name, spent / sim_s) for name, spent in timer.seconds.most_common(16)]
     if recorder is not None:
         from slam_support import map_iou, occupied_iou_within_one_cell, trajectory_errors
         occ, free, _ = map_iou(grid, truth)
@@ -156,10 +166,11 @@ def main() -> None:
     ap.add_argument("--mapper", choices=("ideal", "slam"), default="ideal")
     ap.add_argument("--noise", default="medium", help="wheel slip with --mapper slam")
     ap.add_argument("--people", action="store_true", help="people walking, with --mapper slam")
+    ap.add_argument("--breakdown", action="store_true", help="CPU time per component")
     args = ap.parse_args()
     rows = []
     for seed in range(args.seeds):
-        r = run(seed, args.timeout, args.mapper, args.noise, args.people)
+        r = run(seed, args.timeout, args.mapper, args.noise, args.people, args.breakdown)
         rows.append(r)
         print(f"seed {r['seed']}: {r['result']} ({r['msg']}) in {r['sim_s']:.0f} s sim, "
               f"goals {r['goals']} sent / {r['reached']} reached / {r['blacklisted']} blacklisted, "
@@ -169,6 +180,8 @@ def main() -> None:
                   f"{r['free']:.3f}; ATE rms {100 * r['ate_rms']:.1f} cm, max "
                   f"{100 * r['ate_max']:.1f} cm; {r['vertices']} vertices, {r['loops']} loop "
                   f"closures, {r['near_chains']} near-chain links", flush=True)
+        for name, per_s in r.get("breakdown", []):
+            print(f"        {1000 * per_s:7.2f} ms CPU per simulated s  {name}")
     keys = [k for k in ("sim_s", "coverage", "rtf", "occ", "near", "free", "ate_rms", "ate_max")
             if k in rows[0]]
     print("mean: " + ", ".join(f"{k} {np.mean([r[k] for r in rows]):.3f}" for k in keys))

@@ -12,8 +12,10 @@ Two parts, as the rest of core/nav splits an algorithm from its ROS wrapper:
   rest are sorted by ``cost = potential_scale · min_distance · resolution − gain_scale ·
   size · resolution``. explore_lite multiplies the distance, already in metres, by the
   resolution once more; navlab keeps that quirk so its parameter files behave the same
-  (tests/test_explore.py names it). The search is vectorised (scipy.ndimage labels the
-  free region and the frontier groups): the same cells as the BFS, no Python loop per cell.
+  (tests/test_explore.py names it). The search runs compiled (core.nav.frontier_kernels: a
+  flood fill from the robot's cell, then the frontier groups); the scipy.ndimage version
+  (labels of the free region and of the frontier groups, the same cells as the BFS) is kept
+  as its test oracle (``use_kernels=False``).
 
 * :class:`ExploreServer`: the explore node's ``makePlan`` loop as an action server
   (``explore``), so a script (``Session.explore()``) and a BT node (``Explore``) can start,
@@ -52,6 +54,7 @@ from core.io.params import ParameterSet
 from core.messages import (ColorRGBA, Header, Marker, MarkerArray, OccupancyGrid, Point, Pose,
                            PoseStamped, Time, Vector3)
 from core.nav.actions import ActionServer, GoalHandle, GoalStatus, Result
+from core.nav.frontier_kernels import frontier_cells
 from core.nav.node_utils import NodeParameterGroups, declare_common, finish, parameter_set
 from core.parameters import NodeParameters, param
 from core.tf import Buffer, TransformException
@@ -144,10 +147,11 @@ class FrontierSearch:
     """explore_lite's FrontierSearch over an OccupancyGrid (see the module docstring)."""
 
     def __init__(self, potential_scale: float = 1e-3, gain_scale: float = 1.0,
-                 min_frontier_size: float = 0.5) -> None:
+                 min_frontier_size: float = 0.5, use_kernels: bool = True) -> None:
         self.potential_scale = potential_scale
         self.gain_scale = gain_scale
         self.min_frontier_size = min_frontier_size
+        self.use_kernels = use_kernels  # False: the scipy.ndimage code, the kernel's oracle
         self.started = False  # whether the last search found a free cell to start from
 
     def search_from(self, grid: OccupancyGrid, x: float, y: float) -> list[Frontier]:
@@ -159,22 +163,28 @@ class FrontierSearch:
         self.started = start is not None
         if start is None:
             return []
-        labels, _ = ndimage.label(free, structure=_CROSS)
-        reached = labels == labels[start]
-        # isNewFrontierCell: unknown with a free 4-neighbour; the BFS meets those next to
-        # the reached free region, and buildNewFrontier grows each over candidates 8-connected.
-        candidates = unknown & ndimage.binary_dilation(free, structure=_CROSS)
-        met = unknown & ndimage.binary_dilation(reached, structure=_CROSS)
-        groups, count = ndimage.label(candidates, structure=_SQUARE)
-        if count == 0:
-            return []
-        keep = np.zeros(count + 1, dtype=bool)
-        keep[np.unique(groups[met])] = True
-        keep[0] = False
-        rows, cols = np.nonzero(keep[groups])
-        if rows.size == 0:
-            return []
-        ids = groups[rows, cols]
+        if self.use_kernels:  # the same cells, order and numbering (core.nav.frontier_kernels)
+            rows, cols, ids = frontier_cells(cells, FREE_MAX, start[0], start[1])
+            if rows.size == 0:
+                return []
+        else:
+            labels, _ = ndimage.label(free, structure=_CROSS)
+            reached = labels == labels[start]
+            # isNewFrontierCell: unknown with a free 4-neighbour; the BFS meets those next to
+            # the reached free region, and buildNewFrontier grows each over candidates
+            # 8-connected.
+            candidates = unknown & ndimage.binary_dilation(free, structure=_CROSS)
+            met = unknown & ndimage.binary_dilation(reached, structure=_CROSS)
+            groups, count = ndimage.label(candidates, structure=_SQUARE)
+            if count == 0:
+                return []
+            keep = np.zeros(count + 1, dtype=bool)
+            keep[np.unique(groups[met])] = True
+            keep[0] = False
+            rows, cols = np.nonzero(keep[groups])
+            if rows.size == 0:
+                return []
+            ids = groups[rows, cols]
         points = cell_centres(grid, rows, cols)
         dist = np.hypot(points[:, 0] - x, points[:, 1] - y)
         order = np.lexsort((dist, ids))  # by frontier, then nearest first
