@@ -431,6 +431,23 @@ def room_scan(pose, stamp_ns: int, beams: int = 360) -> LaserScan:
                 stamp_ns=stamp_ns)
 
 
+def test_a_new_scan_links_to_the_closest_running_scan():
+    """Karto's AddEdges → LinkChainToScan on the running scans: driving back, the third scan
+    is linked to the first (5 cm away) as well as to the previous one (55 cm); going on
+    forward the closest running scan is the previous one and no second edge is added."""
+    from core.estimation.slam.pose_graph import SEQUENTIAL
+    n = node({"use_scan_matching": True, "resolution": 0.05, "minimum_travel_distance": 0.5})
+    poses = [(1.0, 0.8, 0.0), (1.6, 0.8, 0.0), (1.05, 0.82, 0.0), (1.05, 1.5, 0.0)]
+    for i, pose in enumerate(poses):
+        assert n.add_scan(room_scan(pose, i * 10**9), np.array(pose))
+    pairs = [(e.source, e.target) for e in n.graph.edges if e.kind == SEQUENTIAL]
+    assert pairs == [(0, 1), (1, 2), (0, 2), (2, 3)], pairs
+    assert n.running_links == 1
+    edge = next(e for e in n.graph.edges if (e.source, e.target) == (0, 2))
+    assert edge.measurement[:2] == pytest.approx(np.subtract(n.graph.poses[2], n.graph.poses[0])[:2], abs=1e-9)
+    assert np.hypot(*(n.graph.poses[2][:2] - np.array(poses[2][:2]))) < 0.02
+
+
 def lap_poses(step: float = 0.3) -> list[np.ndarray]:
     """Round the pillar anticlockwise from (1, 0.8), then along the first leg again."""
     corners = [(1.0, 0.8), (4.0, 0.8), (4.0, 2.4), (1.0, 2.4), (1.0, 0.8), (3.4, 0.8)]

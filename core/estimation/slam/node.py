@@ -136,6 +136,7 @@ class SlamToolboxNode(Component):
         self._laser_frame = ""
         self.counts = CountGrid(self.resolution)
         self.lattice_rebuilds = 0  # full retraces because the grid's origin moved
+        self.running_links = 0  # LinkChainToScan edges to a running scan other than the previous
         self.map_to_odom = np.array(self.params.map_start_pose, dtype=float)
         self._map_to_odom_known = False
         self._last_index: int | None = None  # vertex of the last scan processed in this run
@@ -371,6 +372,7 @@ class SlamToolboxNode(Component):
             pose, cov = self._match_running(rec, predicted, last)
             index = self._add_vertex(rec, pose)
             self._link(last, index, cov, SEQUENTIAL)
+            self._link_running_scans(index, pose, cov, last)
             self._link_near_chains(index, pose, cov)
             if self.params.do_loop_closing:
                 self._try_close_loop(index)
@@ -426,6 +428,20 @@ class SlamToolboxNode(Component):
         if result.response <= 0.0:
             return predicted, ODOMETRY_COVARIANCE.copy()
         return result.pose, result.covariance
+
+    def _link_running_scans(self, index: int, pose: np.ndarray, cov: np.ndarray, last: int) -> None:
+        """Karto's AddEdges → LinkChainToScan on the running scans: the scan of the running
+        buffer (before this one) closest to the new pose is linked to it with the match's
+        covariance when within ``link_scan_maximum_distance``; when that is the previous scan,
+        LinkScans finds the edge already there and adds none. Distances between vertex poses,
+        as :meth:`near_chains` measures them."""
+        buffer = self._running_buffer(last)
+        poses = np.array([self.graph.poses[j] for j in buffer])
+        d2 = (poses[:, 0] - pose[0]) ** 2 + (poses[:, 1] - pose[1]) ** 2
+        closest = buffer[int(np.argmin(d2))]
+        if closest != last and float(d2.min()) < self.params.link_scan_maximum_distance ** 2 + 1e-9:
+            self._link(closest, index, cov, SEQUENTIAL)
+            self.running_links += 1
 
     def _add_vertex(self, rec: ScanRecord, pose: np.ndarray) -> int:
         self.records.append(rec)
