@@ -81,3 +81,36 @@ def test_wander_off_stops_and_bad_values_change_nothing():
     session.wander()
     session.reset()  # a reset builds the session again, without it
     assert session.scheduler.get("wanderer") is None
+
+
+def test_it_keeps_turning_one_way_until_the_way_ahead_is_clear():
+    """Blocked ahead, it picks the more open side and holds that turn while the open side
+    swaps (as it does between table legs), and chooses again only once the way is clear."""
+    a = -math.pi + 2 * math.pi / 360 * np.arange(360)
+
+    def blocked(open_left: bool) -> LaserScan:
+        ranges = np.full(360, 3.0)
+        ranges[np.abs(a) < 0.3] = 1.0
+        ranges[(a < -0.3) & (a > -2.0) if open_left else (a > 0.3) & (a < 2.0)] = 1.2
+        return scan(ranges)
+    driver = Wanderer(np.random.default_rng(0), turn_noise=0.0)
+    turns = [driver.command(blocked(open_left))[1] for open_left in (True, False, True, False)]
+    assert turns == [1.0, 1.0, 1.0, 1.0]  # not 1, -1, 1, -1: no dithering on the spot
+    assert driver.command(scan([10.0] * 360)) == (0.5, 0.0)  # clear: straight on
+    assert driver.command(blocked(False))[1] == -1.0  # blocked again: a fresh choice
+
+
+def test_the_wanderer_leaves_the_table_legs_at_the_lab_s_east_end():
+    """bench/localization.py's kidnap place, with the page test's slower wanderer: choosing
+    the side afresh each command it dithered there on the spot (2.9 m driven in 30 s in seeds
+    0, 3 and 4 of 0-7); holding the turn, 9.2-10.9 m in all eight."""
+    for seed in (0, 3):
+        session = Session(Scenario(navigation=False, seed=seed, people=False))
+        session.teleport_robot(10.0, 1.2, 2.0)
+        session.wander(speed=0.4, react_at=1.4, stop_at=0.9)
+        driven, last = 0.0, session.ground_truth_pose()
+        for _ in range(300):
+            session.step(0.1)
+            pose = session.ground_truth_pose()
+            driven, last = driven + math.hypot(pose.x - last.x, pose.y - last.y), pose
+        assert driven > 6.0, (seed, driven)

@@ -3,7 +3,9 @@
 It reads ``/scan`` and sends ``/cmd_vel`` as a teleop node would (call it every 0.1 s of
 simulated time): ahead at ``speed`` with a little random steering, and when something is
 within ``react_at`` in front of the robot's width, slower (stopping ``stop_at`` short) and
-turning towards the more open side. The benchmarks and the localization tests drive with it.
+turning towards the more open side, and on that way until the way ahead is clear (it does not
+choose again each command: between the lab's table legs the more open side swaps as it
+turns, and a wanderer that follows it dithers left-right on the spot for good). The benchmarks and the localization tests drive with it.
 
 :class:`WanderNode` runs it as a component of the session's loop, at 10 Hz of simulated time
 (``Session.wander``): the driving then depends on the simulated clock only, not on how fast a
@@ -13,7 +15,7 @@ script or the page's loop thread happens to run, so a run with a page is the sam
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +36,7 @@ class Wanderer:
     react_at: float = 1.3     # m: something this close ahead makes it turn away
     stop_at: float = 0.8      # m: the distance it brakes to (0.4 m/s per metre beyond it)
     turn_rate: float = 1.0    # rad/s when turning away
+    _turn: float = field(default=0.0, init=False, repr=False)  # the way it turns away, 0 = clear
 
     def command(self, scan: LaserScan | None) -> tuple[float, float]:
         """The (v, ω) for the latest scan (random steering only when there is none)."""
@@ -46,9 +49,13 @@ class Wanderer:
         ahead = (np.abs(r * np.sin(a)) < ROBOT_HALF_WIDTH) & (np.abs(a) < math.pi / 2)
         near = (r * np.cos(a))[ahead].min(initial=99.0)
         if near < self.react_at:
-            left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
+            if not self._turn:
+                left, right = r[(a > 0.3) & (a < 2.0)].mean(), r[(a < -0.3) & (a > -2.0)].mean()
+                self._turn = self.turn_rate if left > right else -self.turn_rate
             v = max(0.0, 0.4 * (near - self.stop_at))
-            w = self.turn_rate if left > right else -self.turn_rate
+            w = self._turn
+        else:
+            self._turn = 0.0
         return v, w
 
     def __call__(self, session) -> None:
