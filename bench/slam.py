@@ -18,7 +18,8 @@ tolerance, the strict occupied IoU against maps/lab.yaml's 5 cm lattice (``file`
 wall faces lie on its cell boundaries, so it stays near 0.5), the grid's full rebuilds because
 its origin moved (``rebuilds``), the vertex position error
 (rms / max, "ATE") against the simulator's pose at each scan, the loop closures, the
-near-chain links (Karto's LinkNearChains), the
+near-chain links (Karto's LinkNearChains), the links to a running scan other than the
+previous one (``run``: Karto's LinkChainToScan on the running scans), the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
 in CPU time (simulated seconds / process CPU seconds, the tour only).
 Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping.
@@ -68,7 +69,7 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
             "file": file_occ, "rebuilds": s.slam.lattice_rebuilds,
             "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
             "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
-            "near_chains": s.slam.near_chain_links,
+            "near_chains": s.slam.near_chain_links, "running": s.slam.running_links,
             "vertices": s.slam.status().vertices}
 
 
@@ -81,7 +82,7 @@ def main() -> None:
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
     print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} {'file':>5} "
-          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'rebuilds':>8} "
+          f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'run':>3} {'rebuilds':>8} "
           f"{'RTF':>6}")
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
     for seed in range(a.seeds):
@@ -90,7 +91,8 @@ def main() -> None:
             rows[name].append(r)
             print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:10.3f} "
                   f"{r['file']:5.2f} {r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} "
-                  f"{r['loops']:5d} {r['near_chains']:4d} {r['rebuilds']:8d} {r['rtf']:6.1f}",
+                  f"{r['loops']:5d} {r['near_chains']:4d} {r['running']:3d} {r['rebuilds']:8d} "
+                  f"{r['rtf']:6.1f}",
                   flush=True)
         corr = rows["no loop"][-1]["rms"] - rows["slam"][-1]["rms"]
         corr_odom = rows["odometry"][-1]["rms"] - rows["odom+loop"][-1]["rms"]
@@ -101,7 +103,8 @@ def main() -> None:
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
         print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:10.3f} "
               f"{m['file']:5.2f} {m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} "
-              f"{m['loops']:5.1f} {m['near_chains']:4.1f} {m['rebuilds']:8.1f} {m['rtf']:6.1f}")
+              f"{m['loops']:5.1f} {m['near_chains']:4.1f} {m['running']:3.1f} {m['rebuilds']:8.1f} "
+              f"{m['rtf']:6.1f}")
 
 
 if __name__ == "__main__":

@@ -3,7 +3,7 @@ tour of the lab maps it (IoU against the world's truth on the SLAM grid's own la
 trajectory stays within centimetres of the truth, a loop closes and helps, the map saves and
 reloads for AMCL, the pose graph serializes and localizes, and Nav2 runs on the growing /map.
 
-Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.95, free
+Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.93, free
 0.998 over 31 900 known cells (truth: slam_support.lattice_truth); vertex error rms 0.010 m,
 max 0.017 m; 2 loop closures. Against maps/lab.yaml's lattice, whose cell boundaries hold the
 lab's wall faces, the same map scored 0.49 (see
@@ -30,8 +30,8 @@ from core.scenario import Scenario  # noqa: E402
 from core.session import Session  # noqa: E402
 from core.validate import CommandError  # noqa: E402
 
-IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.90, 0.95  # issue 12's target 0.90; measured 0.95 / 0.998
-IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.99 (seed 0)
+IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.90, 0.95  # issue 12's target 0.90; measured 0.93 / 0.998
+IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.995 (seed 0)
 ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.010 / 0.018 m
 
 

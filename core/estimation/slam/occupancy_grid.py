@@ -25,10 +25,11 @@ slam_toolbox issue 689, walls at the map's limits missing). Cell (i, j) covers
 the page) reads there. Deviation: Karto's ``WorldToGrid`` rounds instead of flooring, i.e. its
 cell i is centred on origin + i·res, half a cell off what its published origin says; navlab
 keeps its published grid where the world is. On the seed-0 tour (tests/test_slam_session.py)
-the strict occupied IoU against the world's truth on each grid's own cells is 0.95 flooring,
-0.78 with Karto's rounding: the box minimum (a door jamb's outer face, 10 cm behind the inner
-faces, less 1-2 cm of range noise) puts the lab's wall faces 1-2 cm above a cell boundary when
-flooring, within 1 cm of one when rounding.
+the strict occupied IoU against the world's truth on each grid's own cells is 0.93-0.95
+flooring, 0.78 with Karto's rounding: the box minimum (a door jamb's outer face, 10 cm behind
+the inner faces, less 1-2 cm of range noise) puts the lab's wall faces 1-2 cm above a cell
+boundary when flooring, within 1 cm of one when rounding. Over seeds the figure follows that
+noise draw (bench/slam.py, 3 seeds: 0.93, 0.90-0.95, 0.78).
 
 The counts are sums over scans, so navlab keeps each scan's cells on the current lattice (the
 cells of ``[lattice + k·res, lattice + (k+1)·res)``) and the running totals: adding a scan
