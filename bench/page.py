@@ -25,6 +25,13 @@ a mouse press at the control's centre, as a person gives it (Playwright's ``loca
 first waits for two steady animation frames, which at a few frames per second is most of
 the figure). The machine's load average is printed too: software WebGL shares the CPU with
 everything else, so on a busy machine the figures say more about the machine than the page.
+
+viser renders on demand (``frameloop="demand"``: a frame only when something changed), so
+the fps above is what the page does, not what a frame costs. The *forced* figure asks for a
+frame on every animation frame (``window.__viserMutable.requestRender()``, viser's own
+scheduler) in the default state, so frames per second there = 1 / cost of a frame, with the
+GPU process's CPU milliseconds per frame (SwiftShader's work, steadier than wall time on a
+busy machine).
 """
 
 from __future__ import annotations
@@ -93,6 +100,13 @@ FPS_JS = """(ms) => new Promise(done => {
     requestAnimationFrame(frame); })"""
 
 
+FORCED_FPS_JS = """(ms) => new Promise(done => {
+    const m = window.__viserMutable; let n = 0; const t0 = performance.now();
+    function frame(t) { n++; m.requestRender();
+                        if (t - t0 < ms) requestAnimationFrame(frame); else done(n); }
+    requestAnimationFrame(frame); })"""
+
+
 RENDER_INFO_JS = """() => { const i = window.__viserTestpoints.rendererInfo;
     return [i.render.frame, i.render.calls, i.render.triangles]; }"""
 
@@ -141,6 +155,19 @@ def _frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
             "triangles": triangles, "gpu_cpu": (_gpu_process_cpu_s(browser_pid) - cpu0) / wall}
 
 
+def _forced_frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
+    """Frames three.js drew per second while one is requested every animation frame, and
+    the GPU process's CPU milliseconds per frame drawn."""
+    frame0, _, _ = page.evaluate(RENDER_INFO_JS)
+    cpu0, t0 = _gpu_process_cpu_s(browser_pid), time.perf_counter()
+    page.evaluate(FORCED_FPS_JS, seconds * 1000)
+    wall = time.perf_counter() - t0
+    frame1, calls, triangles = page.evaluate(RENDER_INFO_JS)
+    drawn = max(frame1 - frame0, 1)
+    return {"fps": (frame1 - frame0) / wall, "calls": calls, "triangles": triangles,
+            "gpu_ms_per_frame": 1e3 * (_gpu_process_cpu_s(browser_pid) - cpu0) / drawn}
+
+
 def _browser_pid() -> int | None:
     """The newest chromium browser process of ours (its GPU process is a child of it)."""
     newest = None
@@ -178,6 +205,8 @@ def browse(seconds: float) -> dict[str, float]:
             out["load"] = os.getloadavg()[0]
             for key, value in _frames(page, seconds, pid).items():
                 out[f"default_{key}"] = value
+            for key, value in _forced_frames(page, seconds, pid).items():
+                out[f"forced_{key}"] = value
             with wb.loop.lock:
                 wb.session.go_to_pose(*GOAL)
             page.wait_for_timeout(1000)
@@ -218,6 +247,9 @@ def main() -> None:
             print(f"[page/browser] {mode}: three.js drew {f['renders']:.1f} frames/s, "
                   f"{f['calls']} draw calls and {f['triangles']} triangles a frame; GPU process "
                   f"{f['gpu_cpu']:.2f} CPU s/s")
+        print(f"[page/browser] forced redraw (a frame requested every animation frame, "
+              f"default state): {figures['forced_fps']:.1f} fps, {figures['forced_calls']} "
+              f"draw calls, GPU process {figures['forced_gpu_ms_per_frame']:.0f} CPU ms a frame")
         print(f"[page/browser] fps default {figures['default_fps']:.1f}, "
               f"navigating {figures['navigating_fps']:.1f}; click latency: 1x at max "
               f"{1e3 * figures['click_1x_at_max_s']:.0f} ms "
