@@ -181,7 +181,7 @@ amcl:
     max_particles: 20000  # Nav2: 2000 (navlab's lab profile: global localization)
     min_particles: 500
     odom_frame_id: "odom"
-    pf_err: 0.05
+    pf_err: 0.05  # Nav2's; 0.02 measured no better on seeds 0-39 (core/estimation/amcl/params.py)
     pf_z: 0.99
     recovery_alpha_fast: 0.5  # Nav2: 0.0 (navlab's lab profile)
     recovery_alpha_slow: 0.05  # Nav2: 0.0 (navlab's lab profile)

@@ -227,6 +227,14 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   noise from turning) 0.05, so that a wheel slipping while the robot turns against a person or
 #   an obstacle does not lose the filter;
 # * a filter update every 0.1 m / 0.1 rad instead of 0.25 m / 0.2 rad;
+# * (no override) the tracking yaw error is mostly AMCL's own: /amcl_pose at its scans 1.98°
+#   RMS against 2.10° for the composed estimate (seeds 0-19). It is about 1° driving straight
+#   and 2.5-3.9° while turning, proportional to the turn rate (≈ −0.04 to −0.08 s · ω, seeds
+#   0-3 and 17), because odom → base lags the truth by 0.1 s in yaw: ekf.yaml fuses vyaw only,
+#   a backward difference over each 10 Hz interval, so each prediction turns with the previous
+#   interval's rate (as robot_localization does), and the motion model carries that lag into the
+#   particles faster than the laser pulls them back. Tried without gain: z_hit 0.95 / z_rand
+#   0.05 (ROS 1 amcl's defaults): 5.0 cm / 2.21° against 4.8 cm / 1.96° on seeds 0-7;
 # * max_particles 20000 and resample_interval 2 for global localization (pf_err stays Nav2's
 #   0.05, see the end of this item): the lab is
 #   nearly symmetric under a 180° turn (its table legs, column and store room are what tell the
@@ -236,9 +244,14 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   won; pf_err 0.02 keeps 2.5× as many while several hypotheses live. A converged set mostly
 #   holds min_particles + 1 still (median 501 while tracking; 2-4 % of the time more, after a
 #   random injection spreads it over more bins or it collapses into one bin, k = 1 → max).
-#   Measured (bench/localization.py, 20 seeds each, one run so ±1-2): pf_err 0.05 18/20, 0.02
-#   19/20 (the failure, seed 6, is the mirrored pose) — within the noise of one 20-seed run
-#   (tracking yaw on seeds 20-39 is 3.7° against 2.0° on seeds 0-19), while 0.02 keeps KLD's
+#   Measured (bench/localization.py, seeds 0-39, one run each), pf_err 0.05 against 0.02:
+#   global localization 33/40 against 34/40 within 60 s (seeds 0-19 18/20 against 19/20, seeds
+#   20-39 15/20 both; seeds 6, 20, 27, 30, 39 fail with either), median 8.2 s against 8.3 s;
+#   kidnap recovered 36/40 against 35/40, median 5.5 s against 6.0 s; tracking (composed
+#   estimate) 5.7 cm / 3.02° against 5.0 cm / 3.00° RMS, /amcl_pose at its scans 4.9 cm / 2.04°
+#   against 5.0 cm / 2.09° (the composed figure of 0-39 is carried by seeds where the wanderer
+#   wedges the robot: 31 and 36 with 0.05, 24 with 0.02; without those three, 2.17° against
+#   2.18°). One seed either way on each count, within one run's noise, while 0.02 keeps KLD's
 #   set 2.5× larger after a pose estimate (more CPU, a slower visible shrink), so Nav2's 0.05
 #   stays; max_beams 180 15/20 (a sharper
 #   likelihood starves the near-truth particles); interval 1 lost 2 of the first 7 seeds;
