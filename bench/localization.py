@@ -18,6 +18,11 @@ the ground-truth localization keeps driving nothing else):
      turning shows here. The issue's target (≤ 5 cm / 2°) is on this one;
    * *at updates* — each ``/amcl_pose`` (published on every resample) against the truth at its
      scan's stamp: what nav2_amcl itself gets right, without the odometry since;
+
+   and, as a diagnostic beside them, the seconds the wanderer held the robot fast (asked for
+   ≥ 25 cm in 1 s, moved < 5 cm: wedged against a table or a person, wheels slipping, the robot
+   turned by contact), where AMCL, as nav2, does not update without odometry motion and only
+   the composed estimate's error grows, with the composed yaw over the other samples;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s;
 3. kidnap: start at the true pose, drive 20 s, teleport the robot (odometry does not notice),
@@ -73,6 +78,18 @@ from core.session import Session  # noqa: E402
 from sim import close_outer_doors, wander  # noqa: E402
 
 KIDNAP_TO = (10.0, 1.2, 2.0)
+WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
+WEDGED_ASKED_M = 0.25
+
+
+def wedged(window: list[tuple[float, float, float]]) -> bool:
+    """Over 1 s of (x, y, commanded speed) samples at 10 Hz: the commands asked for at least
+    WEDGED_ASKED_M of travel and the robot moved less than WEDGED_M (a turn on the spot is not
+    wedged: it is asked for no travel)."""
+    if len(window) < 11:
+        return False
+    asked = 0.1 * sum(abs(v) for _, _, v in window[:-1])
+    return asked >= WEDGED_ASKED_M and math.dist(window[0][:2], window[-1][:2]) < WEDGED_M
 
 
 @dataclass
@@ -153,6 +170,8 @@ class Tracking:
     amcl_pos: float = math.nan
     amcl_yaw: float = math.nan
     amcl_count: int = 0
+    wedged_s: float = 0.0  # seconds after convergence the robot was held fast (see wedged())
+    yaw_moving: float = math.nan  # the composed RMS yaw over the other samples
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
@@ -177,10 +196,12 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
     initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
                  (0.25, 0.25, (math.pi / 12) ** 2))
     t0 = run.session.time
-    samples, offsets = [], []
+    samples, offsets, truth = [], [], []
     for t, e in run.drive(90.0):
         samples.append((t, e))
         offsets.append(run.offset() if e is not None else (math.nan, math.nan))
+        gt, cmd = run.session.ground_truth_pose(), run.session.latest("/cmd_vel")
+        truth.append((gt.x, gt.y, cmd.linear.x if cmd is not None else 0.0))
     conv = settle_time(samples, 0.15, math.radians(5), 3.0)
     keep = [k for k, (t, e) in enumerate(samples) if conv is not None and t >= conv]
     if not keep:
@@ -190,6 +211,11 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
     yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
     at_updates = [a for a in amcl if a[0] >= conv]
     out = Tracking(conv - t0, pos, yaw, np.array([offsets[k] for k in keep]))
+    moving = [not wedged(truth[k - 10:k + 1]) for k in keep]
+    out.wedged_s = 0.1 * moving.count(False)
+    if any(moving):
+        out.yaw_moving = math.sqrt(statistics.mean(samples[k][1][1] ** 2
+                                                   for k, m in zip(keep, moving) if m))
     if at_updates:
         out.amcl_pos = math.sqrt(sum(a[1] ** 2 for a in at_updates) / len(at_updates))
         out.amcl_yaw = math.sqrt(sum(a[2] ** 2 for a in at_updates) / len(at_updates))
@@ -327,7 +353,8 @@ def main() -> None:
         for s, r in zip(seeds, rows):
             print(f"[tracking] seed {s:2d}: converged {fmt(r.converged)}, RMS {r.pos * 100:.1f} cm / "
                   f"{math.degrees(r.yaw):.2f}° composed, {r.amcl_pos * 100:.1f} cm / "
-                  f"{math.degrees(r.amcl_yaw):.2f}° /amcl_pose at its scans ({r.amcl_count})")
+                  f"{math.degrees(r.amcl_yaw):.2f}° /amcl_pose at its scans ({r.amcl_count}); "
+                  f"wedged {r.wedged_s:.1f} s")
         if ok:
             pos = math.sqrt(statistics.mean(r.pos ** 2 for r in ok))
             yaw = math.degrees(math.sqrt(statistics.mean(r.yaw ** 2 for r in ok)))
@@ -345,6 +372,13 @@ def main() -> None:
                   f"median seed {statistics.median(math.degrees(r.yaw) for r in ok):.2f}°")
             print(f"[tracking] AMCL at its updates (/amcl_pose vs truth at the scan stamp): "
                   f"{amcl_pos * 100:.1f} cm / {amcl_yaw:.2f}° RMS over {n} poses")
+            held = [r for r in ok if r.wedged_s > 0]
+            moving = [r for r in ok if not math.isnan(r.yaw_moving)]
+            if held and moving:  # a diagnostic beside the figure, not a replacement
+                print(f"[tracking] the wanderer held the robot fast (< {WEDGED_M * 100:.0f} cm in 1 s) "
+                      f"for {sum(r.wedged_s for r in held):.0f} s in {len(held)} seeds, where AMCL "
+                      f"(as nav2) does not update without odometry motion; composed yaw over the "
+                      f"other samples {math.degrees(math.sqrt(statistics.mean(r.yaw_moving ** 2 for r in moving))):.2f}°")
             print(f"[tracking] of which a constant offset ({bias[0] * 100:+.1f}, {bias[1] * 100:+.1f}) cm "
                   f"(AMCL's half-cell map lookup: expected (-2.5, -2.5)) and {spread * 100:.1f} cm RMS "
                   f"about it")
