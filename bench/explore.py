@@ -21,7 +21,10 @@ explores (simulated s / process CPU s). ``--breakdown`` adds each component's ow
 simulated second (bench/loop.py's Breakdown; the timing wrappers slow the run a little).
 ``map_update_interval`` is 1 s here as in scenarios/lab_slam.yaml, the scenario the page
 opens (slam_toolbox's yaml has 5 s, its code default 10 s; scenarios/explore_lab.yaml keeps
-10 s). ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
+10 s). Measured 2026-12-23 (2 shared cores, load 12-15, both versions run side by side, 12
+seeds): 9.1x before the compiled matcher / frontier search, 10.7x after (slam_toolbox's scan
+processing 41 -> 28 ms CPU per simulated s, explore 2.3 -> 1.2); time to explore 84 / 87 s
+(median 82 / 83 s), coverage >= 99.8 % in every run. ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
 laser pose, the cells it passes or ends in taking the ground-truth map's values. The ideal
 mapper isolates exploration from SLAM error; the tests use it the same way.
 """
