@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from core.geometry import Pose2D
 from core.io.map_server import load_map
 from core.messages import MapMetaData, OccupancyGrid
 from core.nav.explore import FREE_MAX, FrontierSearch, cell_centres, grid_cells
 from core.nav.frontier_kernels import frontier_cells
-from core.geometry import Pose2D
 
 ROOT = Path(__file__).resolve().parent.parent
 
