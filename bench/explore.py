@@ -13,8 +13,9 @@ ground-truth map's floor reachable from the start that the final /map has observ
 ``--mapper slam`` maps with the scenario's ``localization: slam`` (slam_toolbox's node,
 core/estimation/slam, ``map_update_interval`` 1 s) with ``--noise`` wheel slip (medium, as
 issue 12's benchmark; people only with ``--people``) and prints besides: the IoU of occupied
-and of free cells against maps/lab.yaml (strict, and occupied with one cell of tolerance:
-tests/slam_support.py's ``wall_face_analysis`` says why the strict one stays near 0.5), the
+and of free cells against the world's geometry drawn on the SLAM grid's own cells
+(tests/slam_support.py's ``lattice_truth``, as bench/slam.py scores; strict, and occupied with
+one cell of tolerance), the
 ATE of the SLAM vertices against the simulator's pose at their scans (rms / max), the loop
 closures and near-chain links, and the real-time factor of the whole loop while it maps and
 explores (simulated s / process CPU s). ``--breakdown`` adds each component's own CPU time per
@@ -152,10 +153,12 @@ def run(seed: int, timeout: float, mapper: str, noise: str = "medium",
     if timer is not None:
         out["breakdown"] = [(name, spent / sim_s) for name, spent in timer.seconds.most_common(16)]
     if recorder is not None:
-        from slam_support import map_iou, occupied_iou_within_one_cell, trajectory_errors
-        occ, free, _ = map_iou(grid, truth)
+        from slam_support import (lattice_truth, map_iou, occupied_iou_within_one_cell,
+                                  trajectory_errors)
+        ref = lattice_truth(grid)
+        occ, free, _ = map_iou(grid, ref)
         e = trajectory_errors(s, recorder)
-        out.update(occ=occ, free=free, near=occupied_iou_within_one_cell(grid, truth),
+        out.update(occ=occ, free=free, near=occupied_iou_within_one_cell(grid, ref),
                    ate_rms=math.sqrt(float((e ** 2).mean())), ate_max=float(e.max()),
                    loops=s.slam.loop_closures, near_chains=s.slam.near_chain_links,
                    vertices=len(s.slam.graph.poses))
