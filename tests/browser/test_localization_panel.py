@@ -2,7 +2,8 @@
 Estimate dragged on the floor with the mouse reinitialises AMCL round it (the cloud drawn on
 the page gathers there, and No-motion updates pull it together); Global localization spreads
 the drawn cloud over the lab; the Likelihood field checkbox shows and hides AMCL's field on the
-floor; Kidnap robot puts the real robot where it is dragged."""
+floor; Kidnap robot puts the real robot where it is dragged, and while it drives on (the
+session's wanderer, on the simulated clock) AMCL's random injection finds it again."""
 
 from __future__ import annotations
 
@@ -16,13 +17,17 @@ from test_nav_panel import look_down_at, to_page
 from app.localization_panel import MAX_DRAWN, TICK_LENGTH
 from app.server import Workbench
 from core import paths
-from core.nav.wander import Wanderer
 from core.scenario import load_scenario
 from core.session import Session
 
 pytestmark = pytest.mark.browser
 
 PARTICLES = "/localization/particles"
+KIDNAP_TO = (10.0, 1.2, 2.0)  # bench/localization.py's: the lab's east end, facing north-west
+WANDER = {"speed": 0.4, "react_at": 1.4, "stop_at": 0.9}
+KIDNAP_AFTER_S = 5.0  # of driving before the kidnap
+RECOVERED_WITHIN_S = 60.0  # simulated: the bench's bound
+CHECK_EVERY_S = 1.0  # simulated seconds between two looks at the page
 
 
 @pytest.fixture(scope="module")
@@ -199,91 +204,140 @@ def test_nav_tab_button_picks_the_pose_estimate_tool(page, workbench):
     with workbench.loop.lock:
         robot = workbench.session.ground_truth_pose()
     camera = look_down_at(workbench, (robot.x + 0.3, robot.y + 0.5))
-    page.wait_for_timeout(500)
     estimate = (robot.x + 0.3, robot.y + 0.4)
-    drag(page, camera, estimate, (estimate[0], estimate[1] + 0.8))  # heading north
 
     def sent():
         with workbench.loop.lock:
             msg = workbench.session.latest("/initialpose")
         p = msg.pose.pose.position if msg is not None else None
         return p is not None and math.hypot(p.x - estimate[0], p.y - estimate[1]) < 0.08 and msg
-    msg = poll(sent)
+    for attempt in range(3):  # a drag Chromium dropped under load leaves the tool armed: again
+        if workbench.localization_panel.tool != "2D Pose Estimate":
+            page.get_by_role("button", name="2D Pose Estimate", exact=True).click()
+            poll(lambda: workbench.localization_panel.tool == "2D Pose Estimate")
+        surface_shown_in(page)
+        page.wait_for_timeout(500)
+        drag(page, camera, estimate, (estimate[0], estimate[1] + 0.8))  # heading north
+        try:
+            msg = poll(sent, timeout=8 if attempt < 2 else 15)
+            break
+        except pytest.fail.Exception:
+            if attempt == 2:
+                raise
     assert abs(math.remainder(msg.pose.pose.orientation.yaw() - math.pi / 2, 2 * math.pi)) < math.radians(6)
     assert workbench.localization_panel.tool == "Orbit"
 
 
-@pytest.mark.xfail(strict=False, reason="open (issue 11): in this session's page runs AMCL "
-                   "recovered from the kidnap in 2 of 6 (headless: bench/localization.py 15/20 "
-                   "within 60 s, test_amcl_session's recovery passes); cause not found yet")
 def test_kidnap_then_the_filter_recovers_on_screen(page, workbench):
-    """Localized at the truth, the robot is kidnapped with the page's tool to the lab's east
-    end; while it drives, recovery's random particles find it and the drawn cloud gathers
-    round the new place (the lab profile's recovery_alpha_slow / fast)."""
+    """Localized at the truth and driving, the robot is kidnapped with the page's tool to the
+    lab's east end (bench/localization.py's kidnap); while it drives on, recovery's random
+    particles find it and the drawn cloud gathers round the new place (the lab profile's
+    recovery_alpha_slow / fast).
+
+    Reproducible: the run starts from the Sim tab's Reset (time 0, the scenario's seed; the
+    earlier tests moved the robot), the loop is paused for every step the test takes, and the
+    robot drives with ``Session.wander``, a 10 Hz node on the simulated clock, not at the
+    page's refresh rate: how fast the loop thread runs changes nothing but the wall time.
+    Headless, this sequence recovers in 19 of 20 scenario seeds (seed 0: 5.8 s; issue 11);
+    the previous version kidnapped a robot standing by the south wall (where the test before
+    left it), whose lost cloud went on explaining the wall seen from the new place: 10 of 20.
+    The page is looked at paused, every CHECK_EVERY_S (see below)."""
+    loop = workbench.loop
+    loop.set_speed(0.0)  # paused: from here on only the test's own steps move the simulation
+    page.get_by_role("tab", name="Sim").click()
+    with loop.lock:
+        before = workbench.session.time
+    page.get_by_role("button", name="Reset", exact=True).click()
+    poll(lambda: workbench.session.time < min(before, 0.5), timeout=20)
     page.get_by_role("tab", name="Localization").click()
-    with workbench.loop.lock:
+    with loop.lock:
         session = workbench.session
+        session.add_obstacle(1.45, -0.05, 1.0, 0.1)  # boxes in the two outer doorways keep
+        session.add_obstacle(-0.05, 6.45, 0.1, 1.0)  # the wanderer in the lab
         robot = session.ground_truth_pose()
         session.set_initial_pose(robot.x, robot.y, robot.yaw)
+        for _ in range(15):  # standing: No-motion updates pull the cloud to the robot
+            session.request_nomotion_update()
+            session.step(0.5)
+        session.wander(**WANDER)
+        session.step(KIDNAP_AFTER_S)  # driving north along the west aisle
+        robot = session.ground_truth_pose()
 
     def localized():
         """the drawn cloud gathered round the robot (KLD shrank it)"""
         cloud = page_cloud(page)
-        with workbench.loop.lock:
+        with loop.lock:
             count = workbench.session.localization_status().particle_count
         return len(cloud) and count < 2000 and np.linalg.norm(cloud.mean(axis=0) - (robot.x, robot.y)) < 0.15
-    for _ in range(15):  # a resample every 2nd update (the lab profile)
-        if localized():
-            break
-        page.get_by_role("button", name="No-motion update").click()
-        page.wait_for_timeout(500)
     poll(localized, timeout=20)
-    # bench/localization.py's kidnap: to the east end, facing north-west (the aisle between
-    # the tables is the lab's most mirror-like place: recovery there is a matter of luck)
-    target, heading = (10.0, 1.2), 2.0
+    target, heading = KIDNAP_TO[:2], KIDNAP_TO[2]
     camera = look_down_at(workbench, (target[0] - 0.3, target[1] + 0.5))
-    kidnap_by_drag(page, workbench, camera, target,
-                   (target[0] + 0.8 * math.cos(heading), target[1] + 0.8 * math.sin(heading)))
+    now = kidnap_by_drag(page, workbench, camera, target,
+                         (target[0] + 0.8 * math.cos(heading), target[1] + 0.8 * math.sin(heading)))
+    assert abs(math.remainder(now.yaw - heading, 2 * math.pi)) < math.radians(6)
+    poll(lambda: len(page_cloud(page)))
     assert np.linalg.norm(page_cloud(page).mean(axis=0) - target) > 2.0  # AMCL did not notice
     page.screenshot(path="/tmp/navlab_localization_kidnapped.png")
-    with workbench.loop.lock:  # boxes in the two outer doorways keep the wanderer in the lab
-        workbench.session.add_obstacle(1.45, -0.05, 1.0, 0.1)
-        workbench.session.add_obstacle(-0.05, 6.45, 0.1, 1.0)
-    # the wanderer slower, reacting earlier: it runs at the page's refresh rate
-    driver = Wanderer(np.random.default_rng(7), speed=0.4, react_at=1.4, stop_at=0.9)
-    workbench.loop.refreshers.append(driver)
-    workbench.loop.set_speed(5.0)
-    try:
-        def recovered():
-            """the drawn cloud gathered round the robot's new place"""
-            cloud = page_cloud(page)
-            with workbench.loop.lock:
-                now = workbench.session.ground_truth_pose()
-                status = workbench.session.localization_status()
-            seen.append((round(workbench.session.time, 1), status.particle_count, len(cloud),
+    with loop.lock:
+        kidnapped_at = workbench.session.time
+        poses = workbench.session.latest("/particle_cloud").poses_array()
+    print(f"kidnapped at t = {kidnapped_at:.2f} s to ({now.x:.6f}, {now.y:.6f}, {now.yaw:.6f}), "
+          f"driven from ({robot.x:.6f}, {robot.y:.6f}); particle sum {poses.sum():.9f}")
+    seen: list = []
+
+    def recovered():
+        """the drawn cloud gathered round the robot's new place"""
+        cloud = page_cloud(page)
+        with loop.lock:
+            session = workbench.session
+            now = session.ground_truth_pose()
+            status = session.localization_status()
+            amcl = session.latest("/amcl_pose").pose.pose
+            seen.append((round(session.time - kidnapped_at, 1), status.particle_count, len(cloud),
                          np.round(cloud.mean(axis=0) - (now.x, now.y), 2) if len(cloud) else None))
-            if not (len(cloud) and np.linalg.norm(cloud.mean(axis=0) - (now.x, now.y)) < 0.3
-                    and cloud.std(axis=0).max() < 0.3):
-                return False
-            # and facing the robot's way, not the lab's mirror image: the drawn ticks' mean
-            # heading and /amcl_pose both within 15° (and /amcl_pose within 0.3 m) of the truth
-            ticks = page_ticks(page)
-            heading = np.arctan2(*(ticks[:, 1] - ticks[:, 0])[:, ::-1].T)
-            drawn_yaw = math.atan2(np.sin(heading).mean(), np.cos(heading).mean())
-            with workbench.loop.lock:
-                amcl = workbench.session.latest("/amcl_pose").pose.pose
-            return (abs(math.remainder(drawn_yaw - now.yaw, 2 * math.pi)) < math.radians(15)
-                    and math.hypot(amcl.position.x - now.x, amcl.position.y - now.y) < 0.3
-                    and abs(math.remainder(amcl.orientation.yaw() - now.yaw, 2 * math.pi))
-                    < math.radians(15))
-        seen: list = []
-        try:
-            poll(recovered, timeout=120)  # random injection: ~5-60 s simulated in 3 of 4 seeds
-        finally:
-            print("recovery on the page (t, particles, drawn, offset):", seen[::20])
+        if not (len(cloud) and np.linalg.norm(cloud.mean(axis=0) - (now.x, now.y)) < 0.3
+                and cloud.std(axis=0).max() < 0.3):
+            return False
+        # and facing the robot's way, not the lab's mirror image: the drawn ticks' mean
+        # heading and /amcl_pose both within 15° (and /amcl_pose within 0.3 m) of the truth
+        ticks = page_ticks(page)
+        yaw = np.arctan2(*(ticks[:, 1] - ticks[:, 0])[:, ::-1].T)
+        drawn_yaw = math.atan2(np.sin(yaw).mean(), np.cos(yaw).mean())
+        return (abs(math.remainder(drawn_yaw - now.yaw, 2 * math.pi)) < math.radians(15)
+                and math.hypot(amcl.position.x - now.x, amcl.position.y - now.y) < 0.3
+                and abs(math.remainder(amcl.orientation.yaw() - now.yaw, 2 * math.pi))
+                < math.radians(15))
+
+    def shown():
+        """the page draws the latest /particle_cloud (the loop is paused: the truth holds)"""
+        with loop.lock:
+            msg = workbench.session.latest("/particle_cloud")
+        poses = msg.poses_array()
+        if len(poses) > MAX_DRAWN:
+            poses = poses[np.linspace(0, len(poses) - 1, MAX_DRAWN).astype(np.int64)]
+        cloud = page_cloud(page)
+        return len(cloud) == len(poses) and np.allclose(cloud, poses[:, :2], atol=1e-3)
+    # In steps of CHECK_EVERY_S, paused between them: the page redraws the cloud a few times
+    # a second of wall time, so while the loop runs fast the drawn cloud lags the moving robot
+    # by a metre or more (0.86 m 18 s after the kidnap in a run at max speed, which read as
+    # not recovered for 80 s); paused, the picture and the truth are of one instant.
+    try:
+        for _ in range(int(RECOVERED_WITHIN_S / CHECK_EVERY_S)):
+            with loop.lock:
+                due = workbench.session.time + CHECK_EVERY_S - 0.005
+            loop.request_step(CHECK_EVERY_S)
+            poll(lambda: workbench.session.time >= due, timeout=60)
+            poll(shown, timeout=20)
+            if recovered():
+                break
+        else:
+            pytest.fail(f"not recovered within {RECOVERED_WITHIN_S} s of simulated time")
+        with loop.lock:
+            took = workbench.session.time - kidnapped_at
+        print(f"recovered on the page {took:.1f} s (simulated) after the kidnap")
     finally:
-        workbench.loop.refreshers.remove(driver)
-        workbench.loop.set_speed(1.0)
-        with workbench.loop.lock:
-            workbench.session.send_cmd_vel(0.0, 0.0)
+        print("recovery on the page (t after the kidnap, particles, drawn, offset):", seen[::5])
+        with loop.lock:
+            workbench.session.wander(False)
+        loop.set_speed(1.0)
     page.screenshot(path="/tmp/navlab_localization_recovered.png")
