@@ -169,48 +169,6 @@ def floor_grid_rgb(size: float, px_per_m: int = FLOOR_PX_PER_M) -> np.ndarray:
     return image
 
 
-def floor_pieces(size: float, centre: tuple[float, float],
-                 hole: tuple[float, float, float, float] | None,
-                 px_per_m: int = FLOOR_PX_PER_M, inset_px: int = 1) -> list[tuple]:
-    """The floor image of :func:`floor_grid_rgb` cut into the pieces around ``hole`` (x0, y0,
-    x1, y1 in m, where something opaque such as the map image lies on the floor): a list of
-    ``(side, image, (x, y) centre, (width, height) m)``, one whole piece (side "") without a
-    hole. The hole is shrunk to whole pixels and by ``inset_px`` more, so the pieces reach
-    under its edge and no seam shows; its pixels are the ones software WebGL need not fill
-    twice (the floor is one of the page's costliest draws: bench/page.py's forced redraw).
-    Row 0 of each image lies at -y, as viser's image plane puts it."""
-    image = floor_grid_rgb(size, px_per_m)
-    n = image.shape[0]
-    x0, y0 = centre[0] - n / px_per_m / 2, centre[1] - n / px_per_m / 2
-    whole = [("", image, centre, (n / px_per_m, n / px_per_m))]
-    if hole is None:
-        return whole
-    c0 = max(0, math.ceil((hole[0] - x0) * px_per_m) + inset_px)
-    c1 = min(n, math.floor((hole[2] - x0) * px_per_m) - inset_px)
-    r0 = max(0, math.ceil((hole[1] - y0) * px_per_m) + inset_px)
-    r1 = min(n, math.floor((hole[3] - y0) * px_per_m) - inset_px)
-    if c1 <= c0 or r1 <= r0:
-        return whole
-    out = []
-    for side, (ra, rb, ca, cb) in (("south", (0, r0, 0, n)), ("north", (r1, n, 0, n)),
-                                   ("west", (r0, r1, 0, c0)), ("east", (r0, r1, c1, n))):
-        if rb > ra and cb > ca:
-            piece = np.ascontiguousarray(image[ra:rb, ca:cb])
-            out.append((side, piece, (x0 + (ca + cb) / 2 / px_per_m, y0 + (ra + rb) / 2 / px_per_m),
-                        ((cb - ca) / px_per_m, (rb - ra) / px_per_m)))
-    return out
-
-
-def grid_rect(info: MapMetaData) -> tuple[float, float, float, float] | None:
-    """The axis-aligned rectangle (x0, y0, x1, y1) a grid covers in its frame, or None when
-    the grid is turned (only an unturned grid cuts a hole in the floor)."""
-    origin = Pose2D.from_pose(info.origin)
-    if abs(math.remainder(origin.yaw, math.tau)) > 1e-9:
-        return None
-    return (origin.x, origin.y, origin.x + info.width * info.resolution,
-            origin.y + info.height * info.resolution)
-
-
 LABEL_CROWD_RADIUS = 0.35  # m: frames closer than this (in x, y) share a label column
 LABEL_STEP = 0.12  # m between stacked labels
 
@@ -240,10 +198,6 @@ class SceneView:
         self._people: dict[tuple[str, int], tuple[viser.CylinderHandle, tuple]] = {}
         self._people_msg: MarkerArray | None = None
         self._topics: object | None = None  # the session's TopicBus: a new one means a reset
-        self._floor_handles: list[viser.ImageHandle] = []
-        self._floor_key: tuple | None = None
-        self._own_map_rect: tuple[float, float, float, float] | None = None
-        self._other_map_rect: tuple[float, float, float, float] | None = None
         self.robot_pose_source = "tf"
         self._build_static(session)
 
@@ -277,34 +231,12 @@ class SceneView:
         """The floor with 0.5 m cells and 1 m sections, as one textured plane: one draw call
         of an unlit texture instead of a lit plane and two sets of screen-space lines, which
         in headless Chromium's SwiftShader cost a rendered frame 15-35 % of its time
-        (A/B in one session, on a loaded 2-core machine). Where a map image lies over it
-        the floor has a hole (:func:`floor_pieces`)."""
-        self._floor_geometry = (centre, size)
-        self._apply_floor()
-
-    def set_floor_hole(self, rect: tuple[float, float, float, float] | None) -> None:
-        """Where another panel draws an opaque map on the floor (x0, y0, x1, y1 in the fixed
-        frame), or None: the floor is not drawn under it (used while this view's own map
-        is hidden)."""
-        self._other_map_rect = rect
-        self._apply_floor()
-
-    def _apply_floor(self) -> None:
-        hole = self._own_map_rect if self.show_map else self._other_map_rect
-        centre, size = self._floor_geometry
-        pieces = floor_pieces(size, centre, hole)
-        key = tuple((side, piece.shape, xy) for side, piece, xy, _ in pieces)
-        if key == self._floor_key:
-            return
-        self._floor_key = key
-        for handle in self._floor_handles:
-            handle.remove()
-        self._floor_handles = [
-            self.server.scene.add_image("/floor" + (f"_{side}" if side else ""), piece,
-                                        render_width=wh[0], render_height=wh[1], format="png",
-                                        position=(xy[0], xy[1], 0.0), cast_shadow=False,
-                                        receive_shadow=False)
-            for side, piece, xy, wh in pieces]
+        (A/B in one session, on a loaded 2-core machine)."""
+        (cx, cy) = centre
+        self.server.scene.add_image("/floor", floor_grid_rgb(size), render_width=size,
+                                    render_height=size, format="png",
+                                    position=(cx, cy, 0.0), cast_shadow=False,
+                                    receive_shadow=False)
 
     def _add_world(self, world: World) -> None:
         """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
@@ -354,7 +286,6 @@ class SceneView:
         self.show_map = visible
         if self._map_handle is not None:
             self._map_handle.visible = visible
-        self._apply_floor()
 
     def set_show_tf(self, visible: bool) -> None:
         self.show_tf = visible  # applied on the next refresh
@@ -379,8 +310,6 @@ class SceneView:
             render_height=info.height * info.resolution, format="png",
             position=(centre.x, centre.y, MAP_Z), wxyz=yaw_wxyz(centre.yaw),
             cast_shadow=False, receive_shadow=False, visible=self.show_map)
-        self._own_map_rect = grid_rect(info) if grid.header.frame_id in ("", FIXED_FRAME) else None
-        self._apply_floor()
 
     def _lookup(self, session: Session, target: str, source: str,
                 time: Time | None = None) -> TransformStamped | None:
