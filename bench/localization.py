@@ -72,10 +72,11 @@ from core.estimation.amcl import AmclNode  # noqa: E402
 from core.estimation.amcl.params import LAB_PROFILE  # noqa: E402
 from core.geometry import Pose2D, normalize_angle  # noqa: E402
 from core.messages import Header, PoseWithCovarianceStamped  # noqa: E402
+from core.nav.wander import Wanderer  # noqa: E402
 from core import paths  # noqa: E402
 from core.scenario import Scenario, load_scenario  # noqa: E402
 from core.session import Session  # noqa: E402
-from sim import close_outer_doors, wander  # noqa: E402
+from sim import close_outer_doors  # noqa: E402
 
 KIDNAP_TO = (10.0, 1.2, 2.0)
 WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
@@ -96,7 +97,7 @@ def wedged(window: list[tuple[float, float, float]]) -> bool:
 class Run:
     session: Session
     node: AmclNode
-    driver: np.random.Generator
+    driver: Wanderer  # one for the run: it holds a turn until the way ahead is clear
 
     def error(self) -> tuple[float, float] | None:
         """Position (m) and |yaw| (rad) error of map → odom (AMCL) · odom → base (now)."""
@@ -117,7 +118,7 @@ class Run:
     def drive(self, seconds: float):
         """Drive for ``seconds``, yielding (time, error) every 0.1 s."""
         for _ in range(int(round(seconds * 10))):
-            wander(self.session, self.driver)
+            self.driver(self.session)
             self.session.step(0.1)
             yield self.session.time, self.error()
 
@@ -135,7 +136,7 @@ def start(seed: int, params: dict) -> Run:
         grid.info.origin.position.x += grid.info.resolution / 2
         grid.info.origin.position.y += grid.info.resolution / 2
         node._on_map(grid)
-    return Run(session, node, np.random.default_rng(1000 + seed))
+    return Run(session, node, Wanderer(np.random.default_rng(1000 + seed)))
 
 
 def initial_pose(run: Run, dx: float, dy: float, dyaw: float, cov: tuple[float, float, float]) -> None:

@@ -27,12 +27,6 @@ from core.session import Session  # noqa: E402
 from core.sim.lidar import beam_angles, cast_rays  # noqa: E402
 
 
-def wander(session: Session, rng: np.random.Generator) -> None:
-    """One /cmd_vel from core.nav.wander's scan-reactive wanderer (0.5 m/s, turning away from
-    what is close in front)."""
-    Wanderer(rng)(session)
-
-
 def close_outer_doors(session: Session) -> None:
     """Boxes in the lab's two outer doorways, so the wanderer stays in the lab."""
     session.add_obstacle(1.45, -0.05, 1.0, 0.1)  # main door, south wall
@@ -47,8 +41,9 @@ def bench_real_time_factor(minutes: float) -> None:
     close_outer_doors(session)
     wall = 0.0  # the simulation's time only, not the bench's own driver
     driven, last = 0.0, session.ground_truth_pose()
+    wanderer = Wanderer(rng)  # one for the run: it holds a turn until the way ahead is clear
     for _ in range(steps):  # commands at 10 Hz, like a teleop / controller
-        wander(session, rng)
+        wanderer(session)
         t0 = time.perf_counter()
         session.step(0.1)
         wall += time.perf_counter() - t0

@@ -259,7 +259,12 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   (20 seeds) because of seed 1: there the robot ends wedged at (0.79, 2.10), the truth still,
 #   while the fused odometry turns a few degrees, less than update_min_a, so AMCL (rightly, as
 #   nav2) does no update and the error grows to 11 cm / 9° — a trajectory that seed's random
-#   draws lead to (AMCL draws from the session's generator), not a filter divergence;
+#   draws lead to (AMCL draws from the session's generator), not a filter divergence.
+#   Those runs drove with a bench wanderer rebuilt on every command, so its held turn was lost
+#   and it dithered between table legs; with one wanderer a run (seeds 0-19, pf_err 0.05):
+#   tracking 5.3 cm / 1.79° composed, 5.3 cm / 1.77° at AMCL's updates (of which a constant
+#   (-3.2, -2.0) cm is nav2's half-cell map lookup), nothing wedged; global 17/20 (median
+#   8.2 s); kidnap 16/20 (median 6.2 s);
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
