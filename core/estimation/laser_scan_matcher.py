@@ -461,12 +461,13 @@ class PlanarIcpOdometry:
             points=source, voxel_map=icp.local_map, initial_guess=guess,
             max_correspondance_distance=3 * sigma, kernel=sigma)
         lo, lo_inverse = _matrix(self.laser_offset), _rigid_inverse(_matrix(self.laser_offset))
-        step = _se2(lo @ _rigid_inverse(icp.last_pose) @ new_pose @ lo_inverse)
+        base_step = lambda pose: _se2(lo @ _rigid_inverse(icp.last_pose) @ pose @ lo_inverse)  # noqa: E731
+        step = base_step(new_pose)
         analyse = self._quality if self.compiled else self._quality_reference
         quality = analyse(self._to_base(points), np.asarray(source)[:, :2], step)
         if self.frames > 0 and quality.agreement < p.min_agreement:
             new_pose = guess
-            step = _se2(lo @ _rigid_inverse(icp.last_pose) @ new_pose @ lo_inverse)
+            step = base_step(new_pose)
             quality = self._rejected(quality)
             icp.local_map.clear()
         else:
