@@ -651,6 +651,9 @@ def call_in_sandbox(file: Path, function: str, args: list[Any], timeout_s: float
         if proc.returncode < 0:
             import signal
 
+            if -proc.returncode == signal.SIGXCPU:  # the CPU limit is the same timeout_s
+                raise SubmissionError(f"{file.name}: {function}() did not return within "
+                                      f"{timeout_s:g} s of CPU time (an endless loop?)")
             sig = signal.Signals(-proc.returncode).name
             tail = tail or f"killed by {sig} (over the {timeout_s:g} s CPU or " \
                            f"{memory_mb:g} MB memory limit?)"
