@@ -88,11 +88,21 @@ def test_pause_holds_time_and_step_advances_exactly():
 def test_max_speed_runs_ahead_of_the_wall_clock(monkeypatch):
     monkeypatch.setattr("app.sim_loop.STEP_BUDGET_S", 0.5)  # robust on a busy machine
     session = Session()
+    longest = [0.0]
+    step = session.step
+
+    def timed_step() -> None:
+        t = time.monotonic()
+        step()
+        longest[0] = max(longest[0], time.monotonic() - t)
+
+    monkeypatch.setattr(session, "step", timed_step)
     loop = SimLoop(session, speed=math.inf)
     t0 = time.monotonic()
     loop.iterate(0.0)  # one pass spends the whole stepping budget
     wall = time.monotonic() - t0
-    assert wall == pytest.approx(0.5, abs=0.2)
+    # it stops at the first step that ends past the budget (a loaded machine makes one step slow)
+    assert 0.5 <= wall <= 0.5 + longest[0] + 0.1
     assert session.time > wall  # faster than real time
 
 
