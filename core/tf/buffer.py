@@ -62,6 +62,7 @@ QUATERNION_NORMALIZATION_TOLERANCE = 10e-3  # buffer_core.cpp
 DEFAULT_AUTHORITY = "default_authority"  # tf2_ros Python Buffer.set_transform default
 _NO_PARENT = "NO_PARENT"
 _MAX_TIME = 2**63 - 1
+_MEMO_SIZE = 256  # lookups remembered (target, source, time); the memo starts over when full
 
 
 def display_time(ns: int) -> str:
@@ -88,12 +89,13 @@ class _TimeCache:
     """Samples of one child frame, ascending by stamp (tf2 TimeCache keeps them newest-first)."""
 
     is_static = False
-    __slots__ = ("max_ns", "stamps", "samples")
+    __slots__ = ("max_ns", "stamps", "samples", "version")
 
     def __init__(self, max_ns: int) -> None:
         self.max_ns = max_ns
         self.stamps: list[int] = []
         self.samples: list[_Sample] = []
+        self.version = 0  # bumped by every change of the samples (the lookup memo's key)
 
     def __len__(self) -> int:
         return len(self.stamps)
@@ -119,6 +121,7 @@ class _TimeCache:
             if cut:
                 del stamps[:cut]
                 del self.samples[:cut]
+                self.version += 1
             if stamp < latest - self.max_ns:
                 return False
         pos = bisect_right(stamps, stamp)
@@ -129,11 +132,13 @@ class _TimeCache:
             i -= 1
         stamps.insert(pos, stamp)
         self.samples.insert(pos, sample)
+        self.version += 1
         return True
 
     def clear(self) -> None:
         self.stamps.clear()
         self.samples.clear()
+        self.version += 1
 
     def get(self, time: int, interpolate: bool = True) -> _Sample | _Error:
         """The sample at ``time`` (interpolated), or an extrapolation error (tf2 findClosest)."""
@@ -180,10 +185,11 @@ class _StaticCache:
     """The single value of a static transform, valid at every time (tf2 StaticCache)."""
 
     is_static = True
-    __slots__ = ("sample",)
+    __slots__ = ("sample", "version")
 
     def __init__(self) -> None:
         self.sample: _Sample | None = None
+        self.version = 0
 
     def __len__(self) -> int:
         return 1
@@ -199,6 +205,7 @@ class _StaticCache:
 
     def insert(self, stamp: int, sample: _Sample) -> bool:
         self.sample = sample
+        self.version += 1
         return True
 
     def clear(self) -> None:  # static data survives clear(), as in tf2
@@ -241,6 +248,10 @@ class Buffer:
         self._frames: dict[str, _Cache | None] = {}
         self._authority: dict[str, str] = {}
         self.last_error: str = ""
+        # lookup_transform's memo: (target, source, time) -> (the frames the walk read, with
+        # their caches and versions; t; q; the result's time). Valid while none of those
+        # caches changed or was replaced: the same walk would give the same numbers.
+        self._memo: dict[tuple[str, str, int], tuple[tuple, Vec3, Quat, int]] = {}
 
     # --- insertion ----------------------------------------------------------------------------
 
@@ -337,13 +348,32 @@ class Buffer:
                 cache = self._frames.get(target_frame)
                 time_ns = cache.latest_stamp() if cache is not None else 0
             return self._result(target_frame, source_frame, time_ns, IDENTITY_VEC, IDENTITY_QUAT)
+        key = (target_frame, source_frame, time_ns)
+        hit = self._memo.get(key)
+        if hit is not None and self._memo_valid(hit[0]):
+            return self._result(target_frame, source_frame, hit[3], hit[1], hit[2])
         self._check_arg("lookupTransform argument target_frame", target_frame)
         self._check_arg("lookupTransform argument source_frame", source_frame)
-        out = self._walk(target_frame, source_frame, time_ns, True)
+        seen: list[tuple[str, _Cache | None]] = []
+        out = self._walk(target_frame, source_frame, time_ns, True, seen)
         if isinstance(out[0], type):
             raise out[0](out[1])
         (t, q), time_out = out
+        if len(self._memo) >= _MEMO_SIZE:
+            self._memo.clear()
+        self._memo[key] = (tuple((name, cache, 0 if cache is None else cache.version)
+                                 for name, cache in seen), t, q, time_out)
         return self._result(target_frame, source_frame, time_out, t, q)
+
+    def _memo_valid(self, deps: tuple) -> bool:
+        """Whether every frame a remembered lookup read still has the same cache, unchanged
+        (a root that has since got a parent, or a cache replaced, fails too)."""
+        frames = self._frames
+        for name, cache, version in deps:
+            now = frames.get(name)
+            if now is not cache or (cache is not None and cache.version != version):
+                return False
+        return True
 
     def transform(self, pose: "PoseStamped", target_frame: str, time: TimeLike = None) -> "PoseStamped":
         """``pose`` re-expressed in ``target_frame`` (tf2_ros ``Buffer.transform`` for a
@@ -506,10 +536,12 @@ class Buffer:
         return (LookupException, "The tf tree is invalid because it contains a loop.\n"
                 + self.all_frames_as_string() + "\n")
 
-    def _walk(self, target: str, source: str, time_ns: int, accumulate: bool):
-        """tf2 walkToTopParent. Returns ((t, q), time_ns) or an error (class, message)."""
+    def _walk(self, target: str, source: str, time_ns: int, accumulate: bool,
+              seen: list | None = None):
+        """tf2 walkToTopParent. Returns ((t, q), time_ns) or an error (class, message).
+        ``seen`` (a list) collects (frame, cache) for every frame read, for the memo."""
         if time_ns == 0:
-            common = self._latest_common_time(target, source)
+            common = self._latest_common_time(target, source, seen)
             if isinstance(common, tuple):
                 return common
             time_ns = common
@@ -520,6 +552,8 @@ class Buffer:
         depth = 0
         while True:
             cache = frames.get(frame)
+            if seen is not None:
+                seen.append((frame, cache))
             if cache is None:  # the root of the tree has no cache
                 top = frame
                 break
@@ -543,6 +577,8 @@ class Buffer:
         depth = 0
         while frame != top:
             cache = frames.get(frame)
+            if seen is not None:
+                seen.append((frame, cache))
             if cache is None:
                 break
             sample = cache.get(time_ns, accumulate)
@@ -574,17 +610,23 @@ class Buffer:
                 f"Could not find a connection between '{target}' and '{source}' because they "
                 "are not part of the same tree.Tf has two or more unconnected trees.")
 
-    def _latest_common_time(self, target: str, source: str) -> int | _Error:
-        """tf2 getLatestCommonTime: min over the newest stamps of the dynamic links on the path."""
+    def _latest_common_time(self, target: str, source: str,
+                            seen: list | None = None) -> int | _Error:
+        """tf2 getLatestCommonTime: min over the newest stamps of the dynamic links on the path
+        (``seen``: as :meth:`_walk`'s)."""
         frames = self._frames
         if source == target:
             cache = frames.get(source)
+            if seen is not None:
+                seen.append((source, cache))
             return cache.latest_stamp() if cache is not None else 0
         chain: list[tuple[int, str]] = []  # (newest stamp, parent) walking up from source
         common = _MAX_TIME
         frame, depth = source, 0
         while True:
             cache = frames.get(frame)
+            if seen is not None:
+                seen.append((frame, cache))
             parent = cache.latest_parent() if cache is not None else None
             if parent is None:
                 break
@@ -605,6 +647,8 @@ class Buffer:
         frame, depth = target, 0
         while True:
             cache = frames.get(frame)
+            if seen is not None:
+                seen.append((frame, cache))
             parent = cache.latest_parent() if cache is not None else None
             if parent is None:
                 break
