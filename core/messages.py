@@ -31,7 +31,8 @@ class Time:
 
     @classmethod
     def from_nanoseconds(cls, ns: int) -> "Time":
-        return cls(sec=int(ns // NANOS_PER_SEC), nanosec=int(ns % NANOS_PER_SEC))
+        sec, nanosec = divmod(ns, NANOS_PER_SEC)  # floor and remainder, as // and %
+        return cls(int(sec), int(nanosec))
 
     @classmethod
     def from_seconds(cls, seconds: float) -> "Time":
@@ -105,7 +106,8 @@ class Quaternion:
 
     @classmethod
     def from_yaw(cls, yaw: float) -> "Quaternion":
-        return cls(z=math.sin(yaw / 2.0), w=math.cos(yaw / 2.0))
+        half = yaw / 2.0
+        return cls(0.0, 0.0, math.sin(half), math.cos(half))
 
     @classmethod
     def from_rpy(cls, roll: float, pitch: float, yaw: float) -> "Quaternion":

@@ -44,6 +44,7 @@ class TopicBus:
 
     def __init__(self) -> None:
         self._topics: dict[str, _Topic] = {}
+        self._infos: dict[str, MessageInfo] = {}  # one (immutable) MessageInfo per publisher
 
     def _topic(self, name: str) -> _Topic:
         topic = self._topics.get(name)
@@ -56,9 +57,12 @@ class TopicBus:
 
     def publish(self, name: str, msg: Any, publisher: str = "") -> None:
         """Deliver ``msg`` to every subscriber of ``name``, now, in subscription order."""
-        topic = self._topic(name)
+        topic = self._topics.get(name) or self._topic(name)
+        info = self._infos.get(publisher)
+        if info is None:
+            info = self._infos[publisher] = MessageInfo(publisher)
         topic.latest = msg
-        topic.latest_info = info = MessageInfo(publisher)
+        topic.latest_info = info
         topic.count += 1
         for callback, wants_info in topic.subscribers:
             if wants_info:
