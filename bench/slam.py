@@ -13,7 +13,11 @@ operator who steers on the true pose, so every run of a seed sees the same scans
 
 Printed per run: IoU of occupied and of free cells against the world's truth on the SLAM
 grid's own lattice (tests/slam_support.py's ``lattice_truth``: slam_toolbox's origin is the raw
-box minimum of the scans) over the cells both know, the occupied IoU with one cell (5 cm) of
+box minimum of the scans) over the cells both know and the truth decides (``undec``: the known
+cells it leaves undecided, the free-side neighbours of faces within 1.28 σ of a cell boundary,
+σ the lidar's range noise; core/sim/lattice_truth.py), the occupied IoU against the noiseless
+truth (``occ σ0``: those cells scored as free, the figure bench/slam.py printed as ``IoU occ``
+until 2026-12-24), the occupied IoU with one cell (5 cm) of
 tolerance, the strict occupied IoU against maps/lab.yaml's 5 cm lattice (``file``: the lab's
 wall faces lie on its cell boundaries, so it stays near 0.5), the grid's full rebuilds because
 its origin moved (``rebuilds``), the vertex position error
@@ -63,9 +67,12 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
     grid = s.latest("/map")
     ref = lattice_truth(grid)
     occ, free, known = map_iou(grid, ref)
+    noiseless = lattice_truth(grid, range_sigma=0.0)
+    occ0, _, known0 = map_iou(grid, noiseless)
     file_occ, _, _ = map_iou(grid, truth_grid())
     e = trajectory_errors(s, truth)
-    return {"occ": occ, "free": free, "known": known, "near": occupied_iou_within_one_cell(grid, ref),
+    return {"occ": occ, "free": free, "known": known, "occ0": occ0,
+            "undecided": known0 - known, "near": occupied_iou_within_one_cell(grid, ref),
             "file": file_occ, "rebuilds": s.slam.lattice_rebuilds,
             "rms": math.sqrt(float((e ** 2).mean())), "max": float(e.max()),
             "final": float(e[-1]), "loops": s.slam.loop_closures, "rtf": sim / cpu,
@@ -81,7 +88,8 @@ def main() -> None:
     ap.add_argument("--people", action="store_true")
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
-    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'occ ±1cell':>10} {'file':>5} "
+    print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'undec':>5} {'occ σ0':>7} "
+          f"{'occ ±1cell':>10} {'file':>5} "
           f"{'ATE rms':>8} {'ATE max':>8} {'final':>7} {'loops':>5} {'near':>4} {'run':>3} {'rebuilds':>8} "
           f"{'RTF':>6}")
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
@@ -89,7 +97,8 @@ def main() -> None:
         for name, params in VARIANTS.items():
             r = run(seed, a.noise, a.odometry, a.people, params)
             rows[name].append(r)
-            print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['near']:10.3f} "
+            print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['undecided']:5d} "
+                  f"{r['occ0']:7.3f} {r['near']:10.3f} "
                   f"{r['file']:5.2f} {r['rms']:8.3f} {r['max']:8.3f} {r['final']:7.3f} "
                   f"{r['loops']:5d} {r['near_chains']:4d} {r['running']:3d} {r['rebuilds']:8d} "
                   f"{r['rtf']:6.1f}",
@@ -101,7 +110,8 @@ def main() -> None:
     print("mean:")
     for name, rs in rows.items():
         m = {k: float(np.mean([r[k] for r in rs])) for k in rs[0]}
-        print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['near']:10.3f} "
+        print(f"{'':>4} {name:>9} {m['occ']:8.3f} {m['free']:8.3f} {m['undecided']:5.0f} "
+              f"{m['occ0']:7.3f} {m['near']:10.3f} "
               f"{m['file']:5.2f} {m['rms']:8.3f} {m['max']:8.3f} {m['final']:7.3f} "
               f"{m['loops']:5.1f} {m['near_chains']:4.1f} {m['running']:3.1f} {m['rebuilds']:8.1f} "
               f"{m['rtf']:6.1f}")

@@ -21,6 +21,7 @@ from core.messages import MapMetaData, OccupancyGrid, Point, Pose
 from core.scenario import Scenario
 from core.session import Session
 from core.sim.lattice_truth import truth_on_lattice
+from core.sim.lidar import LIDAR_PRESETS
 from core.sim.world import World, load_world
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -28,6 +29,8 @@ REFERENCE = ROOT.parent / "shared" / "reference" / "ros_params"
 ONLINE_ASYNC = REFERENCE / "slam_toolbox__config__mapper_params_online_async.yaml"
 # a loop through the lab's free middle: start (1.45, 1.0) facing north, round the tables and back
 LOOP_TOUR = [(1.45, 3.5), (8.5, 3.5), (8.5, 1.0), (1.45, 1.0), (1.45, 3.5), (4.0, 3.5)]
+# the range noise of the scenario's default lidar (σ 1 cm): the truth's undecided band
+LAB_RANGE_SIGMA = LIDAR_PRESETS[Scenario().lidar].range_sigma
 
 
 def slam_scenario(seed: int = 0, encoder_noise: str = "low", people: bool = False,
@@ -90,14 +93,17 @@ def lab_world() -> World:
     return _WORLD[0]
 
 
-def lattice_truth(grid: OccupancyGrid, world: World | None = None) -> OccupancyGrid:
+def lattice_truth(grid: OccupancyGrid, world: World | None = None,
+                  range_sigma: float = LAB_RANGE_SIGMA) -> OccupancyGrid:
     """The world's ground truth on ``grid``'s lattice (same info: origin, resolution, size):
     occupied where an obstacle overlaps the cell or a noiseless beam's end point on a face
-    falls in it, unknown where the start pose cannot reach, free otherwise
-    (core.sim.lattice_truth.truth_on_lattice)."""
+    falls in it, unknown where the start pose cannot reach, undecided (−1 too) on the free
+    side of a face within 1.28 ``range_sigma`` of a cell boundary (where the lidar's range
+    noise alone decides Karto's rule; ``range_sigma=0``: the noiseless truth, no such cells),
+    free otherwise (core.sim.lattice_truth.truth_on_lattice)."""
     info = grid.info
     data = truth_on_lattice(world or lab_world(), (info.origin.position.x, info.origin.position.y),
-                            info.resolution, info.width, info.height)
+                            info.resolution, info.width, info.height, range_sigma)
     meta = MapMetaData(resolution=info.resolution, width=info.width, height=info.height,
                        origin=Pose(position=Point(info.origin.position.x, info.origin.position.y, 0.0)))
     return OccupancyGrid(header=grid.header, info=meta, data=data.reshape(-1))

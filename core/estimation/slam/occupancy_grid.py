@@ -28,8 +28,10 @@ keeps its published grid where the world is. On the seed-0 tour (tests/test_slam
 the strict occupied IoU against the world's truth on each grid's own cells is 0.93-0.95
 flooring, 0.78 with Karto's rounding: the box minimum (a door jamb's outer face, 10 cm behind
 the inner faces, less 1-2 cm of range noise) puts the lab's wall faces 1-2 cm above a cell
-boundary when flooring, within 1 cm of one when rounding. Over seeds the figure follows that
-noise draw (bench/slam.py, 3 seeds: 0.93, 0.90-0.95, 0.78).
+boundary when flooring, within 1 cm of one when rounding. Over seeds the figure followed that
+noise draw (bench/slam.py, 3 seeds: 0.93, 0.90, 0.78 against the noiseless truth; seed 2's
+faces lie 2.6 / 9.9 mm above boundaries). The truth now leaves the free-side neighbour of a
+face within 1.28 σ of a boundary undecided (core.sim.lattice_truth): 0.93, 0.90, 0.97.
 
 The counts are sums over scans, so navlab keeps each scan's cells on the current lattice (the
 cells of ``[lattice + k·res, lattice + (k+1)·res)``) and the running totals: adding a scan
