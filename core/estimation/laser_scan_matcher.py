@@ -60,6 +60,7 @@ from core.parameters.rcl_interfaces import SetParametersResult
 from core.tf import Buffer, TransformException
 from core.topics import TopicBus
 
+_EYE_EPSILON = np.eye(3) * 1e-9  # the regulariser added to the information before inverting
 _PLANAR_VARIANCE = 1e-6  # z, roll, pitch: exactly 0 by construction, reported as near-certain
 _BEARING_BINS = 1440  # 0.25° bearing slots for projective association (finer than any lidar here)
 _ASSOCIATION_DISTANCE = 0.5  # m: farther than this is no correspondence
@@ -414,6 +415,7 @@ class PlanarIcpOdometry:
         self.pose = Pose2D()  # the base in odom
         self.pose_covariance = np.zeros((3, 3))
         self.laser_offset = Pose2D()  # base ← laser
+        self._offset_matrices: tuple[tuple[float, float, float], np.ndarray, np.ndarray] | None = None
         self._previous: _BearingIndex | None = None  # the previous scan, by bearing
         self.frames = 0
 
@@ -460,7 +462,7 @@ class PlanarIcpOdometry:
         new_pose = icp.registration.align_points_to_map(
             points=source, voxel_map=icp.local_map, initial_guess=guess,
             max_correspondance_distance=3 * sigma, kernel=sigma)
-        lo, lo_inverse = _matrix(self.laser_offset), _rigid_inverse(_matrix(self.laser_offset))
+        lo, lo_inverse = self._laser_matrices()
         base_step = lambda pose: _se2(lo @ _rigid_inverse(icp.last_pose) @ pose @ lo_inverse)  # noqa: E731
         step = base_step(new_pose)
         analyse = self._quality if self.compiled else self._quality_reference
@@ -483,6 +485,16 @@ class PlanarIcpOdometry:
         self.pose = Pose2D(moved.x, moved.y, normalize_angle(moved.yaw))
         quality.seconds = _time.process_time() - start
         return step, quality
+
+    def _laser_matrices(self) -> tuple[np.ndarray, np.ndarray]:
+        """base ← laser as a 4×4 matrix and its inverse, remade only when the offset changes
+        (it comes from a static transform: once per run)."""
+        o = self.laser_offset
+        key = (o.x, o.y, o.yaw)
+        held = self._offset_matrices
+        if held is None or held[0] != key:
+            held = self._offset_matrices = (key, _matrix(o), _rigid_inverse(_matrix(o)))
+        return held[1], held[2]
 
     def _rejected(self, q: MatchQuality) -> MatchQuality:
         """A refused registration's quality: the prediction's covariance, flag ``rejected``."""
@@ -519,7 +531,7 @@ class PlanarIcpOdometry:
         else:
             q.points = len(source)
         sigma2 = max(p.range_sigma, residual) ** 2
-        cov = sigma2 * _inverse3(info + np.eye(3) * 1e-9)
+        cov = sigma2 * _inverse3(info + _EYE_EPSILON)
         return self._flagged(q, self._inflate(cov, info, step, q, compiled=True))
 
     def _flagged(self, q: MatchQuality, covariance: np.ndarray) -> MatchQuality:

@@ -296,11 +296,12 @@ class RosFilterNode(Component):
             stamp = Time.from_nanoseconds(self.filter.last_measurement_ns)
         odom = Odometry(header=Header(stamp=stamp, frame_id=self.config.world_frame),
                         child_frame_id=self.config.base_link_frame_output)
-        odom.pose.pose = Pose(position=Point(*map(float, x[0:3])),
-                              orientation=Quaternion.from_rpy(*map(float, x[3:6])))
+        v = x[0:12].tolist()  # Python floats
+        odom.pose.pose = Pose(position=Point(v[0], v[1], v[2]),
+                              orientation=Quaternion.from_rpy(v[3], v[4], v[5]))
         odom.pose.covariance = p[0:6, 0:6].ravel().tolist()  # Python floats
-        odom.twist.twist = Twist(linear=Vector3(*map(float, x[6:9])),
-                                 angular=Vector3(*map(float, x[9:12])))
+        odom.twist.twist = Twist(linear=Vector3(v[6], v[7], v[8]),
+                                 angular=Vector3(v[9], v[10], v[11]))
         odom.twist.covariance = p[6:12, 6:12].ravel().tolist()
         return odom
 
