@@ -33,15 +33,17 @@ class FollowPath(BtActionNode):
         return self._read()
 
     def on_wait_for_result(self, ctx: NavContext) -> None:
-        new = self._read()
+        # the ports read as _read() reads them, without building a goal each tick
+        get = self.get_input
+        path = get("path")
+        ids = (get("controller_id", ""), get("goal_checker_id", ""), get("progress_checker_id", ""))
         old = self.goal
-        if new.path is not old.path and new.path != old.path and new.path.poses:
-            old.path = new.path
+        if path is not old.path and path != old.path and path.poses:
+            old.path = path
             self.goal_updated = True
-        for field_name in ("controller_id", "goal_checker_id", "progress_checker_id"):
-            if getattr(new, field_name) != getattr(old, field_name):
-                setattr(old, field_name, getattr(new, field_name))
-                self.goal_updated = True
+        if ids != (old.controller_id, old.goal_checker_id, old.progress_checker_id):
+            old.controller_id, old.goal_checker_id, old.progress_checker_id = ids
+            self.goal_updated = True
         if self.goal_updated:
             self.goal = FollowPathGoal(old.path, old.controller_id, old.goal_checker_id,
                                        old.progress_checker_id)
