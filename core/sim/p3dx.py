@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import pymunk
+from pymunk._chipmunk import lib as _chipmunk  # the C calls Body's properties make (pymunk pinned)
 
 # Collision categories (pymunk ShapeFilter bits).
 CAT_WORLD = 0b001
@@ -119,9 +120,13 @@ class P3DX:
 
     def _velocity_func(self, body: pymunk.Body, gravity, damping: float, dt: float) -> None:
         # Heading at mid-step, so the straight Euler step follows the chord of the true arc.
-        heading = body.angle + 0.5 * self.angular * dt
-        body.velocity = (self.linear * math.cos(heading), self.linear * math.sin(heading))
-        body.angular_velocity = self.angular
+        # Called every physics step: straight to chipmunk, what body.angle / .velocity /
+        # .angular_velocity do behind pymunk's attribute and type-check layers.
+        cp_body = body._body
+        heading = _chipmunk.cpBodyGetAngle(cp_body) + 0.5 * self.angular * dt
+        _chipmunk.cpBodySetVelocity(cp_body, (self.linear * math.cos(heading),
+                                              self.linear * math.sin(heading)))
+        _chipmunk.cpBodySetAngularVelocity(cp_body, self.angular)
 
     def pose(self) -> tuple[float, float, float]:
         x, y = self.body.position
