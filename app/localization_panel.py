@@ -43,6 +43,7 @@ from core.geometry import Pose2D, normalize_angle
 from core.session import Session
 
 from app import nav_overlays as ov
+from app.floor_composite import floor_for
 from app.floor_tool import FloorDragTool
 from app.sim_loop import SimLoop, post_reporting
 
@@ -56,7 +57,7 @@ TICK_THICKNESS = 0.012    # m (world units)
 CLOUD_EVERY = 4           # refreshes between cloud redraws (~5 Hz at the loop's 20 Hz)
 AMCL_COLOR, TRUTH_COLOR = (240, 130, 20), (40, 160, 60)
 ELLIPSE_POINTS = 48
-Z_FIELD = 0.010  # above the map image (0.004) and the costmaps (0.006, 0.008)
+FIELD_LAYER = "likelihood_field"  # its layer in the floor composite (over the maps)
 FIELD_COLOR = (200, 30, 160)
 PLOT_SAMPLES = 300        # one minute at 5 samples a second
 SAMPLE_PERIOD_S = 0.2     # simulated seconds between samples
@@ -125,7 +126,7 @@ class LocalizationPanel(FloorDragTool):
         self._cloud_msg: Any = None
         self._pose_msg: Any = None
         self._field_key: Any = None
-        self._field: viser.ImageHandle | None = None
+        self._field: np.ndarray | None = None  # the picture painted into the floor composite
         self._samples: deque[tuple[float, float, float, float, float]] = deque(maxlen=PLOT_SAMPLES)
         self._last_sample = -math.inf
         self._refreshes = 0
@@ -310,24 +311,30 @@ class LocalizationPanel(FloorDragTool):
     def _draw_field(self, session: Session) -> None:
         """The likelihood field image, rebuilt only for a new map or sigma_hit."""
         amcl = session.amcl
+        floor = floor_for(self.server)
+        if floor is None:
+            return
         field = amcl.likelihood_field() if amcl is not None and self.show_field.value else None
         if field is None:
-            if self._field is not None:
-                self._field.visible = False
+            floor.set_visible(FIELD_LAYER, False)
             return
         occ_dist, ox, oy, res = field
-        key = (id(amcl.map), amcl.params.sigma_hit)
-        if key != self._field_key:
+        key = (id(amcl.map), amcl.params.sigma_hit, id(floor))
+        if key != self._field_key or FIELD_LAYER not in floor.layers:
             self._field_key = key
-            if self._field is not None:
-                self._field.remove()
             h, w = occ_dist.shape
-            centre = (ox + (w - 1) * res / 2, oy + (h - 1) * res / 2, Z_FIELD)  # cells centred on corners
-            self._field = self.server.scene.add_image(
-                "/localization/likelihood_field", likelihood_rgba(occ_dist, amcl.params.sigma_hit),
-                render_width=w * res, render_height=h * res, format="png", position=centre,
-                cast_shadow=False, receive_shadow=False)
-        self._field.visible = True
+            centre = (ox + (w - 1) * res / 2, oy + (h - 1) * res / 2)  # cells centred on corners
+            self._field = likelihood_rgba(occ_dist, amcl.params.sigma_hit)
+            # painted into the page's one floor plane (app.floor_composite), not a plane of
+            # its own: a full-floor transparent plane is a full-screen pass in software WebGL
+            floor.set_layer(FIELD_LAYER, self._field, centre, 0.0, w * res, h * res)
+        floor.set_visible(FIELD_LAYER, True)
+
+    @property
+    def field_shown(self) -> bool:
+        """Whether the likelihood field is on the floor now (for tests)."""
+        floor = floor_for(self.server)
+        return floor is not None and floor.shows(FIELD_LAYER)
 
     def _draw_pose(self, pose: Any) -> None:
         if pose is None:

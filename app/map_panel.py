@@ -11,10 +11,11 @@ the difference overlay marks cells the shown map gets wrong against the ground t
 (red: occupied there but free in truth, blue: free there but occupied in truth) and the
 panel gives the IoU of free and of occupied cells.
 
-The grid is ONE image (white free, black occupied, grey unknown), each cell upsampled to a
-block of pixels so the texture's linear filtering keeps cells crisp, sent as PNG; it is
-checked at most once a second (wall clock: this is the viewer, not the core) and re-encoded
-only when its cells or geometry changed. A new loop-closure edge flashes the loop-closure
+The grid is ONE picture (white free, black occupied, grey unknown), painted with the
+difference overlay into the page's one floor plane (app.floor_composite: one texture for
+the floor, the maps and the floor overlays, each cell a block of its pixels so cells stay
+crisp); it is checked at most once a second (wall clock: this is the viewer, not the core)
+and repainted only when its cells or geometry changed. A new loop-closure edge flashes the loop-closure
 segments (yellow, thick) for ``FLASH_S`` seconds.
 
 Files: Save map runs map_saver (``Session.save_map``) into a temporary directory this server
@@ -54,8 +55,7 @@ from core.messages import MapMetaData, MarkerArray, OccupancyGrid
 from core.session import Session
 
 from app.localization_panel import ellipse_segments
-from app.nav_overlays import upsample_factor
-from app.scene import grid_centre, yaw_wxyz
+from app.scene import grid_centre
 from app.sim_loop import post_reporting
 
 
@@ -70,8 +70,6 @@ SOURCES = (SOURCE_SLAM, SOURCE_AMCL, SOURCE_TRUTH)
 CHECK_PERIOD_S = 1.0        # the grid is looked at no more than once a second
 FLASH_S = 2.0               # a loop closure flashes this long
 MAX_UPLOAD_BYTES = 1_000_000  # the message gate's upload limit
-Z_MAP = 0.005               # above the scene's map (0.004), under the costmaps (0.006)
-Z_DIFF = 0.0055
 Z_GRAPH = 0.05
 OCCUPIED_AT = 65            # map_saver's occupied_thresh 0.65
 FREE_AT = 25                # map_saver's free_thresh 0.25 (0..25 free)
@@ -282,8 +280,9 @@ class MapPanel:
         self.to_amcl.on_click(self._on_to_amcl)
         self.explore.on_click(lambda _: self._post(self._start_exploring))
         self.stop.on_click(lambda _: self._post(self._stop_exploring))
-        self._image: viser.ImageHandle | None = None
-        self._diff_image: viser.ImageHandle | None = None
+        # the pictures last painted into the page's floor composite (None: not drawn)
+        self._image: np.ndarray | None = None
+        self._diff_image: np.ndarray | None = None
         self._key: tuple | None = None
         self._checked_at = -math.inf
         self._truth: tuple[float, OccupancyGrid] | None = None
@@ -371,32 +370,27 @@ class MapPanel:
             return
         self._key = key
         info = grid.info
-        factor = upsample_factor(info.width, info.height)
         centre = grid_centre(info)
-        pose = dict(render_width=info.width * info.resolution,
-                    render_height=info.height * info.resolution,
-                    position=(centre.x, centre.y, Z_MAP), wxyz=yaw_wxyz(centre.yaw))
-        if self._image is not None:
-            self._image.remove()
-        self._image = self.server.scene.add_image("/map_panel/grid", map_rgb(cells, factor),
-                                                  format="png", cast_shadow=False,
-                                                  receive_shadow=False, **pose)
+        # Both pictures go into the page's one floor plane (app.floor_composite), one pixel
+        # a cell: the composite resamples them onto its finer pixels, so cells stay crisp.
+        pose = ((centre.x, centre.y), centre.yaw, info.width * info.resolution,
+                info.height * info.resolution)
+        floor = self.scene.floor
+        self._image = map_rgb(cells, 1)
+        floor.set_layer("map_panel", self._image, *pose)
         self.updates += 1
-        if self._diff_image is not None:
-            self._diff_image.remove()
-            self._diff_image = None
-        self.comparison = compare(cells, resample(self.truth(session), info))
+        truth = resample(self.truth(session), info)
+        self.comparison = compare(cells, truth)
+        self._diff_image = None
         if self.diff.value and self.source.value != SOURCE_TRUTH:
-            truth = resample(self.truth(session), info)
-            pose["position"] = (centre.x, centre.y, Z_DIFF)
-            self._diff_image = self.server.scene.add_image(
-                "/map_panel/difference", difference_rgba(cells, truth, factor), format="png",
-                cast_shadow=False, receive_shadow=False, **pose)
+            self._diff_image = difference_rgba(cells, truth, 1)
+            floor.set_layer("difference", self._diff_image, *pose)
+        else:
+            floor.remove_layer("difference")
 
     def _hide(self) -> None:
-        for handle in (self._image, self._diff_image):
-            if handle is not None:
-                handle.remove()
+        self.scene.floor.remove_layer("map_panel")
+        self.scene.floor.remove_layer("difference")
         self._image = self._diff_image = None
         self._key = None
 

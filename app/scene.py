@@ -30,11 +30,13 @@ from core.sim.world import World
 from core.tf import TransformException
 from core.tf.transforms import transform_to_matrix
 
+from app.floor_composite import FloorComposite
+
 FIXED_FRAME = "map"
 SCAN_COLOR = (40, 210, 60)
 PEOPLE_TOPIC = "/people_markers"
 MAP_UPSAMPLE = 4      # cells are drawn crisp: the texture is filtered linearly (viser.md §0)
-MAP_Z = 0.004         # just above the grid, so the two don't z-fight
+FLOOR_COMPOSITE_PX_PER_M = 80  # the floor composite: 4 pixels a 0.05 m map cell
 TF_AXES = (0.22, 0.008)           # length, radius
 TF_AXES_HIGHLIGHT = (0.45, 0.02)
 HIGHLIGHT_COLOR = (255, 200, 0)
@@ -192,7 +194,6 @@ class SceneView:
         self.highlighted: set[str] = set()
         self._map_key: tuple | None = None
         self._map_msg: OccupancyGrid | None = None
-        self._map_handle: viser.ImageHandle | None = None
         self._wheel_cfg: np.ndarray | None = None
         self._tf_nodes: dict[str, _TfNode] = {}
         self._people: dict[tuple[str, int], tuple[viser.CylinderHandle, tuple]] = {}
@@ -228,15 +229,18 @@ class SceneView:
         self.robot_pose = session.ground_truth_pose()  # as drawn (app.camera_view follows it)
 
     def _add_floor(self, centre: tuple[float, float], size: float) -> None:
-        """The floor with 0.5 m cells and 1 m sections, as one textured plane: one draw call
-        of an unlit texture instead of a lit plane and two sets of screen-space lines, which
-        in headless Chromium's SwiftShader cost a rendered frame 15-35 % of its time
-        (A/B in one session, on a loaded 2-core machine)."""
-        (cx, cy) = centre
-        self.server.scene.add_image("/floor", floor_grid_rgb(size), render_width=size,
-                                    render_height=size, format="png",
-                                    position=(cx, cy, 0.0), cast_shadow=False,
-                                    receive_shadow=False)
+        """The floor with 0.5 m cells and 1 m sections: the bottom layer of the page's one
+        floor plane (app.floor_composite), which the occupancy map and the panels' floor
+        overlays are painted into. One unlit texture instead of a lit plane and two sets of
+        screen-space lines, which in headless Chromium's SwiftShader cost a rendered frame
+        15-35 % of its time (A/B in one session, on a loaded 2-core machine)."""
+        self.floor = FloorComposite(self.server, centre, size, FLOOR_COMPOSITE_PX_PER_M)
+        picture = floor_grid_rgb(size)
+        scale = max(1, int(round(self.floor.px_per_m / FLOOR_PX_PER_M)))
+        if scale > 1:  # the same lines, each pixel a block (the composite's resolution)
+            picture = np.repeat(np.repeat(picture, scale, axis=0), scale, axis=1)
+        self.floor.set_layer("floor", picture, centre, 0.0, size, size)
+        self.floor.flush(force=True)
 
     def _add_world(self, world: World) -> None:
         """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
@@ -281,11 +285,11 @@ class SceneView:
         self._refresh_scan(session)
         self._refresh_people(session)
         self._refresh_tf(session)
+        self.floor.flush()  # what the panels painted on the floor, at most 2 Hz
 
     def set_show_map(self, visible: bool) -> None:
         self.show_map = visible
-        if self._map_handle is not None:
-            self._map_handle.visible = visible
+        self.floor.set_visible("map", visible)
 
     def set_show_tf(self, visible: bool) -> None:
         self.show_tf = visible  # applied on the next refresh
@@ -303,13 +307,10 @@ class SceneView:
             return
         self._map_key = key
         centre = grid_centre(info)
-        if self._map_handle is not None:
-            self._map_handle.remove()
-        self._map_handle = self.server.scene.add_image(
-            "/occupancy_map", occupancy_rgb(grid), render_width=info.width * info.resolution,
-            render_height=info.height * info.resolution, format="png",
-            position=(centre.x, centre.y, MAP_Z), wxyz=yaw_wxyz(centre.yaw),
-            cast_shadow=False, receive_shadow=False, visible=self.show_map)
+        # one pixel a cell: the composite resamples it onto its own (finer) pixels
+        self.floor.set_layer("map", occupancy_rgb(grid, upsample=1), (centre.x, centre.y),
+                             centre.yaw, info.width * info.resolution,
+                             info.height * info.resolution, visible=self.show_map)
 
     def _lookup(self, session: Session, target: str, source: str,
                 time: Time | None = None) -> TransformStamped | None:

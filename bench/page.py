@@ -233,13 +233,111 @@ def browse(seconds: float) -> dict[str, float]:
     return out
 
 
+HIDE_JS = """(names) => { const m = window.__viserMutable; const done = [];
+    const objs = names === '*' ? m.scene.children.slice()
+        : names === 'lights' ? (() => { const l = []; m.scene.traverse(o => { if (o.isLight) l.push(o); }); return l; })()
+        : names.map(n => m.nodeRefFromName[n]).filter(o => o);
+    for (const o of objs) { if (o.__navlabWas !== undefined) continue; o.__navlabWas = o.visible;
+        Object.defineProperty(o, 'visible', {get() { return false; }, set(v) {}, configurable: true});
+        done.push(o.name || o.type); }
+    window.__navlabHidden = (window.__navlabHidden || []).concat(objs); m.requestRender(); return done; }"""
+SHOW_ALL_JS = """() => { for (const o of window.__navlabHidden || []) { delete o.visible;
+    o.visible = o.__navlabWas; delete o.__navlabWas; } window.__navlabHidden = [];
+    window.__viserMutable.requestRender(); }"""
+DOM_JS = """(hide) => { const c = window.__viserMutable.canvas; let e = c;
+    while (e && e.parentElement) { for (const s of e.parentElement.children)
+        if (s !== e && s.tagName !== 'SCRIPT') s.style.visibility = hide ? 'hidden' : '';
+        e = e.parentElement; } }"""
+
+def _lab_material(wb: Workbench, material: str) -> None:
+    """Send the lab's meshes again with viser's ``material`` ("standard", "toon3", ...)."""
+    for name in wb.scene.world_meshes:
+        handle = wb.server.scene._handle_from_node_name.get(name)
+        if handle is not None:
+            handle.material = material
+
+
+# (label, viser node names to hide, or '*' for every child of the three.js scene, or
+# 'lights'; hide the DOM around the canvas; a server-side change (wb, on) or None)
+TOGGLES: list[tuple[str, object, bool, Callable | None]] = [
+    ("baseline", [], False, None),
+    ("floor (composite) hidden", ["/floor"], False, None),
+    ("lab meshes hidden", ["/lab"], False, None),
+    ("robot hidden", ["/robot"], False, None),
+    ("scan, tf, nav, people hidden", ["/scan", "/tf_frames", "/tf_labels", "/nav", "/people"],
+     False, None),
+    ("lights hidden", "lights", False, None),
+    ("viser's default lights off", [], False,
+     lambda wb, on: wb.server.scene.configure_default_lights(not on)),
+    ("lab meshes toon3", [], False, lambda wb, on: _lab_material(wb, "toon3" if on else "standard")),
+    ("every scene child hidden", "*", False, None),
+    ("every scene child + DOM hidden", "*", True, None),
+    ("DOM hidden only", [], True, None),
+    ("baseline again", [], False, None),
+]
+
+
+def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
+    """The forced-redraw figures of the default page with one thing at a time hidden in
+    the browser (three.js objects forced invisible; the sim paused, so nothing else moves)."""
+    from playwright.sync_api import sync_playwright
+
+    wb = Workbench(Session(), port=0)
+    wb.start()
+    rows = []
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
+                                        args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1400, "height": 900})
+            page.goto(wb.url.replace("localhost", "127.0.0.1"))
+            page.add_style_tag(content="#webgl-software-rendering{display:none !important}")
+            page.wait_for_function("() => window.__viserMutable?.nodeRefFromName?.['/robot']",
+                                   timeout=60_000)
+            page.wait_for_timeout(4000)
+            wb.set_speed(0.0)
+            page.wait_for_timeout(1000)
+            pid = _browser_pid()
+            print("[page/attribute] nodes: " + ", ".join(sorted(
+                {"/" + n.split("/")[1] for n in page.evaluate(
+                    "() => Object.keys(window.__viserMutable.nodeRefFromName)") if n})))
+            for label, names, dom, change in TOGGLES:
+                if change is not None:
+                    with wb.loop.lock:
+                        change(wb, True)
+                    page.wait_for_timeout(1000)
+                hidden = page.evaluate(HIDE_JS, names) if names else []
+                page.evaluate(DOM_JS, dom)
+                page.wait_for_timeout(300)
+                f = _forced_frames(page, seconds, pid)
+                rows.append((label, f))
+                print(f"[page/attribute] {label:34s} {f['fps']:5.1f} fps  "
+                      f"{f['gpu_ms_per_frame']:6.0f} GPU ms/frame  {f['calls']:3d} calls  "
+                      f"load {os.getloadavg()[0]:.1f}  ({len(hidden)} hidden)", flush=True)
+                page.evaluate(SHOW_ALL_JS)
+                page.evaluate(DOM_JS, False)
+                if change is not None:
+                    with wb.loop.lock:
+                        change(wb, False)
+                    page.wait_for_timeout(1000)
+            browser.close()
+    finally:
+        wb.stop()
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--refreshes", type=int, default=400)
     parser.add_argument("--overlays", choices=("default", "all"), default="all")
     parser.add_argument("--browser", action="store_true", help="measure the page in Chromium")
     parser.add_argument("--seconds", type=float, default=4.0)
+    parser.add_argument("--attribute", action="store_true",
+                        help="forced-redraw figures with one thing at a time hidden")
     args = parser.parse_args()
+    if args.attribute:
+        attribute(args.seconds)
+        return
     if args.browser:
         figures = browse(args.seconds)
         for mode in ("default", "navigating"):

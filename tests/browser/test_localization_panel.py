@@ -178,13 +178,11 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
     camera = look_down_at(workbench, (5.0, 4.0))
     page.screenshot(path="/tmp/navlab_localization_global.png")
     page.get_by_label("Likelihood field").click()
-    poll(lambda: page.evaluate("""() => window.__viserMutable.nodeRefFromName[
-        '/localization/likelihood_field']?.visible === true"""))
+    poll(lambda: workbench.localization_panel.field_shown and not workbench.scene.floor.pending)
     page.wait_for_timeout(1500)
     page.screenshot(path="/tmp/navlab_localization_field.png")
     page.get_by_label("Likelihood field").click()
-    poll(lambda: page.evaluate("""() => window.__viserMutable.nodeRefFromName[
-        '/localization/likelihood_field']?.visible === false"""))
+    poll(lambda: not workbench.localization_panel.field_shown and not workbench.scene.floor.pending)
     with workbench.loop.lock:
         before = workbench.session.ground_truth_pose()
     target = (before.x + 1.2, before.y)

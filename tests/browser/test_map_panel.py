@@ -66,8 +66,12 @@ def floor_white(page, path: str) -> np.ndarray:
     return px.min(axis=2) > 245
 
 
-def grid_in_scene(page) -> bool:
-    return page.evaluate("() => window.__viserMutable?.nodeRefFromName?.['/map_panel/grid'] !== undefined")
+def grid_in_scene(page, workbench) -> bool:
+    """The map panel's grid is painted into the floor composite and that composite is sent
+    (the one floor plane is in the browser's scene)."""
+    floor = workbench.scene.floor
+    return (floor.shows("map_panel") and not floor.pending
+            and page.evaluate("() => window.__viserMutable?.nodeRefFromName?.['/floor'] !== undefined"))
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +79,7 @@ def map_tab(page, workbench):
     page.get_by_role("tab", name="Map").click()
     page.get_by_role("button", name="Save map", exact=True).wait_for()
     page.get_by_role("button", name="Top view").click()
-    poll(lambda: grid_in_scene(page), timeout=20)
+    poll(lambda: grid_in_scene(page, workbench), timeout=20)
     return page
 
 
@@ -99,7 +103,7 @@ def test_the_grid_grows_while_the_robot_explores(map_tab, workbench):
     newly_white = int(np.count_nonzero(after_white & ~before_white))
     assert newly_white > 15_000, newly_white  # free floor drawn where it was grey before
     assert "frontiers" in workbench.map_panel.info.content
-    assert grid_in_scene(page)
+    assert grid_in_scene(page, workbench)
 
 
 def test_save_downloads_a_yaml_and_pgm_pair(map_tab, workbench, tmp_path):
@@ -145,9 +149,8 @@ def test_difference_overlay_and_ground_truth_selector(map_tab, workbench):
     page = map_tab
     page.get_by_text("Difference to ground truth", exact=True).click()
     poll(lambda: workbench.map_panel.diff.value, timeout=10)
-    poll(lambda: page.evaluate(
-        "() => window.__viserMutable?.nodeRefFromName?.['/map_panel/difference'] !== undefined"),
-        timeout=20)
+    floor = workbench.scene.floor
+    poll(lambda: floor.shows("difference") and not floor.pending, timeout=20)
     assert "IoU free" in workbench.map_panel.info.content
     page.wait_for_timeout(1500)
     page.screenshot(path="/tmp/navlab_map_panel_difference.png")
@@ -156,5 +159,6 @@ def test_difference_overlay_and_ground_truth_selector(map_tab, workbench):
     page.get_by_role("option", name="Ground truth", exact=True).click()
     poll(lambda: workbench.map_panel.source.value == "Ground truth", timeout=10)
     poll(lambda: workbench.map_panel._diff_image is None, timeout=10)  # nothing to compare
+    poll(lambda: not floor.shows("difference") and not floor.pending, timeout=10)
     page.wait_for_timeout(2000)
     page.screenshot(path="/tmp/navlab_map_panel_truth.png")

@@ -60,7 +60,11 @@ def test_canvas_shows_the_lab_scan_and_people(page, workbench):
     assert counts["drawn"] > 0.10, counts       # walls, furniture, floor grid
     assert counts["scan_green"] > 100, counts   # /scan points
     assert counts["person_blue"] > 300, counts  # walking people
-    assert page.evaluate("() => '/occupancy_map' in window.__viserMutable.nodeRefFromName")
+    # the occupancy map is painted into the one floor plane (app.floor_composite)
+    assert page.evaluate("() => '/floor' in window.__viserMutable.nodeRefFromName")
+    floor = workbench.scene.floor
+    assert floor.shows("map") or floor.shows("map_panel")
+    assert not page.evaluate("() => '/occupancy_map' in window.__viserMutable.nodeRefFromName")
 
 
 def test_people_walk_in_the_page(page, workbench):

@@ -1,0 +1,228 @@
+"""Everything drawn flat on the floor, composited into ONE texture on ONE plane.
+
+In software WebGL (SwiftShader) a frame costs what its pixels cost, and every full-floor
+image plane (the floor's grid picture, the occupancy map, the map panel's grid, its
+difference overlay, AMCL's likelihood field) is one more pass over most of the screen
+(measured with ``bench/page.py --attribute``: the floor picture and the map's grid each cost
+a frame ~90 ms of the GPU process's CPU on a 2-core machine). So the panels no longer add
+image planes of their own: each hands its picture to the :class:`FloorComposite` of the page
+(``floor_for(server)``) as a *layer* -- an image placed as viser's ``add_image`` would place
+it (centre, yaw, render width and height; row 0 at −y) -- and the composite paints the layers
+in a fixed order (:data:`ORDER`, bottom first: opaque RGB layers cover, RGBA layers blend
+with their alpha as the GPU's alpha blending did) into one RGB image the size of the floor,
+sent to the browser only when a layer changed and no more often than every
+``MIN_PERIOD_S`` of wall time (this is the viewer, not the core), so a map growing under
+SLAM still shows within half a second.
+
+Each layer is resampled onto the composite's pixels by nearest neighbour, through an index
+map computed once per layer geometry (separable for an axis-aligned layer), so a re-composite
+is a few array gathers and blends; the PNG encoding of the result is most of its cost.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import weakref
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import viser
+
+# Bottom first. The local costmap is not here: it is small and moves with the robot at
+# ~2 Hz, so it stays a small plane of its own (re-sending the whole floor for it would cost
+# more than the pixels it covers).
+ORDER = ("floor", "map", "map_panel", "difference", "global_costmap", "likelihood_field")
+MIN_PERIOD_S = 0.5        # at most 2 composites a second
+MAX_PX = 2048             # the composite is at most this many pixels on a side
+Z = 0.0
+
+_registry: "weakref.WeakKeyDictionary[viser.ViserServer, FloorComposite]" = (
+    weakref.WeakKeyDictionary())
+
+
+def floor_for(server: viser.ViserServer) -> "FloorComposite | None":
+    """The floor composite of the page served by ``server`` (None before the scene is built)."""
+    return _registry.get(server)
+
+
+@dataclass
+class FloorLayer:
+    """One picture on the floor, placed as viser places an image: ``centre`` (x, y) and
+    ``yaw`` of the plane, ``width`` × ``height`` metres, row 0 of ``image`` at −y."""
+
+    image: np.ndarray
+    centre: tuple[float, float]
+    yaw: float
+    width: float
+    height: float
+    visible: bool = True
+    _index: tuple | None = field(default=None, repr=False)  # (key, index arrays)
+
+    def geometry(self) -> tuple:
+        return (self.image.shape[:2], self.centre, self.yaw, self.width, self.height)
+
+
+class FloorComposite:
+    """The one floor plane of a page: a square of ``size`` metres centred on ``centre``, at
+    ``px_per_m`` pixels a metre (fewer if that would exceed :data:`MAX_PX`)."""
+
+    def __init__(self, server: viser.ViserServer, centre: tuple[float, float], size: float,
+                 px_per_m: float, name: str = "/floor", min_period_s: float = MIN_PERIOD_S,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.server, self.name, self.size = server, name, float(size)
+        self.centre = (float(centre[0]), float(centre[1]))
+        self.n = max(2, min(MAX_PX, int(round(size * px_per_m))))
+        self.px_per_m = self.n / self.size
+        self.min_period_s, self.clock = min_period_s, clock
+        self.layers: dict[str, FloorLayer] = {}
+        self.sends = 0                 # composites sent (tests read it)
+        self.image: np.ndarray | None = None  # the composite last sent
+        self.handle: viser.ImageHandle | None = None
+        self._dirty = True
+        self._sent_at = -math.inf
+        _registry[server] = self
+
+    # --- layers ----------------------------------------------------------------------------
+
+    def set_layer(self, name: str, image: np.ndarray, centre: tuple[float, float],
+                  yaw: float, width: float, height: float, visible: bool = True) -> None:
+        """Put (or replace) layer ``name`` (one of :data:`ORDER`); RGB covers, RGBA blends."""
+        if name not in ORDER:
+            raise ValueError(f"floor layer {name!r}: expected one of {list(ORDER)}")
+        image = np.asarray(image)
+        if image.ndim != 3 or image.shape[2] not in (3, 4) or image.dtype != np.uint8 \
+                or image.shape[0] < 1 or image.shape[1] < 1:
+            raise ValueError(f"floor layer {name!r}: an (H, W, 3|4) uint8 image, got "
+                             f"{image.shape} {image.dtype}")
+        if not (width > 0 and height > 0):
+            raise ValueError(f"floor layer {name!r}: size {width} × {height} m")
+        old = self.layers.get(name)
+        layer = FloorLayer(image, (float(centre[0]), float(centre[1])), float(yaw),
+                           float(width), float(height), bool(visible))
+        if old is not None and old._index is not None and old.geometry() == layer.geometry():
+            layer._index = old._index
+        self.layers[name] = layer
+        self._dirty = True
+
+    def remove_layer(self, name: str) -> None:
+        if self.layers.pop(name, None) is not None:
+            self._dirty = True
+
+    def set_visible(self, name: str, visible: bool) -> None:
+        layer = self.layers.get(name)
+        if layer is not None and layer.visible != bool(visible):
+            layer.visible = bool(visible)
+            self._dirty = True
+
+    def shows(self, name: str) -> bool:
+        """Whether layer ``name`` is in the composite (present and visible)."""
+        layer = self.layers.get(name)
+        return layer is not None and layer.visible
+
+    # --- compositing -----------------------------------------------------------------------
+
+    def pixel_centres(self) -> tuple[np.ndarray, np.ndarray]:
+        """x of each column's and y of each row's pixel centres (row 0 at −y)."""
+        half = self.size / 2
+        step = self.size / self.n
+        xs = self.centre[0] - half + (np.arange(self.n) + 0.5) * step
+        ys = self.centre[1] - half + (np.arange(self.n) + 0.5) * step
+        return xs, ys
+
+    def _index(self, layer: FloorLayer) -> tuple:
+        """Where each composite pixel falls in ``layer.image``: ('axis', rows, cols, r0, r1,
+        c0, c1) for an axis-aligned layer (the covered block and its source rows / columns),
+        else ('general', flat pixel indices, flat source indices)."""
+        key = layer.geometry()
+        if layer._index is not None and layer._index[0] == key:
+            return layer._index[1]
+        rows_img, cols_img = layer.image.shape[:2]
+        xs, ys = self.pixel_centres()
+        c, s = math.cos(layer.yaw), math.sin(layer.yaw)
+        sx, sy = cols_img / layer.width, rows_img / layer.height
+        if abs(s) < 1e-9 and c > 0:
+            cols = np.floor((xs - layer.centre[0] + layer.width / 2) * sx).astype(np.int64)
+            rows = np.floor((ys - layer.centre[1] + layer.height / 2) * sy).astype(np.int64)
+            in_c = np.flatnonzero((cols >= 0) & (cols < cols_img))
+            in_r = np.flatnonzero((rows >= 0) & (rows < rows_img))
+            if len(in_c) == 0 or len(in_r) == 0:
+                index: tuple = ("axis", None, None, 0, 0, 0, 0)
+            else:
+                index = ("axis", rows[in_r[0]:in_r[-1] + 1], cols[in_c[0]:in_c[-1] + 1],
+                         int(in_r[0]), int(in_r[-1]) + 1, int(in_c[0]), int(in_c[-1]) + 1)
+        else:
+            dx = xs[None, :] - layer.centre[0]
+            dy = ys[:, None] - layer.centre[1]
+            lx, ly = c * dx + s * dy, -s * dx + c * dy
+            cols = np.floor((lx + layer.width / 2) * sx).astype(np.int64)
+            rows = np.floor((ly + layer.height / 2) * sy).astype(np.int64)
+            inside = (cols >= 0) & (cols < cols_img) & (rows >= 0) & (rows < rows_img)
+            flat = np.flatnonzero(inside)
+            index = ("general", flat, rows.ravel()[flat] * cols_img + cols.ravel()[flat])
+        layer._index = (key, index)
+        return index
+
+    def composite(self) -> np.ndarray:
+        """The floor as one (n, n, 3) RGB image, the visible layers painted in ORDER."""
+        out = np.zeros((self.n, self.n, 3), dtype=np.uint8)
+        for name in ORDER:
+            layer = self.layers.get(name)
+            if layer is None or not layer.visible:
+                continue
+            index = self._index(layer)
+            if index[0] == "axis":
+                _, rows, cols, r0, r1, c0, c1 = index
+                if rows is None:
+                    continue
+                src = layer.image[rows[:, None], cols[None, :]]
+                _paint(out[r0:r1, c0:c1], src)
+            else:
+                _, flat, source = index
+                if len(flat) == 0:
+                    continue
+                pixels = out.reshape(-1, 3)
+                src = layer.image.reshape(-1, layer.image.shape[2])[source]
+                block = pixels[flat]
+                _paint(block, src)
+                pixels[flat] = block
+        return out
+
+    def flush(self, force: bool = False) -> bool:
+        """Send the composite if a layer changed and the last send is ``min_period_s`` old
+        (or ``force``); True when it sent."""
+        if not self._dirty and self.handle is not None:
+            return False
+        now = self.clock()
+        if not force and self.handle is not None and now - self._sent_at < self.min_period_s:
+            return False
+        self.image = self.composite()
+        self._dirty, self._sent_at = False, now
+        if self.handle is None:
+            self.handle = self.server.scene.add_image(
+                self.name, self.image, render_width=self.size, render_height=self.size,
+                format="png", position=(self.centre[0], self.centre[1], Z),
+                cast_shadow=False, receive_shadow=False)
+        else:
+            self.handle.image = self.image
+        self.sends += 1
+        return True
+
+    @property
+    def pending(self) -> bool:
+        """A layer changed since the last send."""
+        return self._dirty
+
+
+def _paint(dst: np.ndarray, src: np.ndarray) -> None:
+    """``src`` (RGB: covers; RGBA: blends by its alpha) onto ``dst`` (RGB), in place."""
+    if src.shape[-1] == 3:
+        dst[...] = src
+        return
+    alpha = src[..., 3:4].astype(np.uint16)
+    if not alpha.any():
+        return
+    blended = (src[..., :3].astype(np.uint16) * alpha
+               + dst.astype(np.uint16) * (255 - alpha) + 127) // 255
+    dst[...] = blended.astype(np.uint8)
