@@ -1,6 +1,6 @@
 """Loop benchmark: the real-time factor of the whole navigating loop, and where its time goes.
 
-    python bench/loop.py [--seconds 120] [--breakdown] [--config "ekf + amcl" ...]
+    python bench/loop.py [--seconds 120] [--warmup 3] [--breakdown] [--config "ekf + amcl" ...]
 
 The P3DX drives a fixed round of four goals across the lab (Nav2's default tree, replanning at
 1 Hz, RPP, both costmaps, the people walking) for ``--seconds`` of simulated time, in three
@@ -17,6 +17,11 @@ The real-time factor is simulated seconds over the process CPU seconds the loop 
 ``--breakdown`` adds, per configuration, each component's own CPU time per simulated second
 (its update, or its topic callbacks), the way a profiler's "tottime" splits a run.
 ``--config`` (repeatable) runs only the named configurations; the first one run is the peer.
+``--warmup`` (simulated seconds, default 3) first drives a throwaway session of each
+configuration, untimed: numba loads its compiled kernels from the cache on their first call,
+and compiles them again (seconds of CPU) when their source file has changed since, which is a
+cost of editing the code, not of the loop (a first run after an edit read 17.8× where the next
+read 21×). Its CPU time is printed beside the table; ``--warmup 0`` times everything.
 To compare two versions of the code, run both at the same time (CPU time, so each is charged
 only its own work) and compare per component.
 """
@@ -94,19 +99,33 @@ def drive(session: Session, seconds: float) -> tuple[float, int]:
     return time.process_time() - start, reached
 
 
+def warm_up(config: dict, seconds: float) -> float:
+    """Drive a throwaway session of ``config`` for ``seconds``; returns its CPU seconds."""
+    if seconds <= 0:
+        return 0.0
+    start = time.process_time()
+    drive(make_session(config), seconds)
+    return time.process_time() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=120.0, help="simulated seconds each")
+    parser.add_argument("--warmup", type=float, default=3.0,
+                        help="simulated seconds of an untimed session first (numba's kernels)")
     parser.add_argument("--breakdown", action="store_true", help="CPU time per component")
     parser.add_argument("--config", action="append", choices=sorted(CONFIGS),
                         help="run only this configuration (repeatable); default: all three")
     args = parser.parse_args()
     if not args.seconds > 0:
         parser.error(f"--seconds: expected > 0, got {args.seconds}")
-    rows, peer = [], None
+    if not 0 <= args.warmup <= 60:
+        parser.error(f"--warmup: expected 0 to 60 simulated seconds, got {args.warmup}")
+    rows, peer, warm = [], None, {}
     for label, config in CONFIGS.items():
         if args.config and label not in args.config:
             continue
+        warm[label] = warm_up(config, args.warmup)
         session = make_session(config)
         breakdown = Breakdown(session) if args.breakdown else None
         cpu, reached = drive(session, args.seconds)
@@ -118,10 +137,12 @@ def main() -> None:
             for name, spent in breakdown.seconds.most_common(14):
                 print(f"  {spent / args.seconds * 1e3:7.2f}  {name}")
     print(f"\n[loop] {args.seconds:.0f} s simulated each, a round of goals"
-          f"{' (timed with the breakdown on: slower)' if args.breakdown else ''}")
-    print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s} {'vs peer':>8s} {'goals':>6s}")
+          f"{' (timed with the breakdown on: slower)' if args.breakdown else ''}"
+          f", after {args.warmup:g} s of untimed warm-up")
+    print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s} {'vs peer':>8s} {'goals':>6s}"
+          f" {'warm-up CPU s':>14s}")
     for label, ms, rtf, ratio, reached in rows:
-        print(f"  {label:15s} {ms:7.1f} {rtf:6.1f}× {ratio:7.2f}  {reached:5d}")
+        print(f"  {label:15s} {ms:7.1f} {rtf:6.1f}× {ratio:7.2f}  {reached:5d} {warm[label]:14.2f}")
     print("  target: ekf + amcl ≥ 20× real time")
 
 
