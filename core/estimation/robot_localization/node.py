@@ -57,6 +57,10 @@ SET_POSE_TOPIC = "/set_pose"
 CMD_VEL_TOPIC = "/cmd_vel"
 
 
+def _arrival(item: tuple) -> int:
+    return item[0]
+
+
 class RosFilterNode(Component):
     """The common node; :class:`EkfFilterNode` and :class:`UkfFilterNode` pick the filter."""
 
@@ -231,9 +235,12 @@ class RosFilterNode(Component):
         """Prepare the waiting messages, in arrival order across inputs."""
         waiting = []
         for name, box in self._inbox.items():
-            waiting.extend((seq, name, msg) for seq, msg in box)
-            box.clear()
-        waiting.sort(key=lambda item: item[0])
+            if box:
+                waiting.extend((seq, name, msg) for seq, msg in box)
+                box.clear()
+        if not waiting:  # most timer ticks (30 Hz against inputs at 10 Hz)
+            return
+        waiting.sort(key=_arrival)
         handlers = {"odom": self.queue.odometry, "pose": self.queue.pose,
                     "twist": self.queue.twist, "imu": self.queue.imu}
         for _, name, msg in waiting:
