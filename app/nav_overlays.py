@@ -18,7 +18,9 @@ through TF at its stamp and drawn there: it then moves with the robot like the r
 and is re-sent only when its shape changes. The controller's topics are drawn while they
 are fresh (a message within ``STALE_AFTER_S`` of simulated time). Each costmap is checked at
 most every ``COSTMAP_EVERY`` refreshes (~2 Hz) and re-encoded only when its cells or
-geometry changed, into buffers it reuses.
+geometry changed, into buffers it reuses. The global costmap, in the fixed frame, is painted
+into the page's one floor plane (app.floor_composite) rather than drawn as a plane of its
+own; the local costmap, a small window that moves with the robot, keeps its own plane.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from core.session import Session
 from core.tf import TransformException
 from core.tf.transforms import transform_to_matrix
 
+from app.floor_composite import floor_for
 from app.scene import FIXED_FRAME, frame_pose, grid_centre, node_name, yaw_wxyz
 
 PLAN_TOPIC = "/plan"
@@ -408,12 +411,19 @@ class _Freshness:
 
 class _CostmapImage:
     """One OccupancyGrid drawn as an image under its frame node, re-encoded only when its
-    cells or geometry changed, into buffers it keeps."""
+    cells or geometry changed, into buffers it keeps.
+
+    With ``floor_layer``, a grid in the fixed frame is painted into the page's one floor
+    plane instead (app.floor_composite: a full-floor transparent plane is one more pass
+    over most of the screen in software WebGL); a grid in another frame (a rolling window
+    in ``odom``) keeps its own plane under its frame node."""
 
     def __init__(self, server: viser.ViserServer, topic: str, leaf: str, z: float,
-                 palette: np.ndarray = COSTMAP_PALETTE) -> None:
+                 palette: np.ndarray = COSTMAP_PALETTE, floor_layer: str | None = None) -> None:
         self.server, self.topic, self.leaf, self.z = server, topic, leaf, z
         self.palette = palette
+        self.floor_layer = floor_layer
+        self.in_floor = False   # the grid last drawn went into the floor composite
         self._clip: tuple | None = None  # (bounds, grid pose) the outside mask was made for
         self.handle: viser.ImageHandle | None = None
         self._msg: OccupancyGrid | None = None
@@ -426,10 +436,19 @@ class _CostmapImage:
     def update(self, session: Session, frames: TfFrames, visible: bool) -> None:
         grid = session.latest(self.topic)
         parent = frames.node(session, grid.header.frame_id) if grid is not None else None
+        floor = floor_for(self.server) if self.floor_layer else None
         if not visible or parent is None:
             if self.handle is not None:
                 self.handle.visible = False
+            if floor is not None:
+                floor.set_visible(self.floor_layer, False)
             return
+        if floor is not None and (grid.header.frame_id or FIXED_FRAME) == FIXED_FRAME:
+            self._draw_in_floor(session, grid, floor)
+            return
+        if floor is not None:
+            floor.set_visible(self.floor_layer, False)
+            self.in_floor = False
         pose = frame_pose(session, grid.header.frame_id)
         clip = None
         if pose is not None:  # to the cell: a grid that moved by less is not re-drawn
@@ -476,9 +495,36 @@ class _CostmapImage:
         self._key = key
         self.sends += 1
 
+    def _draw_in_floor(self, session: Session, grid: OccupancyGrid, floor) -> None:
+        """Paint ``grid`` (in the fixed frame) into the floor composite, one pixel a cell,
+        cells beyond the world's walls left out; only when its cells or geometry changed."""
+        if self.handle is not None:
+            self.handle.visible = False
+        info = grid.info
+        if grid is not self._msg or not self.in_floor or self.floor_layer not in floor.layers:
+            self._msg = grid
+            cells = occupancy_cells(grid)
+            if session.world.bounds:
+                outside = cells_outside(info, Pose2D(), session.world.bounds)
+                if outside.any():
+                    cells = np.where(outside, np.uint8(0), cells)
+            centre = grid_centre(info)
+            key = ("floor", cells.shape, info.resolution, centre)
+            if not (self.in_floor and key == self._key and np.array_equal(cells, self._cells)
+                    and self.floor_layer in floor.layers):
+                self._cells = cells.copy()
+                self._image = costmap_rgba(cells, 1, palette=self.palette)
+                floor.set_layer(self.floor_layer, self._image, (centre.x, centre.y), centre.yaw,
+                                info.width * info.resolution, info.height * info.resolution)
+                self._key = key
+                self.sends += 1
+            self.in_floor = True
+        floor.set_visible(self.floor_layer, True)
+
     def forget(self) -> None:
         """Compare the next grid with nothing (after a reset)."""
         self._msg = self._key = self._clip = None
+        self.in_floor = False
 
 
 class NavOverlays:
@@ -513,7 +559,7 @@ class NavOverlays:
         self.local_costmap = _CostmapImage(server, LOCAL_COSTMAP_TOPIC, "local_costmap",
                                            Z_LOCAL_COSTMAP, LOCAL_COSTMAP_PALETTE)
         self.global_costmap = _CostmapImage(server, GLOBAL_COSTMAP_TOPIC, "global_costmap",
-                                            Z_GLOBAL_COSTMAP)
+                                            Z_GLOBAL_COSTMAP, floor_layer="global_costmap")
         self._obstacles: list[viser.MeshHandle] = []
         self._obstacle_key: tuple = ()
         self._waypoint_labels: list[viser.LabelHandle] = []

@@ -6,8 +6,11 @@ scan's stamp), ``/people_markers`` (visualization_msgs/MarkerArray) and the TF b
 Static things (walls, furniture, the robot's meshes) are sent once; the static world goes as
 one mesh per material (a few objects, not one per box), which software WebGL (SwiftShader,
 what many laptops and every CI browser have) draws fluidly; so does the lighting: plain lights
-without shadows or an environment map unless the Sim tab turns them on, and the floor's grid
-is one texture. The robot's frames share one label and one set of axes (the TF tab can show
+without shadows or an environment map unless the Sim tab turns them on. Everything flat on
+the floor -- the floor's grid, the occupancy map, and the panels' floor overlays (the Map
+tab's grid and difference, the global costmap, AMCL's likelihood field) -- is ONE texture on
+ONE plane (``self.floor``, app.floor_composite), re-sent at most twice a second when a
+layer changed. The robot's frames share one label and one set of axes (the TF tab can show
 every frame). Each refresh only moves nodes that moved and replaces the scan points; the
 occupancy image is re-encoded only when ``/map`` changes, people only when a new marker array
 arrives. All refresh methods run in the sim-loop thread.

@@ -31,6 +31,7 @@ from app.message_gate import Limits, MessageGate
 from app.nav_overlays import NavOverlays
 from app.nav_panel import NavPanel
 from app.params_panel import ParamsPanel
+from app.page_style import add_page_style
 from app.scene import SceneView
 from app.security import (HandshakeGuard, is_loopback, new_token, page_url,
                           normalize_origin, start_viser)
@@ -105,6 +106,7 @@ class Workbench:
         with tabs.add_tab("Lessons", viser.Icon.SCHOOL):  # its state outlives a page rebuild
             self.lessons_state = getattr(self, "lessons_state", None) or LessonsState()
             self.lessons_panel = LessonsPanel(gui, self.loop, self.switch_to, self.lessons_state)
+        add_page_style(gui)  # cheaper compositing in software WebGL (app/page_style.py)
         self.loop.refreshers.append(self._refresh)
 
     def _refresh(self, session: Session) -> None:

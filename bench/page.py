@@ -32,6 +32,15 @@ frame on every animation frame (``window.__viserMutable.requestRender()``, viser
 scheduler) in the default state, so frames per second there = 1 / cost of a frame, with the
 GPU process's CPU milliseconds per frame (SwiftShader's work, steadier than wall time on a
 busy machine).
+
+    python bench/page.py --attribute [--seconds 3]
+
+Where a frame's cost goes: the forced-redraw figure (with the renderer process's CPU
+milliseconds a frame too) of the default page, paused, with one thing at a time hidden in the
+browser (three.js objects forced invisible: the floor plane, the lab, the robot, the small
+overlays, the lights, everything; the control panel; app.page_style's CSS off) or changed
+on the server (viser's default lights off). Each row is measured right after the one
+before it, so compare rows of one run, and on a quiet machine.
 """
 
 from __future__ import annotations
@@ -123,24 +132,26 @@ def click_latency(page, locator, changed: str) -> float:
     return time.perf_counter() - t0
 
 
-def _gpu_process_cpu_s(browser_pid: int | None) -> float:
-    """CPU seconds the browser's GPU process has used (Linux /proc; 0 where unknown)."""
+def _gpu_process_cpu_s(browser_pid: int | None, kind: bytes = b"--type=gpu-process") -> float:
+    """CPU seconds the browser's GPU process (or, with ``kind=b"--type=renderer"``, its
+    renderer processes together) has used (Linux /proc; 0 where unknown)."""
+    total = 0.0
     for entry in os.listdir("/proc"):
         if not entry.isdigit():
             continue
         try:
             with open(f"/proc/{entry}/cmdline", "rb") as f:
                 cmd = f.read()
-            if b"--type=gpu-process" not in cmd:
+            if kind not in cmd:
                 continue
             with open(f"/proc/{entry}/stat") as f:
                 fields = f.read().rsplit(")", 1)[1].split()
             if browser_pid is not None and int(fields[1]) != browser_pid:  # ppid
                 continue
-            return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+            total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
         except (OSError, IndexError, ValueError):
             continue
-    return 0.0
+    return total
 
 
 def _frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
@@ -160,12 +171,15 @@ def _forced_frames(page, seconds: float, browser_pid: int | None) -> dict[str, f
     the GPU process's CPU milliseconds per frame drawn."""
     frame0, _, _ = page.evaluate(RENDER_INFO_JS)
     cpu0, t0 = _gpu_process_cpu_s(browser_pid), time.perf_counter()
+    renderer0 = _gpu_process_cpu_s(browser_pid, b"--type=renderer")
     page.evaluate(FORCED_FPS_JS, seconds * 1000)
     wall = time.perf_counter() - t0
     frame1, calls, triangles = page.evaluate(RENDER_INFO_JS)
     drawn = max(frame1 - frame0, 1)
+    renderer = _gpu_process_cpu_s(browser_pid, b"--type=renderer") - renderer0
     return {"fps": (frame1 - frame0) / wall, "calls": calls, "triangles": triangles,
-            "gpu_ms_per_frame": 1e3 * (_gpu_process_cpu_s(browser_pid) - cpu0) / drawn}
+            "gpu_ms_per_frame": 1e3 * (_gpu_process_cpu_s(browser_pid) - cpu0) / drawn,
+            "renderer_ms_per_frame": 1e3 * renderer / drawn}
 
 
 def _browser_pid() -> int | None:
@@ -244,36 +258,32 @@ HIDE_JS = """(names) => { const m = window.__viserMutable; const done = [];
 SHOW_ALL_JS = """() => { for (const o of window.__navlabHidden || []) { delete o.visible;
     o.visible = o.__navlabWas; delete o.__navlabWas; } window.__navlabHidden = [];
     window.__viserMutable.requestRender(); }"""
-DOM_JS = """(hide) => { const c = window.__viserMutable.canvas; let e = c;
+DOM_JS = """(mode) => { const c = window.__viserMutable.canvas; let e = c;
     while (e && e.parentElement) { for (const s of e.parentElement.children)
-        if (s !== e && s.tagName !== 'SCRIPT') s.style.visibility = hide ? 'hidden' : '';
-        e = e.parentElement; } }"""
-
-def _lab_material(wb: Workbench, material: str) -> None:
-    """Send the lab's meshes again with viser's ``material`` ("standard", "toon3", ...)."""
-    for name in wb.scene.world_meshes:
-        handle = wb.server.scene._handle_from_node_name.get(name)
-        if handle is not None:
-            handle.material = material
+        if (s !== e && s.tagName !== 'SCRIPT') s.style.visibility = mode === 'panel' ? 'hidden' : '';
+        e = e.parentElement; }
+    for (const s of document.querySelectorAll('style'))
+        if (s.textContent.includes('canvas[width="0"]') && s.sheet) s.sheet.disabled = mode === 'nostyle'; }"""
 
 
 # (label, viser node names to hide, or '*' for every child of the three.js scene, or
-# 'lights'; hide the DOM around the canvas; a server-side change (wb, on) or None)
-TOGGLES: list[tuple[str, object, bool, Callable | None]] = [
-    ("baseline", [], False, None),
-    ("floor (composite) hidden", ["/floor"], False, None),
-    ("lab meshes hidden", ["/lab"], False, None),
-    ("robot hidden", ["/robot"], False, None),
+# 'lights'; '' or 'panel' (the DOM around the canvas hidden) or 'nostyle' (app.page_style's
+# CSS off); a server-side change (wb, on) or None)
+TOGGLES: list[tuple[str, object, str, Callable | None]] = [
+    ("baseline", [], "", None),
+    ("page style off (2D overlay canvas back)", [], "nostyle", None),
+    ("floor (composite) hidden", ["/floor"], "", None),
+    ("lab meshes hidden", ["/lab"], "", None),
+    ("robot hidden", ["/robot"], "", None),
     ("scan, tf, nav, people hidden", ["/scan", "/tf_frames", "/tf_labels", "/nav", "/people"],
-     False, None),
-    ("lights hidden", "lights", False, None),
-    ("viser's default lights off", [], False,
+     "", None),
+    ("lights hidden", "lights", "", None),
+    ("viser's default lights off", [], "",
      lambda wb, on: wb.server.scene.configure_default_lights(not on)),
-    ("lab meshes toon3", [], False, lambda wb, on: _lab_material(wb, "toon3" if on else "standard")),
-    ("every scene child hidden", "*", False, None),
-    ("every scene child + DOM hidden", "*", True, None),
-    ("DOM hidden only", [], True, None),
-    ("baseline again", [], False, None),
+    ("every scene child hidden", "*", "", None),
+    ("every scene child + panel hidden", "*", "panel", None),
+    ("panel hidden only", [], "panel", None),
+    ("baseline again", [], "", None),
 ]
 
 
@@ -312,10 +322,11 @@ def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
                 f = _forced_frames(page, seconds, pid)
                 rows.append((label, f))
                 print(f"[page/attribute] {label:34s} {f['fps']:5.1f} fps  "
-                      f"{f['gpu_ms_per_frame']:6.0f} GPU ms/frame  {f['calls']:3d} calls  "
+                      f"{f['gpu_ms_per_frame']:6.0f} GPU ms/frame  "
+                      f"{f['renderer_ms_per_frame']:5.0f} renderer ms/frame  {f['calls']:3d} calls  "
                       f"load {os.getloadavg()[0]:.1f}  ({len(hidden)} hidden)", flush=True)
                 page.evaluate(SHOW_ALL_JS)
-                page.evaluate(DOM_JS, False)
+                page.evaluate(DOM_JS, "")
                 if change is not None:
                     with wb.loop.lock:
                         change(wb, False)
@@ -347,7 +358,8 @@ def main() -> None:
                   f"{f['gpu_cpu']:.2f} CPU s/s")
         print(f"[page/browser] forced redraw (a frame requested every animation frame, "
               f"default state): {figures['forced_fps']:.1f} fps, {figures['forced_calls']} "
-              f"draw calls, GPU process {figures['forced_gpu_ms_per_frame']:.0f} CPU ms a frame")
+              f"draw calls, GPU process {figures['forced_gpu_ms_per_frame']:.0f} CPU ms a frame, "
+              f"renderer {figures['forced_renderer_ms_per_frame']:.0f} CPU ms a frame")
         print(f"[page/browser] fps default {figures['default_fps']:.1f}, "
               f"navigating {figures['navigating_fps']:.1f}; click latency: 1x at max "
               f"{1e3 * figures['click_1x_at_max_s']:.0f} ms "

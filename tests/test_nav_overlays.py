@@ -345,8 +345,11 @@ def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
     assert tuple(image.image[40, 80]) == (140, 0, 0, round(255 * ov.OVERLAY_ALPHA))
     assert tuple(image.image[44, 80, :3]) == (255, 225, 0)                              # (20, 11)
     assert np.count_nonzero(image.image[..., 3]) == 2 * 16   # unknown stays transparent
-    glob = overlays.global_costmap.handle
-    assert glob.name == "/nav/tf/map/global_costmap" and tuple(glob.image[0, 4, :3]) == (127, 0, 128)
+    # the global costmap (in the fixed frame) is painted into the one floor plane, a pixel a cell
+    layer = bare.scene.floor.layers["global_costmap"]
+    assert overlays.global_costmap.handle is None and bare.scene.floor.shows("global_costmap")
+    assert layer.image.shape == (1, 2, 4) and tuple(layer.image[0, 1, :3]) == (127, 0, 128)
+    assert layer.centre == pytest.approx((3.1, 4.05)) and layer.width == pytest.approx(0.2)
     # the same cells published again are not sent again; new cells are, into the same buffer
     sends, buffer = overlays.local_costmap.sends, image.image
     session.topics.publish("/local_costmap/costmap", OccupancyGrid(
@@ -362,7 +365,7 @@ def test_costmaps_are_drawn_from_the_occupancy_grids(bare):
     assert bare.nav_panel.checkboxes["global_costmap"].value  # the panel shows what is drawn
     overlays.set_visibility(local_costmap=False, global_costmap=False)
     bare.loop._refresh()
-    assert not image.visible and not glob.visible
+    assert not image.visible and not bare.scene.floor.shows("global_costmap")
     assert not bare.nav_panel.checkboxes["local_costmap"].value
     overlays.set_visibility(local_costmap=True)
 

@@ -203,7 +203,12 @@ def test_costmap_checkboxes_show_and_hide_the_costmaps(page, workbench):
     assert not overlays.show.global_costmap  # off by default, as in RViz's Nav2 config
     page.get_by_label("Global costmap").click()
     poll(lambda: overlays.show.global_costmap)
-    poll(lambda: node_shown(page, "/nav/tf/map/global_costmap"))
+    # the global costmap is painted into the one floor plane: its pixels change there
+    floor = workbench.scene.floor
+    before = floor.image.copy()
+    poll(lambda: floor.shows("global_costmap") and not floor.pending)
+    changed = np.any(floor.image != before, axis=2)
+    assert changed.mean() > 0.05, changed.mean()  # inflation around every wall and table
     page.get_by_label("Local costmap").click()
     poll(lambda: not overlays.show.local_costmap)
     poll(lambda: not node_shown(page, "/nav/tf/odom/local_costmap"))
@@ -211,7 +216,8 @@ def test_costmap_checkboxes_show_and_hide_the_costmaps(page, workbench):
     page.get_by_label("Global costmap").click()
     page.get_by_label("Local costmap").click()
     poll(lambda: not overlays.show.global_costmap and overlays.show.local_costmap)
-    poll(lambda: not node_shown(page, "/nav/tf/map/global_costmap"))
+    poll(lambda: not floor.shows("global_costmap") and not floor.pending)
+    assert np.array_equal(floor.image, before)  # the floor as it was
     poll(lambda: node_shown(page, "/nav/tf/odom/local_costmap"))
 
 
