@@ -3,10 +3,17 @@
     python bench/localization.py [--seeds 20] [--first-seed 0] [--jobs 1] [--profile lab|nav2]
                                  [--set name=value ...] [--only tracking,global,kidnap,timing,rtf]
                                  [--cprofile] [--odometry ekf|wheel] [--undo-map-quirk]
+                                 [--doors-open-in-map]
 
 For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
 wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
-the ground-truth localization keeps driving nothing else):
+the ground-truth localization keeps driving nothing else). AMCL's map is maps/lab.yaml with the
+two shut doors drawn in (:func:`map_with_boxes`): the lab as it would be mapped the way the
+bench runs it. Until 2026-12-24 AMCL got the doorways open (``--doors-open-in-map``) while the
+robot, starting 1 m from the main door, saw the door shut: about a tenth of its beams had no
+counterpart in the map during the first seconds of global localization, which is where the
+true pose and the lab's 180° alias (about (5.9, 3.7): the main door corner ↔ the store room
+corner) are told apart:
 
 1. tracking: start 0.5 m / 20° off (covariance 0.5², 0.5², (π/12)²), drive 90 s; convergence
    time (error < 0.15 m and < 5° for 3 s) and RMS position / yaw error after convergence of two
@@ -22,9 +29,13 @@ the ground-truth localization keeps driving nothing else):
    and, as a diagnostic beside them, the seconds the wanderer held the robot fast (asked for
    ≥ 25 cm in 1 s, moved < 5 cm: wedged against a table or a person, wheels slipping, the robot
    turned by contact), where AMCL, as nav2, does not update without odometry motion and only
-   the composed estimate's error grows, with the composed yaw over the other samples;
+   the composed estimate's error grows, with the composed yaw over the other samples; and the
+   error at the updates taken apart (:func:`decomposition`): mean and spread per map axis,
+   along / across the heading and yaw, driving straight and turning;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
-   error stays < 0.3 m and < 10° for 5 s;
+   error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
+   particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
+   truth onto the final estimate;
 3. kidnap: start at the true pose, drive 20 s, teleport the robot (odometry does not notice),
    drive 60 s; recovery time as in 2;
 4. timing: one filter update (motion model, likelihood field, KLD resample, clusters, outputs) at
@@ -60,7 +71,7 @@ import pstats
 import statistics
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -71,7 +82,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from core.estimation.amcl import AmclNode  # noqa: E402
 from core.estimation.amcl.params import LAB_PROFILE  # noqa: E402
 from core.geometry import Pose2D, normalize_angle  # noqa: E402
-from core.messages import Header, PoseWithCovarianceStamped  # noqa: E402
+from core.messages import Header, OccupancyGrid, PoseWithCovarianceStamped  # noqa: E402
 from core.nav.wander import Wanderer  # noqa: E402
 from core import paths  # noqa: E402
 from core.scenario import Scenario, load_scenario  # noqa: E402
@@ -79,6 +90,8 @@ from core.session import Session  # noqa: E402
 from sim import close_outer_doors  # noqa: E402
 
 KIDNAP_TO = (10.0, 1.2, 2.0)
+SCAN_PERIOD_NS = 100_000_000  # the lab's lidar, 10 Hz
+TURNING = 0.3  # rad/s: the truth turning faster than this counts as turning in the decomposition
 WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
 WEDGED_ASKED_M = 0.25
 
@@ -125,16 +138,47 @@ class Run:
 
 ODOMETRY = "ekf"
 UNDO_MAP_QUIRK = False
+DOORS_OPEN_IN_MAP = False
+
+
+def map_with_boxes(grid: OccupancyGrid, polygons: list[np.ndarray]) -> OccupancyGrid:
+    """A copy of ``grid`` with every cell whose centre lies inside one of the convex
+    ``polygons`` (corners in map metres, either winding) marked occupied (100): the lab as it
+    would be mapped with those boxes standing in it (maps/lab.pgm draws each wall as the cells
+    whose centres lie in it, so a box across a doorway gives the wall's own rows)."""
+    out = copy.deepcopy(grid)
+    info = out.info
+    w, h, res = info.width, info.height, info.resolution
+    cells = np.array(out.data, dtype=np.int16).reshape(h, w)
+    cx = info.origin.position.x + res * (np.arange(w) + 0.5)
+    cy = info.origin.position.y + res * (np.arange(h) + 0.5)
+    px, py = np.meshgrid(cx, cy)
+    for poly in polygons:
+        poly = np.asarray(poly, dtype=float)
+        side = []
+        for (x0, y0), (x1, y1) in zip(poly, np.roll(poly, -1, axis=0)):
+            side.append((x1 - x0) * (py - y0) - (y1 - y0) * (px - x0))
+        side = np.array(side)
+        cells[(side >= 0).all(axis=0) | (side <= 0).all(axis=0)] = 100
+    out.data = cells.astype(np.int8).reshape(-1)
+    return out
 
 
 def start(seed: int, params: dict) -> Run:
+    """A seeded lab session with its outer doors shut, and an ``amcl`` node on the lab map: by
+    default the map with the shut doors drawn in, as the lab would be mapped the way it is run
+    (the robot starts 1 m from the main door; with the doorway open in the map, the beams on
+    the shut door had no counterpart in the map just when global localization decides between
+    the true pose and the lab's 180° alias); ``DOORS_OPEN_IN_MAP`` keeps maps/lab.yaml as it is."""
     session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
     close_outer_doors(session)
     node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
+    grid = session.map if DOORS_OPEN_IN_MAP else map_with_boxes(session.map, session.obstacles())
     if UNDO_MAP_QUIRK:
-        grid = copy.deepcopy(session.map)
+        grid = copy.deepcopy(grid)
         grid.info.origin.position.x += grid.info.resolution / 2
         grid.info.origin.position.y += grid.info.resolution / 2
+    if grid is not session.map:
         node._on_map(grid)
     return Run(session, node, Wanderer(np.random.default_rng(1000 + seed)))
 
@@ -173,12 +217,16 @@ class Tracking:
     amcl_count: int = 0
     wedged_s: float = 0.0  # seconds after convergence the robot was held fast (see wedged())
     yaw_moving: float = math.nan  # the composed RMS yaw over the other samples
+    # /amcl_pose's signed errors after convergence: x, y in map, along and across the truth's
+    # heading (m), yaw (rad), and the truth's turn rate over the scan before (rad/s)
+    amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
     run = start(seed, params)
     truth_at: dict[int, Pose2D] = {}  # scan stamp (ns) → the true pose it was cast from
     amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
+    signed: list[tuple[float, ...]] = []  # (stamp s, x, y, along, across, yaw, turn rate)
 
     def on_scan(msg) -> None:
         truth_at[msg.header.stamp.nanoseconds()] = run.session.ground_truth_pose()
@@ -189,8 +237,14 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
         gt = truth_at.get(msg.header.stamp.nanoseconds())
         if gt is not None:
             p = Pose2D.from_pose(msg.pose.pose)
-            amcl.append((msg.header.stamp.nanoseconds() * 1e-9, math.hypot(p.x - gt.x, p.y - gt.y),
+            stamp = msg.header.stamp.nanoseconds()
+            amcl.append((stamp * 1e-9, math.hypot(p.x - gt.x, p.y - gt.y),
                          abs(normalize_angle(p.yaw - gt.yaw))))
+            ex, ey, c, s = p.x - gt.x, p.y - gt.y, math.cos(gt.yaw), math.sin(gt.yaw)
+            before = truth_at.get(stamp - SCAN_PERIOD_NS)
+            rate = normalize_angle(gt.yaw - before.yaw) * 1e9 / SCAN_PERIOD_NS if before else 0.0
+            signed.append((stamp * 1e-9, ex, ey, c * ex + s * ey, -s * ex + c * ey,
+                           normalize_angle(p.yaw - gt.yaw), rate))
 
     run.session.topics.subscribe("/scan", on_scan)
     run.session.topics.subscribe("/amcl_pose", on_amcl_pose)
@@ -221,16 +275,78 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
         out.amcl_pos = math.sqrt(sum(a[1] ** 2 for a in at_updates) / len(at_updates))
         out.amcl_yaw = math.sqrt(sum(a[2] ** 2 for a in at_updates) / len(at_updates))
         out.amcl_count = len(at_updates)
+        out.amcl_errors = np.array([a[1:] for a in signed if a[0] >= conv])
     return out
 
 
-def bench_global(seed: int, params: dict, seconds: float = 60.0) -> float | None:
+@dataclass
+class GlobalRun:
+    """One global localization run: the convergence time (None: not within the limit) and, for
+    the diagnosis of a failure, when the last particle near the truth (within NEAR_TRUTH) left
+    the cloud, and the published estimate and the truth at the end."""
+
+    converged: float | None
+    truth_lost: float | None = None  # s after the start; None: some particle stayed near it
+    estimate: Pose2D | None = None
+    truth: Pose2D | None = None
+
+    def alias(self) -> str:
+        """How the final estimate relates to the truth: the yaw between them and the centre of
+        the turn that maps the truth onto the estimate (a 180° turn about a fixed point is the
+        lab's mirror alias)."""
+        if self.estimate is None or self.truth is None:
+            return "no estimate"
+        e, g = self.estimate, self.truth
+        turn = math.degrees(normalize_angle(e.yaw - g.yaw))
+        return (f"estimate ({e.x:.2f}, {e.y:.2f}, {math.degrees(normalize_angle(e.yaw)):.0f}°), "
+                f"truth ({g.x:.2f}, {g.y:.2f}, {math.degrees(normalize_angle(g.yaw)):.0f}°): "
+                f"turned {turn:+.0f}° about "
+                f"({(e.x + g.x) / 2:.2f}, {(e.y + g.y) / 2:.2f})")
+
+
+NEAR_TRUTH = (0.3, math.radians(15.0))  # a particle this close to the truth (m, rad) is "near"
+
+
+def particles_near(poses: np.ndarray, truth: Pose2D) -> int:
+    """How many particles lie within NEAR_TRUTH of ``truth`` (position and yaw)."""
+    d = np.hypot(poses[:, 0] - truth.x, poses[:, 1] - truth.y)
+    dyaw = np.abs(np.angle(np.exp(1j * (poses[:, 2] - truth.yaw))))
+    return int(((d < NEAR_TRUTH[0]) & (dyaw < NEAR_TRUTH[1])).sum())
+
+
+def bench_global(seed: int, params: dict, seconds: float = 60.0) -> GlobalRun:
     run = start(seed, params)
     run.session.step(0.1)
     run.node.reinitialize_global_localization()
     t0 = run.session.time
-    conv = settle_time(run.drive(seconds + 5.0), 0.3, math.radians(10), 5.0)
-    return None if conv is None or conv - t0 > seconds else conv - t0
+    samples, lost = [], None
+    for t, e in run.drive(seconds + 5.0):
+        samples.append((t, e))
+        near = particles_near(run.node.pf.poses, run.session.ground_truth_pose())
+        lost = (lost if lost is not None else t - t0) if near == 0 else None
+    conv = settle_time(samples, 0.3, math.radians(10), 5.0)
+    est = run.node.map_to_odom.compose(Pose2D.from_transform(
+        run.session.tf.lookup_transform("odom", "base_footprint").transform)) \
+        if run.node.map_to_odom is not None else None
+    return GlobalRun(None if conv is None or conv - t0 > seconds else conv - t0, lost, est,
+                     run.session.ground_truth_pose())
+
+
+def decomposition(errors: np.ndarray) -> list[str]:
+    """The tracking error at AMCL's updates taken apart: per map axis (mean: the constant part,
+    of which nav2's half-cell lookup is (-2.5, -2.5) cm; standard deviation: the spread), along
+    and across the robot's heading, and yaw, driving straight and turning (|ω| > TURNING).
+    ``errors`` rows: x, y, along, across (m), yaw (rad), the truth's turn rate (rad/s)."""
+    cm = lambda v: f"{100 * v.mean():+.1f} ± {100 * v.std():.1f}"
+    lines = [f"x {cm(errors[:, 0])} cm, y {cm(errors[:, 1])} cm (mean ± std over "
+             f"{len(errors)} poses)"]
+    turning = np.abs(errors[:, 5]) > TURNING
+    for name, m in (("straight", ~turning), (f"turning (|ω| > {TURNING} rad/s)", turning)):
+        if m.any():
+            lines.append(f"{name}, {m.sum()} poses: along {cm(errors[m, 2])} cm, across "
+                         f"{cm(errors[m, 3])} cm, yaw {math.degrees(errors[m, 4].mean()):+.2f} ± "
+                         f"{math.degrees(errors[m, 4].std()):.2f}°")
+    return lines
 
 
 def bench_kidnap(seed: int, params: dict, seconds: float = 60.0) -> float | None:
@@ -299,10 +415,11 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, f
     return seconds / wall, spent[0] / wall, spent[0] / seconds
 
 
-def _configure(odometry: str, undo_map_quirk: bool) -> None:
-    """A worker's module settings (the command line's --odometry and --undo-map-quirk)."""
-    global ODOMETRY, UNDO_MAP_QUIRK
-    ODOMETRY, UNDO_MAP_QUIRK = odometry, undo_map_quirk
+def _configure(odometry: str, undo_map_quirk: bool, doors_open_in_map: bool = False) -> None:
+    """A worker's module settings (the command line's --odometry, --undo-map-quirk and
+    --doors-open-in-map)."""
+    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP
+    ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP = odometry, undo_map_quirk, doors_open_in_map
 
 
 def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
@@ -311,7 +428,7 @@ def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
         return [fn(s, params) for s in seeds]
     with concurrent.futures.ProcessPoolExecutor(
             max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK)) as pool:
+            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP)) as pool:
         return list(pool.map(functools.partial(fn, params=params), seeds))
 
 
@@ -339,14 +456,19 @@ def main() -> None:
     parser.add_argument("--odometry", choices=("ekf", "wheel"), default="ekf")
     parser.add_argument("--undo-map-quirk", action="store_true",
                         help="AMCL's map origin moved half a cell (measures the quirk's cost)")
+    parser.add_argument("--doors-open-in-map", action="store_true",
+                        help="AMCL gets maps/lab.yaml as it is, doorways open, though the bench "
+                             "shuts the doors (the setup before 2026-12-24)")
     args = parser.parse_args()
     if args.jobs < 1 or args.seeds < 1 or args.first_seed < 0:
         parser.error("--jobs and --seeds must be >= 1, --first-seed >= 0")
-    _configure(args.odometry, args.undo_map_quirk)
+    _configure(args.odometry, args.undo_map_quirk, args.doors_open_in_map)
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
     print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
-          + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else ""))
+          + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else "")
+          + ("; doorways open in AMCL's map" if args.doors_open_in_map else
+             "; AMCL's map shows the shut outer doors"))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if "tracking" in parts:
         rows = per_seed(bench_tracking, seeds, params, args.jobs)
@@ -383,10 +505,19 @@ def main() -> None:
             print(f"[tracking] of which a constant offset ({bias[0] * 100:+.1f}, {bias[1] * 100:+.1f}) cm "
                   f"(AMCL's half-cell map lookup: expected (-2.5, -2.5)) and {spread * 100:.1f} cm RMS "
                   f"about it")
+            errors = np.vstack([r.amcl_errors for r in upd if len(r.amcl_errors)])
+            if len(errors):
+                for line in decomposition(errors):
+                    print(f"[tracking] /amcl_pose {line}")
     if "global" in parts:
-        times = per_seed(bench_global, seeds, params, args.jobs)
-        for s, t in zip(seeds, times):
-            print(f"[global] seed {s:2d}: {fmt(t)}")
+        runs = per_seed(bench_global, seeds, params, args.jobs)
+        times = [r.converged for r in runs]
+        for s, r in zip(seeds, runs):
+            why = "" if r.converged is not None else (
+                f" (no particle within {NEAR_TRUTH[0]:.1f} m / {math.degrees(NEAR_TRUTH[1]):.0f}° of "
+                f"the truth from {fmt(r.truth_lost)} on; " if r.truth_lost is not None else
+                " (particles near the truth to the end; ") + r.alias() + ")"
+            print(f"[global] seed {s:2d}: {fmt(r.converged)}{why}")
         ok = [t for t in times if t is not None]
         med = f", median {statistics.median(ok):.1f} s" if ok else ""
         print(f"[global] converged in {len(ok)}/{len(times)} seeds within 60 s of driving{med} "

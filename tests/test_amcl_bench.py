@@ -1,0 +1,108 @@
+"""bench/localization.py's helpers: the map AMCL gets with the shut outer doors drawn in, and
+the diagnosis of a global localization run and of the tracking error."""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from core.estimation.amcl.params import LAB_PROFILE
+from core.geometry import Pose2D
+from core.messages import OccupancyGrid
+
+_PATH = Path(__file__).resolve().parent.parent / "bench" / "localization.py"
+_spec = importlib.util.spec_from_file_location("bench_localization", _PATH)
+bench = importlib.util.module_from_spec(_spec)
+sys.modules[_spec.name] = bench  # dataclasses look their module up there
+_spec.loader.exec_module(bench)
+
+
+def _grid(width: int = 10, height: int = 8, res: float = 0.1, origin=(-0.35, 0.2)) -> OccupancyGrid:
+    grid = OccupancyGrid()
+    grid.info.width, grid.info.height, grid.info.resolution = width, height, res
+    grid.info.origin.position.x, grid.info.origin.position.y = origin
+    grid.data = [0] * (width * height)
+    return grid
+
+
+def test_map_with_boxes_marks_the_cells_whose_centres_lie_in_a_box():
+    grid = _grid()
+    ox, oy = -0.35, 0.2
+    # cell (i, j) has its centre at (ox + 0.1 i + 0.05, oy + 0.1 j + 0.05): i = 2..4, j = 1..2
+    x0, x1, y0, y1 = ox + 0.21, ox + 0.49, oy + 0.11, oy + 0.29
+    box = np.array([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+    for polygon in (box, box[::-1]):  # either winding
+        out = bench.map_with_boxes(grid, [polygon])
+        cells = np.asarray(out.data).reshape(8, 10)
+        expected = np.zeros((8, 10), dtype=int)
+        expected[1:3, 2:5] = 100
+        assert (cells == expected).all()
+    assert set(grid.data) == {0}  # the input is not changed
+
+
+def test_bench_amcl_map_shows_the_shut_outer_doors_and_the_session_map_does_not():
+    run = bench.start(0, dict(LAB_PROFILE))
+    m = run.node.map
+    # the main door (south wall, x 1.0-1.9) and the emergency door (west wall, y 6.0-6.9),
+    # on the wall's two rows of cells
+    i, j = m.world_to_grid(np.array([1.45, 1.10, -0.04]), np.array([-0.04, -0.09, 6.45]))
+    assert (m.occ_state[j, i] == 1).all()
+    session = np.asarray(run.session.map.data).reshape(m.size_y, m.size_x)
+    assert (session[j, i] == 0).all()
+    # elsewhere AMCL's map is the lab map
+    changed = np.argwhere(np.asarray(m.occ_state) != np.where(session == 100, 1, np.where(session == 0, -1, 0)))
+    assert 0 < len(changed) <= 2 * 20 + 2 * 20
+    bench._configure("ekf", False, True)
+    try:
+        run = bench.start(0, dict(LAB_PROFILE))
+        assert run.node.map.occ_state[j, i].tolist() == [-1, -1, -1]
+    finally:
+        bench._configure("ekf", False, False)
+
+
+def test_particles_near_wraps_yaw_and_counts_position_and_yaw():
+    truth = Pose2D(1.0, 2.0, math.pi - 0.05)
+    poses = np.array([
+        [1.0, 2.0, -math.pi + 0.05],        # 0.1 rad away across ±π: near
+        [1.1, 2.1, truth.yaw + 4 * math.pi],  # unwrapped yaw (the motion model does not wrap)
+        [1.0, 2.35, truth.yaw],              # 0.35 m away: not near
+        [1.0, 2.0, truth.yaw + math.radians(20)],  # 20° away: not near
+    ])
+    assert bench.particles_near(poses, truth) == 2
+
+
+def test_global_run_alias_names_the_turn_and_its_centre():
+    truth = Pose2D(1.4, 3.1, math.radians(92))
+    # the lab's 180° alias about (5.95, 3.65)
+    est = Pose2D(2 * 5.95 - truth.x, 2 * 3.65 - truth.y, truth.yaw + math.pi)
+    text = bench.GlobalRun(None, 4.0, est, truth).alias()
+    assert "turned +180°" in text or "turned -180°" in text
+    assert "about (5.95, 3.65)" in text
+    assert "truth (1.40, 3.10, 92°)" in text
+    assert bench.GlobalRun(None).alias() == "no estimate"
+
+
+def test_decomposition_separates_the_constant_part_and_straight_from_turning():
+    n = 4000
+    sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
+    errors = np.zeros((n, 6))
+    errors[:, 0] = -0.025 + 0.01 * sign
+    errors[:, 1] = 0.03 * sign
+    errors[:, 2] = errors[:, 0]
+    errors[:, 3] = errors[:, 1]
+    errors[:, 4] = np.radians(1.0)
+    errors[n // 2:, 4] = np.radians(3.0)  # yaw lags while turning
+    errors[n // 2:, 5] = 1.0
+    lines = bench.decomposition(errors)
+    assert lines[0].startswith("x -2.5 ± 1.0 cm, y +0.0 ± 3.0 cm")
+    assert lines[1].startswith("straight, 2000 poses") and "yaw +1.00 ± 0.00°" in lines[1]
+    assert lines[2].startswith("turning") and "yaw +3.00 ± 0.00°" in lines[2]
+
+
+if __name__ == "__main__":
+    raise SystemExit(pytest.main([__file__, "-q"]))
