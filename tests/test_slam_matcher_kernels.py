@@ -105,14 +105,37 @@ def test_bilinear_kernel_is_lookup_summed_in_numpy_order(node: SlamToolboxNode) 
 
 
 @pytest.mark.parametrize("resolution, smear", [(0.01, 0.1), (0.05, 0.03), (0.02, 0.05)])
-def test_grid_field_kernel_equals_numpy(resolution: float, smear: float) -> None:
-    """k = 2 (coarse distance transform) and k = 1; uneven grid sizes."""
-    pts = room_points(np.random.default_rng(11), 900)[::3]
-    a = CorrelationGrid(pts, resolution, smear, 0.25)
-    b = CorrelationGrid(pts, resolution, smear, 0.25, use_kernels=False)
-    assert (a.nx, a.ny, a.cell) == (b.nx, b.ny, b.cell)
-    assert np.array_equal(a.field, b.field)
-    assert a.field.max() > 0.9 and (a.field == 0).any()
+def test_field_is_kartos_smear_of_the_cells_holding_points(resolution: float, smear: float) -> None:
+    """Karto's SmearPoint: 1 in a cell holding a point, exp(-d²/2σ²) elsewhere with d from
+    the cell's centre to the centre of the nearest cell holding a point (so a point moved
+    within its cell changes nothing), 0 beyond 3σ; checked by brute force."""
+    pts = room_points(np.random.default_rng(11), 700)[::25] * 0.3
+    grid = CorrelationGrid(pts, resolution, smear, 0.25)
+    cell = grid.cell
+    ix = ((pts[:, 0] - grid.origin[0]) / cell).astype(np.int64)
+    iy = ((pts[:, 1] - grid.origin[1]) / cell).astype(np.int64)
+    marked = np.unique(np.stack([ix, iy], axis=1), axis=0)
+    cx, cy = np.meshgrid(np.arange(grid.nx), np.arange(grid.ny))
+    d2 = ((cx[..., None] - marked[:, 0]) ** 2 + (cy[..., None] - marked[:, 1]) ** 2).min(axis=2)
+    d = np.sqrt(d2) * cell
+    want = np.where(d <= 3 * smear, np.exp(-0.5 * (d / smear) ** 2), 0.0)
+    field = grid.field.reshape(grid.ny, grid.nx)
+    assert np.allclose(field, want, rtol=1e-6, atol=0.0)
+    assert (field[iy, ix] == 1.0).all() and (field == 0).any()
+    numpy = CorrelationGrid(pts, resolution, smear, 0.25, use_kernels=False)  # the EDT oracle
+    assert np.array_equal(numpy.field, grid.field)
+
+
+def test_field_does_not_depend_on_the_order_of_the_points() -> None:
+    """Karto's smear keeps the maximum over all points. Before 2026-12-24 each cell of a
+    coarser distance transform kept one point, the last written: the field changed with the
+    order of the scans' points (and the vertex yaw error was twice today's on the tour)."""
+    pts = room_points(np.random.default_rng(5), 1500)
+    order = np.random.default_rng(6).permutation(len(pts))
+    for use_kernels in (True, False):
+        a = CorrelationGrid(pts, 0.01, 0.1, 0.25, use_kernels)
+        b = CorrelationGrid(pts[order], 0.01, 0.1, 0.25, use_kernels)
+        assert np.array_equal(a.field, b.field)
 
 
 def test_a_subsampled_scan_keeps_its_order() -> None:

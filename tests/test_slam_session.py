@@ -3,11 +3,12 @@ tour of the lab maps it (IoU against the world's truth on the SLAM grid's own la
 trajectory stays within centimetres of the truth, a loop closes and helps, the map saves and
 reloads for AMCL, the pose graph serializes and localizes, and Nav2 runs on the growing /map.
 
-Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.93, free
-0.998 over 31 900 known cells (truth: slam_support.lattice_truth, which leaves the free-side
+Measured (seed 0, medium slip, no people, ekf odometry, 86 s tour): IoU occupied 0.98, free
+0.999 (0.93 / 0.998 before the correlation grid became Karto's smear of all points, 2026-12-24)
+over 31 900 known cells (truth: slam_support.lattice_truth, which leaves the free-side
 neighbour of a face within 1.28 σ of a cell boundary undecided: none on seed 0's lattice);
-vertex error rms 0.010 m, max 0.017 m; 2 loop closures. Seed 2: 0.97 (0.78 against the
-noiseless truth). Against maps/lab.yaml's lattice, whose cell boundaries hold the
+vertex error rms 0.006 m, max 0.014 m (0.010 / 0.017 before); 2 loop closures. Seed 2: 0.96
+(0.76 against the noiseless truth). Against maps/lab.yaml's lattice, whose cell boundaries hold the
 lab's wall faces, the same map scored 0.49 (see
 test_strict_occupied_iou_is_where_the_lattice_puts_the_wall_faces). Localization mode
 started 0.5 m off snaps back through the relocalization search.
@@ -32,9 +33,9 @@ from core.scenario import Scenario  # noqa: E402
 from core.session import Session  # noqa: E402
 from core.validate import CommandError  # noqa: E402
 
-IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.90, 0.95  # issue 12's target 0.90; measured 0.93 / 0.998
-IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.995 (seed 0)
-ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.010 / 0.018 m
+IOU_OCCUPIED_MIN, IOU_FREE_MIN = 0.90, 0.95  # issue 12's target 0.90; measured 0.98 / 0.999
+IOU_OCCUPIED_WITHIN_ONE_CELL_MIN = 0.90  # issue 12's target; measured 0.998 (seed 0)
+ATE_RMS_MAX, ATE_MAX = 0.03, 0.05  # measured 0.006 / 0.014 m
 
 
 @pytest.fixture(scope="module")
@@ -80,7 +81,7 @@ def test_seed_2_map_scores_on_the_cells_the_truth_decides():
     assert occupied > IOU_OCCUPIED_MIN and free > IOU_FREE_MIN, (occupied, free)
     assert occupied_iou_within_one_cell(grid, ref) > IOU_OCCUPIED_WITHIN_ONE_CELL_MIN
     noiseless_occupied, _, _ = map_iou(grid, noiseless)
-    assert noiseless_occupied < occupied - 0.1, (noiseless_occupied, occupied)  # measured 0.78
+    assert noiseless_occupied < occupied - 0.1, (noiseless_occupied, occupied)  # measured 0.76 (0.78 before the smear)
     slam, b0 = grid_array(grid), grid_array(noiseless)
     band = (grid_array(ref) == -1) & (b0 == 0)
     extra = (slam == 100) & (b0 == 0)

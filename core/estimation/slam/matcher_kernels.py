@@ -1,6 +1,7 @@
 """Compiled inner loops of the correlative scan matcher (core.estimation.slam.scan_matcher).
 
-Two kernels, one per lattice of candidate poses in ``ScanMatcher._correlate``; each returns
+Two kernels, one per lattice of candidate poses in ``ScanMatcher._correlate``, and the
+correlation grid's smear (:func:`smear_points`, against scipy's distance transform); each returns
 the same numbers as the numpy code next to it in scan_matcher (kept there as the oracle,
 ``use_kernels=False``; tests/test_slam_matcher_kernels.py compares both bit for bit):
 
@@ -81,20 +82,31 @@ def bilinear_responses(field: np.ndarray, nx: int, ny: int, origin_x: float, ori
 
 
 @njit(cache=True)
-def nearest_point_d2(px: np.ndarray, py: np.ndarray, flat: np.ndarray, k: int, cx: np.ndarray,
-                     cy: np.ndarray) -> np.ndarray:
-    """CorrelationGrid's squared distance (float32) from each cell centre (``cx`` columns,
-    ``cy`` rows) to the reference point of its nearest occupied coarse cell: ``flat`` (the
-    distance transform's nearest coarse cell, flat, on cells ``k`` times larger), ``px`` /
-    ``py`` (float32, flat per coarse cell). The numpy code repeats ``flat`` k × k and gathers;
-    the same float32 operations here, without the temporaries."""
-    ny, nx = cy.shape[0], cx.shape[0]
-    out = np.empty((ny, nx), dtype=np.float32)
-    for r in range(ny):
-        fr = flat[r // k]
-        for c in range(nx):
-            f = fr[c // k]
-            dx = px[f] - cx[c]
-            dy = py[f] - cy[r]
-            out[r, c] = dx * dx + dy * dy
-    return out
+def smear_points(ix: np.ndarray, iy: np.ndarray, nx: int, ny: int,
+                 kernel: np.ndarray) -> np.ndarray:
+    """Karto's ``CorrelationGrid::SmearPoint`` for every point: the (2R+1)² ``kernel``
+    (float32, centred) stamped on the point's cell (``ix``, ``iy``), the maximum kept; each cell
+    stamped once however many points fall in it. Returns the flat (ny·nx) float32 field: the
+    numpy code's exp(-d²/2σ²) of the distance transform, cut where the kernel is 0."""
+    field = np.zeros(ny * nx, dtype=np.float32)
+    stamped = np.zeros(ny * nx, dtype=np.bool_)
+    r = (kernel.shape[0] - 1) // 2
+    for p in range(ix.shape[0]):
+        cx, cy = ix[p], iy[p]
+        c = cy * nx + cx
+        if stamped[c]:
+            continue
+        stamped[c] = True
+        for dj in range(-r, r + 1):
+            row = cy + dj
+            if row < 0 or row >= ny:
+                continue
+            for di in range(-r, r + 1):
+                col = cx + di
+                if col < 0 or col >= nx:
+                    continue
+                v = kernel[dj + r, di + r]
+                f = row * nx + col
+                if v > field[f]:
+                    field[f] = v
+    return field

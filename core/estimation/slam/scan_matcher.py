@@ -2,7 +2,7 @@
 
 A scan is matched against a *correlation grid* built from other scans' points (the running
 buffer, or a loop-closure candidate chain): every cell holds exp(-d²/2σ²), d the distance to the
-nearest reference point and σ the ``*_smear_deviation`` (Karto smears each point with that
+nearest cell holding a reference point and σ the ``*_smear_deviation`` (Karto smears each point with that
 Gaussian kernel and keeps the maximum, which is the same field). The response of a candidate
 pose is the mean field value under the scan's points, multiplied by Karto's penalties on the
 distance and the turn from the search centre::
@@ -18,12 +18,19 @@ coarse_search_angle_offset, up to three times. The covariance comes from the spr
 candidates whose response is within 0.1 of the best: positional from the coarse search, angular
 from the fine one (Karto's ComputePositionalCovariance / ComputeAngularCovariance).
 
-The distance field is computed (scipy's Euclidean distance transform) on cells of
-``max(resolution, min(2·resolution, σ/4))``: for the sequential matcher (1 cm, σ 10 cm) 2 cm
-cells, which keeps a rebuild near 10 ms; a deviation from Karto's 1 cm grid of at most
-1.4 cm in the distance, small against σ.
+The field is Karto's ``CorrelationGrid::SmearPoint``: each reference point marks the cell it
+falls in and a kernel exp(-d²/2σ²), d between cell centres, cut at 3σ, is stamped around that
+cell, the maximum kept (compiled: ``matcher_kernels.smear_points``; the numpy oracle takes
+scipy's exact Euclidean distance transform of the marked cells, the same bits). The cells are
+``max(resolution, min(2·resolution, σ/4))``: for the sequential matcher (1 cm, σ 10 cm) 2 cm,
+a deviation from Karto's 1 cm grid of at most 1.4 cm in the distance, small against σ
+(measured on bench/slam.py's tour, seeds 0-2: Karto's 1 cm grid gave vertex ATE 8 / 9 / 7 mm
+at two thirds of the speed; 2 cm 6 / 9 / 6 mm). Until 2026-12-24 the distance was measured to
+one point per cell of a transform on cells twice as large again (the last point written
+there, at its exact position): vertex yaw error rms 0.17 / 0.12 / 0.09° and ATE 10 / 11 / 7
+mm on those seeds, against 0.07 / 0.09 / 0.08° and 6 / 9 / 6 mm now, at the same speed.
 
-The inner loops (the response of every candidate pose, the field's distances) run compiled
+The inner loops (the response of every candidate pose, the field's smear) run compiled
 (core.estimation.slam.matcher_kernels); ``use_kernels=False`` keeps the numpy code, which
 tests/test_slam_matcher_kernels.py checks them against bit for bit. The coarse search sums
 the float32 field in float64, where these sums are exact (the order of the additions changes
@@ -89,34 +96,24 @@ class CorrelationGrid:
         ix = ((points[:, 0] - lo[0]) / self.cell).astype(np.int64)
         iy = ((points[:, 1] - lo[1]) / self.cell).astype(np.int64)
         if smear > 0:
-            # the distance from each cell centre to the nearest reference point itself: the
-            # distance transform (on cells twice as large where σ allows, for speed) finds the
-            # nearest cell holding a point; that point's exact position gives the distance
-            k = 2 if 2 * self.cell <= smear / 2 else 1
-            ny_c, nx_c = -(-self.ny // k), -(-self.nx // k)
-            px = np.zeros((ny_c, nx_c))
-            py = np.zeros((ny_c, nx_c))
-            px[iy // k, ix // k], py[iy // k, ix // k] = points[:, 0], points[:, 1]
-            hollow = np.ones((ny_c, nx_c), dtype=bool)
-            hollow[iy // k, ix // k] = False
-            near = ndimage.distance_transform_edt(hollow, return_distances=False, return_indices=True)
-            flat = (near[0] * nx_c + near[1])
-            cx = (lo[0] + (np.arange(self.nx) + 0.5) * self.cell).astype(np.float32)
-            cy = (lo[1] + (np.arange(self.ny) + 0.5) * self.cell).astype(np.float32)
-            scale = np.float32(-0.5 / smear ** 2)
-            limit = np.float32((3.0 * smear) ** 2)
-            if use_kernels:
-                d2 = matcher_kernels.nearest_point_d2(px.ravel().astype(np.float32),
-                                                      py.ravel().astype(np.float32),
-                                                      flat, k, cx, cy)
+            # Karto's CorrelationGrid::SmearPoint: each reference point marks its cell and
+            # smears exp(-d²/2σ²) around it, d between cell centres, the maximum kept: the field
+            # of the distance from each cell centre to the nearest cell holding a point (scipy's
+            # exact Euclidean distance transform), cut at 3σ
+            if use_kernels:  # the kernel stamped around each cell holding a point
+                r = int(math.floor(3.0 * smear / self.cell + 1e-9))
+                k = np.arange(-r, r + 1, dtype=np.float64)
+                d = np.sqrt(k[None, :] ** 2 + k[:, None] ** 2) * self.cell
+                kernel = np.exp(-0.5 * (d / smear) ** 2)
+                kernel[d > 3.0 * smear] = 0.0
+                field = matcher_kernels.smear_points(ix, iy, self.nx, self.ny,
+                                                     kernel.astype(np.float32))
             else:
-                if k > 1:
-                    flat = np.repeat(np.repeat(flat, k, axis=0), k, axis=1)[:self.ny, :self.nx]
-                dx = px.ravel().astype(np.float32)[flat] - cx[None, :]
-                dy = py.ravel().astype(np.float32)[flat] - cy[:, None]
-                d2 = dx * dx + dy * dy
-            field = np.exp(d2 * scale)
-            field[d2 > limit] = 0.0
+                hollow = np.ones((self.ny, self.nx), dtype=bool)
+                hollow[iy, ix] = False
+                d = ndimage.distance_transform_edt(hollow) * self.cell
+                field = np.exp(-0.5 * (d / smear) ** 2)
+                field[d > 3.0 * smear] = 0.0
         else:
             field = np.zeros((self.ny, self.nx))
             field[iy, ix] = 1.0
