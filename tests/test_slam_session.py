@@ -65,8 +65,8 @@ def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
 
 def test_seed_2_map_scores_on_the_cells_the_truth_decides():
     """bench/slam.py's seed 2 scored 0.78 (occupied IoU) against the noiseless truth: its grid
-    origin (-0.1026, -0.1099) puts the lab's x faces 2.6 mm and its y faces 9.9 mm above cell
-    boundaries, so with the lidar's range noise (σ 1 cm) over 10 % of the readings ending on
+    origin (-0.1026, -0.1099; -0.0983, -0.1094 since the matcher's smear, 0.76) puts the lab's
+    x faces 2.6 mm (1.7) and its y faces 9.9 mm (9.4) from cell boundaries, so with the lidar's range noise (σ 1 cm) over 10 % of the readings ending on
     a face end in its free-side neighbour and Karto's rule marks that cell too, at exact
     poses as well (ATE 6 mm, no doubled part). Those cells are the truth's undecided band;
     on the cells it decides the map scores above issue 12's 0.90, and what the noiseless
