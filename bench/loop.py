@@ -1,6 +1,7 @@
 """Loop benchmark: the real-time factor of the whole navigating loop, and where its time goes.
 
-    python bench/loop.py [--seconds 120] [--warmup 3] [--breakdown] [--config "ekf + amcl" ...]
+    python bench/loop.py [--seconds 120] [--warmup 3] [--breakdown | --profile 20]
+                         [--config "ekf + amcl" ...]
 
 The P3DX drives a fixed round of four goals across the lab (Nav2's default tree, replanning at
 1 Hz, RPP, both costmaps, the people walking) for ``--seconds`` of simulated time, in three
@@ -17,6 +18,10 @@ The real-time factor is simulated seconds over the process CPU seconds the loop 
 ``--breakdown`` adds, per configuration, each component's own CPU time per simulated second
 (its update, or its topic callbacks), the way a profiler's "tottime" splits a run.
 ``--config`` (repeatable) runs only the named configurations; the first one run is the peer.
+``--profile N`` runs each configuration under cProfile instead and prints its N heaviest
+functions by own time ("tottime") and by time including callees ("cumtime"), and the own time
+summed by subsystem (:data:`SUBSYSTEMS`); a profiler makes Python calls dearer, so read shares,
+not the RTF, from it.
 ``--warmup`` (simulated seconds, default 3) first drives a throwaway session of each
 configuration, untimed: numba loads its compiled kernels from the cache on their first call,
 and compiles them again (seconds of CPU) when their source file has changed since, which is a
@@ -30,6 +35,8 @@ from __future__ import annotations
 
 import argparse
 import collections
+import cProfile
+import pstats
 import sys
 import time
 from pathlib import Path
@@ -47,6 +54,74 @@ CONFIGS = {
     "ekf + truth": {"odometry": "ekf", "localization": "ground_truth"},
     "ekf + amcl": {"scenario": "lab_amcl.yaml"},
 }
+
+
+# Own time (cProfile tottime) grouped by where the code lives, first match wins.
+SUBSYSTEMS = [
+    ("lidar odometry: KISS-ICP (C++)", ("kiss_icp",)),
+    ("lidar odometry: laser_scan_matcher", ("core/estimation/laser_scan_matcher",)),
+    ("EKF (robot_localization)", ("core/estimation/robot_localization",)),
+    ("AMCL", ("core/estimation/amcl",)),
+    ("simulator: physics (pymunk)", ("pymunk", "core/sim/p3dx", "core/sim/people",
+                                     "core/sim/encoders", "core/sim/simulator")),
+    ("simulator: lidar ray casting", ("core/sim/lidar", "core/sim/world")),
+    ("simulator: topics (ros_interface)", ("core/sim/",)),
+    ("costmaps (layers, footprint)", ("core/nav/layers", "core/nav/costmap", "core/nav/footprint",
+                                      "core/laser_geometry")),
+    ("planner", ("core/nav/planner",)),
+    ("controller (RPP, controller_server)", ("core/nav/controller", "core/nav/checkers")),
+    ("behavior tree (core/bt, nav BT plugins)", ("core/bt/", "core/nav/behavior_tree",
+                                                 "core/nav/navigators", "core/nav/bt_")),
+    ("action servers, other nav", ("core/nav/",)),
+    ("TF (buffer, transforms, robot_state_publisher)", ("core/tf/",)),
+    ("topics, messages, geometry", ("core/topics", "core/messages", "core/geometry")),
+    ("scheduler, session loop", ("core/component", "core/session", "core/clock")),
+]
+
+
+def subsystem_of(filename: str, function: str) -> str | None:
+    """The SUBSYSTEMS entry a function belongs to; None for library code (numpy, builtins,
+    numba's dispatcher, the standard library) outside the named packages."""
+    where = filename if filename != "~" else function
+    for name, needles in SUBSYSTEMS:
+        if any(n in where for n in needles):
+            return name
+    return None
+
+
+def by_subsystem(stats: pstats.Stats) -> collections.Counter:
+    """Own time per subsystem; a library function's own time goes to whoever called it (in
+    proportion to the time each caller spent in it, up the callers until project code)."""
+    out: collections.Counter = collections.Counter()
+
+    def charge(key: tuple, seconds: float, depth: int) -> None:
+        owner = subsystem_of(key[0], key[2])
+        callers = stats.stats[key][4] if key in stats.stats else {}
+        if owner is not None or not callers or depth > 8:
+            out[owner or "other (library code called from outside)"] += seconds
+            return
+        total = sum(c[2] for c in callers.values()) or 1.0
+        for caller, c in callers.items():
+            charge(caller, seconds * c[2] / total, depth + 1)
+
+    for key, row in stats.stats.items():
+        charge(key, row[2], 0)
+    return out
+
+
+def print_profile(stats: pstats.Stats, top: int, seconds: float) -> None:
+    """The top functions by tottime and by cumtime, and the own time per subsystem."""
+    total = sum(row[2] for row in stats.stats.values())
+    rows = [(f"{Path(f).name if f != '~' else ''}:{line}({fn})", row)
+            for (f, line, fn), row in stats.stats.items()]
+    for title, index in (("own time (tottime)", 2), ("time with callees (cumtime)", 3)):
+        print(f"  top {top} by {title}: own and cumulative ms per simulated second (under the "
+              f"profiler), calls per simulated second")
+        for name, (cc, nc, tt, ct, _) in sorted(rows, key=lambda r: -r[1][index])[:top]:
+            print(f"    {tt / seconds * 1e3:7.2f} {ct / seconds * 1e3:8.2f} {nc / seconds:8.0f}/s  {name}")
+    print("  own time by subsystem (library calls charged to their callers)")
+    for name, spent in by_subsystem(stats).most_common():
+        print(f"    {100 * spent / total:5.1f}%  {spent / seconds * 1e3:7.2f} ms/s  {name}")
 
 
 class Breakdown:
@@ -114,6 +189,8 @@ def main() -> None:
     parser.add_argument("--warmup", type=float, default=3.0,
                         help="simulated seconds of an untimed session first (numba's kernels)")
     parser.add_argument("--breakdown", action="store_true", help="CPU time per component")
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="cProfile each configuration; print its N heaviest functions")
     parser.add_argument("--config", action="append", choices=sorted(CONFIGS),
                         help="run only this configuration (repeatable); default: all three")
     args = parser.parse_args()
@@ -121,6 +198,8 @@ def main() -> None:
         parser.error(f"--seconds: expected > 0, got {args.seconds}")
     if not 0 <= args.warmup <= 60:
         parser.error(f"--warmup: expected 0 to 60 simulated seconds, got {args.warmup}")
+    if args.profile < 0 or (args.profile and args.breakdown):
+        parser.error("--profile: expected N >= 1, and not together with --breakdown")
     rows, peer, warm = [], None, {}
     for label, config in CONFIGS.items():
         if args.config and label not in args.config:
@@ -128,7 +207,14 @@ def main() -> None:
         warm[label] = warm_up(config, args.warmup)
         session = make_session(config)
         breakdown = Breakdown(session) if args.breakdown else None
+        profiler = cProfile.Profile() if args.profile > 0 else None
+        if profiler:
+            profiler.enable()
         cpu, reached = drive(session, args.seconds)
+        if profiler:
+            profiler.disable()
+            print(f"\n[{label}] cProfile, {args.seconds:g} s simulated")
+            print_profile(pstats.Stats(profiler), args.profile, args.seconds)
         rtf = args.seconds / cpu
         peer = peer or rtf
         rows.append((label, cpu / args.seconds * 1e3, rtf, rtf / peer, reached))
@@ -138,6 +224,7 @@ def main() -> None:
                 print(f"  {spent / args.seconds * 1e3:7.2f}  {name}")
     print(f"\n[loop] {args.seconds:.0f} s simulated each, a round of goals"
           f"{' (timed with the breakdown on: slower)' if args.breakdown else ''}"
+          f"{' (timed under cProfile: slower)' if args.profile > 0 else ''}"
           f", after {args.warmup:g} s of untimed warm-up")
     print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s} {'vs peer':>8s} {'goals':>6s}"
           f" {'warm-up CPU s':>14s}")
