@@ -354,15 +354,14 @@ class Buffer:
             return self._result(target_frame, source_frame, hit[3], hit[1], hit[2])
         self._check_arg("lookupTransform argument target_frame", target_frame)
         self._check_arg("lookupTransform argument source_frame", source_frame)
-        seen: list[tuple[str, _Cache | None]] = []
+        seen: list[tuple[str, _Cache | None, int]] = []  # versions read before the samples
         out = self._walk(target_frame, source_frame, time_ns, True, seen)
         if isinstance(out[0], type):
             raise out[0](out[1])
         (t, q), time_out = out
         if len(self._memo) >= _MEMO_SIZE:
             self._memo.clear()
-        self._memo[key] = (tuple((name, cache, 0 if cache is None else cache.version)
-                                 for name, cache in seen), t, q, time_out)
+        self._memo[key] = (tuple(seen), t, q, time_out)
         return self._result(target_frame, source_frame, time_out, t, q)
 
     def _memo_valid(self, deps: tuple) -> bool:
@@ -539,7 +538,8 @@ class Buffer:
     def _walk(self, target: str, source: str, time_ns: int, accumulate: bool,
               seen: list | None = None):
         """tf2 walkToTopParent. Returns ((t, q), time_ns) or an error (class, message).
-        ``seen`` (a list) collects (frame, cache) for every frame read, for the memo."""
+        ``seen`` (a list) collects (frame, cache, version) for every frame read, for the memo
+        (the version taken before the samples: a change in between can only void the entry)."""
         if time_ns == 0:
             common = self._latest_common_time(target, source, seen)
             if isinstance(common, tuple):
@@ -553,7 +553,7 @@ class Buffer:
         while True:
             cache = frames.get(frame)
             if seen is not None:
-                seen.append((frame, cache))
+                seen.append((frame, cache, 0 if cache is None else cache.version))
             if cache is None:  # the root of the tree has no cache
                 top = frame
                 break
@@ -578,7 +578,7 @@ class Buffer:
         while frame != top:
             cache = frames.get(frame)
             if seen is not None:
-                seen.append((frame, cache))
+                seen.append((frame, cache, 0 if cache is None else cache.version))
             if cache is None:
                 break
             sample = cache.get(time_ns, accumulate)
@@ -618,7 +618,7 @@ class Buffer:
         if source == target:
             cache = frames.get(source)
             if seen is not None:
-                seen.append((source, cache))
+                seen.append((source, cache, 0 if cache is None else cache.version))
             return cache.latest_stamp() if cache is not None else 0
         chain: list[tuple[int, str]] = []  # (newest stamp, parent) walking up from source
         common = _MAX_TIME
@@ -626,7 +626,7 @@ class Buffer:
         while True:
             cache = frames.get(frame)
             if seen is not None:
-                seen.append((frame, cache))
+                seen.append((frame, cache, 0 if cache is None else cache.version))
             parent = cache.latest_parent() if cache is not None else None
             if parent is None:
                 break
@@ -648,7 +648,7 @@ class Buffer:
         while True:
             cache = frames.get(frame)
             if seen is not None:
-                seen.append((frame, cache))
+                seen.append((frame, cache, 0 if cache is None else cache.version))
             parent = cache.latest_parent() if cache is not None else None
             if parent is None:
                 break
