@@ -27,8 +27,13 @@ a deviation from Karto's 1 cm grid of at most 1.4 cm in the distance, small agai
 (measured on bench/slam.py's tour, seeds 0-2: Karto's 1 cm grid gave vertex ATE 8 / 9 / 7 mm
 at two thirds of the speed; 2 cm 6 / 9 / 6 mm). Until 2026-12-24 the distance was measured to
 one point per cell of a transform on cells twice as large again (the last point written
-there, at its exact position): vertex yaw error rms 0.17 / 0.12 / 0.09° and ATE 10 / 11 / 7
-mm on those seeds, against 0.07 / 0.09 / 0.08° and 6 / 9 / 6 mm now, at the same speed.
+there, at its exact position), so the field changed with the order of the points. Tour seeds
+0-5, vertex yaw error rms then 0.17 / 0.12 / 0.09 / 0.09 / 0.11 / 0.13° and ATE 10 / 11 / 7 /
+7 / 10 / 10 mm; now 0.07 / 0.09 / 0.08 / 0.08 / 0.09 / 0.29° and 6 / 9 / 6 / 6 / 6 / 14 mm,
+at the same speed. Seed 5's vertices carry a yaw of +0.2-0.37° from the first metres on (the
+size of the fine search's 0.2° step; nothing closes it, the loop closures see the same
+rotated start), its map turned 1-2 cm at the far walls. The distance to the nearest point
+itself, unsnapped, was tried too: 0.07 / 0.09 / 0.08 / 0.12 / 0.21 / 0.28°, not adopted.
 
 The inner loops (the response of every candidate pose, the field's smear) run compiled
 (core.estimation.slam.matcher_kernels); ``use_kernels=False`` keeps the numpy code, which
