@@ -25,7 +25,11 @@ opens (slam_toolbox's yaml has 5 s, its code default 10 s; scenarios/explore_lab
 10 s). Measured 2026-12-23 (2 shared cores, load 12-15, both versions run side by side, 12
 seeds): 9.1x before the compiled matcher / frontier search, 10.7x after (slam_toolbox's scan
 processing 41 -> 28 ms CPU per simulated s, explore 2.3 -> 1.2); time to explore 84 / 87 s
-(median 82 / 83 s), coverage >= 99.8 % in every run. ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
+(median 82 / 83 s), coverage >= 99.8 % in every run. 2026-12-24 (load 6-8), seeds 0-2 with the
+correlation grid as Karto's smear and the truth's undecided band (core/sim/lattice_truth.py):
+76 / 75 / 102 s, coverage 99.8-99.9 %, occupied IoU 0.943 / 0.940 / 0.969, ATE rms 1.4 / 1.1 /
+1.2 cm (max 3.3), 13.2 / 15.8 / 14.1x; the matcher before it, same truth: 0.974 / 0.994 /
+0.922, 1.3 / 0.8 / 1.4 cm, 13.6 / 14.2 / 12.0x. ``--mapper ideal`` with :class:`IdealScanMapper`: each /scan ray-cast into a grid at the simulator's true
 laser pose, the cells it passes or ends in taking the ground-truth map's values. The ideal
 mapper isolates exploration from SLAM error; the tests use it the same way.
 """
