@@ -149,6 +149,10 @@ class FloorComposite:
             in_r = np.flatnonzero((rows >= 0) & (rows < rows_img))
             if len(in_c) == 0 or len(in_r) == 0:
                 index: tuple = ("axis", None, None, 0, 0, 0, 0)
+            elif (rows_img, cols_img) == (self.n, self.n) and len(in_r) == len(in_c) == self.n \
+                    and np.array_equal(rows, np.arange(self.n)) \
+                    and np.array_equal(cols, np.arange(self.n)):
+                index = ("same",)  # the composite's own pixels (the floor picture)
             else:
                 index = ("axis", rows[in_r[0]:in_r[-1] + 1], cols[in_c[0]:in_c[-1] + 1],
                          int(in_r[0]), int(in_r[-1]) + 1, int(in_c[0]), int(in_c[-1]) + 1)
@@ -172,7 +176,9 @@ class FloorComposite:
             if layer is None or not layer.visible:
                 continue
             index = self._index(layer)
-            if index[0] == "axis":
+            if index[0] == "same":
+                _paint(out, layer.image)
+            elif index[0] == "axis":
                 _, rows, cols, r0, r1, c0, c1 = index
                 if rows is None:
                     continue
