@@ -268,9 +268,8 @@ class ControllerServer(ActionServer[FollowPathGoal]):
         """``/local_plan`` (the checked arc, local costmap frame) and ``/lookahead_point`` (the
         carrot, robot base frame), as Nav2's RPP publishes them every cycle."""
         frame = self.costmap.global_frame
-        poses = [PoseStamped(header=Header(stamp=stamp, frame_id=frame),
-                             pose=Pose(position=Point(x, y, 0.0), orientation=Quaternion.from_yaw(yaw)))
-                 for x, y, yaw in controller.local_trajectory]
+        poses = [PoseStamped(Header(stamp, frame), Pose(Point(x, y, 0.0), Quaternion.from_yaw(yaw)))
+                 for x, y, yaw in controller.local_trajectory]  # positional: 20 Hz, ~10 poses
         self.topics.publish("/local_plan", Path(header=Header(stamp=stamp, frame_id=frame), poses=poses),
                             self.name)
         if controller.carrot is not None:

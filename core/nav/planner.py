@@ -405,9 +405,8 @@ class NavfnPlanner:
         final = yaws[-1] if (self.params.use_final_approach_orientation and len(yaws)) else goal_yaw
         yaws.append(final)
         header = Header(stamp=stamp, frame_id=frame_id)
-        poses = [PoseStamped(header=Header(stamp=stamp, frame_id=frame_id),
-                             pose=Pose(position=Point(x=float(x), y=float(y)), orientation=_yaw_quaternion(yaw)))
-                 for (x, y), yaw in zip(pts.tolist(), yaws)]
+        poses = [PoseStamped(Header(stamp, frame_id), Pose(Point(x, y), _yaw_quaternion(yaw)))
+                 for (x, y), yaw in zip(pts.tolist(), yaws)]  # tolist(): Python floats
         return Path(header=header, poses=poses)
 
 

@@ -29,7 +29,8 @@ from bisect import bisect_right
 from dataclasses import dataclass
 from typing import Iterable, Union
 
-from core.messages import NANOS_PER_SEC, Duration, Header, Time, TFMessage, TransformStamped
+from core.messages import (NANOS_PER_SEC, Duration, Header, Quaternion, Time, TFMessage, Transform,
+                           TransformStamped, Vector3)
 from core.tf.exceptions import (
     BackwardExtrapolationException,
     ConnectivityException,
@@ -48,7 +49,6 @@ from core.tf.transforms import (
     compose,
     invert,
     lerp,
-    make_transform,
     slerp,
 )
 
@@ -501,11 +501,12 @@ class Buffer:
 
     @staticmethod
     def _result(target: str, source: str, time_ns: int, t: Vec3, q: Quat) -> TransformStamped:
-        return TransformStamped(
-            header=Header(stamp=Time.from_nanoseconds(time_ns), frame_id=target),
-            child_frame_id=source,
-            transform=make_transform(t, q),
-        )
+        # t and q hold Python floats already (samples are stored as floats, and the tuple
+        # math keeps them so), so the message takes them as they are
+        sec, nanosec = divmod(time_ns, NANOS_PER_SEC)
+        return TransformStamped(Header(Time(int(sec), int(nanosec)), target), source,
+                                Transform(Vector3(t[0], t[1], t[2]),
+                                          Quaternion(q[0], q[1], q[2], q[3])))
 
     def _check_arg(self, arg: str, frame: str) -> None:
         """tf2 validateFrameId, throwing flavour."""

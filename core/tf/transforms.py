@@ -156,17 +156,21 @@ def quat_of(q: Quaternion) -> Quat:
     return (q.x, q.y, q.z, q.w)
 
 
+# (positional fields below: these build the messages of every TF lookup and broadcast)
+
+
 def to_vector3(v: Vec3) -> Vector3:
-    return Vector3(x=float(v[0]), y=float(v[1]), z=float(v[2]))
+    return Vector3(float(v[0]), float(v[1]), float(v[2]))
 
 
 def to_quaternion(q: Quat) -> Quaternion:
-    return Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+    return Quaternion(float(q[0]), float(q[1]), float(q[2]), float(q[3]))
 
 
 def make_transform(t: Vec3, q: Quat) -> Transform:
     """geometry_msgs/Transform from tuples."""
-    return Transform(translation=to_vector3(t), rotation=to_quaternion(q))
+    return Transform(Vector3(float(t[0]), float(t[1]), float(t[2])),
+                     Quaternion(float(q[0]), float(q[1]), float(q[2]), float(q[3])))
 
 
 # --- message layer --------------------------------------------------------------------------
