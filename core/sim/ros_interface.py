@@ -45,7 +45,7 @@ class BumperState:
 
 
 def pose_msg(x: float, y: float, yaw: float, z: float = 0.0) -> Pose:
-    return Pose(position=Point(x, y, z), orientation=Quaternion.from_yaw(yaw))
+    return Pose(Point(x, y, z), Quaternion.from_yaw(yaw))
 
 
 class CmdVelSubscriber:

@@ -282,12 +282,9 @@ def do_transform_pose(pose: Pose, ts: TransformStamped) -> Pose:
         vec_of(ts.transform.translation), quat_of(ts.transform.rotation),
         vec_of(pose.position), quat_of(pose.orientation),
     )
-    return Pose(position=Point(x=t[0], y=t[1], z=t[2]), orientation=to_quaternion(q))
+    return Pose(Point(t[0], t[1], t[2]), to_quaternion(q))
 
 
 def do_transform_pose_stamped(pose: PoseStamped, ts: TransformStamped) -> PoseStamped:
     """PoseStamped re-expressed in ``ts.header.frame_id`` (stamp taken from ``ts``, as tf2)."""
-    return PoseStamped(
-        header=Header(stamp=ts.header.stamp, frame_id=ts.header.frame_id),
-        pose=do_transform_pose(pose.pose, ts),
-    )
+    return PoseStamped(Header(ts.header.stamp, ts.header.frame_id), do_transform_pose(pose.pose, ts))
