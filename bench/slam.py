@@ -27,6 +27,17 @@ previous one (``run``: Karto's LinkChainToScan on the running scans), the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
 in CPU time (simulated seconds / process CPU seconds, the tour only).
 Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping.
+
+Measured 2026-12-24, ``slam`` rows, occupied IoU (noiseless truth) / ATE rms / RTF:
+* before (load 1.6-2.2): seeds 0-2 0.932 (0.932) / 0.901 (0.901) / 0.973 (0.778); 10 / 11 /
+  6 mm; 22.5 / 23.3 / 19.4x;
+* after the matcher's smear (scan_matcher: Karto's SmearPoint), ``--seeds 6`` (load 5-8):
+  0.981 (0.887) / 0.958 (0.726) / 0.958 (0.757) / 0.991 (0.894) / 0.956 (0.956) / 0.859
+  (0.859); 6 / 8 / 6 / 6 / 6 / 14 mm; 25-28x. Seed 5's map is turned by its vertices' yaw
+  offset of 0.2-0.37°, which the loop closures do not remove; the ±1 cell IoU 0.991.
+  At these errors (≤ 1.5 cm, ≤ 0.3°) the strict figure moves by ±0.05 with small changes to
+  the matcher (all scan points instead of 400: seed 5 0.938, seed 1 0.921), since a lab of
+  axis-aligned walls moves whole walls by one cell.
 """
 
 from __future__ import annotations
