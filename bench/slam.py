@@ -1,6 +1,6 @@
 """slam_toolbox benchmark: the map and trajectory of the online async mapper on a scripted tour.
 
-    python bench/slam.py [--seeds 3] [--noise medium] [--odometry ekf] [--people]
+    python bench/slam.py [--seeds 3] [--noise medium] [--odometry ekf] [--people] [--png DIR]
 
 For each seed the lab is toured without a map (tests/slam_support.py's LOOP_TOUR, a cmd_vel
 operator who steers on the true pose, so every run of a seed sees the same scans) three times:
@@ -26,7 +26,9 @@ near-chain links (Karto's LinkNearChains), the links to a running scan other tha
 previous one (``run``: Karto's LinkChainToScan on the running scans), the
 correction by loop closure (ATE without − with), and the real-time factor of the whole loop
 in CPU time (simulated seconds / process CPU seconds, the tour only).
-Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping.
+Issue 12's targets: IoU ≥ 0.90, ATE ≤ 5 cm, ≥ 10× real time while mapping. ``--png DIR``
+writes each seed's ``slam`` map, its truth and their difference (slam_support.save_map_pngs:
+red occupied in the map only, blue in the truth only) as ``DIR/seed<N>_{slam,truth,diff}.png``.
 
 Measured 2026-12-24, ``slam`` rows, occupied IoU (noiseless truth) / ATE rms / RTF:
 * before (load 1.6-2.2): seeds 0-2 0.932 (0.932) / 0.901 (0.901) / 0.973 (0.778); 10 / 11 /
@@ -55,8 +57,8 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
 from slam_support import (TruthRecorder, drive_tour, lattice_truth, map_iou,  # noqa: E402
-                          occupied_iou_within_one_cell, slam_scenario, trajectory_errors,
-                          truth_grid)
+                          occupied_iou_within_one_cell, save_map_pngs, slam_scenario,
+                          trajectory_errors, truth_grid)
 
 from core.session import Session  # noqa: E402
 
@@ -65,7 +67,8 @@ VARIANTS = {"slam": {}, "no loop": {"do_loop_closing": False},
             "odom+loop": {"use_scan_matching": False}}
 
 
-def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dict:
+def run(seed: int, noise: str, odometry: str, people: bool, params: dict,
+        png: str | None = None) -> dict:
     sc = slam_scenario(seed, noise, people=people, parameters={"map_update_interval": 1.0, **params})
     sc.odometry = odometry
     s = Session(sc)
@@ -78,6 +81,8 @@ def run(seed: int, noise: str, odometry: str, people: bool, params: dict) -> dic
     grid = s.latest("/map")
     ref = lattice_truth(grid)
     occ, free, known = map_iou(grid, ref)
+    if png:
+        save_map_pngs(grid, ref, Path(png) / f"seed{seed}")
     noiseless = lattice_truth(grid, range_sigma=0.0)
     occ0, _, known0 = map_iou(grid, noiseless)
     file_occ, _, _ = map_iou(grid, truth_grid())
@@ -97,6 +102,7 @@ def main() -> None:
     ap.add_argument("--noise", default="medium")
     ap.add_argument("--odometry", default="ekf")
     ap.add_argument("--people", action="store_true")
+    ap.add_argument("--png", default=None, help="folder for each seed's map / truth / diff PNGs")
     a = ap.parse_args()
     print(f"tour: {a.noise} slip, odometry {a.odometry}, people {a.people}")
     print(f"{'seed':>4} {'run':>9} {'IoU occ':>8} {'IoU free':>8} {'undec':>5} {'occ σ0':>7} "
@@ -106,7 +112,7 @@ def main() -> None:
     rows: dict[str, list[dict]] = {k: [] for k in VARIANTS}
     for seed in range(a.seeds):
         for name, params in VARIANTS.items():
-            r = run(seed, a.noise, a.odometry, a.people, params)
+            r = run(seed, a.noise, a.odometry, a.people, params, a.png if name == "slam" else None)
             rows[name].append(r)
             print(f"{seed:>4} {name:>9} {r['occ']:8.3f} {r['free']:8.3f} {r['undecided']:5d} "
                   f"{r['occ0']:7.3f} {r['near']:10.3f} "

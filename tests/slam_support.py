@@ -220,3 +220,35 @@ def wall_face_analysis(s: Session, truth: TruthRecorder, slam: OccupancyGrid,
     return {"free_side_share": free / max(total, 1), "missed": float((t_occ & ~s_occ).sum()),
             "extra": float(extra.sum()), "extra_beside_wall": float((extra & beside).sum()),
             "true_occupied": float(t_occ.sum())}
+
+
+def save_map_pngs(slam: OccupancyGrid, truth: OccupancyGrid, stem: str | Path,
+                  scale: int = 4) -> list[Path]:
+    """``<stem>_slam.png``, ``<stem>_truth.png`` and ``<stem>_diff.png`` (north up, ``scale``
+    pixels a cell), the SLAM grid laid on the truth's lattice. Grids: white free, black
+    occupied, grey unknown (the truth's undecided cells too). Difference over the cells both
+    know: black both occupied, white both free, red occupied in the SLAM map only, blue in the
+    truth only; light grey where either does not know. Returns the paths written."""
+    from PIL import Image
+
+    full, b = on_truth_lattice(slam, truth)
+
+    def grid_rgb(a: np.ndarray) -> np.ndarray:
+        out = np.full(a.shape + (3,), 128, np.uint8)
+        out[a == 0], out[a == 100] = 255, 0
+        return out
+
+    known = (full >= 0) & (b >= 0)
+    diff = np.full(full.shape + (3,), 200, np.uint8)
+    diff[known & (full == 0) & (b == 0)] = 255
+    diff[known & (full == 100) & (b == 100)] = 0
+    diff[known & (full == 100) & (b != 100)] = (255, 0, 0)
+    diff[known & (full != 100) & (b == 100)] = (0, 0, 255)
+    paths = []
+    for name, rgb in (("slam", grid_rgb(full)), ("truth", grid_rgb(b)), ("diff", diff)):
+        path = Path(f"{stem}_{name}.png")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        img = Image.fromarray(np.ascontiguousarray(rgb[::-1]))
+        img.resize((rgb.shape[1] * scale, rgb.shape[0] * scale), Image.NEAREST).save(path)
+        paths.append(path)
+    return paths

@@ -101,3 +101,27 @@ def test_bad_range_sigma_is_refused():
     for bad in (-0.01, math.nan, math.inf):
         with pytest.raises(ValueError, match="range_sigma"):
             truth_on_lattice(lab_world(), (0.0, 0.0), RES, 10, 10, range_sigma=bad)
+
+
+def test_map_pngs_colour_the_difference(tmp_path):
+    from PIL import Image
+
+    from core.messages import MapMetaData, OccupancyGrid, Point, Pose
+    from slam_support import save_map_pngs
+
+    def grid(rows):
+        data = np.array(rows, dtype=np.int8)
+        meta = MapMetaData(resolution=RES, width=data.shape[1], height=data.shape[0],
+                           origin=Pose(position=Point(0.0, 0.0, 0.0)))
+        return OccupancyGrid(info=meta, data=data.reshape(-1))
+
+    slam = grid([[100, 100, 0], [0, -1, 0]])  # row 0 is the south row
+    truth = grid([[100, 0, 100], [0, 0, -1]])
+    paths = save_map_pngs(slam, truth, tmp_path / "x", scale=1)
+    assert [p.name for p in paths] == ["x_slam.png", "x_truth.png", "x_diff.png"]
+    diff = np.asarray(Image.open(paths[2]).convert("RGB"))
+    assert diff.shape == (2, 3, 3)
+    south = diff[1]  # north up: the south row is the image's last
+    assert south[0].tolist() == [0, 0, 0] and south[1].tolist() == [255, 0, 0]
+    assert south[2].tolist() == [0, 0, 255]
+    assert diff[0, 0].tolist() == [255, 255, 255] and diff[0, 1].tolist() == [200, 200, 200]
