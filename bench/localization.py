@@ -3,17 +3,20 @@
     python bench/localization.py [--seeds 20] [--first-seed 0] [--jobs 1] [--profile lab|nav2]
                                  [--set name=value ...] [--only tracking,global,kidnap,timing,rtf]
                                  [--cprofile] [--odometry ekf|wheel] [--undo-map-quirk]
-                                 [--doors-open-in-map]
+                                 [--doors-shut-in-map]
 
 For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
 wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
-the ground-truth localization keeps driving nothing else). AMCL's map is maps/lab.yaml with the
-two shut doors drawn in (:func:`map_with_boxes`): the lab as it would be mapped the way the
-bench runs it. Until 2026-12-24 AMCL got the doorways open (``--doors-open-in-map``) while the
-robot, starting 1 m from the main door, saw the door shut: about a tenth of its beams had no
-counterpart in the map during the first seconds of global localization, which is where the
-true pose and the lab's 180° alias (about (5.9, 3.7): the main door corner ↔ the store room
-corner) are told apart:
+the ground-truth localization keeps driving nothing else). AMCL's map is maps/lab.yaml, whose
+doorways are open although the bench shuts the doors: the robot starts 1 m from the main door,
+and about a tenth of its beams (on the shut door) have no counterpart in the map during the
+first seconds of global localization, when the true pose and the lab's 180° alias (about
+(5.9, 3.7): the main door corner ↔ the store room corner) are told apart.
+``--doors-shut-in-map`` draws the shut doors into AMCL's map (:func:`map_with_boxes`). Measured
+2026-12-24 (seeds 0-39, one run each), open against shut in the map: global 32/40 against
+30/40 (different seeds fail: 5, 6, 12, 20, 27, 30, 32, 39 against 4, 5, 13, 14, 18, 27, 28, 35,
+36, 39, all on that alias), kidnap 35/40 both, tracking (0-19) 5.3 cm / 1.79° against
+5.4 cm / 1.83°: no gain, so the default stays the map as it is:
 
 1. tracking: start 0.5 m / 20° off (covariance 0.5², 0.5², (π/12)²), drive 90 s; convergence
    time (error < 0.15 m and < 5° for 3 s) and RMS position / yaw error after convergence of two
@@ -138,7 +141,7 @@ class Run:
 
 ODOMETRY = "ekf"
 UNDO_MAP_QUIRK = False
-DOORS_OPEN_IN_MAP = False
+DOORS_SHUT_IN_MAP = False
 
 
 def map_with_boxes(grid: OccupancyGrid, polygons: list[np.ndarray]) -> OccupancyGrid:
@@ -165,15 +168,12 @@ def map_with_boxes(grid: OccupancyGrid, polygons: list[np.ndarray]) -> Occupancy
 
 
 def start(seed: int, params: dict) -> Run:
-    """A seeded lab session with its outer doors shut, and an ``amcl`` node on the lab map: by
-    default the map with the shut doors drawn in, as the lab would be mapped the way it is run
-    (the robot starts 1 m from the main door; with the doorway open in the map, the beams on
-    the shut door had no counterpart in the map just when global localization decides between
-    the true pose and the lab's 180° alias); ``DOORS_OPEN_IN_MAP`` keeps maps/lab.yaml as it is."""
+    """A seeded lab session with its outer doors shut, and an ``amcl`` node on the lab map
+    (with ``DOORS_SHUT_IN_MAP``, the map with the shut doors drawn in)."""
     session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
     close_outer_doors(session)
     node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
-    grid = session.map if DOORS_OPEN_IN_MAP else map_with_boxes(session.map, session.obstacles())
+    grid = map_with_boxes(session.map, session.obstacles()) if DOORS_SHUT_IN_MAP else session.map
     if UNDO_MAP_QUIRK:
         grid = copy.deepcopy(grid)
         grid.info.origin.position.x += grid.info.resolution / 2
@@ -217,16 +217,16 @@ class Tracking:
     amcl_count: int = 0
     wedged_s: float = 0.0  # seconds after convergence the robot was held fast (see wedged())
     yaw_moving: float = math.nan  # the composed RMS yaw over the other samples
-    # /amcl_pose's signed errors after convergence: x, y in map, along and across the truth's
-    # heading (m), yaw (rad), and the truth's turn rate over the scan before (rad/s)
-    amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    # /amcl_pose's signed errors after convergence: x, y in map (m), the truth's heading (rad),
+    # the yaw error (rad) and the truth's turn rate over the scan before (rad/s)
+    amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
     run = start(seed, params)
     truth_at: dict[int, Pose2D] = {}  # scan stamp (ns) → the true pose it was cast from
     amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
-    signed: list[tuple[float, ...]] = []  # (stamp s, x, y, along, across, yaw, turn rate)
+    signed: list[tuple[float, ...]] = []  # (stamp s, x, y, heading, yaw, turn rate)
 
     def on_scan(msg) -> None:
         truth_at[msg.header.stamp.nanoseconds()] = run.session.ground_truth_pose()
@@ -240,10 +240,9 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
             stamp = msg.header.stamp.nanoseconds()
             amcl.append((stamp * 1e-9, math.hypot(p.x - gt.x, p.y - gt.y),
                          abs(normalize_angle(p.yaw - gt.yaw))))
-            ex, ey, c, s = p.x - gt.x, p.y - gt.y, math.cos(gt.yaw), math.sin(gt.yaw)
             before = truth_at.get(stamp - SCAN_PERIOD_NS)
             rate = normalize_angle(gt.yaw - before.yaw) * 1e9 / SCAN_PERIOD_NS if before else 0.0
-            signed.append((stamp * 1e-9, ex, ey, c * ex + s * ey, -s * ex + c * ey,
+            signed.append((stamp * 1e-9, p.x - gt.x, p.y - gt.y, gt.yaw,
                            normalize_angle(p.yaw - gt.yaw), rate))
 
     run.session.topics.subscribe("/scan", on_scan)
@@ -333,19 +332,29 @@ def bench_global(seed: int, params: dict, seconds: float = 60.0) -> GlobalRun:
 
 
 def decomposition(errors: np.ndarray) -> list[str]:
-    """The tracking error at AMCL's updates taken apart: per map axis (mean: the constant part,
-    of which nav2's half-cell lookup is (-2.5, -2.5) cm; standard deviation: the spread), along
-    and across the robot's heading, and yaw, driving straight and turning (|ω| > TURNING).
-    ``errors`` rows: x, y, along, across (m), yaw (rad), the truth's turn rate (rad/s)."""
+    """The tracking error at AMCL's updates taken apart. Least squares split each error into
+    a constant in the map frame (nav2's half-cell lookup gives (-2.5, -2.5) cm) plus a constant
+    along and across the robot's heading (along: a lag, negative, or a lead), fitted jointly so
+    that a heading the wanderer favours does not move one into the other; then the spread left
+    along / across the heading and the yaw error, driving straight and turning (|ω| > TURNING).
+    ``errors`` rows: x, y (m), the truth's heading, the yaw error (rad), the turn rate (rad/s)."""
+    c, s = np.cos(errors[:, 2]), np.sin(errors[:, 2])
+    one, zero = np.ones(len(errors)), np.zeros(len(errors))
+    design = np.vstack([np.stack([one, zero, c, -s], axis=1), np.stack([zero, one, s, c], axis=1)])
+    fit = np.linalg.lstsq(design, np.concatenate([errors[:, 0], errors[:, 1]]), rcond=None)[0]
+    ex = errors[:, 0] - fit[0] - fit[2] * c + fit[3] * s
+    ey = errors[:, 1] - fit[1] - fit[2] * s - fit[3] * c
+    along, across = c * ex + s * ey, -s * ex + c * ey
     cm = lambda v: f"{100 * v.mean():+.1f} ± {100 * v.std():.1f}"
-    lines = [f"x {cm(errors[:, 0])} cm, y {cm(errors[:, 1])} cm (mean ± std over "
-             f"{len(errors)} poses)"]
-    turning = np.abs(errors[:, 5]) > TURNING
+    lines = [f"{len(errors)} poses: constant ({100 * fit[0]:+.1f}, {100 * fit[1]:+.1f}) cm in map, "
+             f"{100 * fit[2]:+.1f} cm along the heading, {100 * fit[3]:+.1f} cm across (left +); "
+             f"left about those:"]
+    turning = np.abs(errors[:, 4]) > TURNING
     for name, m in (("straight", ~turning), (f"turning (|ω| > {TURNING} rad/s)", turning)):
         if m.any():
-            lines.append(f"{name}, {m.sum()} poses: along {cm(errors[m, 2])} cm, across "
-                         f"{cm(errors[m, 3])} cm, yaw {math.degrees(errors[m, 4].mean()):+.2f} ± "
-                         f"{math.degrees(errors[m, 4].std()):.2f}°")
+            lines.append(f"  {name}, {m.sum()} poses: along {cm(along[m])} cm, across "
+                         f"{cm(across[m])} cm, yaw {math.degrees(errors[m, 3].mean()):+.2f} ± "
+                         f"{math.degrees(errors[m, 3].std()):.2f}°")
     return lines
 
 
@@ -415,11 +424,11 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, f
     return seconds / wall, spent[0] / wall, spent[0] / seconds
 
 
-def _configure(odometry: str, undo_map_quirk: bool, doors_open_in_map: bool = False) -> None:
+def _configure(odometry: str, undo_map_quirk: bool, doors_shut_in_map: bool = False) -> None:
     """A worker's module settings (the command line's --odometry, --undo-map-quirk and
-    --doors-open-in-map)."""
-    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP
-    ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP = odometry, undo_map_quirk, doors_open_in_map
+    --doors-shut-in-map)."""
+    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP
+    ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP = odometry, undo_map_quirk, doors_shut_in_map
 
 
 def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
@@ -428,7 +437,7 @@ def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
         return [fn(s, params) for s in seeds]
     with concurrent.futures.ProcessPoolExecutor(
             max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_OPEN_IN_MAP)) as pool:
+            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP)) as pool:
         return list(pool.map(functools.partial(fn, params=params), seeds))
 
 
@@ -456,19 +465,18 @@ def main() -> None:
     parser.add_argument("--odometry", choices=("ekf", "wheel"), default="ekf")
     parser.add_argument("--undo-map-quirk", action="store_true",
                         help="AMCL's map origin moved half a cell (measures the quirk's cost)")
-    parser.add_argument("--doors-open-in-map", action="store_true",
-                        help="AMCL gets maps/lab.yaml as it is, doorways open, though the bench "
-                             "shuts the doors (the setup before 2026-12-24)")
+    parser.add_argument("--doors-shut-in-map", action="store_true",
+                        help="draw the outer doors the bench shuts into AMCL's map (maps/lab.yaml "
+                             "has the doorways open)")
     args = parser.parse_args()
     if args.jobs < 1 or args.seeds < 1 or args.first_seed < 0:
         parser.error("--jobs and --seeds must be >= 1, --first-seed >= 0")
-    _configure(args.odometry, args.undo_map_quirk, args.doors_open_in_map)
+    _configure(args.odometry, args.undo_map_quirk, args.doors_shut_in_map)
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
     print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
           + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else "")
-          + ("; doorways open in AMCL's map" if args.doors_open_in_map else
-             "; AMCL's map shows the shut outer doors"))
+          + ("; AMCL's map shows the shut outer doors" if args.doors_shut_in_map else ""))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if "tracking" in parts:
         rows = per_seed(bench_tracking, seeds, params, args.jobs)

@@ -45,8 +45,12 @@ def test_map_with_boxes_marks_the_cells_whose_centres_lie_in_a_box():
     assert set(grid.data) == {0}  # the input is not changed
 
 
-def test_bench_amcl_map_shows_the_shut_outer_doors_and_the_session_map_does_not():
-    run = bench.start(0, dict(LAB_PROFILE))
+def test_doors_shut_in_map_draws_the_shut_outer_doors_into_amcls_map_only():
+    bench._configure("ekf", False, True)
+    try:
+        run = bench.start(0, dict(LAB_PROFILE))
+    finally:
+        bench._configure("ekf", False, False)
     m = run.node.map
     # the main door (south wall, x 1.0-1.9) and the emergency door (west wall, y 6.0-6.9),
     # on the wall's two rows of cells
@@ -54,15 +58,11 @@ def test_bench_amcl_map_shows_the_shut_outer_doors_and_the_session_map_does_not(
     assert (m.occ_state[j, i] == 1).all()
     session = np.asarray(run.session.map.data).reshape(m.size_y, m.size_x)
     assert (session[j, i] == 0).all()
-    # elsewhere AMCL's map is the lab map
-    changed = np.argwhere(np.asarray(m.occ_state) != np.where(session == 100, 1, np.where(session == 0, -1, 0)))
-    assert 0 < len(changed) <= 2 * 20 + 2 * 20
-    bench._configure("ekf", False, True)
-    try:
-        run = bench.start(0, dict(LAB_PROFILE))
-        assert run.node.map.occ_state[j, i].tolist() == [-1, -1, -1]
-    finally:
-        bench._configure("ekf", False, False)
+    # elsewhere AMCL's map is the lab map: only the two doorways' 2 × 18 cells changed
+    lab = np.where(session == 100, 1, np.where(session == 0, -1, 0))
+    assert len(np.argwhere(np.asarray(m.occ_state) != lab)) == 2 * 2 * 18
+    run = bench.start(0, dict(LAB_PROFILE))  # the default: maps/lab.yaml as it is
+    assert run.node.map.occ_state[j, i].tolist() == [-1, -1, -1]
 
 
 def test_particles_near_wraps_yaw_and_counts_position_and_yaw():
@@ -87,21 +87,27 @@ def test_global_run_alias_names_the_turn_and_its_centre():
     assert bench.GlobalRun(None).alias() == "no estimate"
 
 
-def test_decomposition_separates_the_constant_part_and_straight_from_turning():
+def test_decomposition_separates_the_constant_part_a_lag_and_turning():
     n = 4000
     sign = np.where(np.arange(n) % 2 == 0, 1.0, -1.0)
-    errors = np.zeros((n, 6))
-    errors[:, 0] = -0.025 + 0.01 * sign
-    errors[:, 1] = 0.03 * sign
-    errors[:, 2] = errors[:, 0]
-    errors[:, 3] = errors[:, 1]
-    errors[:, 4] = np.radians(1.0)
-    errors[n // 2:, 4] = np.radians(3.0)  # yaw lags while turning
-    errors[n // 2:, 5] = 1.0
+    heading = np.where(np.arange(n) % 4 < 2, 0.0, math.pi / 2)  # east, then north
+    errors = np.zeros((n, 5))
+    # the half-cell quirk's constant (-2.5, -2.5) cm, 1 cm behind the robot, ± 3 cm across
+    lag, across = -0.01, 0.03 * sign
+    errors[:, 0] = -0.025 + lag * np.cos(heading) - across * np.sin(heading)
+    errors[:, 1] = -0.025 + lag * np.sin(heading) + across * np.cos(heading)
+    errors[:, 2] = heading
+    errors[:, 3] = np.radians(1.0)
+    errors[n // 2:, 3] = np.radians(3.0)  # yaw lags while turning
+    errors[n // 2:, 4] = 1.0
     lines = bench.decomposition(errors)
-    assert lines[0].startswith("x -2.5 ± 1.0 cm, y +0.0 ± 3.0 cm")
-    assert lines[1].startswith("straight, 2000 poses") and "yaw +1.00 ± 0.00°" in lines[1]
-    assert lines[2].startswith("turning") and "yaw +3.00 ± 0.00°" in lines[2]
+    # the map-frame constant and the lag are told apart although the mean error is (-3.0, -3.0)
+    assert lines[0].startswith("4000 poses: constant (-2.5, -2.5) cm in map, -1.0 cm along the "
+                               "heading, ")
+    assert lines[0].split("heading, ")[1].lstrip("+-").startswith("0.0 cm across")
+    assert "0.0 ± 0.0 cm, across " in lines[1] and "0.0 ± 3.0 cm" in lines[1]
+    assert lines[1].lstrip().startswith("straight, 2000 poses") and "yaw +1.00 ± 0.00°" in lines[1]
+    assert lines[2].lstrip().startswith("turning") and "yaw +3.00 ± 0.00°" in lines[2]
 
 
 if __name__ == "__main__":
