@@ -66,11 +66,12 @@ def test_tour_map_matches_the_world_and_trajectory_is_bounded(toured):
 def test_seed_2_map_scores_on_the_cells_the_truth_decides():
     """bench/slam.py's seed 2 scored 0.78 (occupied IoU) against the noiseless truth: its grid
     origin (-0.1026, -0.1099; -0.0983, -0.1094 since the matcher's smear, 0.76) puts the lab's
-    x faces 2.6 mm (1.7) and its y faces 9.9 mm (9.4) from cell boundaries, so with the lidar's range noise (σ 1 cm) over 10 % of the readings ending on
-    a face end in its free-side neighbour and Karto's rule marks that cell too, at exact
-    poses as well (ATE 6 mm, no doubled part). Those cells are the truth's undecided band;
-    on the cells it decides the map scores above issue 12's 0.90, and what the noiseless
-    truth counted as extra lies (almost) all in that band."""
+    x faces 2.6 mm (1.7) and its y faces 9.9 mm (9.4) from cell boundaries, so with the
+    lidar's range noise (σ 1 cm) over 10 % of the readings ending on a face end in its
+    free-side neighbour and Karto's rule marks that cell too, at exact poses as well (ATE
+    6 mm, no doubled part). Those cells are the truth's undecided band; on the cells it
+    decides the map scores above issue 12's 0.90, and what the noiseless truth counted as
+    extra lies (almost) all in that band."""
     s = Session(slam_scenario(2, "medium", parameters={"map_update_interval": 1.0}))
     truth = TruthRecorder(s)
     drive_tour(s)
@@ -81,11 +82,13 @@ def test_seed_2_map_scores_on_the_cells_the_truth_decides():
     assert occupied > IOU_OCCUPIED_MIN and free > IOU_FREE_MIN, (occupied, free)
     assert occupied_iou_within_one_cell(grid, ref) > IOU_OCCUPIED_WITHIN_ONE_CELL_MIN
     noiseless_occupied, _, _ = map_iou(grid, noiseless)
-    assert noiseless_occupied < occupied - 0.1, (noiseless_occupied, occupied)  # measured 0.76 (0.78 before the smear)
+    # measured 0.76 (0.78 before the smear)
+    assert noiseless_occupied < occupied - 0.1, (noiseless_occupied, occupied)
     slam, b0 = grid_array(grid), grid_array(noiseless)
     band = (grid_array(ref) == -1) & (b0 == 0)
     extra = (slam == 100) & (b0 == 0)
-    assert extra.sum() > 100 and (extra & band).sum() >= 0.95 * extra.sum(), (extra.sum(), (extra & band).sum())
+    in_band = int((extra & band).sum())
+    assert extra.sum() > 100 and in_band >= 0.95 * extra.sum(), (extra.sum(), in_band)
     errors = trajectory_errors(s, truth)
     assert math.sqrt((errors ** 2).mean()) < ATE_RMS_MAX and errors.max() < ATE_MAX
 
