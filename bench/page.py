@@ -36,7 +36,9 @@ busy machine).
     python bench/page.py --attribute [--seconds 3]
 
 Where a frame's cost goes: the forced-redraw figure (with the renderer process's CPU
-milliseconds a frame too) of the default page, paused, with one thing at a time hidden in the
+milliseconds a frame too) of the default page, paused, at a fixed device pixel ratio of 1
+(``?fixedDpr=1``: viser's adaptive DPR would otherwise drop the resolution to 0.75 part way
+through the rows, and every later row would look cheaper), with one thing at a time hidden in the
 browser (three.js objects forced invisible: the floor plane, the lab, the robot, the small
 overlays, the lights, everything; the control panel; app.page_style's CSS off) or changed
 on the server (viser's default lights off). Each row is measured right after the one
@@ -177,7 +179,9 @@ def _forced_frames(page, seconds: float, browser_pid: int | None) -> dict[str, f
     frame1, calls, triangles = page.evaluate(RENDER_INFO_JS)
     drawn = max(frame1 - frame0, 1)
     renderer = _gpu_process_cpu_s(browser_pid, b"--type=renderer") - renderer0
-    return {"fps": (frame1 - frame0) / wall, "calls": calls, "triangles": triangles,
+    dpr = page.evaluate("() => { const c = window.__viserMutable.canvas; "
+                        "return c.width / c.clientWidth; }")
+    return {"dpr": dpr, "fps": (frame1 - frame0) / wall, "calls": calls, "triangles": triangles,
             "gpu_ms_per_frame": 1e3 * (_gpu_process_cpu_s(browser_pid) - cpu0) / drawn,
             "renderer_ms_per_frame": 1e3 * renderer / drawn}
 
@@ -275,15 +279,19 @@ TOGGLES: list[tuple[str, object, str, Callable | None]] = [
     ("floor (composite) hidden", ["/floor"], "", None),
     ("lab meshes hidden", ["/lab"], "", None),
     ("robot hidden", ["/robot"], "", None),
-    ("scan, tf, nav, people hidden", ["/scan", "/tf_frames", "/tf_labels", "/nav", "/people"],
-     "", None),
+    ("scan hidden", ["/scan"], "", None),
+    ("tf axes hidden", ["/tf_frames"], "", None),
+    ("tf labels hidden", ["/tf_labels"], "", None),
+    ("nav overlays hidden", ["/nav"], "", None),
+    ("people hidden", ["/people"], "", None),
     ("lights hidden", "lights", "", None),
     ("viser's default lights off", [], "",
-     lambda wb, on: wb.server.scene.configure_default_lights(not on)),
-    ("every scene child hidden", "*", "", None),
-    ("every scene child + panel hidden", "*", "panel", None),
+     lambda wb, on: wb.server.scene.configure_default_lights(not on, cast_shadow=False)),
     ("panel hidden only", [], "panel", None),
     ("baseline again", [], "", None),
+    # last: what is hidden this way is restored as it was, but the last rows go first
+    ("every scene child hidden", "*", "", None),
+    ("every scene child + panel hidden", "*", "panel", None),
 ]
 
 
@@ -300,7 +308,9 @@ def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
             browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
                                         args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1400, "height": 900})
-            page.goto(wb.url.replace("localhost", "127.0.0.1"))
+            url = wb.url.replace("localhost", "127.0.0.1")
+            # viser's adaptive DPR would lower the resolution part way through the rows
+            page.goto(url + ("&" if "?" in url else "?") + "fixedDpr=1")
             page.add_style_tag(content="#webgl-software-rendering{display:none !important}")
             page.wait_for_function("() => window.__viserMutable?.nodeRefFromName?.['/robot']",
                                    timeout=60_000)
@@ -359,7 +369,8 @@ def main() -> None:
         print(f"[page/browser] forced redraw (a frame requested every animation frame, "
               f"default state): {figures['forced_fps']:.1f} fps, {figures['forced_calls']} "
               f"draw calls, GPU process {figures['forced_gpu_ms_per_frame']:.0f} CPU ms a frame, "
-              f"renderer {figures['forced_renderer_ms_per_frame']:.0f} CPU ms a frame")
+              f"renderer {figures['forced_renderer_ms_per_frame']:.0f} CPU ms a frame, at "
+              f"{figures['forced_dpr']:.2f} device pixels a CSS pixel (viser's adaptive DPR)")
         print(f"[page/browser] fps default {figures['default_fps']:.1f}, "
               f"navigating {figures['navigating_fps']:.1f}; click latency: 1x at max "
               f"{1e3 * figures['click_1x_at_max_s']:.0f} ms "
