@@ -265,6 +265,18 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   tracking 5.3 cm / 1.79° composed, 5.3 cm / 1.77° at AMCL's updates (of which a constant
 #   (-3.2, -2.0) cm is nav2's half-cell map lookup), nothing wedged; global 17/20 (median
 #   8.2 s); kidnap 16/20 (median 6.2 s);
+#   why global localization fails (2026-12-24, bench/localization.py's diagnosis, seeds 0-39:
+#   32/40, failing 5, 6, 12, 20, 27, 30, 32, 39): every failure is the lab's 180° alias about
+#   (5.9, 3.7), the main-door corner where the robot starts ↔ the store-room corner (its doorway
+#   and the shelves' 0.5 m of occupied cells); by 3.4-7 s no particle is left within 0.3 m / 15°
+#   of the truth. On the first scans the truth scores 8.6-9.0 (1 + Σpz³) and the alias's best
+#   8.5-8.8, but the alias is a plateau (a fifth of the poses in 1.6 m × 1.6 m × 20° score > 7)
+#   while the truth's peak is narrow (7.1 at 5 cm / 3°, 6.3 at 20 cm): 20000 uniform particles
+#   put ~0.2 into the truth's > 7 region and ~6 into the alias's. Later the truth scores 9 and
+#   the alias 6-7, but no particle is left there and the recovery stays silent (the alias is
+#   consistently mediocre, w_fast ≈ w_slow). Not a bug (pf.c's init, KLD and resampling are
+#   reproduced); tried without gain, same for every seed: nav2's alphas 0.2 (1/5 failing seeds
+#   converge), a full turn in place first (0/5), the shut doors drawn into the map (30/40);
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
