@@ -31,7 +31,9 @@ the fps above is what the page does, not what a frame costs. The *forced* figure
 frame on every animation frame (``window.__viserMutable.requestRender()``, viser's own
 scheduler) in the default state, so frames per second there = 1 / cost of a frame, with the
 GPU process's CPU milliseconds per frame (SwiftShader's work, steadier than wall time on a
-busy machine).
+busy machine, though its threads' spinning inflates it on a loaded one) and the renderer
+process's; at a device pixel ratio of 1, which viser's adaptive DPR would otherwise have
+lowered to 0.875 or 0.75 on a slow page part way through some runs and not others.
 
     python bench/page.py --attribute [--seconds 3]
 
@@ -170,7 +172,22 @@ def _frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
 
 def _forced_frames(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
     """Frames three.js drew per second while one is requested every animation frame, and
-    the GPU process's CPU milliseconds per frame drawn."""
+    the GPU process's CPU milliseconds per frame drawn, at a device pixel ratio of 1 (viser's
+    adaptive DPR, which lowers the resolution of a slow page to 0.875 or 0.75, held off for
+    the measurement: the cost of a full-resolution frame, comparable between runs)."""
+    before = page.evaluate(SET_FIXED_DPR_JS, 1)
+    page.wait_for_timeout(500)
+    try:
+        return _forced_frames_now(page, seconds, browser_pid)
+    finally:
+        page.evaluate(SET_FIXED_DPR_JS, before)
+
+
+SET_FIXED_DPR_JS = """(dpr) => { const s = window.__viserTestpoints.devSettings;
+    const before = s.get().fixedDpr; s.set({fixedDpr: dpr}); return before; }"""
+
+
+def _forced_frames_now(page, seconds: float, browser_pid: int | None) -> dict[str, float]:
     frame0, _, _ = page.evaluate(RENDER_INFO_JS)
     cpu0, t0 = _gpu_process_cpu_s(browser_pid), time.perf_counter()
     renderer0 = _gpu_process_cpu_s(browser_pid, b"--type=renderer")
@@ -370,7 +387,7 @@ def main() -> None:
               f"default state): {figures['forced_fps']:.1f} fps, {figures['forced_calls']} "
               f"draw calls, GPU process {figures['forced_gpu_ms_per_frame']:.0f} CPU ms a frame, "
               f"renderer {figures['forced_renderer_ms_per_frame']:.0f} CPU ms a frame, at "
-              f"{figures['forced_dpr']:.2f} device pixels a CSS pixel (viser's adaptive DPR)")
+              f"{figures['forced_dpr']:.2f} device pixels a CSS pixel")
         print(f"[page/browser] fps default {figures['default_fps']:.1f}, "
               f"navigating {figures['navigating_fps']:.1f}; click latency: 1x at max "
               f"{1e3 * figures['click_1x_at_max_s']:.0f} ms "
