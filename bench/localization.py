@@ -114,6 +114,7 @@ class Run:
     session: Session
     node: AmclNode
     driver: Wanderer  # one for the run: it holds a turn until the way ahead is clear
+    truth_at: dict[int, Pose2D] = field(default_factory=dict)  # scan stamp (ns) → true pose
 
     def error(self) -> tuple[float, float] | None:
         """Position (m) and |yaw| (rad) error of map → odom (AMCL) · odom → base (now)."""
@@ -172,6 +173,16 @@ def start(seed: int, params: dict) -> Run:
     (with ``DOORS_SHUT_IN_MAP``, the map with the shut doors drawn in)."""
     session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
     close_outer_doors(session)
+    truth_at: dict[int, Pose2D] = {}
+
+    def on_scan(msg) -> None:
+        truth_at[msg.header.stamp.nanoseconds()] = session.ground_truth_pose()
+        while len(truth_at) > 50:  # AMCL waits for a scan's TF up to transform_tolerance (1 s)
+            del truth_at[next(iter(truth_at))]
+
+    # subscribed before AMCL: when the odometry's TF is there already (wheel odometry),
+    # AMCL handles a scan inside its publication, and its /amcl_pose must find the truth
+    session.topics.subscribe("/scan", on_scan)
     node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
     grid = map_with_boxes(session.map, session.obstacles()) if DOORS_SHUT_IN_MAP else session.map
     if UNDO_MAP_QUIRK:
@@ -180,7 +191,7 @@ def start(seed: int, params: dict) -> Run:
         grid.info.origin.position.y += grid.info.resolution / 2
     if grid is not session.map:
         node._on_map(grid)
-    return Run(session, node, Wanderer(np.random.default_rng(1000 + seed)))
+    return Run(session, node, Wanderer(np.random.default_rng(1000 + seed)), truth_at)
 
 
 def initial_pose(run: Run, dx: float, dy: float, dyaw: float, cov: tuple[float, float, float]) -> None:
@@ -224,14 +235,9 @@ class Tracking:
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
     run = start(seed, params)
-    truth_at: dict[int, Pose2D] = {}  # scan stamp (ns) → the true pose it was cast from
+    truth_at = run.truth_at  # scan stamp (ns) → the true pose it was cast from
     amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
     signed: list[tuple[float, ...]] = []  # (stamp s, x, y, heading, yaw, turn rate)
-
-    def on_scan(msg) -> None:
-        truth_at[msg.header.stamp.nanoseconds()] = run.session.ground_truth_pose()
-        while len(truth_at) > 50:  # AMCL waits for a scan's TF up to transform_tolerance (1 s)
-            del truth_at[next(iter(truth_at))]
 
     def on_amcl_pose(msg: PoseWithCovarianceStamped) -> None:
         gt = truth_at.get(msg.header.stamp.nanoseconds())
@@ -245,7 +251,6 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
             signed.append((stamp * 1e-9, p.x - gt.x, p.y - gt.y, gt.yaw,
                            normalize_angle(p.yaw - gt.yaw), rate))
 
-    run.session.topics.subscribe("/scan", on_scan)
     run.session.topics.subscribe("/amcl_pose", on_amcl_pose)
     initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
                  (0.25, 0.25, (math.pi / 12) ** 2))

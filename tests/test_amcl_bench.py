@@ -65,6 +65,23 @@ def test_doors_shut_in_map_draws_the_shut_outer_doors_into_amcls_map_only():
     assert run.node.map.occ_state[j, i].tolist() == [-1, -1, -1]
 
 
+def test_every_amcl_pose_finds_the_truth_at_its_scan_with_wheel_odometry():
+    # with the wheel odometry's TF already there, AMCL handles a scan inside its publication:
+    # the truth recorder must be subscribed before AMCL (it was after: no pose was scored)
+    bench._configure("wheel", False, False)
+    try:
+        run = bench.start(2, dict(LAB_PROFILE))
+    finally:
+        bench._configure("ekf", False, False)
+    stamps: list[int] = []
+    run.session.topics.subscribe("/amcl_pose", lambda msg: stamps.append(
+        (msg.header.stamp.nanoseconds(), msg.header.stamp.nanoseconds() in run.truth_at)))
+    bench.initial_pose(run, 0.0, 0.0, 0.0, (0.01, 0.01, 0.01))
+    for _ in run.drive(2.0):
+        pass
+    assert len(stamps) >= 3 and all(found for _, found in stamps)
+
+
 def test_particles_near_wraps_yaw_and_counts_position_and_yaw():
     truth = Pose2D(1.0, 2.0, math.pi - 0.05)
     poses = np.array([
