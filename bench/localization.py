@@ -34,7 +34,20 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    turned by contact), where AMCL, as nav2, does not update without odometry motion and only
    the composed estimate's error grows, with the composed yaw over the other samples; and the
    error at the updates taken apart (:func:`decomposition`): mean and spread per map axis,
-   along / across the heading and yaw, driving straight and turning;
+   along / across the heading and yaw, driving straight and turning. Measured 2026-12-24
+   (seeds 0-19, 3507 poses, 5.3 cm RMS): constant (-3.0, -2.2) cm in map (the quirk's
+   (-2.5, -2.5) and -0.5 / +0.3 cm more), -1.3 cm along the heading (behind) and +1.3 cm
+   across (left), and a spread of 2.1 / 2.2 cm along / across driving straight, 2.5 / 2.4 cm
+   turning; yaw -0.04 ± 1.10° straight, +1.61 ± 2.50° turning (the EKF's yaw lag). The
+   heading-fixed part is not the odometry's: with ``odometry: ground_truth``, the quirk undone
+   and the filter started on the truth (seeds 3, 10) AMCL still sits 1.8 cm behind and 1.0 cm
+   left while moving (yaw +0.28°; the same with resample_interval 1 or alpha3 0.05), and with
+   all alphas 0 and a flat likelihood it tracks exactly (the motion model and the TF timing
+   add nothing). A scan cast at the true pose has its likelihood's mean (f³⁰, true yaw) 1.4 cm
+   left of the truth and none along it or in yaw: the distance map measures from cell centres,
+   which pulls end points into the walls' cells, and the wanderer (more right turns than left)
+   mostly has the outer wall on its left; the lag along the heading appears only while driving,
+   cause not found;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
    particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
