@@ -43,11 +43,12 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    and the filter started on the truth (seeds 3, 10) AMCL still sits 1.8 cm behind and 1.0 cm
    left while moving (yaw +0.28°; the same with resample_interval 1 or alpha3 0.05), and with
    all alphas 0 and a flat likelihood it tracks exactly (the motion model and the TF timing
-   add nothing). A scan cast at the true pose has its likelihood's mean (f³⁰, true yaw) 1.4 cm
-   left of the truth and none along it or in yaw: the distance map measures from cell centres,
-   which pulls end points into the walls' cells, and the wanderer (more right turns than left)
-   mostly has the outer wall on its left; the lag along the heading appears only while driving,
-   cause not found;
+   add nothing). A scan cast at the true pose (quirk undone) has its likelihood's mean (f³⁰,
+   true yaw) 1.2-1.5 cm left of the truth, whichever side the nearest wall is on and without
+   people too, and none along the heading or in yaw: a fixed lateral offset between the
+   simulated scan and AMCL's laser model (as if the laser sat 1.4 cm left of (0.12, 0)), cause
+   not found (TF and the lidar publisher both give (0.12, 0, 0)); the 1.8 cm lag along the
+   heading appears only while driving, cause not found either;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
    particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
