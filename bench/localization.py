@@ -45,10 +45,15 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    all alphas 0 and a flat likelihood it tracks exactly (the motion model and the TF timing
    add nothing). A scan cast at the true pose (quirk undone) has its likelihood's mean (f³⁰,
    true yaw) 1.2-1.5 cm left of the truth, whichever side the nearest wall is on and without
-   people too, and none along the heading or in yaw: a fixed lateral offset between the
-   simulated scan and AMCL's laser model (as if the laser sat 1.4 cm left of (0.12, 0)), cause
-   not found (TF and the lidar publisher both give (0.12, 0, 0)); the 1.8 cm lag along the
-   heading appears only while driving, cause not found either;
+   people too, and none along the heading or in yaw. The scan itself is right (at rest at the
+   start pose its west, east, south and north ranges are the world's to a few mm), and about
+   half of the offset is the likelihood field's: distances run from cell centres, so the free
+   cell before a wall face counts one cell (5 cm) off it and an end point scores best inside
+   the wall's cells, pulling the pose towards the side where most beams meet walls (the
+   wanderer's more frequent right turns keep the outer walls on its left); with the distances
+   measured to the cells' faces instead (a diagnostic, not nav2's) the offset is 0.8 cm. nav2's
+   distance map is built the same way, so this stays. The 1.8 cm lag along the heading
+   appears only while driving, cause not found;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
    particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
