@@ -7,6 +7,9 @@ from dataclasses import dataclass
 from core.clock import hz_to_period_ns
 
 
+_NEVER = 1 << 63  # after any stamp (int64 nanoseconds)
+
+
 class Component:
     """Base class. Subclasses set ``name`` and ``rate_hz`` and implement ``update(now_ns)``.
 
@@ -22,7 +25,7 @@ class Component:
         raise NotImplementedError
 
 
-@dataclass
+@dataclass(slots=True)
 class ScheduledComponent:
     component: Component
     period_ns: int
@@ -66,14 +69,22 @@ class Scheduler:
         """Update the components that are due; idle ones keep their beat but are not called."""
         if now_ns < self._next_due_ns:
             return
-        for entry in self._entries:
-            if now_ns >= entry.next_due_ns:
+        entries = self._entries
+        earliest = _NEVER if entries else now_ns + 1  # the earliest next due, found on the way
+        for entry in entries:  # an entry added in an update is appended: visited in this tick
+            due = entry.next_due_ns
+            if now_ns >= due:
                 component = entry.component
                 if not component.idle:
                     component.update(now_ns)
                 if component.rate_hz != entry.rate_hz:
                     entry.rate_hz, entry.period_ns = component.rate_hz, hz_to_period_ns(component.rate_hz)
-                entry.next_due_ns += entry.period_ns
-                if entry.next_due_ns <= now_ns:  # fell behind (rate above the physics rate)
-                    entry.next_due_ns = now_ns + entry.period_ns
-        self._next_due_ns = min((e.next_due_ns for e in self._entries), default=now_ns + 1)
+                due += entry.period_ns
+                if due <= now_ns:  # fell behind (rate above the physics rate)
+                    due = now_ns + entry.period_ns
+                entry.next_due_ns = due
+            if due < earliest:
+                earliest = due
+        if self._entries is not entries:  # an update removed entries: the list is a new one
+            earliest = min((e.next_due_ns for e in self._entries), default=now_ns + 1)
+        self._next_due_ns = earliest
