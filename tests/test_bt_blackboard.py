@@ -384,3 +384,17 @@ def test_B8_1_plain_assignment_to_an_entry_a_port_created():
         ("mySubtree", '<Say message="{param}"/>')))
     assert tree.tick_once() is S
     assert Say.log == ["hello", "world"]
+
+
+def test_B9_7b_set_output_unconnected_unknown_and_spaced_pointer():
+    f = factory()
+    tree = f.create_tree_from_text(doc(("Main", '<Double in_port="1"/>')))
+    with pytest.raises(PortError, match="out_port not connected"):  # set_output gave False
+        tree.tick_once()
+    node = tree.nodes[-1]
+    with pytest.raises(PortError, match="no such port"):
+        node.set_output("nope", 1)
+    tree = f.create_tree_from_text(doc(("Main", '<Double in_port="4" out_port=" { y } "/>')))
+    assert tree.tick_once() is S and tree.root_blackboard().get("y") == 8
+    tree.root_blackboard().set("y", 0)  # the key written once resolved is written again
+    assert tree.tick_once() is S and tree.root_blackboard().get("y") == 8

@@ -83,7 +83,7 @@ class TreeNode:
 
     __slots__ = ("name", "config", "status", "uid", "full_path", "registration_id", "tick_count",
                  "tick_time_ns", "children", "parent", "_slow", "_obs", "_ctx", "_in", "_out",
-                 "_pre", "_post", "_env", "_profile", "__dict__", "__weakref__")
+                 "_out_key", "_pre", "_post", "_env", "_profile", "__dict__", "__weakref__")
 
     kind: NodeType = NodeType.ACTION
 
@@ -105,6 +105,7 @@ class TreeNode:
         self._profile = False
         self._in: dict[str, tuple[bool, Any, Any]] = {}
         self._out: dict[str, str] = {}
+        self._out_key: dict[str, str | None] = {}  # the key each output port writes, once
         self._build_port_specs()
         pre, post = config.pre_conditions, config.post_conditions
         self._pre = (pre.get("_failureIf"), pre.get("_successIf"), pre.get("_skipIf"),
@@ -135,6 +136,8 @@ class TreeNode:
                 self._in[pname] = (False, conv(text) if conv is not None else text, None)
         for pname, text in cfg.output_ports.items():
             self._out[pname] = text
+            key = blackboard_key(text)
+            self._out_key[pname] = pname if key == "=" else key
 
     # --- ports ----------------------------------------------------------------------------
     def get_input(self, name: str, default: Any = _MISSING) -> Any:
@@ -174,17 +177,17 @@ class TreeNode:
         """Write output port ``name`` to its blackboard key. Returns False when the port is
         not connected in the XML; raises :class:`PortError` when it is connected to something
         that is not a blackboard pointer (including an empty string)."""
-        text = self._out.get(name)
-        if text is None:
-            if name not in self.config.ports:
-                raise PortError(f"set_output('{name}'): the node has no such port",
-                                self.full_path)
-            return False
-        key = blackboard_key(text)
+        key = self._out_key.get(name)
         if key is None:
+            text = self._out.get(name)
+            if text is None:
+                if name not in self.config.ports:
+                    raise PortError(f"set_output('{name}'): the node has no such port",
+                                    self.full_path)
+                return False
             raise PortError(f"output port '{name}' is '{text}', not a blackboard pointer "
                             f"like {{key}}", self.full_path)
-        self.config.blackboard.set(name if key == "=" else key, value)
+        self.config.blackboard.set(key, value)
         return True
 
     def blackboard(self) -> Blackboard:
