@@ -3,6 +3,7 @@ the diagnosis of a global localization run and of the tracking error."""
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
 import math
 import sys
@@ -30,6 +31,16 @@ def _grid(width: int = 10, height: int = 8, res: float = 0.1, origin=(-0.35, 0.2
     return grid
 
 
+@contextlib.contextmanager
+def configured(odometry: str, doors_shut_in_map: bool = False):
+    """The bench's module settings for a block, its defaults (EKF, lab map as it is) after."""
+    bench._configure(odometry, False, doors_shut_in_map)
+    try:
+        yield
+    finally:
+        bench._configure("ekf", False, False)
+
+
 def test_map_with_boxes_marks_the_cells_whose_centres_lie_in_a_box():
     grid = _grid()
     ox, oy = -0.35, 0.2
@@ -46,11 +57,8 @@ def test_map_with_boxes_marks_the_cells_whose_centres_lie_in_a_box():
 
 
 def test_doors_shut_in_map_draws_the_shut_outer_doors_into_amcls_map_only():
-    bench._configure("ekf", False, True)
-    try:
+    with configured("ekf", doors_shut_in_map=True):
         run = bench.start(0, dict(LAB_PROFILE))
-    finally:
-        bench._configure("ekf", False, False)
     m = run.node.map
     # the main door (south wall, x 1.0-1.9) and the emergency door (west wall, y 6.0-6.9),
     # on the wall's two rows of cells
@@ -68,11 +76,8 @@ def test_doors_shut_in_map_draws_the_shut_outer_doors_into_amcls_map_only():
 def test_every_amcl_pose_finds_the_truth_at_its_scan_with_wheel_odometry():
     # with the wheel odometry's TF already there, AMCL handles a scan inside its publication:
     # the truth recorder must be subscribed before AMCL (it was after: no pose was scored)
-    bench._configure("wheel", False, False)
-    try:
+    with configured("wheel"):
         run = bench.start(2, dict(LAB_PROFILE))
-    finally:
-        bench._configure("ekf", False, False)
     stamps: list[int] = []
     run.session.topics.subscribe("/amcl_pose", lambda msg: stamps.append(
         (msg.header.stamp.nanoseconds(), msg.header.stamp.nanoseconds() in run.truth_at)))
