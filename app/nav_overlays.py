@@ -195,6 +195,16 @@ def cells_outside(info, grid_pose: Pose2D, bounds: tuple[float, float, float, fl
     return (x < x0) | (x > x1) | (y < y0) | (y > y1)
 
 
+def clear_outside(cells: np.ndarray, info, pose: Pose2D,
+                  bounds: tuple[float, float, float, float] | None) -> np.ndarray:
+    """``cells`` with those beyond the world's ``bounds`` (None / empty: none) set to 0, the
+    grid's frame at ``pose`` in the fixed frame (drawn only: Nav2's costmap keeps them)."""
+    if not bounds:
+        return cells
+    outside = cells_outside(info, pose, bounds)
+    return np.where(outside, np.uint8(0), cells) if outside.any() else cells
+
+
 def costmap_rgba(cells: np.ndarray, upsample: int = 1, unknown_visible: bool = False,
                  out: np.ndarray | None = None, palette: np.ndarray | None = None) -> np.ndarray:
     """OccupancyGrid values (height, width) (int8, or their bytes) as an RGBA image
@@ -467,10 +477,8 @@ class _CostmapImage:
         costmap: the planner still sees them)."""
         info = grid.info
         cells = occupancy_cells(grid)
-        if clip is not None and clip[0]:
-            outside = cells_outside(info, clip[1], clip[0])
-            if outside.any():
-                cells = np.where(outside, np.uint8(0), cells)
+        if clip is not None:
+            cells = clear_outside(cells, info, clip[1], clip[0])
         name = f"{parent}/{self.leaf}"
         size = (info.width * info.resolution, info.height * info.resolution)
         centre = grid_centre(info)
@@ -503,11 +511,7 @@ class _CostmapImage:
         info = grid.info
         if grid is not self._msg or not self.in_floor or self.floor_layer not in floor.layers:
             self._msg = grid
-            cells = occupancy_cells(grid)
-            if session.world.bounds:
-                outside = cells_outside(info, Pose2D(), session.world.bounds)
-                if outside.any():
-                    cells = np.where(outside, np.uint8(0), cells)
+            cells = clear_outside(occupancy_cells(grid), info, Pose2D(), session.world.bounds)
             centre = grid_centre(info)
             key = ("floor", cells.shape, info.resolution, centre)
             if not (self.in_floor and key == self._key and np.array_equal(cells, self._cells)
