@@ -161,14 +161,16 @@ class LocalizationPanel(FloorDragTool):
         empty = tuple(np.zeros(0) for _ in range(3))
         x_axis = uplot.Series(label="t (s)")
         scales = {"x": uplot.Scale(time=False, auto=True)}
+        # uPlot's default y axis is 50 px wide: "20,000" particles lost its first digit
+        axes = (uplot.Axis(), uplot.Axis(size=62))
         self.count_plot = gui.add_uplot(
             empty, (x_axis, uplot.Series(label="particles", stroke="#1e60a0", width=1.5),
                     uplot.Series(label="effective sample size", stroke="#e8590c", width=1.5)),
-            title="particles (KLD)", scales=scales, aspect=2.0)
+            title="particles (KLD)", scales=scales, axes=axes, aspect=2.0)
         self.error_plot = gui.add_uplot(
             empty, (x_axis, uplot.Series(label="position (m)", stroke="#2f9e44", width=1.5),
                     uplot.Series(label="yaw (°/10)", stroke="#c2255c", width=1.5)),
-            title="error against truth", scales=scales, aspect=2.0)
+            title="error against truth", scales=scales, axes=axes, aspect=2.0)
 
     def _tool_text(self) -> str:
         hints = {"Orbit": "left-drag turns the view",
