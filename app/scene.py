@@ -4,9 +4,11 @@ As RViz does, the scene reads topics and TF only: ``/map`` (nav_msgs/OccupancyGr
 ``/joint_states``, ``/scan`` (through laser_geometry's projection, placed with TF at the
 scan's stamp), ``/people_markers`` (visualization_msgs/MarkerArray) and the TF buffer.
 Static things (walls, furniture, the robot's meshes) are sent once; the static world goes as
-one mesh per material (a few objects, not one per box), which software WebGL (SwiftShader,
-what many laptops and every CI browser have) draws fluidly; so does the lighting: plain lights
-without shadows or an environment map unless the Sim tab turns them on. Everything flat on
+ONE unlit mesh whose face colours hold the plain lights' shading, baked on the server
+(app.baked_lighting, app.lab_mesh), which software WebGL (SwiftShader, what many laptops and
+every CI browser have) draws far more cheaply than lit meshes; the lighting is plain lights
+without shadows or an environment map unless ``set_fancy_lighting`` turns them on (then the
+lab is drawn lit, one mesh per colour). Everything flat on
 the floor -- the floor's grid, the occupancy map, and the panels' floor overlays (the Map
 tab's grid and difference, the global costmap, AMCL's likelihood field) -- is ONE texture on
 ONE plane (``self.floor``, app.floor_composite), re-sent at most twice a second when a
@@ -33,7 +35,10 @@ from core.sim.world import World
 from core.tf import TransformException
 from core.tf.transforms import transform_to_matrix
 
+from app.baked_lighting import HemisphereLight, shade
+from app.camera_view import start_view
 from app.floor_composite import FloorComposite
+from app.lab_mesh import baked_box_mesh, unlit_glb
 
 FIXED_FRAME = "map"
 SCAN_COLOR = (40, 210, 60)
@@ -47,6 +52,8 @@ NORMAL_ORIGIN_COLOR = (236, 236, 0)
 HEADING_COLOR = (255, 255, 255)
 HEADING_Z = 0.245     # m above base_link: just over the top plate (0.234 m)
 MOVE_EPS = 1e-4       # m / quaternion units: a node closer than this to where it is stays put
+SKY_LIGHT = HemisphereLight(sky=(255, 255, 255), ground=(120, 120, 110), intensity=1.6)
+BAKED_LAB = "/lab/baked"  # the lab with its lighting baked (plain lights); /lab/<kinds>_<k> lit
 
 
 def box_mesh(boxes: list) -> tuple[np.ndarray, np.ndarray]:
@@ -213,7 +220,7 @@ class SceneView:
         cx, cy = (x0 + x1) / 2, (y0 + y1) / 2
         size = max(x1 - x0, y1 - y0) + 4.0
         self._add_floor((cx, cy), size)
-        self._add_world(world)
+        self._add_world(world, start_view(session.ground_truth_pose())[0])
         self.set_fancy_lighting(False)
         self.robot_frame = scene.add_frame("/robot", show_axes=False)
         self.urdf = ViserUrdf(self.server, session.robot_description.path, root_node_name="/robot")
@@ -245,37 +252,69 @@ class SceneView:
         self.floor.set_layer("floor", picture, centre, 0.0, size, size)
         self.floor.flush(force=True)
 
-    def _add_world(self, world: World) -> None:
-        """The walls, doors and furniture: one mesh per colour, named after the kinds in it."""
+    def _add_world(self, world: World, camera: tuple[float, float, float]) -> None:
+        """The walls, doors and furniture as :data:`BAKED_LAB`: one unlit mesh whose face
+        colours are what lit meshes show under the plain lights (app.baked_lighting, the
+        view-dependent terms for the start camera at ``camera``), which software WebGL draws
+        at a fraction of a lit mesh's cost. The lit meshes (one a colour, named after the
+        kinds in it) are sent when first needed: with fancy lighting (shadows and the
+        environment map, which no face colour can hold)."""
         scene = self.server.scene
         scene.add_frame("/lab", show_axes=False)
-        by_colour: dict[tuple, list] = {}
-        for box in world.visual_boxes():
-            by_colour.setdefault(tuple(box.color), []).append(box)
+        self._world = world
+        self._lit_lab: list = []
         self.world_meshes: dict[str, int] = {}  # node name → boxes in it (for tests)
-        for k, (colour, boxes) in enumerate(by_colour.items()):
-            kinds = "_".join(sorted({b.kind for b in boxes}))
+        eye = np.asarray(camera, dtype=float)
+        positions, colours, triangles = baked_box_mesh(
+            world.visual_boxes(), lambda b: tuple(b.color),
+            lambda rgb, normals, centres: shade(rgb, normals, eye - centres,
+                                                hemisphere=SKY_LIGHT))
+        self.baked_lab = scene.add_glb(BAKED_LAB, unlit_glb(positions, colours, triangles),
+                                       cast_shadow=False, receive_shadow=False)
+
+    def _add_lit_lab(self) -> None:
+        """The lab lit: one mesh per colour (flat-shaded MeshStandardMaterial, shadows)."""
+        by_colour: dict[tuple, list] = {}
+        for box in self._world.visual_boxes():
+            by_colour.setdefault(tuple(box.color), []).append(box)
+        for k, (colour, group) in enumerate(by_colour.items()):
+            kinds = "_".join(sorted({b.kind for b in group}))
             name = f"/lab/{kinds}_{k}"
-            vertices, faces = box_mesh(boxes)
-            scene.add_mesh_simple(name, vertices, faces, color=colour, flat_shading=True,
-                                  cast_shadow=True, receive_shadow=True)
-            self.world_meshes[name] = len(boxes)
+            vertices, faces = box_mesh(group)
+            self._lit_lab.append(self.server.scene.add_mesh_simple(
+                name, vertices, faces, color=colour, flat_shading=True, cast_shadow=True,
+                receive_shadow=True))
+            self.world_meshes[name] = len(group)
 
     def set_fancy_lighting(self, on: bool) -> None:
         """Shadows and the environment map (costly in software WebGL) or plain lights:
         viser's two default directional lights (from above and below) and one hemisphere
         light for fill where the environment map would give it. Each light is paid for at
-        every lit pixel of every frame, so there are no more than these."""
+        every lit pixel of every frame, so there are no more than these. With plain lights
+        the lab is drawn unlit, its lighting baked (:data:`BAKED_LAB`); with fancy ones, lit
+        (an environment map and shadows cannot be baked into face colours)."""
         scene = self.server.scene
         self.fancy_lighting = on
         scene.configure_environment_map("warehouse" if on else None)
         scene.configure_default_lights(True, cast_shadow=on)
         if not on and not hasattr(self, "_plain_lights"):
             self._plain_lights = (
-                scene.add_light_hemisphere("/lights/sky", sky_color=(255, 255, 255),
-                                           ground_color=(120, 120, 110), intensity=1.6),)
+                scene.add_light_hemisphere("/lights/sky", sky_color=SKY_LIGHT.sky,
+                                           ground_color=SKY_LIGHT.ground,
+                                           intensity=SKY_LIGHT.intensity),)
         for light in getattr(self, "_plain_lights", ()):
             light.visible = not on
+        self.set_lab_baked(not on)
+
+    def set_lab_baked(self, baked: bool) -> None:
+        """Show the lab unlit with its lighting baked (what the plain lights give) or lit by
+        the page's lights (set_fancy_lighting does this; bench/page.py compares the two)."""
+        self.lab_baked = baked
+        if not baked and not self._lit_lab:
+            self._add_lit_lab()
+        for mesh in self._lit_lab:
+            mesh.visible = not baked
+        self.baked_lab.visible = baked
 
     # --- per refresh ----------------------------------------------------------------------
 
