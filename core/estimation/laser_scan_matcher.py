@@ -156,15 +156,37 @@ class MatchQuality:
     seconds: float = 0.0  # CPU time of this scan (register + analysis)
 
 
+_BEAM_TRIG: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}  # see _beam_trig
+
+
+def _beam_trig(angle_min: float, angle_increment: float, beams: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of every beam's angle (``angle_min + angle_increment * i``), computed once
+    per scan geometry (a lidar's never changes) and kept read-only; a few geometries at most."""
+    key = (angle_min, angle_increment, beams)
+    held = _BEAM_TRIG.get(key)
+    if held is None:
+        if len(_BEAM_TRIG) >= 16:
+            _BEAM_TRIG.clear()
+        angles = angle_min + angle_increment * np.arange(beams)
+        held = (np.cos(angles), np.sin(angles))
+        for a in held:
+            a.flags.writeable = False
+        _BEAM_TRIG[key] = held
+    return held
+
+
 def scan_points(scan: LaserScan, min_range: float, max_range: float) -> np.ndarray:
     """The valid beams of ``scan`` as (N, 2) points in the laser frame, in beam order."""
     ranges = np.asarray(scan.ranges, dtype=float)
-    angles = scan.angle_min + scan.angle_increment * np.arange(ranges.size)
+    cos, sin = _beam_trig(scan.angle_min, scan.angle_increment, ranges.size)
     lo = max(scan.range_min, min_range)
     hi = min(scan.range_max, max_range) if max_range > 0 else scan.range_max
     ok = np.isfinite(ranges) & (ranges > lo) & (ranges < hi)
-    r, a = ranges[ok], angles[ok]
-    return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+    r = ranges[ok]
+    out = np.empty((r.size, 2))
+    np.multiply(r, cos[ok], out=out[:, 0])
+    np.multiply(r, sin[ok], out=out[:, 1])
+    return out
 
 
 def scan_normals(points: np.ndarray, half_window: int = 3,
@@ -415,7 +437,7 @@ class PlanarIcpOdometry:
         self.pose = Pose2D()  # the base in odom
         self.pose_covariance = np.zeros((3, 3))
         self.laser_offset = Pose2D()  # base ← laser
-        self._offset_matrices: tuple[tuple[float, float, float], np.ndarray, np.ndarray] | None = None
+        self._offset_matrices: tuple | None = None  # see _offset_held
         self._previous: _BearingIndex | None = None  # the previous scan, by bearing
         self.frames = 0
 
@@ -453,7 +475,8 @@ class PlanarIcpOdometry:
         after a kidnap (tests/test_laser_scan_matcher.py)."""
         start = _time.process_time()
         p, icp = self.params, self.icp
-        cloud = np.column_stack([points, np.zeros(len(points))])
+        cloud = np.zeros((len(points), 3))
+        cloud[:, :2] = points
         stamps = np.array([]) if timestamps is None or not p.deskew else timestamps
         frame = icp.preprocessor.preprocess(cloud, stamps, icp.last_delta)
         source, frame_downsample = icp.voxelize(frame)
@@ -463,13 +486,13 @@ class PlanarIcpOdometry:
             points=source, voxel_map=icp.local_map, initial_guess=guess,
             max_correspondance_distance=3 * sigma, kernel=sigma)
         lo, lo_inverse = self._laser_matrices()
-        base_step = lambda pose: _se2(lo @ _rigid_inverse(icp.last_pose) @ pose @ lo_inverse)  # noqa: E731
-        step = base_step(new_pose)
+        head = lo @ _rigid_inverse(icp.last_pose)  # the step's left factors, shared by both tries
+        step = _se2(head @ new_pose @ lo_inverse)
         analyse = self._quality if self.compiled else self._quality_reference
         quality = analyse(self._to_base(points), np.asarray(source)[:, :2], step)
         if self.frames > 0 and quality.agreement < p.min_agreement:
             new_pose = guess
-            step = base_step(new_pose)
+            step = _se2(head @ new_pose @ lo_inverse)
             quality = self._rejected(quality)
             icp.local_map.clear()
         else:
@@ -489,12 +512,22 @@ class PlanarIcpOdometry:
     def _laser_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """base ← laser as a 4×4 matrix and its inverse, remade only when the offset changes
         (it comes from a static transform: once per run)."""
+        held = self._offset_held()
+        return held[1], held[2]
+
+    def _offset_held(self) -> tuple:
+        """For the current laser offset: its key, the 4×4 matrix and inverse, the 2×2 rotation
+        transposed and the translation that :meth:`_to_base` applies, and (x, y, yaw) as an
+        array; remade only when the offset changes."""
         o = self.laser_offset
         key = (o.x, o.y, o.yaw)
         held = self._offset_matrices
         if held is None or held[0] != key:
-            held = self._offset_matrices = (key, _matrix(o), _rigid_inverse(_matrix(o)))
-        return held[1], held[2]
+            c, s = math.cos(o.yaw), math.sin(o.yaw)
+            held = self._offset_matrices = (
+                key, _matrix(o), _rigid_inverse(_matrix(o)), np.array([[c, -s], [s, c]]).T,
+                np.array([o.x, o.y]), np.array([o.x, o.y, o.yaw]))
+        return held
 
     def _rejected(self, q: MatchQuality) -> MatchQuality:
         """A refused registration's quality: the prediction's covariance, flag ``rejected``."""
@@ -506,9 +539,8 @@ class PlanarIcpOdometry:
         return q
 
     def _to_base(self, points: np.ndarray) -> np.ndarray:
-        o = self.laser_offset
-        c, s = math.cos(o.yaw), math.sin(o.yaw)
-        return points @ np.array([[c, -s], [s, c]]).T + (o.x, o.y)
+        held = self._offset_held()
+        return points @ held[3] + held[4]
 
     def _quality(self, points: np.ndarray, source: np.ndarray, step: Pose2D) -> MatchQuality:
         """:meth:`_quality_reference` in one compiled pass (:func:`_analyse`)."""
@@ -521,7 +553,7 @@ class PlanarIcpOdometry:
             pl = previous.laser
             prev = (previous.points, previous.normals, previous.slots, np.array([pl.x, pl.y, pl.yaw]))
         pts, nrm, slots, residual, dynamic, agreement, info = _analyse(
-            np.ascontiguousarray(points, dtype=np.float64), np.array([o.x, o.y, o.yaw]),
+            np.ascontiguousarray(points, dtype=np.float64), self._offset_held()[5],
             np.array([step.x, step.y, step.yaw]), *prev, previous is not None,
             1.5 * p.voxel_size, p.dynamic_distance, 3, 0.15)
         self._previous = _BearingIndex(pts, nrm, o, slots)
