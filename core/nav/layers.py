@@ -16,7 +16,6 @@ Everything is numpy, with the ray walk compiled by numba; no clocks, no topics.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any, Mapping, Protocol
@@ -560,6 +559,13 @@ class InflationLayerParams:
                                                 "ones")
 
 
+def _fields_key(params: Any) -> tuple:
+    """The field values of a flat parameter dataclass, in order, as a cache key: what
+    ``dataclasses.astuple`` gives for scalar fields, without its recursive deep copy (a fifth
+    of the inflation layer's Python per update)."""
+    return tuple(vars(params).values())
+
+
 def inflation_cost(distance_cells: np.ndarray | float, resolution: float, inscribed_radius: float,
                    cost_scaling_factor: float, inflation_radius: float) -> np.ndarray:
     """Nav2 InflationLayer ``computeCost`` for distances (in cells) to the nearest lethal cell:
@@ -708,7 +714,7 @@ class InflationLayer:
     def _cost_table(self, resolution: float) -> np.ndarray:
         """:func:`inflation_cost` at distance sqrt(k) cells for k = 0 … reach², then one 0 for
         every k beyond (no cell that far gets any cost)."""
-        key = (resolution, self.inscribed_radius, dataclasses.astuple(self.params))
+        key = (resolution, self.inscribed_radius, _fields_key(self.params))
         if self._table is None or self._table[0] != key:
             reach = self.reach_cells(resolution)
             d = np.sqrt(np.arange(reach * reach + 1, dtype=np.float64))
@@ -720,8 +726,7 @@ class InflationLayer:
 
     def update_costs(self, master: Costmap2D, robot_pose: tuple[float, float, float]) -> None:
         data = master.data
-        key = (data.shape, master.resolution, self.inscribed_radius,
-               dataclasses.astuple(self.params))
+        key = (data.shape, master.resolution, self.inscribed_radius, _fields_key(self.params))
         cache = self._cache
         if cache is None or cache[0] != key:
             out = self.inflate(data, master.resolution)
