@@ -43,8 +43,9 @@ milliseconds a frame too) of the default page, paused, at a fixed device pixel r
 through the rows, and every later row would look cheaper), with one thing at a time hidden in the
 browser (three.js objects forced invisible: the floor plane, the lab, the robot, the small
 overlays, the lights, everything; the control panel; app.page_style's CSS off) or changed
-on the server (viser's default lights off). Each row is measured right after the one
-before it, so compare rows of one run, and on a quiet machine.
+on the server (viser's default lights off; the lab drawn lit, as it was before its lighting
+was baked: app.baked_lighting). Each row is measured right after the one before it, so
+compare rows of one run, and on a quiet machine.
 """
 
 from __future__ import annotations
@@ -304,6 +305,8 @@ TOGGLES: list[tuple[str, object, str, Callable | None]] = [
     ("lights hidden", "lights", "", None),
     ("viser's default lights off", [], "",
      lambda wb, on: wb.server.scene.configure_default_lights(not on, cast_shadow=False)),
+    ("lab lit (its lighting not baked)", [], "",
+     lambda wb, on: wb.scene.set_lab_baked(not on)),
     ("panel hidden only", [], "panel", None),
     ("baseline again", [], "", None),
     # last: what is hidden this way is restored as it was, but the last rows go first
