@@ -188,3 +188,18 @@ def test_update_with_max_equals_the_numpy_rule():
         expected[take] = layer[take]
         _update_with_max(master, layer)
         assert np.array_equal(master, expected)
+
+
+def test_inflation_cache_follows_a_parameter_changed_in_place():
+    """The inflation's cache key holds the parameter values: changing one on the layer's own
+    parameter object (not through set_params) re-inflates, as the astuple key did."""
+    layer = InflationLayer("inflation_layer", InflationLayerParams(inflation_radius=0.3), 0.1)
+    base = np.zeros((40, 40), dtype=np.uint8)
+    base[20, 20] = LETHAL_OBSTACLE
+    first = Costmap2D(40, 40, 0.05, data=base.copy())
+    layer.update_costs(first, (0.0, 0.0, 0.0))
+    layer.params.inflation_radius = 0.8
+    second = Costmap2D(40, 40, 0.05, data=base.copy())
+    layer.update_costs(second, (0.0, 0.0, 0.0))
+    assert np.array_equal(second.data, oracle_inflate(layer, base, 0.05))
+    assert np.count_nonzero(second.data) > np.count_nonzero(first.data)

@@ -4,6 +4,7 @@ information, its inverse, the 2×2 eigen-decomposition) against its numpy statem
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -54,6 +55,23 @@ def test_compiled_analysis_matches_the_numpy_statement(drive):
         flagged.update(q.flags)
     assert "rotation" in flagged  # the spin in place went through the inflation
     assert np.allclose(odometry[True].pose_covariance, odometry[False].pose_covariance, rtol=1e-6)
+
+
+def test_scan_points_equal_the_direct_projection_bit_for_bit(drive):
+    """scan_points' cos/sin held per scan geometry give exactly r·cos(a), r·sin(a) of the
+    beams kept, for the lab's lidar and for another geometry (the table is keyed by it)."""
+    scans, _ = drive
+    for scan in scans[::7]:
+        for shift, lo, hi in ((0.0, 0.0, 0.0), (0.3, 0.5, 4.0), (0.0, 0.5, 4.0)):
+            moved = dataclasses.replace(scan, angle_min=scan.angle_min + shift)
+            ranges = np.asarray(moved.ranges, dtype=float)
+            a = moved.angle_min + moved.angle_increment * np.arange(ranges.size)
+            low = max(moved.range_min, lo)
+            high = min(moved.range_max, hi) if hi > 0 else moved.range_max
+            ok = np.isfinite(ranges) & (ranges > low) & (ranges < high)
+            expected = np.stack([ranges[ok] * np.cos(a[ok]), ranges[ok] * np.sin(a[ok])], axis=1)
+            got = scan_points(moved, lo, hi)
+            assert got.shape == expected.shape and got.tobytes() == expected.tobytes()
 
 
 def test_compiled_normals_match_scan_normals(drive):
