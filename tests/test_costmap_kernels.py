@@ -203,3 +203,35 @@ def test_inflation_cache_follows_a_parameter_changed_in_place():
     layer.update_costs(second, (0.0, 0.0, 0.0))
     assert np.array_equal(second.data, oracle_inflate(layer, base, 0.05))
     assert np.count_nonzero(second.data) > np.count_nonzero(first.data)
+
+
+def test_scan_to_points_equals_the_laser_projection_bit_for_bit():
+    """scan_to_points' cos/sin held per scan geometry give exactly project_laser's hits and the
+    +inf clearing rays computed from beam_angles, for the lab's lidar and a shifted geometry."""
+    import math
+
+    from core.laser_geometry import beam_angles, project_laser
+    from core.nav.layers import scan_to_points
+    from core.scenario import Scenario
+    from core.session import Session
+
+    s = Session(Scenario(navigation=False, seed=5, start=(1.0, 1.0, 0.4)))
+    scans = []
+    s.topics.subscribe("/scan", scans.append)
+    s.drive(0.3, 0.4, 2.0)
+    assert scans and any(np.isposinf(np.asarray(sc.ranges)).any() for sc in scans)
+    for scan in scans[::4]:
+        for shift in (0.0, 0.2):
+            moved = dataclasses.replace(scan, angle_min=scan.angle_min + shift)
+            for inf_is_valid in (False, True):
+                local = project_laser(moved)
+                ranges = np.asarray(moved.ranges, dtype=float)
+                if inf_is_valid and np.isposinf(ranges).any():
+                    a = beam_angles(moved)[np.isposinf(ranges)]
+                    local = np.vstack([local, moved.range_max * np.column_stack([np.cos(a), np.sin(a)])])
+                c, sn = math.cos(0.7), math.sin(0.7)
+                expected = np.column_stack([2.0 + c * local[:, 0] - sn * local[:, 1],
+                                            3.0 + sn * local[:, 0] + c * local[:, 1]])
+                pts, hits = scan_to_points(moved, 2.0, 3.0, 0.7, inf_is_valid)
+                assert pts.tobytes() == expected.tobytes() and pts.shape == expected.shape
+                assert int(hits.sum()) == len(project_laser(moved))
