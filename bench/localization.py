@@ -52,8 +52,33 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    the wall's cells, pulling the pose towards the side where most beams meet walls (the
    wanderer's more frequent right turns keep the outer walls on its left); with the distances
    measured to the cells' faces instead (a diagnostic, not nav2's) the offset is 0.8 cm. nav2's
-   distance map is built the same way, so this stays. The 1.8 cm lag along the heading
-   appears only while driving, cause not found;
+   distance map is built the same way, so this stays. The lag along the heading is nav2_amcl's
+   filter dynamics, not a timing error (measured 2026-12-24, ground-truth odometry, quirk
+   undone, started on the truth, seeds 0-19, 6055 updates, lag -1.6 cm, across +1.2 cm). It
+   does not grow with speed: -2.3, -2.2, -2.1, -1.5 cm at 0.16, 0.28, 0.40, 0.50 m/s (a time
+   offset τ gives v·τ; the decomposition prints the lag by speed and the across part by turn
+   side). The timing is right: each /scan is cast from the pose at its stamp (its ranges
+   against noise-free casts: 1.0e-4 m² there, 0.11 m² one physics step back or ahead;
+   tests/test_amcl_stamps.py), the truth is taken at that instant, AMCL reads odom → base at
+   the scan's stamp, the laser sits at (0.12, 0, 0) in base_footprint for the simulator and
+   for AMCL, and /amcl_pose is the heaviest cluster of the resampled set scored at its own
+   stamp (pf.c recomputes the clusters after the resample: nothing is stale). Per update, the
+   cloud's mean about the truth in the truth's frame: the likelihood pulls it forward by
+   +0.68 mm, only about 4 % of the lag (the cube sum 1 + Σpz³ is nearly flat: log f changes by
+   less than 0.01 over ±4 cm, and more beams do not sharpen a sum: max_beams 240, the same
+   lag), while two drifts pull it back. Turning, the left offset seen from the turned heading
+   becomes a lag (-0.61 mm per update): 77 % of the wanderer's turns are right turns, and the
+   across part follows the turns (a wanderer that always turns left when blocked: across
+   -0.6 cm, lag -0.7 cm; always right: +1.4 cm, -1.4 cm). And the motion model's spread: the
+   particles' yaws spread 3.7° RMS, so their steps along the true heading fall short by
+   trans·σ²/2 (-0.13 mm per update). Both are nav2's; with each particle translated along the
+   cloud's mean heading (a diagnostic) the lag is 0.3 cm smaller (seeds 0-9), with the product
+   likelihood (likelihood_field_prob, on the 82 % of updates within 15 cm: it loses some
+   seeds) -0.5 cm at 0.5 m/s, and the likelihood at the true pose has no lag of its own (its
+   peak along the heading within ±0.7 cm, +0.4 cm at 0.5 m/s). So it stays; removing it would
+   not reach the target anyway: the half-cell constant alone is 3.8 cm, half of the 5.3 cm's
+   square (with the quirk undone the composed RMS is 3.9 cm / 2.17°), and without the 1.3 cm
+   lag it would be 5.1 cm;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
    particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
@@ -114,6 +139,7 @@ from sim import close_outer_doors  # noqa: E402
 KIDNAP_TO = (10.0, 1.2, 2.0)
 SCAN_PERIOD_NS = 100_000_000  # the lab's lidar, 10 Hz
 TURNING = 0.3  # rad/s: the truth turning faster than this counts as turning in the decomposition
+SPEED_BINS = ((0.0, 0.2), (0.2, 0.35), (0.35, 0.45), (0.45, 0.7))  # m/s: the lag against speed
 WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
 WEDGED_ASKED_M = 0.25
 
@@ -248,15 +274,15 @@ class Tracking:
     wedged_s: float = 0.0  # seconds after convergence the robot was held fast (see wedged())
     yaw_moving: float = math.nan  # the composed RMS yaw over the other samples
     # /amcl_pose's signed errors after convergence: x, y in map (m), the truth's heading (rad),
-    # the yaw error (rad) and the truth's turn rate over the scan before (rad/s)
-    amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 5)))
+    # the yaw error (rad), the truth's turn rate (rad/s) and speed (m/s) over the scan before
+    amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
     run = start(seed, params)
     truth_at = run.truth_at  # scan stamp (ns) → the true pose it was cast from
     amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
-    signed: list[tuple[float, ...]] = []  # (stamp s, x, y, heading, yaw, turn rate)
+    signed: list[tuple[float, ...]] = []  # (stamp s, x, y, heading, yaw, turn rate, speed)
 
     def on_amcl_pose(msg: PoseWithCovarianceStamped) -> None:
         gt = truth_at.get(msg.header.stamp.nanoseconds())
@@ -267,8 +293,10 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
                          abs(normalize_angle(p.yaw - gt.yaw))))
             before = truth_at.get(stamp - SCAN_PERIOD_NS)
             rate = normalize_angle(gt.yaw - before.yaw) * 1e9 / SCAN_PERIOD_NS if before else 0.0
+            speed = (math.hypot(gt.x - before.x, gt.y - before.y) * 1e9 / SCAN_PERIOD_NS
+                     if before else math.nan)
             signed.append((stamp * 1e-9, p.x - gt.x, p.y - gt.y, gt.yaw,
-                           normalize_angle(p.yaw - gt.yaw), rate))
+                           normalize_angle(p.yaw - gt.yaw), rate, speed))
 
     run.session.topics.subscribe("/amcl_pose", on_amcl_pose)
     initial_pose(run, 0.5 * math.cos(seed), 0.5 * math.sin(seed), math.radians(20),
@@ -361,7 +389,11 @@ def decomposition(errors: np.ndarray) -> list[str]:
     along and across the robot's heading (along: a lag, negative, or a lead), fitted jointly so
     that a heading the wanderer favours does not move one into the other; then the spread left
     along / across the heading and the yaw error, driving straight and turning (|ω| > TURNING).
-    ``errors`` rows: x, y (m), the truth's heading, the yaw error (rad), the turn rate (rad/s)."""
+    ``errors`` rows: x, y (m), the truth's heading, the yaw error (rad), the turn rate (rad/s)
+    and, optionally, the speed (m/s); with it, the error along / across the heading about the
+    map-frame constant (the lag included) by speed (:data:`SPEED_BINS`: a lag that a time offset
+    τ causes grows as v·τ) and by the side the robot turns to (the across-heading part follows
+    the turns, see the module doc)."""
     c, s = np.cos(errors[:, 2]), np.sin(errors[:, 2])
     one, zero = np.ones(len(errors)), np.zeros(len(errors))
     design = np.vstack([np.stack([one, zero, c, -s], axis=1), np.stack([zero, one, s, c], axis=1)])
@@ -379,6 +411,27 @@ def decomposition(errors: np.ndarray) -> list[str]:
             lines.append(f"  {name}, {m.sum()} poses: along {cm(along[m])} cm, across "
                          f"{cm(across[m])} cm, yaw {math.degrees(errors[m, 3].mean()):+.2f} ± "
                          f"{math.degrees(errors[m, 3].std()):.2f}°")
+    if errors.shape[1] < 6:
+        return lines
+    # about the map-frame constant only: the lag and the across-heading part stay in
+    bx, by = errors[:, 0] - fit[0], errors[:, 1] - fit[1]
+    body_along, body_across = c * bx + s * by, -s * bx + c * by
+    mean = lambda v: f"{100 * v.mean():+.1f}"
+    speed = errors[:, 5]
+    parts = []
+    for lo, hi in SPEED_BINS:
+        m = (speed >= lo) & (speed < hi)
+        if m.any():
+            parts.append(f"{lo:.2f}-{hi:.2f} m/s ({m.sum()}): {mean(body_along[m])} / "
+                         f"{mean(body_across[m])}")
+    if parts:
+        lines.append("  by speed, along / across cm: " + "; ".join(parts))
+    parts = []
+    for name, m in (("left", errors[:, 4] > TURNING), ("right", errors[:, 4] < -TURNING)):
+        if m.any():
+            parts.append(f"{name} ({m.sum()}): {mean(body_along[m])} / {mean(body_across[m])}")
+    if parts:
+        lines.append("  turning, along / across cm: " + "; ".join(parts))
     return lines
 
 

@@ -132,5 +132,31 @@ def test_decomposition_separates_the_constant_part_a_lag_and_turning():
     assert lines[2].lstrip().startswith("turning") and "yaw +3.00 ± 0.00°" in lines[2]
 
 
+def test_decomposition_gives_the_lag_by_speed_and_the_across_part_by_turn_side():
+    n = 4000
+    k = np.arange(n)
+    heading = np.where(k % 4 < 2, 0.0, math.pi / 2)
+    fast = k % 2 == 0
+    # 1 cm behind at 0.5 m/s, 2 cm behind at 0.25 m/s (not v·τ); 1 cm left turning right,
+    # 1 cm right turning left; over the half-cell constant (-2.5, -2.5) cm
+    lag = np.where(fast, -0.01, -0.02)
+    rate = np.where(k < n // 2, 0.0, np.where(k % 8 < 4, 1.0, -1.0))
+    across = np.where(rate > 0, -0.01, np.where(rate < 0, 0.01, 0.0))
+    errors = np.zeros((n, 6))
+    errors[:, 0] = -0.025 + lag * np.cos(heading) - across * np.sin(heading)
+    errors[:, 1] = -0.025 + lag * np.sin(heading) + across * np.cos(heading)
+    errors[:, 2], errors[:, 4] = heading, rate
+    errors[:, 5] = np.where(fast, 0.5, 0.25)
+    lines = bench.decomposition(errors)
+    assert lines[0].startswith("4000 poses: constant (-2.5, -2.5) cm in map, -1.5 cm along")
+    by_speed = next(line for line in lines if "by speed" in line)
+    assert "0.20-0.35 m/s (2000): -2.0 / " in by_speed and "0.45-0.70 m/s (2000): -1.0 / " in by_speed
+    assert "0.00-0.20" not in by_speed  # empty bins are left out
+    turning = next(line for line in lines if "turning, along" in line)
+    assert "left (1000): -1.5 / -1.0" in turning and "right (1000): -1.5 / +1.0" in turning
+    # five columns (no speed): the lines of before, nothing more
+    assert len(bench.decomposition(errors[:, :5])) == 3
+
+
 if __name__ == "__main__":
     raise SystemExit(pytest.main([__file__, "-q"]))

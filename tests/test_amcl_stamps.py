@@ -2,7 +2,9 @@
 odom → base at the scan's stamp (tf2's lookup at that time, interpolated between the odometry's
 samples), not the latest transform, and a scan whose transform has not arrived waits for it
 (tf2's MessageFilter); /amcl_pose carries the scan's stamp and map → odom is built from the odom
-pose at that stamp. A bare TopicBus and tf Buffer, so every stamp is the test's."""
+pose at that stamp. A bare TopicBus and tf Buffer, so every stamp is the test's; and, in a
+session, that a moving robot's /scan is cast from its pose at the scan's stamp (the truth the
+localization bench compares /amcl_pose with), not from the pose one physics step before."""
 
 from __future__ import annotations
 
@@ -12,6 +14,9 @@ import numpy as np
 
 from core.estimation.amcl import AmclNode
 from core.geometry import Pose2D
+from core.scenario import Scenario
+from core.session import Session
+from core.sim.lidar import cast_rays
 from core.messages import (Header, LaserScan, MapMetaData, OccupancyGrid, Point, Pose,
                            Quaternion, TFMessage, Time)
 from core.tf import Buffer
@@ -86,3 +91,42 @@ def test_a_scan_newer_than_its_odometry_waits_for_it_then_uses_the_pose_at_its_s
     assert not rig.node._pending
     assert rig.node.filter_updates == updates + 1  # 0.3 m > update_min_d 0.1
     assert np.allclose(rig.node._pf_odom_pose, [0.3, 0.0, 0.0], atol=1e-9)
+
+
+def test_a_moving_robots_scan_is_cast_from_its_pose_at_the_scan_stamp():
+    """The ranges of /scan against noise-free casts from the true laser pose at the stamp and
+    from that pose moved one physics step (10 ms of travel) back or ahead along the heading: the
+    stamp's pose fits best. A scan a step old would be a lag along the heading growing with the
+    speed (issue 11's 1.3 cm lag is not that: bench/localization.py's docstring)."""
+    session = Session(Scenario(navigation=False, seed=0, people=False))
+    session.set_robot_pose(3.0, 3.4, 0.0)  # 6 m free ahead, east along y = 3.4
+    offset = session.laser_frame_offset
+    lidar = session.sim.lidar
+    seen: list[tuple[Pose2D, np.ndarray]] = []
+    session.topics.subscribe("/scan", lambda msg: seen.append(
+        (session.ground_truth_pose(), np.asarray(msg.ranges, dtype=float))))
+    for _ in range(30):  # 3 s: the ARCOS ramp reaches 0.5 m/s after 1.7 s
+        session.send_cmd_vel(0.5, 0.0)
+        session.step(0.1)
+    residual = np.zeros(3)
+    scans = 0
+    for (before, _), (truth, ranges) in zip(seen, seen[1:]):
+        speed = math.hypot(truth.x - before.x, truth.y - before.y) / 0.1
+        if speed < 0.3:
+            continue
+        scans += 1
+        step = speed * 0.01  # one physics step's travel
+        laser = truth.compose(Pose2D(offset.x, offset.y, offset.yaw))
+        for k, shift in enumerate((-step, 0.0, step)):
+            cast = cast_rays(session.sim.lidar_segments(), laser.x + shift * math.cos(truth.yaw),
+                             laser.y + shift * math.sin(truth.yaw), laser.yaw, lidar.angles,
+                             lidar.preset.range_max, oriented=True)
+            both = np.isfinite(ranges) & np.isfinite(cast)
+            residual[k] += np.mean((ranges[both] - cast[both]) ** 2)
+    assert scans >= 10
+    residual /= scans
+    # the noise alone (σ 1 cm: 1e-4 m²) at the stamp's pose; a step off (5 mm) moves every range
+    # and, above all, the beams that graze an edge hit or miss it (measured: 1.0e-4 against
+    # 0.11 m²; with the lidar casting from the pose before the physics step, 0.12 at the stamp)
+    assert residual[1] < 1.3e-4
+    assert residual[1] < 0.9 * residual[0] and residual[1] < 0.9 * residual[2]
