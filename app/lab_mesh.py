@@ -44,6 +44,8 @@ _CORNERS = np.array([c for _, c in _FACES])            # 6 × 4 × 3
 def box_faces(boxes: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Positions (24 a box: 4 a face), face normals and face centres (6 a box) in the world,
     triangles (12 a box) of ``boxes`` (centre, size, yaw), and the index of each face's box."""
+    if not boxes:
+        return np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3), np.uint32)
     positions, normals, centres = [], [], []
     for box in boxes:
         c, s = math.cos(box.yaw), math.sin(box.yaw)
@@ -85,7 +87,9 @@ def unlit_glb(positions: np.ndarray, colours: np.ndarray, triangles: np.ndarray)
     if positions.ndim != 2 or positions.shape[1] != 3 or colours.shape != positions.shape:
         raise ValueError(f"unlit_glb: positions {positions.shape} and colours "
                          f"{colours.shape} must both be N × 3")
-    if indices.size and indices.max() >= len(positions):
+    if not len(positions) or not indices.size:
+        raise ValueError("unlit_glb: no vertices or no triangles (glTF accessors need one)")
+    if indices.max() >= len(positions):
         raise ValueError(f"unlit_glb: triangle index {indices.max()} ≥ {len(positions)} "
                          "vertices")
     blobs = [positions.tobytes(), colours.tobytes(), indices.tobytes()]
@@ -109,8 +113,7 @@ def unlit_glb(positions: np.ndarray, colours: np.ndarray, triangles: np.ndarray)
              "target": 34963}],
         "accessors": [
             {"bufferView": 0, "componentType": 5126, "count": len(positions), "type": "VEC3",
-             "min": positions.min(axis=0).tolist() if len(positions) else [0, 0, 0],
-             "max": positions.max(axis=0).tolist() if len(positions) else [0, 0, 0]},
+             "min": positions.min(axis=0).tolist(), "max": positions.max(axis=0).tolist()},
             {"bufferView": 1, "componentType": 5126, "count": len(colours), "type": "VEC3"},
             {"bufferView": 2, "componentType": 5125, "count": int(indices.size),
              "type": "SCALAR"}],

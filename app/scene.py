@@ -264,13 +264,16 @@ class SceneView:
         self._world = world
         self._lit_lab: list = []
         self.world_meshes: dict[str, int] = {}  # node name → boxes in it (for tests)
-        eye = np.asarray(camera, dtype=float)
-        positions, colours, triangles = baked_box_mesh(
-            world.visual_boxes(), lambda b: tuple(b.color),
-            lambda rgb, normals, centres: shade(rgb, normals, eye - centres,
-                                                hemisphere=SKY_LIGHT))
-        self.baked_lab = scene.add_glb(BAKED_LAB, unlit_glb(positions, colours, triangles),
-                                       cast_shadow=False, receive_shadow=False)
+        self.baked_lab = None  # a world without boxes (a map only) has no lab to draw
+        if world.visual_boxes():
+            eye = np.asarray(camera, dtype=float)
+            positions, colours, triangles = baked_box_mesh(
+                world.visual_boxes(), lambda b: tuple(b.color),
+                lambda rgb, normals, centres: shade(rgb, normals, eye - centres,
+                                                    hemisphere=SKY_LIGHT))
+            self.baked_lab = scene.add_glb(
+                BAKED_LAB, unlit_glb(positions, colours, triangles), cast_shadow=False,
+                receive_shadow=False)
 
     def _add_lit_lab(self) -> None:
         """The lab lit: one mesh per colour (flat-shaded MeshStandardMaterial, shadows)."""
@@ -314,7 +317,8 @@ class SceneView:
             self._add_lit_lab()
         for mesh in self._lit_lab:
             mesh.visible = not baked
-        self.baked_lab.visible = baked
+        if self.baked_lab is not None:
+            self.baked_lab.visible = baked
 
     # --- per refresh ----------------------------------------------------------------------
 

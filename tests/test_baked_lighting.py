@@ -56,7 +56,7 @@ def test_a_face_facing_the_main_light_gets_three_js_colour():
     direct_diffuse = 3.0 * c / math.pi * (1 - f)
     direct_specular = 3.0 * f * (0.5 / 2) * (1 / math.pi) * (1 + 0.04 * (1 / ess - 1))
     # the hemisphere light at the origin: direction 0, weight ½ for every normal
-    e = 1.6 * (np.array([1.0, 1.0, 1.0]) + np.array([lin(120), lin(120), lin(110)])) / 2
+    e = 1.6 * (np.ones(3) + np.array([lin(120), lin(120), lin(110)])) / 2
     fss_ess = 0.04 * ess
     f_avg = 0.04 + 0.96 / 21
     ems = 1 - ess
@@ -116,7 +116,7 @@ def test_the_glb_is_unlit_with_float_vertex_colours():
     views = doc["bufferViews"]
 
     def read(i, dtype, width):
-        a, v = acc[i], views[acc[i]["bufferView"]]
+        v = views[acc[i]["bufferView"]]
         raw = binary[v["byteOffset"]:v["byteOffset"] + v["byteLength"]]
         return np.frombuffer(raw, dtype).reshape(-1, width) if width > 1 else \
             np.frombuffer(raw, dtype)
@@ -151,5 +151,8 @@ def test_triangles_face_outward():
 def test_bad_geometry_is_refused_with_what_is_wrong():
     with pytest.raises(ValueError, match="N × 3"):
         unlit_glb(np.zeros((4, 3)), np.zeros((4, 4)), np.zeros((1, 3), np.uint32))
+    with pytest.raises(ValueError, match="no vertices"):
+        unlit_glb(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 3), np.uint32))
+    assert [len(a) for a in box_faces([])] == [0, 0, 0, 0]   # a world of a map only
     with pytest.raises(ValueError, match="index 9"):
         unlit_glb(np.zeros((4, 3)), np.zeros((4, 3)), np.array([[0, 1, 9]], np.uint32))

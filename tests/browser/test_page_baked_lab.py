@@ -24,11 +24,14 @@ LAB_MESHES = """() => { const lab = window.__viserMutable.nodeRefFromName['/lab'
         out.push({type: o.material.type, vertexColors: o.material.vertexColors,
                   toneMapped: o.material.toneMapped, shown}); });
     return out; }"""
-PAGE_LIGHTS = """() => { const m = window.__viserMutable; const out = []; m.scene.updateMatrixWorld(true);
-    m.scene.traverse(o => { if (!o.isLight) return; const p = o.position.clone().setFromMatrixPosition(o.matrixWorld);
+PAGE_LIGHTS = """() => { const m = window.__viserMutable; const out = [];
+    m.scene.updateMatrixWorld(true);
+    m.scene.traverse(o => { if (!o.isLight) return;
+        const p = o.position.clone().setFromMatrixPosition(o.matrixWorld);
         out.push({type: o.type, intensity: o.intensity, position: p.toArray(),
                   target: o.target ? o.target.position.toArray() : null, visible: o.visible}); });
-    const q = m.nodeRefFromName[''].quaternion; return {lights: out, root: [q.w, q.x, q.y, q.z]}; }"""
+    const q = m.nodeRefFromName[''].quaternion;
+    return {lights: out, root: [q.w, q.x, q.y, q.z]}; }"""
 HIDE_LAB = """(hide) => { const lab = window.__viserMutable.nodeRefFromName['/lab'];
     if (hide) Object.defineProperty(lab, 'visible', {get() { return false; }, set(v) {},
                                                       configurable: true});
