@@ -329,14 +329,18 @@ class AmclNode:
         p = self.params
         while self._pending:
             scan = self._pending[0]
-            odom = self._odom_pose(scan.header.stamp)
+            # The newest common time first: a scan stamped after it cannot be looked up yet (tf2
+            # never extrapolates into the future), and most scans arrive just before their
+            # odom → base, so the failing lookup (its exception and message) is not made.
+            try:
+                newest = self.tf.get_latest_common_time(p.odom_frame_id, p.base_frame_id)
+            except TransformException:
+                return  # the lookup would fail as well (unknown frame, no connection)
+            stamp_ns, newest_ns = scan.header.stamp.nanoseconds(), newest.nanoseconds()
+            too_new = stamp_ns != 0 and newest_ns != 0 and stamp_ns > newest_ns
+            odom = None if too_new else self._odom_pose(scan.header.stamp)
             if odom is None:
-                try:
-                    newest = self.tf.get_latest_common_time(p.odom_frame_id, p.base_frame_id)
-                except TransformException:
-                    return
-                if (newest.nanoseconds() - scan.header.stamp.nanoseconds()
-                        > p.transform_tolerance * NANOS_PER_SEC):
+                if newest_ns - stamp_ns > p.transform_tolerance * NANOS_PER_SEC:
                     self._pending.popleft()  # its transform will never come
                     self.scans_dropped += 1
                     continue

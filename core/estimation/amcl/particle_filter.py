@@ -17,8 +17,10 @@
   covariance (xy block, and −2 ln R̄ for yaw); the set has the same statistics overall.
 * converged: every particle within 0.5 m (per axis) of the unweighted mean.
 
-The sequential loops of pf.c become array operations: all max_samples candidates of a resample
-are drawn at once and the KLD stop is found on the running count of distinct bins.
+The sequential loops of pf.c become array operations where numpy can do them (the draws, the
+sensor weights, the set's statistics) and compiled loops (:mod:`.pf_kernels`) where they are
+sequential: the KLD stop over the candidates in draw order, the bins' connected components
+(union-find) and the per-cluster sums in sample order (what np.bincount adds).
 """
 
 from __future__ import annotations
@@ -28,18 +30,13 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy import ndimage
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
+
+from core.estimation.amcl.pf_kernels import cluster_labels_kernel, cluster_sums, kld_stop
 
 KD_BIN_SIZE = (0.5, 0.5, math.radians(10.0))
 DIST_THRESHOLD = 0.5  # pf->dist_threshold (convergence)
-_DENSE_LIMIT = 2_000_000  # bins in the bounding box below which clusters are labelled densely
 
 RandomPoseFn = Callable[[int], np.ndarray]  # n → (n, 3) poses
-_NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
-                        if (a, b, c) != (0, 0, 0)])
-
 
 @dataclass
 class Cluster:
@@ -82,41 +79,9 @@ def _codes(keys: np.ndarray, lo: np.ndarray, span: np.ndarray) -> np.ndarray:
 
 def cluster_labels(keys: np.ndarray) -> np.ndarray:
     """The cluster of each sample: connected components of its occupied bins (26-neighbourhood),
-    numbered by the first sample of each (pf_kdtree_cluster)."""
-    lo = keys.min(axis=0)
-    span = keys.max(axis=0) - lo + 1
-    if int(np.prod(span)) <= _DENSE_LIMIT:
-        volume = np.zeros(tuple(span), dtype=bool)
-        k = keys - lo
-        volume[k[:, 0], k[:, 1], k[:, 2]] = True
-        grid, _ = ndimage.label(volume, structure=np.ones((3, 3, 3), dtype=bool))
-        comp = grid[k[:, 0], k[:, 1], k[:, 2]]
-    else:
-        comp = _sparse_components(keys)
-    first = np.unique(comp, return_index=True)[1]
-    renumber = np.empty(int(comp.max()) + 1, dtype=np.int64)
-    renumber[comp[np.sort(first)]] = np.arange(len(first))
-    return renumber[comp]
-
-
-def _sparse_components(keys: np.ndarray) -> np.ndarray:
-    """Connected components of the occupied bins for widely spread sets (a sparse graph)."""
-    lo = keys.min(axis=0) - 1
-    span = keys.max(axis=0) - lo + 2
-    codes = _codes(keys, lo, span)
-    uniq, first, inverse = np.unique(codes, return_index=True, return_inverse=True)
-    cells = keys[first]
-    rows, cols = [], []
-    for offset in _NEIGHBOURS:
-        neighbour = _codes(cells + offset, lo, span)
-        pos = np.minimum(np.searchsorted(uniq, neighbour), len(uniq) - 1)
-        hit = uniq[pos] == neighbour
-        rows.append(np.nonzero(hit)[0])
-        cols.append(pos[hit])
-    r, c = np.concatenate(rows), np.concatenate(cols)
-    graph = coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(len(uniq), len(uniq)))
-    _, comp = connected_components(graph, directed=False)
-    return comp[inverse.reshape(-1)]
+    numbered by the first sample of each (pf_kdtree_cluster); a compiled union-find over the
+    occupied bins (:func:`.pf_kernels.cluster_labels_kernel`)."""
+    return cluster_labels_kernel(np.ascontiguousarray(keys, dtype=np.int64))
 
 
 def weighted_stats(poses: np.ndarray, weights: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
@@ -144,18 +109,19 @@ def cluster_statistics(poses: np.ndarray, weights: np.ndarray, labels: np.ndarra
     """Per cluster: counts, weights, means (c, 3) and covariances (c, 3, 3), as
     pf_cluster_stats (weighted, yaw by circular mean and −2 ln R̄)."""
     n = int(labels.max()) + 1
-    sums = lambda v: np.bincount(labels, weights=v, minlength=n)
-    w = sums(weights)
-    x, y, c, s = poses[:, 0], poses[:, 1], np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    mx, my, mc, ms = sums(weights * x), sums(weights * y), sums(weights * c), sums(weights * s)
+    x, y = np.ascontiguousarray(poses[:, 0]), np.ascontiguousarray(poses[:, 1])
+    sums = cluster_sums(np.ascontiguousarray(labels, dtype=np.int64), n,
+                        np.ascontiguousarray(weights, dtype=float), x, y,
+                        np.cos(poses[:, 2]), np.sin(poses[:, 2]))  # in sample order, as bincount
+    count, w, mx, my, mc, ms, mxx, mxy, myy = sums
     safe = np.where(w > 0, w, 1.0)
     means = np.stack([mx / safe, my / safe, np.arctan2(ms, mc)], axis=1)
     covs = np.zeros((n, 3, 3))
-    covs[:, 0, 0] = sums(weights * x * x) / safe - means[:, 0] ** 2
-    covs[:, 0, 1] = covs[:, 1, 0] = sums(weights * x * y) / safe - means[:, 0] * means[:, 1]
-    covs[:, 1, 1] = sums(weights * y * y) / safe - means[:, 1] ** 2
+    covs[:, 0, 0] = mxx / safe - means[:, 0] ** 2
+    covs[:, 0, 1] = covs[:, 1, 0] = mxy / safe - means[:, 0] * means[:, 1]
+    covs[:, 1, 1] = myy / safe - means[:, 1] ** 2
     covs[:, 2, 2] = -2.0 * np.log(np.maximum(np.hypot(mc, ms) / safe, 1e-300))
-    return np.bincount(labels, minlength=n), w, means, covs
+    return count.astype(np.int64), w, means, covs
 
 
 class ParticleFilter:
@@ -266,13 +232,8 @@ class ParticleFilter:
         None when no n among these candidates stops it."""
         lo = keys.min(axis=0)
         codes = _codes(keys, lo, keys.max(axis=0) - lo + 1)
-        first = np.zeros(len(codes), dtype=bool)
-        first[np.unique(codes, return_index=True)[1]] = True
-        k = np.cumsum(first)
-        n = np.arange(1, len(codes) + 1)
-        stop = np.nonzero(n > resample_limit(k, self.min_samples, self.max_samples,
-                                             self.pop_err, self.pop_z))[0]
-        return int(stop[0]) + 1 if stop.size else None
+        stop = kld_stop(codes, self.min_samples, self.max_samples, self.pop_err, self.pop_z)
+        return int(stop) if stop > 0 else None
 
     def limit(self, k: int) -> int:
         """pf_resample_limit(k)."""

@@ -1,0 +1,135 @@
+"""Compiled (numba) loops of the particle filter's resample: the same numbers as pf.c's.
+
+:func:`kld_stop` walks the candidates in draw order as pf_update_resample does, counting the
+distinct kd-tree bins and stopping at the first n > pf_resample_limit(k); the numpy version
+it replaces built the running count with ``np.unique`` and evaluated the limit for every
+candidate. Only integer counting and the limit's scalar arithmetic (IEEE operations in the
+same order as :func:`core.estimation.amcl.particle_filter.resample_limit`) happen here, so
+the kept count is the same integer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, types
+from numba.typed import Dict
+
+
+@njit(cache=True)
+def resample_limit_scalar(k: int, min_samples: int, max_samples: int, pop_err: float,
+                          pop_z: float) -> int:
+    """pf_resample_limit(k), as :func:`.particle_filter.resample_limit` computes it."""
+    if k <= 1 or k > max_samples:
+        return max_samples
+    km1 = float(k - 1)
+    b = 2.0 / (9.0 * km1)
+    x = 1.0 - b + math.sqrt(b) * pop_z
+    n = np.ceil(km1 / (2.0 * pop_err) * x * x * x)
+    n = max(n, float(min_samples))  # np.clip's order: the minimum first, then the maximum
+    n = min(n, float(max_samples))
+    return int(n)
+
+
+@njit(cache=True)
+def kld_stop(codes: np.ndarray, min_samples: int, max_samples: int, pop_err: float,
+             pop_z: float) -> int:
+    """How many candidates (bin codes in draw order) pf.c keeps: the first n with
+    n > limit(distinct bins among the first n); -1 when none of them stops it."""
+    seen = set()
+    k = 0
+    limit = max_samples
+    for i in range(codes.shape[0]):
+        c = codes[i]
+        if c not in seen:
+            seen.add(c)
+            k += 1
+            limit = resample_limit_scalar(k, min_samples, max_samples, pop_err, pop_z)
+        if i + 1 > limit:
+            return i + 1
+    return -1
+
+
+@njit(cache=True)
+def _find(parent: np.ndarray, i: int) -> int:
+    root = i
+    while parent[root] != root:
+        root = parent[root]
+    while parent[i] != root:  # path compression
+        parent[i], i = root, parent[i]
+    return root
+
+
+@njit(cache=True)
+def cluster_labels_kernel(keys: np.ndarray) -> np.ndarray:
+    """pf_kdtree_cluster on the samples' bin keys (n, 3): the connected components of the
+    occupied bins (26-neighbourhood, θ not wrapped), numbered by the first sample of each."""
+    n = keys.shape[0]
+    labels = np.empty(n, dtype=np.int64)
+    if n == 0:
+        return labels
+    lo0, lo1, lo2 = keys[0, 0], keys[0, 1], keys[0, 2]
+    hi0, hi1, hi2 = lo0, lo1, lo2
+    for i in range(n):
+        lo0, hi0 = min(lo0, keys[i, 0]), max(hi0, keys[i, 0])
+        lo1, hi1 = min(lo1, keys[i, 1]), max(hi1, keys[i, 1])
+        lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
+    # codes with a margin of one bin on every side: a neighbour's code never wraps
+    s1, s2 = hi1 - lo1 + 3, hi2 - lo2 + 3
+    cell_of = Dict.empty(key_type=types.int64, value_type=types.int64)
+    cell = np.empty(n, dtype=np.int64)
+    codes = np.empty(n, dtype=np.int64)  # code of each distinct cell
+    cells = 0
+    for i in range(n):
+        code = ((keys[i, 0] - lo0 + 1) * s1 + (keys[i, 1] - lo1 + 1)) * s2 + (keys[i, 2] - lo2 + 1)
+        if code in cell_of:
+            cell[i] = cell_of[code]
+        else:
+            cell_of[code] = cells
+            codes[cells] = code
+            cell[i] = cells
+            cells += 1
+    parent = np.arange(cells)
+    for c in range(cells):
+        for a in range(-1, 2):
+            for b in range(-1, 2):
+                for d in range(-1, 2):
+                    if a == 0 and b == 0 and d == 0:
+                        continue
+                    code = codes[c] + (a * s1 + b) * s2 + d
+                    if code in cell_of:
+                        ra, rb = _find(parent, c), _find(parent, cell_of[code])
+                        if ra != rb:
+                            parent[max(ra, rb)] = min(ra, rb)
+    number = np.full(cells, -1, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        root = _find(parent, cell[i])
+        if number[root] < 0:
+            number[root] = count
+            count += 1
+        labels[i] = number[root]
+    return labels
+
+
+@njit(cache=True)
+def cluster_sums(labels: np.ndarray, clusters: int, weights: np.ndarray, x: np.ndarray,
+                 y: np.ndarray, c: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """Per cluster, in sample order (as np.bincount adds): count, Σw, Σwx, Σwy, Σw cos θ,
+    Σw sin θ, Σwxx, Σwxy, Σwyy — rows of a (9, clusters) array."""
+    out = np.zeros((9, clusters))
+    for i in range(labels.shape[0]):
+        k = labels[i]
+        w = weights[i]
+        wx, wy = w * x[i], w * y[i]
+        out[0, k] += 1.0
+        out[1, k] += w
+        out[2, k] += wx
+        out[3, k] += wy
+        out[4, k] += w * c[i]
+        out[5, k] += w * s[i]
+        out[6, k] += wx * x[i]
+        out[7, k] += wx * y[i]
+        out[8, k] += wy * y[i]
+    return out
