@@ -46,6 +46,14 @@ overlays, the lights, everything; the control panel; app.page_style's CSS off) o
 on the server (viser's default lights off; the lab drawn lit, as it was before its lighting
 was baked: app.baked_lighting). Each row is measured right after the one before it, so
 compare rows of one run, and on a quiet machine.
+
+    python bench/page.py --lab-ab [--pairs 16] [--seconds 2]
+
+The lab's baked lighting (app.baked_lighting) against the lab lit, on ONE page load (paused,
+device pixel ratio 1): ``--pairs`` times the forced-redraw figure with the lab lit and with
+it baked, in alternating order, each after the switch has reached the page. Printed: the
+GPU-process CPU ms a frame of each pair, then the quartiles of lit, baked and their
+difference (on a shared 2-core machine single pairs vary by ±50 ms; the median does not).
 """
 
 from __future__ import annotations
@@ -367,6 +375,66 @@ def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
     return rows
 
 
+def _open_paused(wb: Workbench, page) -> int | None:
+    """The default page at a fixed device pixel ratio of 1, loaded, the sim paused; the
+    browser's pid (for its GPU process)."""
+    url = wb.url.replace("localhost", "127.0.0.1")
+    page.goto(url + ("&" if "?" in url else "?") + "fixedDpr=1")
+    page.add_style_tag(content="#webgl-software-rendering{display:none !important}")
+    page.wait_for_function("() => window.__viserMutable?.nodeRefFromName?.['/robot']",
+                           timeout=60_000)
+    page.wait_for_timeout(4000)
+    wb.set_speed(0.0)
+    page.wait_for_timeout(1000)
+    return _browser_pid()
+
+
+LAB_SHOWN_JS = """() => { const lab = window.__viserMutable.nodeRefFromName['/lab']; const t = [];
+    lab.traverse(o => { if (!o.isMesh) return; let shown = true;
+        for (let p = o; p && p !== lab.parent; p = p.parent) shown = shown && p.visible;
+        if (shown) t.push(o.material.type); }); return [...new Set(t)].sort().join(','); }"""
+
+
+def lab_ab(pairs: int, seconds: float) -> list[tuple[float, float]]:
+    """(lit, baked) GPU-process CPU ms a frame of the lab, ``pairs`` times on one page."""
+    from playwright.sync_api import sync_playwright
+
+    wb = Workbench(Session(), port=0)
+    wb.start()
+    out = []
+    try:
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
+                                        args=CHROMIUM_ARGS)
+            page = browser.new_page(viewport={"width": 1400, "height": 900})
+            pid = _open_paused(wb, page)
+            for k in range(pairs):
+                ms = {}
+                for baked in ((False, True) if k % 2 == 0 else (True, False)):
+                    with wb.loop.lock:
+                        wb.scene.set_lab_baked(baked)
+                    want = "MeshBasicMaterial" if baked else "MeshStandardMaterial"
+                    page.wait_for_function(f"() => ({LAB_SHOWN_JS})() === '{want}'",
+                                           timeout=30_000)
+                    page.wait_for_timeout(500)
+                    ms[baked] = _forced_frames(page, seconds, pid)["gpu_ms_per_frame"]
+                out.append((ms[False], ms[True]))
+                print(f"[page/lab-ab] pair {k}: lit {ms[False]:5.0f}, baked {ms[True]:5.0f} "
+                      f"GPU ms/frame ({ms[True] - ms[False]:+4.0f})  load "
+                      f"{os.getloadavg()[0]:.1f}", flush=True)
+            with wb.loop.lock:
+                wb.scene.set_lab_baked(True)
+            browser.close()
+    finally:
+        wb.stop()
+    return out
+
+
+def _quartiles(values: list[float]) -> str:
+    q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
+    return f"{q[0]:.0f} / {q[1]:.0f} / {q[2]:.0f}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--refreshes", type=int, default=400)
@@ -375,7 +443,17 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=4.0)
     parser.add_argument("--attribute", action="store_true",
                         help="forced-redraw figures with one thing at a time hidden")
+    parser.add_argument("--lab-ab", action="store_true",
+                        help="the lab lit vs baked, paired on one page")
+    parser.add_argument("--pairs", type=int, default=16)
     args = parser.parse_args()
+    if args.lab_ab:
+        pairs = lab_ab(args.pairs, args.seconds)
+        print(f"[page/lab-ab] {len(pairs)} pairs, GPU ms/frame quartiles (25/50/75 %): lit "
+              f"{_quartiles([a for a, _ in pairs])}, baked {_quartiles([b for _, b in pairs])}, "
+              f"baked - lit {_quartiles([b - a for a, b in pairs])}; load average "
+              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+        return
     if args.attribute:
         attribute(args.seconds)
         return
