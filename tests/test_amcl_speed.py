@@ -123,8 +123,12 @@ def test_kld_stop_and_limit_match_the_numpy_code(mn, mx, err, z):
         resample_limit(ks, mn, mx, err, z).tolist()
     rng = np.random.default_rng(3)
     for _ in range(300):
-        codes = rng.integers(0, int(rng.integers(1, 3000)), int(rng.integers(1, 3000)))
-        assert kld_stop(codes, mn, mx, err, z) == reference_kld_stop(codes, mn, mx, err, z)
+        spread = float(rng.choice([0.3, 3.0, 3000.0]))  # a few bins, many, a sparse spread
+        n = int(rng.integers(1, 3000))
+        keys = bin_keys(rng.normal([1.0, -2.0, 0.5], [spread, spread, 0.3 * spread], (n, 3)))
+        lo = keys.min(axis=0)
+        codes = _codes(keys, lo, keys.max(axis=0) - lo + 1)
+        assert kld_stop(keys, mn, mx, err, z) == reference_kld_stop(codes, mn, mx, err, z)
 
 
 def test_resample_keeps_pf_c_count_for_a_converged_set():

@@ -72,11 +72,6 @@ def bin_keys(poses: np.ndarray) -> np.ndarray:
     return np.floor(poses / np.asarray(KD_BIN_SIZE)).astype(np.int64)
 
 
-def _codes(keys: np.ndarray, lo: np.ndarray, span: np.ndarray) -> np.ndarray:
-    k = keys - lo
-    return (k[..., 0] * span[1] + k[..., 1]) * span[2] + k[..., 2]
-
-
 def cluster_labels(keys: np.ndarray) -> np.ndarray:
     """The cluster of each sample: connected components of its occupied bins (26-neighbourhood),
     numbered by the first sample of each (pf_kdtree_cluster); a compiled union-find over the
@@ -230,9 +225,7 @@ class ParticleFilter:
     def _kld_stop(self, keys: np.ndarray) -> int | None:
         """How many of the candidates pf.c keeps: the first n with n > limit(bins so far);
         None when no n among these candidates stops it."""
-        lo = keys.min(axis=0)
-        codes = _codes(keys, lo, keys.max(axis=0) - lo + 1)
-        stop = kld_stop(codes, self.min_samples, self.max_samples, self.pop_err, self.pop_z)
+        stop = kld_stop(np.ascontiguousarray(keys, dtype=np.int64), self.min_samples, self.max_samples, self.pop_err, self.pop_z)
         return int(stop) if stop > 0 else None
 
     def limit(self, k: int) -> int:

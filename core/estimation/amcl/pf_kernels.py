@@ -13,8 +13,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, types
-from numba.typed import Dict
+from numba import njit
 
 
 @njit(cache=True)
@@ -33,17 +32,40 @@ def resample_limit_scalar(k: int, min_samples: int, max_samples: int, pop_err: f
 
 
 @njit(cache=True)
-def kld_stop(codes: np.ndarray, min_samples: int, max_samples: int, pop_err: float,
+def kld_stop(keys: np.ndarray, min_samples: int, max_samples: int, pop_err: float,
              pop_z: float) -> int:
-    """How many candidates (bin codes in draw order) pf.c keeps: the first n with
-    n > limit(distinct bins among the first n); -1 when none of them stops it."""
-    seen = set()
+    """How many candidates (their bin keys (n, 3), in draw order) pf.c keeps: the first n
+    with n > limit(distinct bins among the first n); -1 when none of them stops it."""
+    n = keys.shape[0]
+    if n == 0:
+        return -1
+    lo0, lo1, lo2 = keys[0, 0], keys[0, 1], keys[0, 2]
+    hi0, hi1, hi2 = lo0, lo1, lo2
+    for i in range(n):
+        lo0, hi0 = min(lo0, keys[i, 0]), max(hi0, keys[i, 0])
+        lo1, hi1 = min(lo1, keys[i, 1]), max(hi1, keys[i, 1])
+        lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
+    s1, s2 = hi1 - lo1 + 1, hi2 - lo2 + 1
+    size = (hi0 - lo0 + 1) * s1 * s2
+    codes = np.empty(n, dtype=np.int64)
+    for i in range(n):
+        codes[i] = ((keys[i, 0] - lo0) * s1 + (keys[i, 1] - lo1)) * s2 + (keys[i, 2] - lo2)
+    dense = size <= 8 * n + 4096  # bins marked in an array, else kept in a set
+    marked = np.zeros(size if dense else 1, dtype=np.bool_)
+    seen = {np.int64(0)}  # typed set of int64 (emptied below)
+    seen.clear()
     k = 0
     limit = max_samples
-    for i in range(codes.shape[0]):
+    for i in range(n):
         c = codes[i]
-        if c not in seen:
-            seen.add(c)
+        if dense:
+            new = not marked[c]
+            marked[c] = True
+        else:
+            new = c not in seen
+            if new:
+                seen.add(c)
+        if new:
             k += 1
             limit = resample_limit_scalar(k, min_samples, max_samples, pop_err, pop_z)
         if i + 1 > limit:
@@ -77,19 +99,18 @@ def cluster_labels_kernel(keys: np.ndarray) -> np.ndarray:
         lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
     # codes with a margin of one bin on every side: a neighbour's code never wraps
     s1, s2 = hi1 - lo1 + 3, hi2 - lo2 + 3
-    cell_of = Dict.empty(key_type=types.int64, value_type=types.int64)
-    cell = np.empty(n, dtype=np.int64)
-    codes = np.empty(n, dtype=np.int64)  # code of each distinct cell
-    cells = 0
+    size = (hi0 - lo0 + 3) * s1 * s2
+    codes = np.empty(n, dtype=np.int64)
     for i in range(n):
-        code = ((keys[i, 0] - lo0 + 1) * s1 + (keys[i, 1] - lo1 + 1)) * s2 + (keys[i, 2] - lo2 + 1)
-        if code in cell_of:
-            cell[i] = cell_of[code]
-        else:
-            cell_of[code] = cells
-            codes[cells] = code
-            cell[i] = cells
-            cells += 1
+        codes[i] = ((keys[i, 0] - lo0 + 1) * s1 + (keys[i, 1] - lo1 + 1)) * s2 + (keys[i, 2] - lo2 + 1)
+    uniq = np.unique(codes)  # the occupied bins, sorted
+    cells = uniq.shape[0]
+    cell = np.searchsorted(uniq, codes)
+    dense = size <= 8 * n + 4096  # a compact set: bins found through a grid, else by bisection
+    grid = np.full(size if dense else 1, -1, dtype=np.int64)
+    if dense:
+        for c in range(cells):
+            grid[uniq[c]] = c
     parent = np.arange(cells)
     for c in range(cells):
         for a in range(-1, 2):
@@ -97,9 +118,15 @@ def cluster_labels_kernel(keys: np.ndarray) -> np.ndarray:
                 for d in range(-1, 2):
                     if a == 0 and b == 0 and d == 0:
                         continue
-                    code = codes[c] + (a * s1 + b) * s2 + d
-                    if code in cell_of:
-                        ra, rb = _find(parent, c), _find(parent, cell_of[code])
+                    code = uniq[c] + (a * s1 + b) * s2 + d
+                    if dense:
+                        other = grid[code]
+                    else:
+                        other = np.searchsorted(uniq, code)
+                        if other >= cells or uniq[other] != code:
+                            other = -1
+                    if other >= 0:
+                        ra, rb = _find(parent, c), _find(parent, other)
                         if ra != rb:
                             parent[max(ra, rb)] = min(ra, rb)
     number = np.full(cells, -1, dtype=np.int64)
