@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from core.estimation.robot_localization.rotations import (block_rotation, matrix_to_rpy,
+                                                          rpy_of_elements,
                                                           quaternion_matrix, rotate_mask,
                                                           rpy_to_matrix)
 from core.estimation.robot_localization.state import (STATE_SIZE, TWO_D_FORCED, TWO_D_VARIANCE,
@@ -132,6 +133,28 @@ def _rigid_inverse(m: np.ndarray) -> np.ndarray:
     out[:3, :3] = r
     out[:3, 3] = -(r @ m[:3, 3])
     return out
+
+
+def relative_motion(previous: np.ndarray, current: np.ndarray
+                    ) -> tuple[float, float, float, float, float, float]:
+    """(x, y, z, roll, pitch, yaw) of previous⁻¹·current for 4×4 rigid transforms: the motion
+    in the previous body frame, as (Rₚᵀ(t − tₚ), rpy(Rₚᵀ R)) in scalar arithmetic (the numpy
+    4×4 inverse and product it replaces cost ~20 µs of call overhead a message)."""
+    (a00, a01, a02, ax), (a10, a11, a12, ay), (a20, a21, a22, az), _ = previous.tolist()
+    (b00, b01, b02, bx), (b10, b11, b12, by), (b20, b21, b22, bz), _ = current.tolist()
+    dx, dy, dz = bx - ax, by - ay, bz - az
+    x = a00 * dx + a10 * dy + a20 * dz
+    y = a01 * dx + a11 * dy + a21 * dz
+    z = a02 * dx + a12 * dy + a22 * dz
+    # the entries of Rₚᵀ R that matrix_to_rpy reads: (i, j) = column i of Rₚ · column j of R
+    r00 = a00 * b00 + a10 * b10 + a20 * b20
+    r01 = a00 * b01 + a10 * b11 + a20 * b21
+    r10 = a01 * b00 + a11 * b10 + a21 * b20
+    r11 = a01 * b01 + a11 * b11 + a21 * b21
+    r20 = a02 * b00 + a12 * b10 + a22 * b20
+    r21 = a02 * b01 + a12 * b11 + a22 * b21
+    r22 = a02 * b02 + a12 * b12 + a22 * b22
+    return (x, y, z, *rpy_of_elements(r00, r01, r10, r11, r20, r21, r22))
 
 
 def _vec(v) -> np.ndarray:
@@ -337,17 +360,16 @@ class MeasurementQueue:
         to_base = self.lookup(self.frames.base_link_frame, child, stamp)
         if to_base is None:
             return None
-        delta = _rigid_inverse(prev_pose) @ measured  # the motion in the previous body frame
+        motion = relative_motion(prev_pose, measured)  # in the previous body frame
         out = _empty()
         if to_base is _IDENTITY:
-            out.values[6:9] = delta[:3, 3] / dt
-            out.values[9:12] = np.array(matrix_to_rpy(delta[:3, :3])) / dt
+            out.values[6:12] = [v / dt for v in motion]
             out.covariance[6:12, 6:12] = (cov + prev_cov) * dt
             out.mask[6:12] = mask[0:6]
             return out
         rotation = to_base[:3, :3]
-        out.values[6:9] = rotation @ delta[:3, 3] / dt
-        out.values[9:12] = rotation @ np.array(matrix_to_rpy(delta[:3, :3])) / dt
+        out.values[6:9] = rotation @ np.array(motion[:3]) / dt
+        out.values[9:12] = rotation @ np.array(motion[3:]) / dt
         r6 = block_rotation(rotation)
         out.covariance[6:12, 6:12] = (r6 @ cov @ r6.T + r6 @ prev_cov @ r6.T) * dt
         out.mask[6:9] = rotate_mask(rotation, mask[0:3])

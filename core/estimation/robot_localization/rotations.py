@@ -21,13 +21,20 @@ def rpy_to_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 
 def matrix_to_rpy(r: np.ndarray) -> tuple[float, float, float]:
     """(roll, pitch, yaw) of a rotation matrix, pitch in [-π/2, π/2]."""
-    pitch = -math.asin(max(-1.0, min(1.0, float(r[2, 0]))))
-    if abs(r[2, 0]) < 1.0 - 1e-12:
-        roll = math.atan2(float(r[2, 1]), float(r[2, 2]))
-        yaw = math.atan2(float(r[1, 0]), float(r[0, 0]))
+    return rpy_of_elements(float(r[0, 0]), float(r[0, 1]), float(r[1, 0]), float(r[1, 1]),
+                           float(r[2, 0]), float(r[2, 1]), float(r[2, 2]))
+
+
+def rpy_of_elements(r00: float, r01: float, r10: float, r11: float, r20: float, r21: float,
+                    r22: float) -> tuple[float, float, float]:
+    """:func:`matrix_to_rpy` from the entries it reads (Python floats: no array indexing)."""
+    pitch = -math.asin(max(-1.0, min(1.0, r20)))
+    if abs(r20) < 1.0 - 1e-12:
+        roll = math.atan2(r21, r22)
+        yaw = math.atan2(r10, r00)
     else:  # gimbal lock: put the whole rotation about z into yaw
         roll = 0.0
-        yaw = math.atan2(float(-r[0, 1]), float(r[1, 1]))
+        yaw = math.atan2(-r01, r11)
     return roll, pitch, yaw
 
 
