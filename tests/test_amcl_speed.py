@@ -10,6 +10,7 @@ from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from core.estimation.amcl.motion_model import DifferentialMotionModel, MotionNoise, angle_diff
 from core.estimation.amcl.particle_filter import (ParticleFilter, bin_keys, cluster_labels,
                                                   cluster_statistics, resample_limit)
 from core.estimation.amcl.pf_kernels import kld_stop, resample_limit_scalar
@@ -137,3 +138,36 @@ def test_resample_keeps_pf_c_count_for_a_converged_set():
     pf.init_gaussian(np.array([2.0, 1.0, 0.3]), np.diag([0.01, 0.01, 0.001]))
     pf.resample()
     assert pf.sample_count == 501  # the count exceeds the limit: min + 1, as pf.c
+
+
+def reference_odometry_update(model, poses, pose, delta, rng):
+    """The numpy DifferentialMotionModel.odometry_update the compiled steps replaced."""
+    rot1, trans, rot2, _, _ = model.decompose(pose, delta)
+    s_rot1, s_trans, s_rot2 = model.sigmas(pose, delta)
+    e = rng.standard_normal((3, len(poses)))
+    rot1_hat = angle_diff(rot1, s_rot1 * e[0])
+    trans_hat = trans - s_trans * e[1]
+    rot2_hat = angle_diff(rot2, s_rot2 * e[2])
+    heading = poses[:, 2] + rot1_hat
+    poses[:, 0] += trans_hat * np.cos(heading)
+    poses[:, 1] += trans_hat * np.sin(heading)
+    poses[:, 2] += rot1_hat + rot2_hat
+
+
+@pytest.mark.parametrize("contiguous", [True, False])
+def test_differential_odometry_update_matches_the_numpy_code_bit_for_bit(contiguous):
+    model = DifferentialMotionModel(MotionNoise(0.2, 0.2, 0.2, 0.2, 0.2))
+    steps = np.random.default_rng(2)
+    for _ in range(200):
+        n = int(steps.integers(1, 3000))
+        start = steps.normal([3.0, 2.0, 0.0], [1.0, 1.0, 4.0], (n, 3))  # yaw not wrapped
+        pose = steps.normal([2.0, 1.0, 0.0], [3.0, 3.0, 3.0])
+        delta = steps.normal(0.0, float(steps.choice([0.001, 0.1, 2.0])), 3)  # tiny to large steps
+        if steps.random() < 0.2:
+            delta[:2] *= -1.0  # backwards
+        ours = start.copy() if contiguous else np.asfortranarray(start)
+        theirs = start.copy()
+        seed = int(steps.integers(1 << 30))
+        model.odometry_update(ours, pose, delta, np.random.default_rng(seed))
+        reference_odometry_update(model, theirs, pose, delta, np.random.default_rng(seed))
+        assert np.ascontiguousarray(ours).tobytes() == theirs.tobytes()

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.estimation.amcl.pf_kernels import apply_steps, differential_steps
+
 DIFFERENTIAL = "nav2_amcl::DifferentialMotionModel"
 OMNI = "nav2_amcl::OmniMotionModel"
 # pluginlib names, plus the strings foxy's robot_model_type took
@@ -77,8 +79,12 @@ class DifferentialMotionModel:
 
     def sigmas(self, pose: np.ndarray, delta: np.ndarray) -> tuple[float, float, float]:
         """Standard deviations of the rot1, trans and rot2 samples."""
+        return self._sigmas_of(self.decompose(pose, delta))
+
+    def _sigmas_of(self, steps: tuple[float, float, float, float, float]
+                   ) -> tuple[float, float, float]:
         a = self.noise
-        _, trans, _, n1, n2 = self.decompose(pose, delta)
+        _, trans, _, n1, n2 = steps
         return (math.sqrt(a.alpha1 * n1 * n1 + a.alpha2 * trans * trans),
                 math.sqrt(a.alpha3 * trans * trans + a.alpha4 * n1 * n1 + a.alpha4 * n2 * n2),
                 math.sqrt(a.alpha1 * n2 * n2 + a.alpha2 * trans * trans))
@@ -86,16 +92,21 @@ class DifferentialMotionModel:
     def odometry_update(self, poses: np.ndarray, pose: np.ndarray, delta: np.ndarray,
                         rng: np.random.Generator) -> None:
         """Move every particle (rows x, y, θ of ``poses``, in place) by a sampled step."""
-        rot1, trans, rot2, _, _ = self.decompose(pose, delta)
-        s_rot1, s_trans, s_rot2 = self.sigmas(pose, delta)
+        steps = self.decompose(pose, delta)
+        rot1, trans, rot2, _, _ = steps
+        s_rot1, s_trans, s_rot2 = self._sigmas_of(steps)
         e = rng.standard_normal((3, len(poses)))
-        rot1_hat = angle_diff(rot1, s_rot1 * e[0])
-        trans_hat = trans - s_trans * e[1]
-        rot2_hat = angle_diff(rot2, s_rot2 * e[2])
-        heading = poses[:, 2] + rot1_hat
-        poses[:, 0] += trans_hat * np.cos(heading)
-        poses[:, 1] += trans_hat * np.sin(heading)
-        poses[:, 2] += rot1_hat + rot2_hat  # not wrapped, as in nav2
+        # angle_diff(rot1, s_rot1·e₀) and angle_diff(rot2, s_rot2·e₂): the angles normalised
+        # by numpy here, the rest of its arithmetic per particle in a compiled loop
+        heading, trans_hat, turn = differential_steps(
+            float(normalize(rot1)), float(normalize(rot2)), normalize(s_rot1 * e[0]),
+            normalize(s_rot2 * e[2]), trans, s_trans, e[1], np.ascontiguousarray(poses[:, 2]))
+        if poses.flags.c_contiguous:
+            apply_steps(poses, trans_hat, np.cos(heading), np.sin(heading), turn)
+        else:
+            poses[:, 0] += trans_hat * np.cos(heading)
+            poses[:, 1] += trans_hat * np.sin(heading)
+            poses[:, 2] += turn  # not wrapped, as in nav2
 
 
 class OmniMotionModel:

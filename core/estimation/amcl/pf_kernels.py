@@ -160,3 +160,44 @@ def cluster_sums(labels: np.ndarray, clusters: int, weights: np.ndarray, x: np.n
         out[7, k] += wx * y[i]
         out[8, k] += wy * y[i]
     return out
+
+
+@njit(cache=True)
+def _angle_diff_wrapped(a: float, b: float) -> float:
+    """angle_diff's arithmetic after both angles are normalised (atan2(sin, cos) outside)."""
+    d1 = a - b
+    d2 = 2 * math.pi - abs(d1)
+    if d1 > 0:
+        d2 = -d2
+    return d1 if abs(d1) < abs(d2) else d2
+
+
+@njit(cache=True)
+def differential_steps(rot1: float, rot2: float, noise1: np.ndarray, noise2: np.ndarray,
+                       trans: float, s_trans: float, e_trans: np.ndarray, yaw: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sampled steps of DifferentialMotionModel for every particle: (heading, trans_hat,
+    rot1_hat + rot2_hat), from the normalised rot1, rot2 and noise samples. The arithmetic of
+    motion_model.angle_diff on arrays, element by element (no transcendental function here:
+    those stay numpy's, so the particles keep their bits)."""
+    n = yaw.shape[0]
+    heading = np.empty(n)
+    trans_hat = np.empty(n)
+    turn = np.empty(n)
+    for i in range(n):
+        r1 = _angle_diff_wrapped(rot1, noise1[i])
+        r2 = _angle_diff_wrapped(rot2, noise2[i])
+        heading[i] = yaw[i] + r1
+        trans_hat[i] = trans - s_trans * e_trans[i]
+        turn[i] = r1 + r2
+    return heading, trans_hat, turn
+
+
+@njit(cache=True)
+def apply_steps(poses: np.ndarray, trans_hat: np.ndarray, cos_heading: np.ndarray,
+                sin_heading: np.ndarray, turn: np.ndarray) -> None:
+    """poses (n, 3) += (trans_hat·cos, trans_hat·sin, turn), in place."""
+    for i in range(poses.shape[0]):
+        poses[i, 0] += trans_hat[i] * cos_heading[i]
+        poses[i, 1] += trans_hat[i] * sin_heading[i]
+        poses[i, 2] += turn[i]
