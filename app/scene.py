@@ -183,6 +183,7 @@ def floor_grid_rgb(size: float, px_per_m: int = FLOOR_PX_PER_M) -> np.ndarray:
 
 LABEL_CROWD_RADIUS = 0.35  # m: frames closer than this (in x, y) share a label column
 LABEL_STEP = 0.12  # m between stacked labels
+LABEL_ANCHORS = ("bottom-left", "top-left", "bottom-right", "top-right")  # k-th label's corner
 
 
 @dataclass
@@ -507,8 +508,10 @@ class SceneView:
         self.label_all_frames = on  # applied on the next refresh
 
     def _stack_labels(self, placed: list[tuple[str, tuple]]) -> None:
-        """Labels of frames that sit close together (the robot's links) go in a column
-        above them instead of on top of each other; labels stay upright as frames turn."""
+        """Labels of frames that sit close together (the robot's frames, odom at the start)
+        go in a column above them, and each in its own corner round the point (up-right,
+        down-right, up-left, down-left on screen): seen from above, a column in 3D falls on
+        one spot. Labels stay upright as frames turn."""
         for i, (frame_id, (x, y, z)) in enumerate(placed):
             k = sum(1 for _, (x2, y2, _z) in placed[:i]
                     if (x - x2) ** 2 + (y - y2) ** 2 < LABEL_CROWD_RADIUS ** 2)
@@ -516,6 +519,9 @@ class SceneView:
             label = self._tf_nodes[frame_id].label
             if np.abs(np.asarray(label.position) - position).max() > MOVE_EPS:
                 label.position = position
+            anchor = LABEL_ANCHORS[k % len(LABEL_ANCHORS)]
+            if label.anchor != anchor:
+                label.anchor = anchor
 
     def _add_tf_node(self, frame_id: str) -> _TfNode:
         scene = self.server.scene

@@ -50,3 +50,26 @@ def test_robot_link_frames_are_drawn_only_when_asked():
         assert all(nodes[f].frame.visible and nodes[f].label.visible for f in links)
     finally:
         wb.stop()
+
+
+def test_labels_at_one_spot_take_different_corners():
+    """At the start odom, base_footprint and the TF tab's base_link sit at one spot: their
+    labels stack upwards and each takes its own corner round the point, so that seen from
+    above (where the column falls on one spot) they do not cover each other."""
+    session = Session()
+    wb = Workbench(session, port=0, speed=0.0)
+    try:
+        wb.loop.request_step(0.5)
+        wb.loop.iterate(0.0)
+        nodes = wb.scene._tf_nodes
+        shown = [f for f, n in nodes.items() if n.label.visible]
+        robot = session.ground_truth_pose()
+        at_robot = [f for f in shown
+                    if np.hypot(*(np.asarray(nodes[f].label.position[:2]) - (robot.x, robot.y))) < 0.05]
+        assert {"odom", session.robot_description.root_frame} <= set(at_robot)
+        anchors = [nodes[f].label.anchor for f in at_robot]
+        heights = sorted(nodes[f].label.position[2] for f in at_robot)
+        assert len(set(anchors)) == len(at_robot)
+        assert all(b - a > 0.1 for a, b in zip(heights, heights[1:]))
+    finally:
+        wb.stop()
