@@ -27,6 +27,10 @@ configuration, untimed: numba loads its compiled kernels from the cache on their
 and compiles them again (seconds of CPU) when their source file has changed since, which is a
 cost of editing the code, not of the loop (a first run after an edit read 17.8× where the next
 read 21×). Its CPU time is printed beside the table; ``--warmup 0`` times everything.
+``--repeat N`` runs the configurations N times, interleaved, and prints each one's best run and
+its median and range: every run does the same work (one seed), yet on this 2-core machine the
+same code reads ±25 % from run to run even when it is otherwise idle, so one run says little;
+the best run is the least disturbed, and "vs peer" compares best runs.
 To compare two versions of the code, run both at the same time (CPU time, so each is charged
 only its own work) and compare per component.
 """
@@ -37,6 +41,7 @@ import argparse
 import collections
 import cProfile
 import pstats
+import statistics
 import sys
 import time
 from pathlib import Path
@@ -193,6 +198,8 @@ def main() -> None:
                         help="cProfile each configuration; print its N heaviest functions")
     parser.add_argument("--config", action="append", choices=sorted(CONFIGS),
                         help="run only this configuration (repeatable); default: all three")
+    parser.add_argument("--repeat", type=int, default=1, metavar="N",
+                        help="run the configurations N times, interleaved; print best and median")
     args = parser.parse_args()
     if not args.seconds > 0:
         parser.error(f"--seconds: expected > 0, got {args.seconds}")
@@ -200,38 +207,64 @@ def main() -> None:
         parser.error(f"--warmup: expected 0 to 60 simulated seconds, got {args.warmup}")
     if args.profile < 0 or (args.profile and args.breakdown):
         parser.error("--profile: expected N >= 1, and not together with --breakdown")
-    rows, peer, warm = [], None, {}
-    for label, config in CONFIGS.items():
-        if args.config and label not in args.config:
-            continue
-        warm[label] = warm_up(config, args.warmup)
-        session = make_session(config)
-        breakdown = Breakdown(session) if args.breakdown else None
-        profiler = cProfile.Profile() if args.profile > 0 else None
-        if profiler:
-            profiler.enable()
-        cpu, reached = drive(session, args.seconds)
-        if profiler:
-            profiler.disable()
-            print(f"\n[{label}] cProfile, {args.seconds:g} s simulated")
-            print_profile(pstats.Stats(profiler), args.profile, args.seconds)
-        rtf = args.seconds / cpu
-        peer = peer or rtf
-        rows.append((label, cpu / args.seconds * 1e3, rtf, rtf / peer, reached))
-        if breakdown:
-            print(f"\n[{label}] CPU ms per simulated second, by component")
-            for name, spent in breakdown.seconds.most_common(14):
-                print(f"  {spent / args.seconds * 1e3:7.2f}  {name}")
-    print(f"\n[loop] {args.seconds:.0f} s simulated each, a round of goals"
+    if not 1 <= args.repeat <= 50 or (args.repeat > 1 and (args.profile or args.breakdown)):
+        parser.error("--repeat: expected 1 to 50, and not together with --profile / --breakdown")
+    chosen = {label: c for label, c in CONFIGS.items() if not args.config or label in args.config}
+    warm = {label: warm_up(config, args.warmup) for label, config in chosen.items()}
+    cpus: dict[str, list[float]] = {label: [] for label in chosen}
+    goals: dict[str, int] = {}
+    for _ in range(args.repeat):
+        for label, config in chosen.items():
+            cpus[label].append(timed_run(label, config, args))
+            goals[label] = cpus[label][-1][1]
+            cpus[label][-1] = cpus[label][-1][0]
+    print_table(args, cpus, goals, warm)
+
+
+def timed_run(label: str, config: dict, args: argparse.Namespace) -> tuple[float, int]:
+    """One timed drive of ``config``: (process CPU seconds, goals reached), with its breakdown
+    or profile printed when asked."""
+    session = make_session(config)
+    breakdown = Breakdown(session) if args.breakdown else None
+    profiler = cProfile.Profile() if args.profile > 0 else None
+    if profiler:
+        profiler.enable()
+    cpu, reached = drive(session, args.seconds)
+    if profiler:
+        profiler.disable()
+        print(f"\n[{label}] cProfile, {args.seconds:g} s simulated")
+        print_profile(pstats.Stats(profiler), args.profile, args.seconds)
+    if breakdown:
+        print(f"\n[{label}] CPU ms per simulated second, by component")
+        for name, spent in breakdown.seconds.most_common(14):
+            print(f"  {spent / args.seconds * 1e3:7.2f}  {name}")
+    return cpu, reached
+
+
+def print_table(args: argparse.Namespace, cpus: dict[str, list[float]], goals: dict[str, int],
+                warm: dict[str, float]) -> None:
+    """One row per configuration: its best run (the least disturbed: every run does the same
+    work) and, with --repeat, the median; the ratio against the peer (the first) by best runs."""
+    seconds, repeat = args.seconds, args.repeat
+    print(f"\n[loop] {seconds:.0f} s simulated each, a round of goals"
           f"{' (timed with the breakdown on: slower)' if args.breakdown else ''}"
           f"{' (timed under cProfile: slower)' if args.profile > 0 else ''}"
-          f", after {args.warmup:g} s of untimed warm-up")
-    print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s} {'vs peer':>8s} {'goals':>6s}"
-          f" {'warm-up CPU s':>14s}")
-    for label, ms, rtf, ratio, reached in rows:
-        print(f"  {label:15s} {ms:7.1f} {rtf:6.1f}× {ratio:7.2f}  {reached:5d} {warm[label]:14.2f}")
+          f", after {args.warmup:g} s of untimed warm-up"
+          f"{f'; {repeat} runs each, interleaved' if repeat > 1 else ''}")
+    print(f"  {'configuration':15s} {'ms/s':>7s} {'RTF':>7s}"
+          f"{'  median RTF (range)':>26s}" * (repeat > 1)
+          + f" {'vs peer':>8s} {'goals':>6s} {'warm-up CPU s':>14s}")
+    peer = seconds / min(next(iter(cpus.values())))
+    for label, runs in cpus.items():
+        rtf = seconds / min(runs)
+        spread = ""
+        if repeat > 1:
+            rtfs = sorted(seconds / c for c in runs)
+            spread = f"  {statistics.median(rtfs):9.1f}× ({rtfs[0]:.1f}–{rtfs[-1]:.1f}×)"
+            spread = f"{spread:>26s}"
+        print(f"  {label:15s} {min(runs) / seconds * 1e3:7.1f} {rtf:6.1f}×{spread} "
+              f"{rtf / peer:7.2f}  {goals[label]:5d} {warm[label]:14.2f}")
     print("  target: ekf + amcl ≥ 20× real time")
-
 
 if __name__ == "__main__":
     main()
