@@ -161,7 +161,7 @@ class LocalizationPanel(FloorDragTool):
         empty = tuple(np.zeros(0) for _ in range(3))
         x_axis = uplot.Series(label="t (s)")
         scales = {"x": uplot.Scale(time=False, auto=True)}
-        # uPlot's default y axis is 50 px wide: "20,000" particles lost its first digit
+        # uPlot's default y axis is 50 px wide: "60,000" particles lost its first digit
         axes = (uplot.Axis(), uplot.Axis(size=62))
         self.count_plot = gui.add_uplot(
             empty, (x_axis, uplot.Series(label="particles", stroke="#1e60a0", width=1.5),

@@ -56,7 +56,7 @@ def test_lab_amcl_publishes_map_to_odom_and_nothing_else_does():
     session.run(1.0)
     assert publishers == {"amcl"}
     assert "/amcl" in session.list_nodes()
-    assert session.get_parameters("/amcl", ["max_particles"])[0] == 20000  # lab profile
+    assert session.get_parameters("/amcl", ["max_particles"])[0] == 60000  # lab profile
     assert session.latest("/amcl_pose") is not None and session.latest("/particle_cloud") is not None
     assert amcl_error(session)[0] < 0.05
     ground = Session(Scenario(navigation=False))
@@ -79,7 +79,7 @@ def test_converges_from_a_wrong_initial_pose_while_driving():
     pos, yaw = amcl_error(session)
     assert pos < 0.10 and yaw < math.radians(5), (pos, yaw)  # from 0.5 m, 20°
     status = session.localization_status()
-    assert status.particle_count < 5000  # KLD shrank the 20000 as the cloud gathered
+    assert status.particle_count < 5000  # KLD shrank the 60000 as the cloud gathered
 
 
 def test_kidnapped_robot_found_again_by_global_localization():

@@ -178,7 +178,7 @@ amcl:
     laser_min_range: -1.0
     laser_model_type: "likelihood_field"
     max_beams: 60
-    max_particles: 20000  # Nav2: 2000 (navlab's lab profile: global localization)
+    max_particles: 60000  # Nav2: 2000 (navlab's lab profile: global localization)
     min_particles: 500
     odom_frame_id: "odom"
     pf_err: 0.05  # Nav2's; 0.02 measured no better on seeds 0-39 (core/estimation/amcl/params.py)

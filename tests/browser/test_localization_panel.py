@@ -175,7 +175,7 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
         cloud = page_cloud(page)
         return len(cloud) > 1000 and np.ptp(cloud, axis=0).min() > 5.0
     poll(spread, timeout=20)
-    # the particle plot's y axis holds its widest value, 20,000 particles, in uPlot's font
+    # the particle plot's y axis holds its widest value, 60,000 particles, in uPlot's font
     # (values are right-aligned before the 10 px ticks and the 5 px gap; wider ones run off)
     room, label = page.evaluate("""() => {
         const plot = [...document.querySelectorAll('.uplot')]
@@ -187,8 +187,8 @@ def test_global_localization_spreads_the_cloud_and_kidnap_moves_only_the_robot(p
         const ctx = document.createElement('canvas').getContext('2d');
         ctx.font = canvas.getContext('2d').font;
         const ratio = canvas.width / canvas.clientWidth;  // uPlot scales its font by the DPR
-        return [y.offsetWidth - 15, ctx.measureText('20,000').width / ratio]; }""")
-    assert label <= room, f"'20,000' is {label:.0f} px, the y axis has {room} px"
+        return [y.offsetWidth - 15, ctx.measureText('60,000').width / ratio]; }""")
+    assert label <= room, f"'60,000' is {label:.0f} px, the y axis has {room} px"
     camera = look_down_at(workbench, (5.0, 4.0))
     page.screenshot(path="/tmp/navlab_localization_global.png")
     page.get_by_label("Likelihood field").click()

@@ -235,7 +235,8 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   interval's rate (as robot_localization does), and the motion model carries that lag into the
 #   particles faster than the laser pulls them back. Tried without gain: z_hit 0.95 / z_rand
 #   0.05 (ROS 1 amcl's defaults): 5.0 cm / 2.21° against 4.8 cm / 1.96° on seeds 0-7;
-# * max_particles 20000 and resample_interval 2 for global localization (pf_err stays Nav2's
+# * max_particles 60000 (was 20000 until 2026-12-24; the measures below were taken with 20000)
+#   and resample_interval 2 for global localization (pf_err stays Nav2's
 #   0.05, see the end of this item): the lab is
 #   nearly symmetric under a 180° turn (its table legs, column and store room are what tell the
 #   halves apart), and the cube-sum likelihood field rates the mirrored pose almost as well as
@@ -276,12 +277,22 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   the alias 6-7, but no particle is left there and the recovery stays silent (the alias is
 #   consistently mediocre, w_fast ≈ w_slow). Not a bug (pf.c's init, KLD and resampling are
 #   reproduced); tried without gain, same for every seed: nav2's alphas 0.2 (1/5 failing seeds
-#   converge), a full turn in place first (0/5), the shut doors drawn into the map (30/40);
+#   converge), a full turn in place first (0/5), the shut doors drawn into the map (30/40).
+#   What does help is more particles, so that the truth's narrow peak is not empty from the
+#   start: 60000 (2026-12-24, seeds 0-39, bench/localization.py, the same code and runs
+#   otherwise): global localization 19/20 and 20/20 against 17/20 and 15/20 with 20000
+#   (median 7.9 / 8.2 s against 8.2 / 8.1 s); kidnap 19/20 against 16/20 (seeds 0-19);
+#   /amcl_pose at its scans 5.3 cm / 1.81° against 5.3 cm / 1.77°; the composed estimate
+#   6.3 cm / 2.13° against 5.3 cm / 1.79°, all of it seed 16, where the wanderer (AMCL's draws
+#   come from the session's generator, so every seed's trajectory changes) now pins the robot
+#   for 30 s (16.1 cm there). An update costs 37 ms at 60000 particles (17 ms at 20000, 2.1 ms
+#   at 2000), paid only while the cloud is spread: KLD cuts it to about 500 within the first
+#   metres; the page draws at most 2000 of them;
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
-    "max_particles": 20000, "resample_interval": 2,
+    "max_particles": 60000, "resample_interval": 2,
     "recovery_alpha_slow": 0.05, "recovery_alpha_fast": 0.5,
 }
