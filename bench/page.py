@@ -60,6 +60,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import contextlib
 import os
 import statistics
 import sys
@@ -323,55 +324,53 @@ TOGGLES: list[tuple[str, object, str, Callable | None]] = [
 ]
 
 
-def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
-    """The forced-redraw figures of the default page with one thing at a time hidden in
-    the browser (three.js objects forced invisible; the sim paused, so nothing else moves)."""
+@contextlib.contextmanager
+def _paused_page():
+    """A workbench on the default lab and headless Chromium on its page (1400 × 900, fixed
+    device pixel ratio 1, loaded, the sim paused): yields (workbench, page, browser pid)."""
     from playwright.sync_api import sync_playwright
 
     wb = Workbench(Session(), port=0)
     wb.start()
-    rows = []
     try:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
                                         args=CHROMIUM_ARGS)
             page = browser.new_page(viewport={"width": 1400, "height": 900})
-            url = wb.url.replace("localhost", "127.0.0.1")
-            # viser's adaptive DPR would lower the resolution part way through the rows
-            page.goto(url + ("&" if "?" in url else "?") + "fixedDpr=1")
-            page.add_style_tag(content="#webgl-software-rendering{display:none !important}")
-            page.wait_for_function("() => window.__viserMutable?.nodeRefFromName?.['/robot']",
-                                   timeout=60_000)
-            page.wait_for_timeout(4000)
-            wb.set_speed(0.0)
-            page.wait_for_timeout(1000)
-            pid = _browser_pid()
-            print("[page/attribute] nodes: " + ", ".join(sorted(
-                {"/" + n.split("/")[1] for n in page.evaluate(
-                    "() => Object.keys(window.__viserMutable.nodeRefFromName)") if n})))
-            for label, names, dom, change in TOGGLES:
-                if change is not None:
-                    with wb.loop.lock:
-                        change(wb, True)
-                    page.wait_for_timeout(1000)
-                hidden = page.evaluate(HIDE_JS, names) if names else []
-                page.evaluate(DOM_JS, dom)
-                page.wait_for_timeout(300)
-                f = _forced_frames(page, seconds, pid)
-                rows.append((label, f))
-                print(f"[page/attribute] {label:34s} {f['fps']:5.1f} fps  "
-                      f"{f['gpu_ms_per_frame']:6.0f} GPU ms/frame  "
-                      f"{f['renderer_ms_per_frame']:5.0f} renderer ms/frame  {f['calls']:3d} calls  "
-                      f"load {os.getloadavg()[0]:.1f}  ({len(hidden)} hidden)", flush=True)
-                page.evaluate(SHOW_ALL_JS)
-                page.evaluate(DOM_JS, "")
-                if change is not None:
-                    with wb.loop.lock:
-                        change(wb, False)
-                    page.wait_for_timeout(1000)
+            yield wb, page, _open_paused(wb, page)
             browser.close()
     finally:
         wb.stop()
+
+
+def attribute(seconds: float) -> list[tuple[str, dict[str, float]]]:
+    """The forced-redraw figures of the default page with one thing at a time hidden in
+    the browser (three.js objects forced invisible; the sim paused, so nothing else moves)."""
+    rows = []
+    with _paused_page() as (wb, page, pid):
+        print("[page/attribute] nodes: " + ", ".join(sorted(
+            {"/" + n.split("/")[1] for n in page.evaluate(
+                "() => Object.keys(window.__viserMutable.nodeRefFromName)") if n})))
+        for label, names, dom, change in TOGGLES:
+            if change is not None:
+                with wb.loop.lock:
+                    change(wb, True)
+                page.wait_for_timeout(1000)
+            hidden = page.evaluate(HIDE_JS, names) if names else []
+            page.evaluate(DOM_JS, dom)
+            page.wait_for_timeout(300)
+            f = _forced_frames(page, seconds, pid)
+            rows.append((label, f))
+            print(f"[page/attribute] {label:34s} {f['fps']:5.1f} fps  "
+                  f"{f['gpu_ms_per_frame']:6.0f} GPU ms/frame  "
+                  f"{f['renderer_ms_per_frame']:5.0f} renderer ms/frame  {f['calls']:3d} calls  "
+                  f"load {os.getloadavg()[0]:.1f}  ({len(hidden)} hidden)", flush=True)
+            page.evaluate(SHOW_ALL_JS)
+            page.evaluate(DOM_JS, "")
+            if change is not None:
+                with wb.loop.lock:
+                    change(wb, False)
+                page.wait_for_timeout(1000)
     return rows
 
 
@@ -397,36 +396,24 @@ LAB_SHOWN_JS = """() => { const lab = window.__viserMutable.nodeRefFromName['/la
 
 def lab_ab(pairs: int, seconds: float) -> list[tuple[float, float]]:
     """(lit, baked) GPU-process CPU ms a frame of the lab, ``pairs`` times on one page."""
-    from playwright.sync_api import sync_playwright
-
-    wb = Workbench(Session(), port=0)
-    wb.start()
     out = []
-    try:
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path="/usr/bin/chromium", headless=True,
-                                        args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1400, "height": 900})
-            pid = _open_paused(wb, page)
-            for k in range(pairs):
-                ms = {}
-                for baked in ((False, True) if k % 2 == 0 else (True, False)):
-                    with wb.loop.lock:
-                        wb.scene.set_lab_baked(baked)
-                    want = "MeshBasicMaterial" if baked else "MeshStandardMaterial"
-                    page.wait_for_function(f"() => ({LAB_SHOWN_JS})() === '{want}'",
-                                           timeout=30_000)
-                    page.wait_for_timeout(500)
-                    ms[baked] = _forced_frames(page, seconds, pid)["gpu_ms_per_frame"]
-                out.append((ms[False], ms[True]))
-                print(f"[page/lab-ab] pair {k}: lit {ms[False]:5.0f}, baked {ms[True]:5.0f} "
-                      f"GPU ms/frame ({ms[True] - ms[False]:+4.0f})  load "
-                      f"{os.getloadavg()[0]:.1f}", flush=True)
-            with wb.loop.lock:
-                wb.scene.set_lab_baked(True)
-            browser.close()
-    finally:
-        wb.stop()
+    with _paused_page() as (wb, page, pid):
+        for k in range(pairs):
+            ms = {}
+            for baked in ((False, True) if k % 2 == 0 else (True, False)):
+                with wb.loop.lock:
+                    wb.scene.set_lab_baked(baked)
+                want = "MeshBasicMaterial" if baked else "MeshStandardMaterial"
+                page.wait_for_function(f"() => ({LAB_SHOWN_JS})() === '{want}'",
+                                       timeout=30_000)
+                page.wait_for_timeout(500)
+                ms[baked] = _forced_frames(page, seconds, pid)["gpu_ms_per_frame"]
+            out.append((ms[False], ms[True]))
+            print(f"[page/lab-ab] pair {k}: lit {ms[False]:5.0f}, baked {ms[True]:5.0f} "
+                  f"GPU ms/frame ({ms[True] - ms[False]:+4.0f})  load "
+                  f"{os.getloadavg()[0]:.1f}", flush=True)
+        with wb.loop.lock:
+            wb.scene.set_lab_baked(True)
     return out
 
 

@@ -32,6 +32,18 @@ def resample_limit_scalar(k: int, min_samples: int, max_samples: int, pop_err: f
 
 
 @njit(cache=True)
+def _bounds(keys: np.ndarray) -> tuple:
+    """The smallest and largest bin key on each axis of (n >= 1, 3) keys."""
+    lo0, lo1, lo2 = keys[0, 0], keys[0, 1], keys[0, 2]
+    hi0, hi1, hi2 = lo0, lo1, lo2
+    for i in range(keys.shape[0]):
+        lo0, hi0 = min(lo0, keys[i, 0]), max(hi0, keys[i, 0])
+        lo1, hi1 = min(lo1, keys[i, 1]), max(hi1, keys[i, 1])
+        lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
+    return lo0, lo1, lo2, hi0, hi1, hi2
+
+
+@njit(cache=True)
 def kld_stop(keys: np.ndarray, min_samples: int, max_samples: int, pop_err: float,
              pop_z: float) -> int:
     """How many candidates (their bin keys (n, 3), in draw order) pf.c keeps: the first n
@@ -39,12 +51,7 @@ def kld_stop(keys: np.ndarray, min_samples: int, max_samples: int, pop_err: floa
     n = keys.shape[0]
     if n == 0:
         return -1
-    lo0, lo1, lo2 = keys[0, 0], keys[0, 1], keys[0, 2]
-    hi0, hi1, hi2 = lo0, lo1, lo2
-    for i in range(n):
-        lo0, hi0 = min(lo0, keys[i, 0]), max(hi0, keys[i, 0])
-        lo1, hi1 = min(lo1, keys[i, 1]), max(hi1, keys[i, 1])
-        lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
+    lo0, lo1, lo2, hi0, hi1, hi2 = _bounds(keys)
     s1, s2 = hi1 - lo1 + 1, hi2 - lo2 + 1
     size = (hi0 - lo0 + 1) * s1 * s2
     codes = np.empty(n, dtype=np.int64)
@@ -91,12 +98,7 @@ def cluster_labels_kernel(keys: np.ndarray) -> np.ndarray:
     labels = np.empty(n, dtype=np.int64)
     if n == 0:
         return labels
-    lo0, lo1, lo2 = keys[0, 0], keys[0, 1], keys[0, 2]
-    hi0, hi1, hi2 = lo0, lo1, lo2
-    for i in range(n):
-        lo0, hi0 = min(lo0, keys[i, 0]), max(hi0, keys[i, 0])
-        lo1, hi1 = min(lo1, keys[i, 1]), max(hi1, keys[i, 1])
-        lo2, hi2 = min(lo2, keys[i, 2]), max(hi2, keys[i, 2])
+    lo0, lo1, lo2, hi0, hi1, hi2 = _bounds(keys)
     # codes with a margin of one bin on every side: a neighbour's code never wraps
     s1, s2 = hi1 - lo1 + 3, hi2 - lo2 + 3
     size = (hi0 - lo0 + 3) * s1 * s2
