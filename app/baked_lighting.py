@@ -41,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from core.tf.transforms import quaternion_to_matrix
+
 # viser's root node ("" in the scene tree) for the default +Z up (viser _scene_api
 # set_up_direction, sent by ViserServer at start): world → three.js world.
 R_THREE_WORLD_WXYZ = (0.5, -0.5, 0.5, 0.5)
@@ -105,16 +107,10 @@ def aces_filmic(color, exposure: float = 1.0) -> np.ndarray:
     return np.clip(c @ a_out.T, 0.0, 1.0)
 
 
-def quat_matrix(wxyz) -> np.ndarray:
-    w, x, y, z = wxyz
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
 def three_to_world(v) -> np.ndarray:
     """A direction in three.js's world → viser's (Z-up) world."""
-    return quat_matrix(R_THREE_WORLD_WXYZ).T @ np.asarray(v, dtype=float)
+    w, x, y, z = R_THREE_WORLD_WXYZ
+    return quaternion_to_matrix((x, y, z, w)).T @ np.asarray(v, dtype=float)
 
 
 def f_schlick(f0, f90: float, dot_vh):

@@ -61,16 +61,15 @@ def box_faces(boxes: list) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarr
             triangles.astype(np.uint32))
 
 
-def baked_box_mesh(boxes: list, colour_of: Callable[[object], tuple[int, int, int]],
-                   shade: Callable[[tuple, np.ndarray, np.ndarray], np.ndarray]
+def baked_box_mesh(boxes: list, shade: Callable[[tuple, np.ndarray, np.ndarray], np.ndarray]
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Positions, linear vertex colours and triangles of ``boxes``, each face coloured by
-    ``shade(rgb8, normals, centres)`` (linear RGB a face) for its box's colour."""
+    ``shade(rgb8, normals, centres)`` (linear RGB a face) for its box's ``color``."""
     positions, normals, centres, triangles = box_faces(boxes)
     colours = np.zeros((len(normals), 3))
     by_colour: dict[tuple, list[int]] = {}
     for k, box in enumerate(boxes):
-        by_colour.setdefault(tuple(colour_of(box)), []).append(k)
+        by_colour.setdefault(tuple(box.color), []).append(k)
     for rgb, ks in by_colour.items():
         faces = (np.asarray(ks)[:, None] * 6 + np.arange(6)).ravel()
         colours[faces] = shade(rgb, normals[faces], centres[faces])

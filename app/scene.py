@@ -38,7 +38,7 @@ from core.tf.transforms import transform_to_matrix
 from app.baked_lighting import HemisphereLight, shade
 from app.camera_view import start_view
 from app.floor_composite import FloorComposite
-from app.lab_mesh import baked_box_mesh, unlit_glb
+from app.lab_mesh import baked_box_mesh, box_faces, unlit_glb
 
 FIXED_FRAME = "map"
 SCAN_COLOR = (40, 210, 60)
@@ -54,24 +54,6 @@ HEADING_Z = 0.245     # m above base_link: just over the top plate (0.234 m)
 MOVE_EPS = 1e-4       # m / quaternion units: a node closer than this to where it is stays put
 SKY_LIGHT = HemisphereLight(sky=(255, 255, 255), ground=(120, 120, 110), intensity=1.6)
 BAKED_LAB = "/lab/baked"  # the lab with its lighting baked (plain lights); /lab/<kinds>_<k> lit
-
-
-def box_mesh(boxes: list) -> tuple[np.ndarray, np.ndarray]:
-    """Vertices (8 a box) and triangles (12 a box) of ``boxes`` (core.sim.world.VisualBox:
-    centre, size, yaw), in one mesh."""
-    unit = np.array([(x, y, z) for z in (-0.5, 0.5) for y in (-0.5, 0.5) for x in (-0.5, 0.5)])
-    faces = np.array([[0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-                      [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5]])
-    vertices, triangles = [], []
-    for k, box in enumerate(boxes):
-        c, s = math.cos(box.yaw), math.sin(box.yaw)
-        local = unit * np.asarray(box.size, dtype=float)
-        rotated = np.column_stack([c * local[:, 0] - s * local[:, 1],
-                                   s * local[:, 0] + c * local[:, 1], local[:, 2]])
-        vertices.append(rotated + np.asarray(box.center, dtype=float))
-        triangles.append(faces + 8 * k)
-    return (np.concatenate(vertices).astype(np.float32),
-            np.concatenate(triangles).astype(np.uint32))
 
 
 def heading_arrow() -> tuple[np.ndarray, np.ndarray]:
@@ -269,7 +251,7 @@ class SceneView:
         if world.visual_boxes():
             eye = np.asarray(camera, dtype=float)
             positions, colours, triangles = baked_box_mesh(
-                world.visual_boxes(), lambda b: tuple(b.color),
+                world.visual_boxes(),
                 lambda rgb, normals, centres: shade(rgb, normals, eye - centres,
                                                     hemisphere=SKY_LIGHT))
             self.baked_lab = scene.add_glb(
@@ -284,7 +266,7 @@ class SceneView:
         for k, (colour, group) in enumerate(by_colour.items()):
             kinds = "_".join(sorted({b.kind for b in group}))
             name = f"/lab/{kinds}_{k}"
-            vertices, faces = box_mesh(group)
+            vertices, _, _, faces = box_faces(group)  # four corners a face: flat-shaded anyway
             self._lit_lab.append(self.server.scene.add_mesh_simple(
                 name, vertices, faces, color=colour, flat_shading=True, cast_shadow=True,
                 receive_shadow=True))

@@ -107,7 +107,7 @@ def test_the_glb_is_unlit_with_float_vertex_colours():
              VisualBox("t", "table", (3.0, 1.0, 0.4), (1.0, 0.6, 0.05), 0.0, (200, 150, 100))]
     eye = np.array([0.0, -3.0, 5.0])
     positions, colours, triangles = baked_box_mesh(
-        boxes, lambda b: b.color, lambda rgb, n, c: shade(rgb, n, eye - c, hemisphere=SKY))
+        boxes, lambda rgb, n, c: shade(rgb, n, eye - c, hemisphere=SKY))
     doc, binary = _glb_chunks(unlit_glb(positions, colours, triangles))
     assert doc["extensionsUsed"] == ["KHR_materials_unlit"]
     assert "KHR_materials_unlit" in doc["materials"][0]["extensions"]

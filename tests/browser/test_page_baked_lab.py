@@ -32,6 +32,8 @@ PAGE_LIGHTS = """() => { const m = window.__viserMutable; const out = [];
                   target: o.target ? o.target.position.toArray() : null, visible: o.visible}); });
     const q = m.nodeRefFromName[''].quaternion;
     return {lights: out, root: [q.w, q.x, q.y, q.z]}; }"""
+FIX_DPR = """(dpr) => { const s = window.__viserTestpoints.devSettings;
+    const before = s.get().fixedDpr; s.set({fixedDpr: dpr}); return before; }"""
 HIDE_LAB = """(hide) => { const lab = window.__viserMutable.nodeRefFromName['/lab'];
     if (hide) Object.defineProperty(lab, 'visible', {get() { return false; }, set(v) {},
                                                       configurable: true});
@@ -46,8 +48,12 @@ def still(page, workbench):
                            timeout=30_000)
     page.wait_for_timeout(3000)
     workbench.set_speed(0.0)
+    # at a fixed resolution: viser's adaptive DPR lowering it between two screenshots moves
+    # every edge on screen (the comparison below read mean 2, p99 50 levels then)
+    before = page.evaluate(FIX_DPR, 1)
     page.wait_for_timeout(1000)
     yield page
+    page.evaluate(FIX_DPR, before)
     workbench.set_speed(1.0)
 
 
@@ -88,8 +94,10 @@ def test_the_baked_lab_looks_as_the_lit_one(still, workbench):
     baked = canvas_pixels(still, "/tmp/navlab_baked_lab_baked.png")
     try:
         set_baked(workbench, False)
-        poll(lambda: {m["type"] for m in still.evaluate(LAB_MESHES) if m["shown"]}
-             == {"MeshStandardMaterial"}, timeout=20)
+        # every lit mesh arrived (one a colour), not only the first: a screenshot taken
+        # while some are still on their way misses boxes
+        poll(lambda: sorted(m["type"] for m in still.evaluate(LAB_MESHES) if m["shown"])
+             == ["MeshStandardMaterial"] * len(workbench.scene._lit_lab), timeout=20)
         lit = canvas_pixels(still, "/tmp/navlab_baked_lab_lit.png")
         still.evaluate(HIDE_LAB, True)
         empty = canvas_pixels(still, "/tmp/navlab_baked_lab_none.png")
@@ -113,8 +121,10 @@ def test_fancy_lighting_draws_the_lab_lit_again(still, workbench):
     try:
         with workbench.loop.lock:
             workbench.scene.set_fancy_lighting(True)
-        poll(lambda: {m["type"] for m in still.evaluate(LAB_MESHES) if m["shown"]}
-             == {"MeshStandardMaterial"}, timeout=20)
+        # every lit mesh arrived (one a colour), not only the first: a screenshot taken
+        # while some are still on their way misses boxes
+        poll(lambda: sorted(m["type"] for m in still.evaluate(LAB_MESHES) if m["shown"])
+             == ["MeshStandardMaterial"] * len(workbench.scene._lit_lab), timeout=20)
     finally:
         with workbench.loop.lock:
             workbench.scene.set_fancy_lighting(False)

@@ -101,12 +101,8 @@ class DifferentialMotionModel:
         heading, trans_hat, turn = differential_steps(
             float(normalize(rot1)), float(normalize(rot2)), normalize(s_rot1 * e[0]),
             normalize(s_rot2 * e[2]), trans, s_trans, e[1], np.ascontiguousarray(poses[:, 2]))
-        if poses.flags.c_contiguous:
-            apply_steps(poses, trans_hat, np.cos(heading), np.sin(heading), turn)
-        else:
-            poses[:, 0] += trans_hat * np.cos(heading)
-            poses[:, 1] += trans_hat * np.sin(heading)
-            poses[:, 2] += turn  # not wrapped, as in nav2
+        # any memory layout (numba compiles one per layout); θ is not wrapped, as in nav2
+        apply_steps(poses, trans_hat, np.cos(heading), np.sin(heading), turn)
 
 
 class OmniMotionModel:

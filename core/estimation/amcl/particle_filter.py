@@ -225,7 +225,8 @@ class ParticleFilter:
     def _kld_stop(self, keys: np.ndarray) -> int | None:
         """How many of the candidates pf.c keeps: the first n with n > limit(bins so far);
         None when no n among these candidates stops it."""
-        stop = kld_stop(np.ascontiguousarray(keys, dtype=np.int64), self.min_samples, self.max_samples, self.pop_err, self.pop_z)
+        stop = kld_stop(np.ascontiguousarray(keys, dtype=np.int64), self.min_samples,
+                        self.max_samples, self.pop_err, self.pop_z)
         return int(stop) if stop > 0 else None
 
     def limit(self, k: int) -> int:

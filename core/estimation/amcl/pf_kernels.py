@@ -1,4 +1,6 @@
-"""Compiled (numba) loops of the particle filter's resample: the same numbers as pf.c's.
+"""Compiled (numba) loops of the particle filter: the resample's KLD stop, the clusters'
+labels and sums, and the differential motion model's per-particle arithmetic, each giving the
+same bits as the numpy code it replaced (tests/test_amcl_speed.py keeps that code).
 
 :func:`kld_stop` walks the candidates in draw order as pf_update_resample does, counting the
 distinct kd-tree bins and stopping at the first n > pf_resample_limit(k); the numpy version
