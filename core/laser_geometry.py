@@ -17,6 +17,25 @@ def beam_angles(scan: LaserScan) -> np.ndarray:
     return scan.angle_min + scan.angle_increment * np.arange(len(scan.ranges))
 
 
+_TRIG: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}  # beam_trig's
+
+
+def beam_trig(scan: LaserScan) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of every beam angle (:func:`beam_angles`), computed once per scan geometry
+    (a lidar's never changes) and kept read-only; a few geometries at most."""
+    key = (scan.angle_min, scan.angle_increment, len(scan.ranges))
+    held = _TRIG.get(key)
+    if held is None:
+        if len(_TRIG) >= 16:
+            _TRIG.clear()
+        angles = beam_angles(scan)
+        held = (np.cos(angles), np.sin(angles))
+        for a in held:
+            a.flags.writeable = False
+        _TRIG[key] = held
+    return held
+
+
 def valid_mask(scan: LaserScan, min_range: float | None = None, max_range: float | None = None,
                ranges: np.ndarray | None = None) -> np.ndarray:
     """Beams that hit something: finite and within the scan's (and the caller's) range."""
@@ -33,5 +52,5 @@ def project_laser(scan: LaserScan, min_range: float | None = None,
     order (laser_geometry ``projectLaser``, planar)."""
     r = np.asarray(scan.ranges, dtype=float)
     ok = valid_mask(scan, min_range, max_range, r)
-    a = beam_angles(scan)[ok]
-    return np.column_stack([r[ok] * np.cos(a), r[ok] * np.sin(a)])
+    cos, sin = beam_trig(scan)
+    return np.column_stack([r[ok] * cos[ok], r[ok] * sin[ok]])

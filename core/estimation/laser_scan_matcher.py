@@ -54,6 +54,7 @@ from kiss_icp.kiss_icp import KissICP
 from numba import njit
 
 from core.geometry import Pose2D, normalize_angle
+from core.laser_geometry import beam_trig
 from core.messages import Header, LaserScan, Odometry, TFMessage, Time, Twist, Vector3
 from core.parameters import NodeParameters, ParameterError, declare_dataclass, param, undeclared_in
 from core.parameters.rcl_interfaces import SetParametersResult
@@ -156,29 +157,10 @@ class MatchQuality:
     seconds: float = 0.0  # CPU time of this scan (register + analysis)
 
 
-_BEAM_TRIG: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}  # see _beam_trig
-
-
-def _beam_trig(angle_min: float, angle_increment: float, beams: int) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of every beam's angle (``angle_min + angle_increment * i``), computed once
-    per scan geometry (a lidar's never changes) and kept read-only; a few geometries at most."""
-    key = (angle_min, angle_increment, beams)
-    held = _BEAM_TRIG.get(key)
-    if held is None:
-        if len(_BEAM_TRIG) >= 16:
-            _BEAM_TRIG.clear()
-        angles = angle_min + angle_increment * np.arange(beams)
-        held = (np.cos(angles), np.sin(angles))
-        for a in held:
-            a.flags.writeable = False
-        _BEAM_TRIG[key] = held
-    return held
-
-
 def scan_points(scan: LaserScan, min_range: float, max_range: float) -> np.ndarray:
     """The valid beams of ``scan`` as (N, 2) points in the laser frame, in beam order."""
     ranges = np.asarray(scan.ranges, dtype=float)
-    cos, sin = _beam_trig(scan.angle_min, scan.angle_increment, ranges.size)
+    cos, sin = beam_trig(scan)
     lo = max(scan.range_min, min_range)
     hi = min(scan.range_max, max_range) if max_range > 0 else scan.range_max
     ok = np.isfinite(ranges) & (ranges > lo) & (ranges < hi)

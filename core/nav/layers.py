@@ -25,7 +25,7 @@ from numba import njit
 from scipy.ndimage import distance_transform_edt
 
 from core.io.params import ParameterSet
-from core.laser_geometry import valid_mask
+from core.laser_geometry import beam_trig, valid_mask
 from core.messages import LaserScan, OccupancyGrid
 from core.nav.costmap_2d import (
     FREE_SPACE,
@@ -265,25 +265,6 @@ class ObstacleLayerParams:
                                      read_only=True)
 
 
-_BEAM_TRIG: dict[tuple[float, float, int], tuple[np.ndarray, np.ndarray]] = {}  # _beam_trig's
-
-
-def _beam_trig(scan: LaserScan, beams: int) -> tuple[np.ndarray, np.ndarray]:
-    """cos and sin of every beam angle (:func:`core.laser_geometry.beam_angles`), computed once
-    per scan geometry (a lidar's never changes) and kept read-only; a few geometries at most."""
-    key = (scan.angle_min, scan.angle_increment, beams)
-    held = _BEAM_TRIG.get(key)
-    if held is None:
-        if len(_BEAM_TRIG) >= 16:
-            _BEAM_TRIG.clear()
-        angles = scan.angle_min + scan.angle_increment * np.arange(beams)
-        held = (np.cos(angles), np.sin(angles))
-        for a in held:
-            a.flags.writeable = False
-        _BEAM_TRIG[key] = held
-    return held
-
-
 def scan_to_points(scan: LaserScan, sensor_x: float, sensor_y: float, sensor_yaw: float,
                    inf_is_valid: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """A LaserScan as points in the frame the sensor pose is given in, plus a mask of the beams
@@ -294,7 +275,7 @@ def scan_to_points(scan: LaserScan, sensor_x: float, sensor_y: float, sensor_yaw
     beams' cos and sin held per scan geometry); with ``inf_is_valid`` each +inf reading adds a
     clearing ray to ``range_max``, as Nav2's obstacle layer does."""
     ranges = np.asarray(scan.ranges, dtype=float)
-    cos, sin = _beam_trig(scan, ranges.size)
+    cos, sin = beam_trig(scan)
     ok = valid_mask(scan, ranges=ranges)
     r = ranges[ok]
     local = np.column_stack([r * cos[ok], r * sin[ok]])
