@@ -8,6 +8,7 @@ every input either loads or raises our error type (a ValueError naming the file)
 
 from __future__ import annotations
 
+import gc
 import math
 import re
 import resource
@@ -46,15 +47,18 @@ P3DX = paths.URDF / "p3dx.urdf"
 
 @contextmanager
 def bounded(seconds: float = 3.0, traced_mb: float = 50.0, rss_mb: float = 200.0) -> Iterator[None]:
-    """The block ends within ``seconds``, with a tracemalloc peak under ``traced_mb`` and the
+    """The block ends within ``seconds`` of this thread's CPU time (the work the loader does,
+    with tracemalloc's overhead, whatever else the machine runs: the wall clock of a loaded CI
+    machine once read 1.11 s for a refusal that takes 0.01 s here), with a tracemalloc peak under ``traced_mb`` and the
     process's peak RSS grown by less than ``rss_mb`` (C allocations, e.g. PIL's, count there)."""
     rss_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # KiB on Linux
+    gc.collect()  # a collection of the whole suite's heap is not the loader's time
     tracemalloc.start()
-    start = time.monotonic()
+    start = time.thread_time()
     try:
         yield
     finally:
-        elapsed = time.monotonic() - start
+        elapsed = time.thread_time() - start
         peak = tracemalloc.get_traced_memory()[1] / MB
         tracemalloc.stop()
     rss_growth = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024 - rss_before
