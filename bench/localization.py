@@ -3,7 +3,7 @@
     python bench/localization.py [--seeds 20] [--first-seed 0] [--jobs 1] [--profile lab|nav2]
                                  [--set name=value ...] [--only tracking,global,kidnap,timing,rtf]
                                  [--cprofile] [--odometry ekf|wheel] [--undo-map-quirk]
-                                 [--doors-shut-in-map]
+                                 [--doors-shut-in-map] [--driver navigate|wander]
 
 For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
 wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
@@ -120,6 +120,7 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
@@ -127,13 +128,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from core.estimation.amcl import AmclNode  # noqa: E402
-from core.estimation.amcl.params import LAB_PROFILE  # noqa: E402
+from core.estimation.amcl.params import LAB_PROFILE, AmclParams  # noqa: E402
 from core.geometry import Pose2D, normalize_angle  # noqa: E402
 from core.messages import Header, OccupancyGrid, PoseWithCovarianceStamped  # noqa: E402
+from core.nav.actions import TaskResult  # noqa: E402
 from core.nav.wander import Wanderer  # noqa: E402
 from core import paths  # noqa: E402
 from core.scenario import Scenario, load_scenario  # noqa: E402
 from core.session import Session  # noqa: E402
+from nav import FreeSpace  # noqa: E402
 from sim import close_outer_doors  # noqa: E402
 
 KIDNAP_TO = (10.0, 1.2, 2.0)
@@ -142,6 +145,11 @@ TURNING = 0.3  # rad/s: the truth turning faster than this counts as turning in 
 SPEED_BINS = ((0.0, 0.2), (0.2, 0.35), (0.35, 0.45), (0.45, 0.7))  # m/s: the lag against speed
 WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
 WEDGED_ASKED_M = 0.25
+GOALS_PER_SEED = 12  # the navigating driver's goals (about 5 are reached in 90 s; then it repeats)
+GOAL_SPACING_M = 3.0  # at least this far apart in a straight line, as bench/nav.py's pairs
+GOAL_TIMEOUT_S = 60.0  # a goal not reached by then is cancelled and the next one sent
+FIRST_GOAL_AT_S = 1.0  # simulated s: the first goal after AMCL's first map → odom, as bench/nav.py
+GOAL_SEED = 5000  # goal_sequence's generator: default_rng(GOAL_SEED + seed), the bench's own
 
 
 def wedged(window: list[tuple[float, float, float]]) -> bool:
@@ -158,7 +166,8 @@ def wedged(window: list[tuple[float, float, float]]) -> bool:
 class Run:
     session: Session
     node: AmclNode
-    driver: Wanderer  # one for the run: it holds a turn until the way ahead is clear
+    driver: Callable[[Session], None]  # Wanderer (it holds a turn until the way ahead is
+    # clear) or Navigator, one for the run
     truth_at: dict[int, Pose2D] = field(default_factory=dict)  # scan stamp (ns) → true pose
 
     def error(self) -> tuple[float, float] | None:
@@ -169,6 +178,15 @@ class Run:
         est = self.node.map_to_odom.compose(Pose2D.from_transform(odom.transform))
         gt = self.session.ground_truth_pose()
         return math.hypot(est.x - gt.x, est.y - gt.y), abs(normalize_angle(est.yaw - gt.yaw))
+
+    def truth_of(self, stamp_ns: int) -> Pose2D | None:
+        """The true pose a scan stamped ``stamp_ns`` was cast from: recorded at the scan, or,
+        when AMCL handles the scan inside its publication before the recorder (the session's
+        own AMCL subscribed to /scan first) and its stamp is now, the truth now."""
+        gt = self.truth_at.get(stamp_ns)
+        if gt is None and stamp_ns == self.session.clock.now_ns:
+            gt = self.session.ground_truth_pose()
+        return gt
 
     def offset(self) -> tuple[float, float]:
         """Signed position error (x, y) of the estimate, in map."""
@@ -188,6 +206,69 @@ class Run:
 ODOMETRY = "ekf"
 UNDO_MAP_QUIRK = False
 DOORS_SHUT_IN_MAP = False
+DRIVER = "navigate"  # tracking's driver (--driver): the issue measures tracking "while navigating"
+
+
+@functools.lru_cache(maxsize=1)
+def free_space() -> FreeSpace:
+    """bench/nav.py's free space of the lab map (where the robot fits, shortest paths)."""
+    return FreeSpace(Session(Scenario(navigation=False, people=False)))
+
+
+def goal_sequence(seed: int, start: tuple[float, float],
+                  n: int = GOALS_PER_SEED) -> list[tuple[float, float, float]]:
+    """``n`` goals (x, y, yaw) across the lab for ``seed``: bench/nav.py's sampling (cells with
+    0.45 m of clearance, off the people's walkways, uniform yaw), each at least GOAL_SPACING_M
+    from the one before (the first from ``start``) and reachable from it on the static map. Its
+    own generator, default_rng(GOAL_SEED + seed): the session's draws do not move the goals."""
+    space, rng = free_space(), np.random.default_rng(GOAL_SEED + seed)
+    out: list[tuple[float, float, float]] = []
+    last = start
+    for _ in range(100 * n):
+        if len(out) == n:
+            break
+        g = space.sample(rng)
+        if math.dist(g, last) < GOAL_SPACING_M or not math.isfinite(space.shortest(last, g)):
+            continue
+        out.append((float(g[0]), float(g[1]), float(rng.uniform(-math.pi, math.pi))))
+        last = g
+    if len(out) < n:
+        raise RuntimeError(f"goal_sequence: only {len(out)} of {n} reachable goals from {start}")
+    return out
+
+
+@dataclass
+class Navigator:
+    """The navigating driver: NavigateToPose (the session's bt_navigator with navlab's default
+    tree, NavFn, RPP, the costmaps, recoveries) to each of ``goals`` in turn, from
+    FIRST_GOAL_AT_S on; a goal still running after GOAL_TIMEOUT_S is cancelled. Counts the
+    goals sent, reached, failed (Nav2's FAILED) and timed out."""
+
+    goals: list[tuple[float, float, float]]
+    sent: int = 0
+    reached: int = 0
+    failed: int = 0
+    timed_out: int = 0
+    deadline: float = math.inf
+
+    def __call__(self, session: Session) -> None:
+        if session.time < FIRST_GOAL_AT_S - 1e-9:
+            return
+        if self.sent and not session.is_task_complete():
+            if session.time >= self.deadline:
+                session.cancel_task()
+                self.timed_out += 1
+                self.deadline = math.inf
+            return
+        if self.sent:
+            result = session.get_result()
+            if result == TaskResult.SUCCEEDED:
+                self.reached += 1
+            elif result != TaskResult.CANCELED:
+                self.failed += 1
+        session.go_to_pose(*self.goals[self.sent % len(self.goals)])
+        self.sent += 1
+        self.deadline = session.time + GOAL_TIMEOUT_S
 
 
 def map_with_boxes(grid: OccupancyGrid, polygons: list[np.ndarray]) -> OccupancyGrid:
@@ -213,10 +294,28 @@ def map_with_boxes(grid: OccupancyGrid, polygons: list[np.ndarray]) -> Occupancy
     return out
 
 
-def start(seed: int, params: dict) -> Run:
-    """A seeded lab session with its outer doors shut, and an ``amcl`` node on the lab map
-    (with ``DOORS_SHUT_IN_MAP``, the map with the shut doors drawn in)."""
-    session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
+def amcl_block(params: dict) -> dict:
+    """The session's amcl overrides for ``params``: the lab profile's parameters that
+    ``params`` does not set go back to nav2's defaults (scenarios/params/nav2_params.yaml
+    carries the lab profile), so ``--profile nav2`` is nav2's defaults in both drivers."""
+    defaults = AmclParams()
+    return {**{name: getattr(defaults, name) for name in LAB_PROFILE}, **params}
+
+
+def start(seed: int, params: dict, driver: str = "wander") -> Run:
+    """A seeded lab session with its outer doors shut, and AMCL on the lab map (with
+    ``DOORS_SHUT_IN_MAP``, the map with the shut doors drawn in).
+
+    ``driver`` "wander": no navigation, the scan-reactive wanderer drives and an ``amcl`` node
+    beside the session (its map → odom on a side topic, the ground-truth localization drives
+    nothing else). "navigate": the ``localization: amcl`` session with navigation (AMCL's
+    map → odom on /tf drives the Nav2 stack, as in the seed report), ``params`` as its amcl
+    overrides, and a :class:`Navigator` through :func:`goal_sequence`'s goals."""
+    if driver == "navigate":
+        session = Session(Scenario(seed=seed, odometry=ODOMETRY, localization="amcl",
+                                   parameters={"amcl": amcl_block(params)}))
+    else:
+        session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
     close_outer_doors(session)
     truth_at: dict[int, Pose2D] = {}
 
@@ -225,10 +324,17 @@ def start(seed: int, params: dict) -> Run:
         while len(truth_at) > 50:  # AMCL waits for a scan's TF up to transform_tolerance (1 s)
             del truth_at[next(iter(truth_at))]
 
-    # subscribed before AMCL: when the odometry's TF is there already (wheel odometry),
-    # AMCL handles a scan inside its publication, and its /amcl_pose must find the truth
+    # subscribed before the side AMCL: when the odometry's TF is there already (wheel
+    # odometry), AMCL handles a scan inside its publication, and its /amcl_pose must find the
+    # truth (the session's own AMCL subscribed first: Run.truth_of covers that case)
     session.topics.subscribe("/scan", on_scan)
-    node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
+    if driver == "navigate":
+        node = session.amcl
+        gt = session.ground_truth_pose()
+        steer: Callable[[Session], None] = Navigator(goal_sequence(seed, (gt.x, gt.y)))
+    else:
+        node = AmclNode(session.topics, session.tf, session.rng, params, tf_topic="/amcl/tf")
+        steer = Wanderer(np.random.default_rng(1000 + seed))
     grid = map_with_boxes(session.map, session.obstacles()) if DOORS_SHUT_IN_MAP else session.map
     if UNDO_MAP_QUIRK:
         grid = copy.deepcopy(grid)
@@ -236,7 +342,7 @@ def start(seed: int, params: dict) -> Run:
         grid.info.origin.position.y += grid.info.resolution / 2
     if grid is not session.map:
         node._on_map(grid)
-    return Run(session, node, Wanderer(np.random.default_rng(1000 + seed)), truth_at)
+    return Run(session, node, steer, truth_at)
 
 
 def initial_pose(run: Run, dx: float, dy: float, dyaw: float, cov: tuple[float, float, float]) -> None:
@@ -276,16 +382,18 @@ class Tracking:
     # /amcl_pose's signed errors after convergence: x, y in map (m), the truth's heading (rad),
     # the yaw error (rad), the truth's turn rate (rad/s) and speed (m/s) over the scan before
     amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    # the navigating driver's goals: sent, reached, failed, timed out (None: the wanderer)
+    goals: tuple[int, int, int, int] | None = None
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
-    run = start(seed, params)
+    run = start(seed, params, DRIVER)
     truth_at = run.truth_at  # scan stamp (ns) → the true pose it was cast from
     amcl: list[tuple[float, float, float]] = []  # (stamp s, position error, |yaw error|)
     signed: list[tuple[float, ...]] = []  # (stamp s, x, y, heading, yaw, turn rate, speed)
 
     def on_amcl_pose(msg: PoseWithCovarianceStamped) -> None:
-        gt = truth_at.get(msg.header.stamp.nanoseconds())
+        gt = run.truth_of(msg.header.stamp.nanoseconds())
         if gt is not None:
             p = Pose2D.from_pose(msg.pose.pose)
             stamp = msg.header.stamp.nanoseconds()
@@ -310,13 +418,16 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
         truth.append((gt.x, gt.y, cmd.linear.x if cmd is not None else 0.0))
     conv = settle_time(samples, 0.15, math.radians(5), 3.0)
     keep = [k for k, (t, e) in enumerate(samples) if conv is not None and t >= conv]
+    nav = run.driver
+    goals = ((nav.sent, nav.reached, nav.failed, nav.timed_out)
+             if isinstance(nav, Navigator) else None)
     if not keep:
-        return Tracking(None, math.nan, math.nan, np.zeros((0, 2)))
+        return Tracking(None, math.nan, math.nan, np.zeros((0, 2)), goals=goals)
     after = [samples[k][1] for k in keep]
     pos = math.sqrt(sum(e[0] ** 2 for e in after) / len(after))
     yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
     at_updates = [a for a in amcl if a[0] >= conv]
-    out = Tracking(conv - t0, pos, yaw, np.array([offsets[k] for k in keep]))
+    out = Tracking(conv - t0, pos, yaw, np.array([offsets[k] for k in keep]), goals=goals)
     moving = [not wedged(truth[k - 10:k + 1]) for k in keep]
     out.wedged_s = 0.1 * moving.count(False)
     if any(moving):
@@ -501,11 +612,13 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, f
     return seconds / wall, spent[0] / wall, spent[0] / seconds
 
 
-def _configure(odometry: str, undo_map_quirk: bool, doors_shut_in_map: bool = False) -> None:
-    """A worker's module settings (the command line's --odometry, --undo-map-quirk and
-    --doors-shut-in-map)."""
-    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP
+def _configure(odometry: str, undo_map_quirk: bool, doors_shut_in_map: bool = False,
+               driver: str = "navigate") -> None:
+    """A worker's module settings (the command line's --odometry, --undo-map-quirk,
+    --doors-shut-in-map and --driver)."""
+    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER
     ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP = odometry, undo_map_quirk, doors_shut_in_map
+    DRIVER = driver
 
 
 def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
@@ -514,7 +627,8 @@ def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
         return [fn(s, params) for s in seeds]
     with concurrent.futures.ProcessPoolExecutor(
             max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
-            initializer=_configure, initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP)) as pool:
+            initializer=_configure,
+            initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER)) as pool:
         return list(pool.map(functools.partial(fn, params=params), seeds))
 
 
@@ -545,15 +659,19 @@ def main() -> None:
     parser.add_argument("--doors-shut-in-map", action="store_true",
                         help="draw the outer doors the bench shuts into AMCL's map (maps/lab.yaml "
                              "has the doorways open)")
+    parser.add_argument("--driver", choices=("navigate", "wander"), default="navigate",
+                        help="tracking's driver: the Nav2 stack through seeded goals (default: "
+                             "the issue's 'while navigating') or the scan-reactive wanderer")
     args = parser.parse_args()
     if args.jobs < 1 or args.seeds < 1 or args.first_seed < 0:
         parser.error("--jobs and --seeds must be >= 1, --first-seed >= 0")
-    _configure(args.odometry, args.undo_map_quirk, args.doors_shut_in_map)
+    _configure(args.odometry, args.undo_map_quirk, args.doors_shut_in_map, args.driver)
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
     print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
           + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else "")
-          + ("; AMCL's map shows the shut outer doors" if args.doors_shut_in_map else ""))
+          + ("; AMCL's map shows the shut outer doors" if args.doors_shut_in_map else "")
+          + f"; tracking driver {args.driver}")
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if "tracking" in parts:
         rows = per_seed(bench_tracking, seeds, params, args.jobs)
@@ -562,7 +680,14 @@ def main() -> None:
             print(f"[tracking] seed {s:2d}: converged {fmt(r.converged)}, RMS {r.pos * 100:.1f} cm / "
                   f"{math.degrees(r.yaw):.2f}° composed, {r.amcl_pos * 100:.1f} cm / "
                   f"{math.degrees(r.amcl_yaw):.2f}° /amcl_pose at its scans ({r.amcl_count}); "
-                  f"wedged {r.wedged_s:.1f} s")
+                  f"wedged {r.wedged_s:.1f} s" + ("" if r.goals is None else
+                  f"; goals reached {r.goals[1]} of {r.goals[0]} sent ({r.goals[2]} failed, "
+                  f"{r.goals[3]} timed out)"))
+        if args.driver == "navigate":
+            sent, reached, failed, late = (sum(r.goals[k] for r in rows) for k in range(4))
+            print(f"[tracking] navigating: goals reached {reached} of {sent} sent ({failed} failed, "
+                  f"{late} timed out after {GOAL_TIMEOUT_S:.0f} s; the last one of each seed is "
+                  f"still running at the end)")
         if ok:
             pos = math.sqrt(statistics.mean(r.pos ** 2 for r in ok))
             yaw = math.degrees(math.sqrt(statistics.mean(r.yaw ** 2 for r in ok)))
@@ -583,10 +708,14 @@ def main() -> None:
             held = [r for r in ok if r.wedged_s > 0]
             moving = [r for r in ok if not math.isnan(r.yaw_moving)]
             if held and moving:  # a diagnostic beside the figure, not a replacement
-                print(f"[tracking] the wanderer held the robot fast (< {WEDGED_M * 100:.0f} cm in 1 s) "
+                print(f"[tracking] the {args.driver} driver held the robot fast (< {WEDGED_M * 100:.0f} cm in 1 s) "
                       f"for {sum(r.wedged_s for r in held):.0f} s in {len(held)} seeds, where AMCL "
                       f"(as nav2) does not update without odometry motion; composed yaw over the "
                       f"other samples {math.degrees(math.sqrt(statistics.mean(r.yaw_moving ** 2 for r in moving))):.2f}°")
+            else:
+                print(f"[tracking] the {args.driver} driver held the robot fast (< "
+                      f"{WEDGED_M * 100:.0f} cm in 1 s while asked for >= {WEDGED_ASKED_M * 100:.0f} cm) "
+                      f"for 0 s")
             print(f"[tracking] of which a constant offset ({bias[0] * 100:+.1f}, {bias[1] * 100:+.1f}) cm "
                   f"(AMCL's half-cell map lookup: expected (-2.5, -2.5)) and {spread * 100:.1f} cm RMS "
                   f"about it")
