@@ -17,6 +17,17 @@ SLAM still shows within half a second.
 Each layer is resampled onto the composite's pixels by nearest neighbour, through an index
 map computed once per layer geometry (separable for an axis-aligned layer), so a re-composite
 is a few array gathers and blends; the PNG encoding of the result is most of its cost.
+
+The composite goes to the browser as ONE opaque, unlit, textured quad in a GLB
+(app.floor_glb: a glTF sampler picks a cheaper texture filter than the image plane's
+trilinear one, and an opaque one-sided quad is not blended), its texels the pre-images of the
+composite's colours under the page's tone mapping, so the screen shows the composite's
+colours. viser drops a replaced GLB at once and shows nothing until the new one is parsed, so
+each new composite is a NEW node under ``name`` (``/floor/v<k>``) and the one before it is
+removed :data:`SWAP_DELAY_S` of wall time later: meanwhile both are drawn, the newer over the
+older (same quad and depth; three.js sorts opaque objects by material id, i.e. age, and
+depth-tests LessEqual), so the floor is never absent. ``kind="image"`` keeps viser's image
+plane (``add_image``) for A/B measurements (bench/page.py --floor-ab).
 """
 
 from __future__ import annotations
@@ -30,6 +41,8 @@ from typing import Callable
 import numpy as np
 import viser
 
+from app import floor_glb
+
 # Bottom first. The local costmap is not here: it is small and moves with the robot at
 # ~2 Hz, so it stays a small plane of its own (re-sending the whole floor for it would cost
 # more than the pixels it covers).
@@ -37,6 +50,8 @@ ORDER = ("floor", "map", "map_panel", "difference", "global_costmap", "likelihoo
 MIN_PERIOD_S = 0.5        # at most 2 composites a second
 MAX_PX = 2048             # the composite is at most this many pixels on a side
 Z = 0.0
+SWAP_DELAY_S = 1.0        # a replaced floor GLB stays this long under its successor
+KINDS = ("glb", "image")
 
 _registry: "weakref.WeakKeyDictionary[viser.ViserServer, FloorComposite]" = (
     weakref.WeakKeyDictionary())
@@ -70,8 +85,13 @@ class FloorComposite:
 
     def __init__(self, server: viser.ViserServer, centre: tuple[float, float], size: float,
                  px_per_m: float, name: str = "/floor", min_period_s: float = MIN_PERIOD_S,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic, kind: str = "glb",
+                 min_filter: int = floor_glb.MIN_FILTER,
+                 swap_delay_s: float = SWAP_DELAY_S) -> None:
+        if kind not in KINDS:
+            raise ValueError(f"FloorComposite kind {kind!r}: expected one of {list(KINDS)}")
         self.server, self.name, self.size = server, name, float(size)
+        self.kind, self.min_filter, self.swap_delay_s = kind, int(min_filter), swap_delay_s
         self.centre = (float(centre[0]), float(centre[1]))
         self.n = max(2, min(MAX_PX, int(round(size * px_per_m))))
         self.px_per_m = self.n / self.size
@@ -79,7 +99,12 @@ class FloorComposite:
         self.layers: dict[str, FloorLayer] = {}
         self.sends = 0                 # composites sent (tests read it)
         self.image: np.ndarray | None = None  # the composite last sent
-        self.handle: viser.ImageHandle | None = None
+        # the node showing the composite last sent: viser's ImageHandle (kind "image") or
+        # GlbHandle ("glb", a child of ``root``); those it replaced, with when they go
+        self.handle: viser.ImageHandle | viser.GlbHandle | None = None
+        self.root: viser.FrameHandle | None = None
+        self.retiring: list[tuple[viser.SceneNodeHandle, float]] = []
+        self.texels: np.ndarray | None = None  # the GLB's texels last sent (kind "glb")
         self._dirty = True
         self._sent_at = -math.inf
         _registry[server] = self
@@ -197,23 +222,63 @@ class FloorComposite:
 
     def flush(self, force: bool = False) -> bool:
         """Send the composite if a layer changed and the last send is ``min_period_s`` old
-        (or ``force``); True when it sent."""
+        (or ``force``); True when it sent. Removes the replaced floor GLBs whose
+        ``swap_delay_s`` is over."""
+        now = self.clock()
+        self._retire(now)
         if not self._dirty and self.handle is not None:
             return False
-        now = self.clock()
         if not force and self.handle is not None and now - self._sent_at < self.min_period_s:
             return False
         self.image = self.composite()
         self._dirty, self._sent_at = False, now
-        if self.handle is None:
-            self.handle = self.server.scene.add_image(
-                self.name, self.image, render_width=self.size, render_height=self.size,
-                format="png", position=(self.centre[0], self.centre[1], Z),
-                cast_shadow=False, receive_shadow=False)
+        if self.kind == "image":
+            if self.handle is None:
+                self.handle = self.server.scene.add_image(
+                    self.name, self.image, render_width=self.size, render_height=self.size,
+                    format="png", position=(self.centre[0], self.centre[1], Z),
+                    cast_shadow=False, receive_shadow=False)
+            else:
+                self.handle.image = self.image
         else:
-            self.handle.image = self.image
+            self._send_glb(now)
         self.sends += 1
         return True
+
+    def _send_glb(self, now: float) -> None:
+        self.texels = floor_glb.texel_table().texels(self.image)
+        glb = floor_glb.floor_glb(floor_glb.encode_png(self.texels), self.centre, self.size,
+                                  min_filter=self.min_filter, z=Z)
+        if self.root is None:
+            self.root = self.server.scene.add_frame(self.name, show_axes=False)
+        old = self.handle
+        self.handle = self.server.scene.add_glb(f"{self.name}/v{self.sends}", glb,
+                                                cast_shadow=False, receive_shadow=False)
+        if old is not None:
+            self.retiring.append((old, now + self.swap_delay_s))
+
+    def _retire(self, now: float) -> None:
+        while self.retiring and self.retiring[0][1] <= now:
+            self.retiring.pop(0)[0].remove()
+
+    def set_kind(self, kind: str, min_filter: int | None = None) -> None:
+        """Show the floor as ``kind`` ("glb" or "image"; for A/B measurements) with
+        ``min_filter`` (glb), re-sent now; what showed it before is removed."""
+        if kind not in KINDS:
+            raise ValueError(f"FloorComposite kind {kind!r}: expected one of {list(KINDS)}")
+        for handle, _ in self.retiring:
+            handle.remove()
+        self.retiring.clear()
+        if self.handle is not None:
+            self.handle.remove()
+        if self.root is not None and kind == "image":
+            self.root.remove()
+            self.root = None
+        self.handle, self.kind = None, kind
+        if min_filter is not None:
+            self.min_filter = int(min_filter)
+        self._dirty = True
+        self.flush(force=True)
 
     @property
     def pending(self) -> bool:

@@ -117,10 +117,16 @@ def unlit_glb(positions: np.ndarray, colours: np.ndarray, triangles: np.ndarray)
             {"bufferView": 2, "componentType": 5125, "count": int(indices.size),
              "type": "SCALAR"}],
     }
+    return glb_bytes(doc, b"".join(blobs))
+
+
+def glb_bytes(doc: dict, binary: bytes) -> bytes:
+    """A glTF 2.0 binary of the JSON ``doc`` and its one buffer ``binary``: the 12-byte
+    header, the JSON chunk (padded with spaces) and the BIN chunk (padded with zeros), each
+    a multiple of 4 bytes, as the spec's GLB layout asks."""
     text = json.dumps(doc, separators=(",", ":")).encode()
     text += b" " * (-len(text) % 4)
-    binary = b"".join(blobs)
-    binary += b"\0" * (-len(binary) % 4)
+    binary = binary + b"\0" * (-len(binary) % 4)
     total = 12 + 8 + len(text) + 8 + len(binary)
     return (struct.pack("<4sII", b"glTF", 2, total)
             + struct.pack("<I4s", len(text), b"JSON") + text

@@ -11,9 +11,14 @@ import pytest
 from app.floor_composite import FloorComposite, floor_for
 
 
-class FakeImage:
-    def __init__(self, name, image, **kw):
-        self.name, self.image, self.kw = name, image, kw
+class FakeNode:
+    def __init__(self, scene, name, data=None, **kw):
+        self.scene, self.name, self.kw, self.removed = scene, name, kw, False
+        self.image = data if isinstance(data, np.ndarray) else None
+        self.glb = data if isinstance(data, bytes) else None
+
+    def remove(self):
+        self.removed = True
 
 
 class FakeScene:
@@ -21,9 +26,16 @@ class FakeScene:
         self.added = []
 
     def add_image(self, name, image, **kw):
-        handle = FakeImage(name, image, **kw)
-        self.added.append(handle)
-        return handle
+        self.added.append(FakeNode(self, name, image, **kw))
+        return self.added[-1]
+
+    def add_glb(self, name, glb_data, **kw):
+        self.added.append(FakeNode(self, name, glb_data, **kw))
+        return self.added[-1]
+
+    def add_frame(self, name, **kw):
+        self.added.append(FakeNode(self, name, **kw))
+        return self.added[-1]
 
 
 class FakeServer:
@@ -39,9 +51,9 @@ class Clock:
         return self.t
 
 
-def make(size=4.0, ppm=10.0):
+def make(size=4.0, ppm=10.0, kind="image"):
     server, clock = FakeServer(), Clock()
-    floor = FloorComposite(server, (0.0, 0.0), size, ppm, clock=clock)
+    floor = FloorComposite(server, (0.0, 0.0), size, ppm, clock=clock, kind=kind)
     floor.set_layer("floor", np.full((40, 40, 3), 200, np.uint8), (0.0, 0.0), 0.0, size, size)
     return server, clock, floor
 
