@@ -54,6 +54,16 @@ device pixel ratio 1): ``--pairs`` times the forced-redraw figure with the lab l
 it baked, in alternating order, each after the switch has reached the page. Printed: the
 GPU-process CPU ms a frame of each pair, then the quartiles of lit, baked and their
 difference (on a shared 2-core machine single pairs vary by ±50 ms; the median does not).
+
+    python bench/page.py --floor-ab [--pairs 4] [--seconds 3]
+                         [--floor-variants image,linear_mipmap_nearest,linear]
+
+The floor composite as viser's image plane (``image``: transparent, double-sided, trilinear)
+against the opaque unlit GLB quad of app.floor_glb with each sampler filter named
+(``linear_mipmap_nearest``, ``linear``, ``linear_mipmap_linear``, ``nearest``), on ONE page
+load (paused, device pixel ratio 1): ``--pairs`` rounds, the variants in alternating order,
+each measured once its texture has reached the page. Printed: the GPU-process CPU ms a frame
+of each, then each variant's quartiles and its difference to the first variant's.
 """
 
 from __future__ import annotations
@@ -417,6 +427,42 @@ def lab_ab(pairs: int, seconds: float) -> list[tuple[float, float]]:
     return out
 
 
+FLOOR_LOADED_JS = """(name) => { const g = window.__viserMutable.nodeRefFromName[name];
+    let ok = false; if (g) g.traverse(o => { if (o.isMesh && o.material && o.material.map
+                                             && o.material.map.image) ok = true; });
+    return ok; }"""
+
+
+def floor_ab(pairs: int, seconds: float, variants: list[str]) -> dict[str, list[float]]:
+    """GPU-process CPU ms a frame of the page with its floor shown as each of ``variants``
+    ("image" or a glTF filter name of app.floor_glb.FILTERS), ``pairs`` rounds on one page."""
+    from app import floor_glb
+
+    for v in variants:
+        if v != "image" and v not in floor_glb.FILTERS:
+            raise SystemExit(f"--floor-variants: {v!r} is not 'image' or one of "
+                             f"{sorted(floor_glb.FILTERS)}")
+    out: dict[str, list[float]] = {v: [] for v in variants}
+    with _paused_page() as (wb, page, pid):
+        floor = wb.scene.floor
+        for k in range(pairs):
+            for v in (variants if k % 2 == 0 else variants[::-1]):
+                with wb.loop.lock:
+                    if v == "image":
+                        floor.set_kind("image")
+                    else:
+                        floor.set_kind("glb", floor_glb.FILTERS[v])
+                    name = floor.handle.name
+                page.wait_for_function(FLOOR_LOADED_JS, arg=name, timeout=30_000)
+                page.wait_for_timeout(800)
+                out[v].append(_forced_frames(page, seconds, pid)["gpu_ms_per_frame"])
+                print(f"[page/floor-ab] round {k}: {v:22s} {out[v][-1]:5.0f} GPU ms/frame  "
+                      f"load {os.getloadavg()[0]:.1f}", flush=True)
+        with wb.loop.lock:
+            floor.set_kind("glb", floor_glb.MIN_FILTER)
+    return out
+
+
 def _quartiles(values: list[float]) -> str:
     q = statistics.quantiles(values, n=4) if len(values) > 1 else values * 3
     return f"{q[0]:.0f} / {q[1]:.0f} / {q[2]:.0f}"
@@ -433,7 +479,22 @@ def main() -> None:
     parser.add_argument("--lab-ab", action="store_true",
                         help="the lab lit vs baked, paired on one page")
     parser.add_argument("--pairs", type=int, default=16)
+    parser.add_argument("--floor-ab", action="store_true",
+                        help="the floor as viser's image plane vs the GLB, on one page")
+    parser.add_argument("--floor-variants", default="image,linear_mipmap_nearest",
+                        help="comma-separated: image and/or glTF filter names")
     args = parser.parse_args()
+    if args.floor_ab:
+        variants = [v.strip() for v in args.floor_variants.split(",") if v.strip()]
+        ms = floor_ab(args.pairs, args.seconds, variants)
+        first = variants[0]
+        for v in variants:
+            line = f"[page/floor-ab] {v:22s} quartiles {_quartiles(ms[v])} GPU ms/frame"
+            if v != first:
+                line += f", minus {first} {_quartiles([b - a for a, b in zip(ms[first], ms[v])])}"
+            print(line)
+        print(f"[page/floor-ab] load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+        return
     if args.lab_ab:
         pairs = lab_ab(args.pairs, args.seconds)
         print(f"[page/lab-ab] {len(pairs)} pairs, GPU ms/frame quartiles (25/50/75 %): lit "
