@@ -4,10 +4,13 @@
                                  [--set name=value ...] [--only tracking,global,kidnap,timing,rtf]
                                  [--cprofile] [--odometry ekf|wheel] [--undo-map-quirk]
                                  [--doors-shut-in-map] [--driver navigate|wander]
+                                 [--nav-doors open|shut]
 
-For each seed, a session of the lab (people walking, outer doors shut) with a scan-reactive
-wanderer at up to 0.5 m/s, and an ``amcl`` node beside it (its map → odom on a side topic, so
-the ground-truth localization keeps driving nothing else). AMCL's map is maps/lab.yaml, whose
+For each seed of global, kidnap (and tracking with ``--driver wander``), a session of the lab
+(people walking, outer doors shut) with a scan-reactive wanderer at up to 0.5 m/s, and an
+``amcl`` node beside it (its map → odom on a side topic, so the ground-truth localization keeps
+driving nothing else). Tracking by default drives with the navigation stack instead (see
+"Tracking while navigating" below: the issue's target is "while navigating"). AMCL's map is maps/lab.yaml, whose
 doorways are open although the bench shuts the doors: the robot starts 1 m from the main door,
 and about a tenth of its beams (on the shut door) have no counterpart in the map during the
 first seconds of global localization, when the true pose and the lab's 180° alias (about
@@ -79,6 +82,57 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    not reach the target anyway: the half-cell constant alone is 3.8 cm, half of the 5.3 cm's
    square (with the quirk undone the composed RMS is 3.9 cm / 2.17°), and without the 1.3 cm
    lag it would be 5.1 cm;
+
+   **Tracking while navigating** (``--driver navigate``, the default, because the issue asks
+   for the error "while navigating"): the ``localization: amcl`` session with navigation, so
+   AMCL's map → odom on /tf is what bt_navigator, NavFn, RPP and the costmaps run on, as in
+   the seed report and bench/nav.py; AMCL's parameters are the session's amcl block with the
+   profile over it (:func:`amcl_block`). The robot starts at the lab's start pose and, from
+   1 s, a :class:`Navigator` sends NavigateToPose to each of a seeded sequence of goals
+   (:func:`goal_sequence`: bench/nav.py's free-space sampling, ≥ 3 m apart, reachable; a goal
+   still running after 60 s is cancelled); the same 0.5 m / 20° initial pose error, 90 s, the
+   same two estimates, convergence rule and decomposition. The outer doors are open here, as
+   in the map, lab_amcl.yaml and bench/nav.py (the navigating robot stays in by itself;
+   ``--nav-doors shut`` shuts them as for the wanderer). A further diagnostic counts the
+   composed samples > 30 cm off after convergence (JUMP_M) and gives the RMS without them.
+   Measured 2026-12-24 (seeds 0-19, lab profile, EKF odometry; one run each):
+
+   ============================  ==============  ==============  =====================
+   driver (min_particles)        composed        at updates      jumps; RMS w/o them
+   ============================  ==============  ==============  =====================
+   wander (500), doors shut      6.3 cm / 2.13°  5.3 cm / 1.81°  0 (30 s wedged, s. 16)
+   navigate (500), doors shut    7.1 cm / 1.88°  6.8 cm / 1.56°  23 in 4 seeds; 5.7 cm
+   navigate (500), doors open    6.2 cm / 1.84°  6.2 cm / 1.52°  14 in 3 seeds; 5.8 cm
+   navigate (1000), doors open   5.7 cm / 1.84°  5.8 cm / 1.51°  8 in 2 seeds; 5.6 cm
+   navigate (2000), doors open   6.6 cm / 1.87°  6.3 cm / 1.52°  24 in 4 seeds; 5.5 cm
+   seeds 20-39: navigate (500)   5.5 cm / 1.90°  5.5 cm / 1.52°  0
+   seeds 20-39: navigate (1000)  5.9 cm / 1.90°  6.0 cm / 1.52°  8 in 2 seeds; 5.7 cm
+   ============================  ==============  ==============  =====================
+
+   Navigating, 72 of 92 goals were reached (none failed or timed out; the last goal of each
+   seed is still running at 90 s), the robot was held fast 1 s in all (7 seeds). So the
+   ≤ 5 cm target is not met while navigating either; the yaw (≤ 2°) is, by the composed
+   estimate too (the wanderer's 2.13° holds seed 16's 30 s pinned, 1.92° without the held
+   samples, and it turns at speed: yaw +1.05 ± 2.79° turning at its updates against
+   -0.02 ± 1.62° for the stack). At AMCL's updates (500 particles, doors open): constant
+   (-2.4, -3.2) cm in map (the quirk's (-2.5, -2.5)), -0.2 cm along the heading and -0.3 cm
+   across (the wanderer's -0.9 / +1.0 cm in the same run: 70 % of its turns are right turns,
+   the stack's 47 %), spread along / across 2.3 / 2.4 cm straight, 3.5 / 4.3 cm turning
+   (the jumps are in there); in place (< 0.2 m/s, 1119 updates: goal headings and the rotations RPP
+   starts with) +1.3 cm ahead, -0.9 cm right. What is new: (a) a slow convergence tail —
+   the set shrinks to 501 within ~3 s while the robot is still turning in place at the start,
+   and the error then sits at 7-10 cm for 10-25 s (seed 2; 14 and 19 with the doors shut)
+   before it comes down on the drive across the lab; the 15 cm / 5° / 3 s rule counts that tail, as it
+   should (it is the filter's error while navigating); (b) the jumps: a random injection
+   (recovery_alpha_slow / fast 0.05 / 0.5 of the lab profile) while the robot turns in place,
+   the set goes to max_particles and for an update or two the heaviest cluster is another
+   one, about 1 m off (seed 2 at 33 s; seeds 2, 16, 17 at 500 particles, other seeds at 1000
+   and 2000: where they fall moves with every draw); with the doors shut seed 19 jumps by
+   1.6 m at 12 s, turning in place facing the shut main door, which the map does not have.
+   A larger converged set does not help: min_particles 1000 against 500, composed per seed,
+   -0.4 ± 1.3 cm on seeds 0-19 (better in 14/20) but +0.4 ± 0.8 cm on 20-39 (4/20), over
+   0-39 0.0 ± 1.1 cm (18/40); 2000 +0.1 ± 2.2 cm on 0-19 (12/20). Its cost is in
+   core/estimation/amcl/params.py; 500 stays;
 2. global: ``reinitialize_global_localization`` at the start, drive 60 s; converged when the
    error stays < 0.3 m and < 10° for 5 s; a seed that does not is diagnosed: since when no
    particle was within 0.3 m / 15° of the truth, and the turn (and its centre) that maps the
@@ -145,6 +199,7 @@ TURNING = 0.3  # rad/s: the truth turning faster than this counts as turning in 
 SPEED_BINS = ((0.0, 0.2), (0.2, 0.35), (0.35, 0.45), (0.45, 0.7))  # m/s: the lag against speed
 WEDGED_M = 0.05  # less than this in 1 s while asked for >= WEDGED_ASKED_M: the robot is held fast
 WEDGED_ASKED_M = 0.25
+JUMP_M = 0.3  # a composed sample this far off after convergence: the estimate jumped (a diagnostic)
 GOALS_PER_SEED = 12  # the navigating driver's goals (about 5 are reached in 90 s; then it repeats)
 GOAL_SPACING_M = 3.0  # at least this far apart in a straight line, as bench/nav.py's pairs
 GOAL_TIMEOUT_S = 60.0  # a goal not reached by then is cancelled and the next one sent
@@ -207,6 +262,9 @@ ODOMETRY = "ekf"
 UNDO_MAP_QUIRK = False
 DOORS_SHUT_IN_MAP = False
 DRIVER = "navigate"  # tracking's driver (--driver): the issue measures tracking "while navigating"
+# the navigating driver's outer doors (--nav-doors): open, as the lab map and lab_amcl.yaml have
+# them (bench/nav.py too); the wanderer always has them shut, to keep it in the lab
+NAV_DOORS = "open"
 
 
 @functools.lru_cache(maxsize=1)
@@ -316,7 +374,8 @@ def start(seed: int, params: dict, driver: str = "wander") -> Run:
                                    parameters={"amcl": amcl_block(params)}))
     else:
         session = Session(Scenario(navigation=False, seed=seed, odometry=ODOMETRY))
-    close_outer_doors(session)
+    if driver != "navigate" or NAV_DOORS == "shut":
+        close_outer_doors(session)
     truth_at: dict[int, Pose2D] = {}
 
     def on_scan(msg) -> None:
@@ -384,6 +443,9 @@ class Tracking:
     amcl_errors: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
     # the navigating driver's goals: sent, reached, failed, timed out (None: the wanderer)
     goals: tuple[int, int, int, int] | None = None
+    jumps: int = 0  # composed samples after convergence more than JUMP_M off
+    pos_sq_sum_steady: float = 0.0  # Σ squared position error of the other samples (m²)
+    steady_count: int = 0
 
 
 def bench_tracking(seed: int, params: dict) -> Tracking:
@@ -428,6 +490,9 @@ def bench_tracking(seed: int, params: dict) -> Tracking:
     yaw = math.sqrt(sum(e[1] ** 2 for e in after) / len(after))
     at_updates = [a for a in amcl if a[0] >= conv]
     out = Tracking(conv - t0, pos, yaw, np.array([offsets[k] for k in keep]), goals=goals)
+    steady = [e[0] for e in after if e[0] <= JUMP_M]
+    out.jumps, out.steady_count = len(after) - len(steady), len(steady)
+    out.pos_sq_sum_steady = sum(d * d for d in steady)
     moving = [not wedged(truth[k - 10:k + 1]) for k in keep]
     out.wedged_s = 0.1 * moving.count(False)
     if any(moving):
@@ -613,12 +678,12 @@ def bench_rtf(localization: str, seconds: float = 15.0) -> tuple[float, float, f
 
 
 def _configure(odometry: str, undo_map_quirk: bool, doors_shut_in_map: bool = False,
-               driver: str = "navigate") -> None:
+               driver: str = "navigate", nav_doors: str = "open") -> None:
     """A worker's module settings (the command line's --odometry, --undo-map-quirk,
-    --doors-shut-in-map and --driver)."""
-    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER
+    --doors-shut-in-map, --driver and --nav-doors)."""
+    global ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER, NAV_DOORS
     ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP = odometry, undo_map_quirk, doors_shut_in_map
-    DRIVER = driver
+    DRIVER, NAV_DOORS = driver, nav_doors
 
 
 def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
@@ -628,7 +693,7 @@ def per_seed(fn, seeds: range, params: dict, jobs: int) -> list:
     with concurrent.futures.ProcessPoolExecutor(
             max_workers=jobs, mp_context=multiprocessing.get_context("spawn"),
             initializer=_configure,
-            initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER)) as pool:
+            initargs=(ODOMETRY, UNDO_MAP_QUIRK, DOORS_SHUT_IN_MAP, DRIVER, NAV_DOORS)) as pool:
         return list(pool.map(functools.partial(fn, params=params), seeds))
 
 
@@ -662,16 +727,21 @@ def main() -> None:
     parser.add_argument("--driver", choices=("navigate", "wander"), default="navigate",
                         help="tracking's driver: the Nav2 stack through seeded goals (default: "
                              "the issue's 'while navigating') or the scan-reactive wanderer")
+    parser.add_argument("--nav-doors", choices=("open", "shut"), default="open",
+                        help="the navigating driver's outer doors: open as in the lab map "
+                             "(default), or shut as the wanderer has them (not in AMCL's map)")
     args = parser.parse_args()
     if args.jobs < 1 or args.seeds < 1 or args.first_seed < 0:
         parser.error("--jobs and --seeds must be >= 1, --first-seed >= 0")
-    _configure(args.odometry, args.undo_map_quirk, args.doors_shut_in_map, args.driver)
+    _configure(args.odometry, args.undo_map_quirk, args.doors_shut_in_map, args.driver,
+               args.nav_doors)
     params = {**(LAB_PROFILE if args.profile == "lab" else {}), **parse_sets(args.set)}
     parts = set(args.only.split(","))
     print(f"[amcl] profile {args.profile}: {json.dumps(params)}; odometry {args.odometry}"
           + ("; map origin moved half a cell (quirk undone)" if args.undo_map_quirk else "")
           + ("; AMCL's map shows the shut outer doors" if args.doors_shut_in_map else "")
-          + f"; tracking driver {args.driver}")
+          + f"; tracking driver {args.driver}"
+          + (f" (outer doors {args.nav_doors})" if args.driver == "navigate" else ""))
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     if "tracking" in parts:
         rows = per_seed(bench_tracking, seeds, params, args.jobs)
@@ -680,7 +750,8 @@ def main() -> None:
             print(f"[tracking] seed {s:2d}: converged {fmt(r.converged)}, RMS {r.pos * 100:.1f} cm / "
                   f"{math.degrees(r.yaw):.2f}° composed, {r.amcl_pos * 100:.1f} cm / "
                   f"{math.degrees(r.amcl_yaw):.2f}° /amcl_pose at its scans ({r.amcl_count}); "
-                  f"wedged {r.wedged_s:.1f} s" + ("" if r.goals is None else
+                  f"wedged {r.wedged_s:.1f} s" + (f"; {r.jumps} samples > {JUMP_M * 100:.0f} cm"
+                                                  if r.jumps else "") + ("" if r.goals is None else
                   f"; goals reached {r.goals[1]} of {r.goals[0]} sent ({r.goals[2]} failed, "
                   f"{r.goals[3]} timed out)"))
         if args.driver == "navigate":
@@ -705,6 +776,15 @@ def main() -> None:
                   f"median seed {statistics.median(math.degrees(r.yaw) for r in ok):.2f}°")
             print(f"[tracking] AMCL at its updates (/amcl_pose vs truth at the scan stamp): "
                   f"{amcl_pos * 100:.1f} cm / {amcl_yaw:.2f}° RMS over {n} poses")
+            jumped = [r for r in ok if r.jumps]
+            if jumped:  # a diagnostic beside the figure, not a replacement
+                steady = math.sqrt(sum(r.pos_sq_sum_steady for r in ok)
+                                   / max(1, sum(r.steady_count for r in ok)))
+                print(f"[tracking] the composed estimate jumped (> {JUMP_M * 100:.0f} cm off after "
+                      f"convergence) in {sum(r.jumps for r in jumped)} samples of "
+                      f"{sum(r.jumps + r.steady_count for r in ok)} in {len(jumped)} seeds (a "
+                      f"random injection taking the estimate for an update or two); composed "
+                      f"position RMS without them {steady * 100:.1f} cm")
             held = [r for r in ok if r.wedged_s > 0]
             moving = [r for r in ok if not math.isnan(r.yaw_moving)]
             if held and moving:  # a diagnostic beside the figure, not a replacement
