@@ -25,10 +25,15 @@ Each texel is then the pre-image of the colour it must show: ACES inverted in cl
 (its output matrix, the per-channel rational RRT/ODT fit -- a quadratic -- and its input
 matrix), divided by f, encoded to 8-bit sRGB, and refined by trying the texels around it
 with the forward model (8-bit texels cannot hit every screen level: ACES's toe squeezes the
-darks, and its mid-tone contrast is > 1). :data:`FACTOR` = 8 is the compromise: every grey
-the floor shows is within one level except a few mid-greys within two (255 shows as 253);
-colours outside what ACES can show (saturated primaries) come out as near as the search
-finds. The pre-images are cached in a table of all 2²⁴ colours, filled lazily (its pages are
+darks, and its mid-tone contrast is > 1). :data:`FACTOR` = 8.8 is the compromise: the
+colours of the default floor (its ground and lines, the map's free 254, unknown 205 and
+occupied 0) show exactly, every other grey within two levels (255 as 253), the global
+costmap's blends mostly within one or two; colours outside what ACES can show (its inscribed
+cyan, the ramp's bluest end: ACES desaturates) come out as near as the search finds (up to
+~40 levels off in red for the cyan ring). Texture filtering happens before the tone mapping,
+so where the GPU blends two texels (edges of lines and walls, far mip levels) the blend
+differs from the image plane's by up to ~10 levels (~130 at a wall's black-to-white edge
+half-way). The pre-images are cached in a table of all 2²⁴ colours, filled lazily (its pages are
 allocated as they are touched), so a composite costs a few array gathers.
 """
 
@@ -54,7 +59,7 @@ CLAMP_TO_EDGE: Final = 33071
 FILTERS = {"nearest": NEAREST, "linear": LINEAR, "linear_mipmap_nearest": LINEAR_MIPMAP_NEAREST,
            "linear_mipmap_linear": LINEAR_MIPMAP_LINEAR}
 
-FACTOR = 8.0                       # baseColorFactor (see the module docstring)
+FACTOR = 8.8                       # baseColorFactor (see the module docstring)
 MIN_FILTER = LINEAR_MIPMAP_NEAREST  # the cheapest that looks the same (bench: floor A/B)
 MAG_FILTER = LINEAR
 Z = 0.0

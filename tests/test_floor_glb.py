@@ -150,16 +150,16 @@ def test_texels_show_the_composite_s_colours_through_aces():
             # its inscribed cyan (0, 255, 255) and the ramp's bluest end lie outside what
             # ACES can show (it desaturates); the rest within a level or two
             chroma = colours.max(axis=1).astype(int) - colours.min(axis=1)
-            assert np.percentile(err, 90) <= 1 and err[chroma < 170].max() <= 2, name
+            assert np.median(err) <= 1 and np.percentile(err, 90) <= 2, name
+            assert err[chroma < 170].max() <= 2, name
             assert err.max() <= 45   # the nearest ACES shows, not the clipped guess
         else:
             assert err.max() <= 2 and np.mean(err <= 1) > 0.9, (name, err.max())
-    # the floor's ground, its lines, occupied cells exactly; free and unknown within one
-    key = np.array([FLOOR_COLOR, FLOOR_CELL[1], FLOOR_SECTION[1], (0, 0, 0)], np.uint8)
+    # what the default page's floor shows, exactly: the ground, its lines, the map's free,
+    # unknown and occupied cells
+    key = np.array([FLOOR_COLOR, FLOOR_CELL[1], FLOOR_SECTION[1], (254,) * 3, (205,) * 3,
+                    (0, 0, 0)], np.uint8)
     assert np.array_equal(G.shown(table.texels(key[None])[0]), key)
-    for grey in (254, 205):
-        assert np.abs(G.shown(table.texels(np.full((1, 1, 3), grey, np.uint8))) - grey
-                      ).max() <= 1
     # the forward model is the one three.js runs: decode, × factor, ACES, encode
     texel = table.texels(np.array([[FLOOR_COLOR]], np.uint8))[0, 0]
     assert tuple(linear_to_srgb8(aces_filmic(G.FACTOR * srgb_to_linear(texel)))) == FLOOR_COLOR
