@@ -290,6 +290,19 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   metres; the page draws at most 2000 of them;
 # * recovery_alpha_slow / fast 0.05 / 0.5: the literature's 0.001 / 0.1 stay silent after KLD
 #   shrinks the set (w_avg carries 1/n, see particle_filter.py), so a kidnapped robot is not found.
+# * (no override) min_particles 500, Nav2's: a converged set holds min_particles + 1 = 501.
+#   Tried while navigating (bench/localization.py's default tracking driver: the Nav2 stack
+#   through seeded goals with localization: amcl, 2026-12-24, one run each), composed estimate
+#   / at AMCL's updates: 500 6.2 cm / 1.84° / 6.2 cm / 1.52° (seeds 0-19) and 5.5 cm / 1.90°
+#   (20-39); 1000 5.7 cm / 1.84° / 5.8 cm (0-19) and 5.9 cm / 1.90° (20-39); 2000
+#   6.6 cm / 1.87° / 6.3 cm (0-19). Paired per seed against 500: 1000 0.0 ± 1.1 cm over 0-39
+#   (better in 18/40), 2000 +0.1 ± 2.2 cm (12/20): no gain beyond one run's noise (a few
+#   random-injection jumps decide each run). Cost: one update 0.46 / 0.64 / 1.10 ms CPU at
+#   500 / 1000 / 2000 particles (bench_timing), 3.8 updates per simulated second in
+#   bench/loop.py's round, so +0.7 ms/s (+1.7 %) and +2.4 ms/s (+5.9 %) of its ~41 ms/s; its
+#   --repeat 3 (interleaved, twice) read 0.79 / 0.83 and 0.95 / 0.95 of the current's best
+#   RTF (22.3×, 24.1×), --repeat 5 0.95 / 0.95 of 25.9× (medians 24.3×, 23.7×, 22.3×): the
+#   machine's noise is larger than the difference. 500 stays;
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
