@@ -107,7 +107,14 @@ first seconds of global localization, when the true pose and the lab's 180° ali
    navigate (2000), doors open   6.6 cm / 1.87°  6.3 cm / 1.52°  24 in 4 seeds; 5.5 cm
    seeds 20-39: navigate (500)   5.5 cm / 1.90°  5.5 cm / 1.52°  0
    seeds 20-39: navigate (1000)  5.9 cm / 1.90°  6.0 cm / 1.52°  8 in 2 seeds; 5.7 cm
+   navigate (500), quirk undone  4.3 cm / 1.93°  4.3 cm / 1.52°  7 in 1 seed; 4.2 cm
+   navigate (500), wheel odom.   5.0 cm / 0.76°  5.0 cm / 0.72°  0
    ============================  ==============  ==============  =====================
+
+   (the last two: ``--undo-map-quirk``, constant (-0.1, -0.9) cm left; ``--odometry wheel``:
+   odom → base from the wheels alone, AMCL converged in a median 2.3 s against 6.6 s and the
+   yaw without the EKF's 0.1 s lag while turning, see params.py — the EKF's setup, not AMCL,
+   is most of the yaw and of the slow start while navigating)
 
    Navigating, 72 of 92 goals were reached (none failed or timed out; the last goal of each
    seed is still running at 90 s), the robot was held fast 1 s in all (7 seeds). So the
