@@ -22,12 +22,19 @@ The composite goes to the browser as ONE opaque, unlit, textured quad in a GLB
 (app.floor_glb: a glTF sampler picks a cheaper texture filter than the image plane's
 trilinear one, and an opaque one-sided quad is not blended), its texels the pre-images of the
 composite's colours under the page's tone mapping, so the screen shows the composite's
-colours. viser drops a replaced GLB at once and shows nothing until the new one is parsed, so
-each new composite is a NEW node under ``name`` (``/floor/v<k>``) and the one before it is
-removed :data:`SWAP_DELAY_S` of wall time later: meanwhile both are drawn, the newer over the
-older (same quad and depth; three.js sorts opaque objects by material id, i.e. age, and
-depth-tests LessEqual), so the floor is never absent. ``kind="image"`` keeps viser's image
-plane (``add_image``) for A/B measurements (bench/page.py --floor-ab).
+colours -- as long as the tone mapping can show them: ``kind="auto"`` (the default) sends
+the GLB while every colour of the composite shows within :data:`EXACT_LEVELS` (the floor, its
+grid lines and the map do) and viser's image plane (``add_image``, not tone-mapped) while a
+layer holds colours that it cannot (the global costmap's saturated cyan, the likelihood
+field's ramp), so what the user sees is never the cheaper floor's approximation;
+``"glb"`` and ``"image"`` pin one (bench/page.py --floor-ab). viser drops a replaced GLB at
+once and shows nothing until the new one is parsed, so each new composite is a NEW node under
+``name`` (``/floor/v<k>``) and the one before it is removed :data:`SWAP_DELAY_S` of wall time
+later: meanwhile both are drawn, the newer over the older (same quad and depth; three.js
+sorts opaque objects by material id, i.e. age, and depth-tests LessEqual; an image plane is
+transparent, so it is drawn after either), so the floor is never absent. An image plane
+followed by an image plane is updated in place (viser keeps the old texture until the new
+one is decoded).
 """
 
 from __future__ import annotations
@@ -51,7 +58,8 @@ MIN_PERIOD_S = 0.5        # at most 2 composites a second
 MAX_PX = 2048             # the composite is at most this many pixels on a side
 Z = 0.0
 SWAP_DELAY_S = 1.0        # a replaced floor GLB stays this long under its successor
-KINDS = ("glb", "image")
+KINDS = ("auto", "glb", "image")
+EXACT_LEVELS = 1          # "auto": the GLB only while it shows every colour this close
 
 _registry: "weakref.WeakKeyDictionary[viser.ViserServer, FloorComposite]" = (
     weakref.WeakKeyDictionary())
@@ -85,7 +93,7 @@ class FloorComposite:
 
     def __init__(self, server: viser.ViserServer, centre: tuple[float, float], size: float,
                  px_per_m: float, name: str = "/floor", min_period_s: float = MIN_PERIOD_S,
-                 clock: Callable[[], float] = time.monotonic, kind: str = "glb",
+                 clock: Callable[[], float] = time.monotonic, kind: str = "auto",
                  min_filter: int = floor_glb.MIN_FILTER,
                  swap_delay_s: float = SWAP_DELAY_S) -> None:
         if kind not in KINDS:
@@ -99,12 +107,13 @@ class FloorComposite:
         self.layers: dict[str, FloorLayer] = {}
         self.sends = 0                 # composites sent (tests read it)
         self.image: np.ndarray | None = None  # the composite last sent
-        # the node showing the composite last sent: viser's ImageHandle (kind "image") or
-        # GlbHandle ("glb", a child of ``root``); those it replaced, with when they go
+        # the node showing the composite last sent (a child of ``root``): viser's ImageHandle
+        # or GlbHandle, as ``shown_as`` says; those it replaced, with when they go
         self.handle: viser.ImageHandle | viser.GlbHandle | None = None
+        self.shown_as: str | None = None
         self.root: viser.FrameHandle | None = None
         self.retiring: list[tuple[viser.SceneNodeHandle, float]] = []
-        self.texels: np.ndarray | None = None  # the GLB's texels last sent (kind "glb")
+        self.texels: np.ndarray | None = None  # the GLB's texels last sent (shown as "glb")
         self._dirty = True
         self._sent_at = -math.inf
         _registry[server] = self
@@ -222,7 +231,7 @@ class FloorComposite:
 
     def flush(self, force: bool = False) -> bool:
         """Send the composite if a layer changed and the last send is ``min_period_s`` old
-        (or ``force``); True when it sent. Removes the replaced floor GLBs whose
+        (or ``force``); True when it sent. Removes the replaced floor nodes whose
         ``swap_delay_s`` is over."""
         now = self.clock()
         self._retire(now)
@@ -232,28 +241,39 @@ class FloorComposite:
             return False
         self.image = self.composite()
         self._dirty, self._sent_at = False, now
-        if self.kind == "image":
-            if self.handle is None:
-                self.handle = self.server.scene.add_image(
-                    self.name, self.image, render_width=self.size, render_height=self.size,
-                    format="png", position=(self.centre[0], self.centre[1], Z),
-                    cast_shadow=False, receive_shadow=False)
-            else:
-                self.handle.image = self.image
+        kind, texels = self._pick()
+        if kind == "image" and self.shown_as == "image":
+            self.handle.image = self.image
         else:
-            self._send_glb(now)
+            self._send(kind, texels, now)
         self.sends += 1
         return True
 
-    def _send_glb(self, now: float) -> None:
-        self.texels = floor_glb.texel_table().texels(self.image)
-        glb = floor_glb.floor_glb(floor_glb.encode_png(self.texels), self.centre, self.size,
-                                  min_filter=self.min_filter, z=Z)
+    def _pick(self) -> tuple[str, np.ndarray | None]:
+        """How to show :attr:`image` ("glb" with its texels, or "image") under :attr:`kind`."""
+        if self.kind == "image":
+            return "image", None
+        texels, worst = floor_glb.texel_table().texels_and_error(self.image)
+        if self.kind == "glb" or worst <= EXACT_LEVELS:
+            return "glb", texels
+        return "image", None
+
+    def _send(self, kind: str, texels: np.ndarray | None, now: float) -> None:
+        """A new node showing :attr:`image`; the one it replaces goes after the swap delay."""
         if self.root is None:
             self.root = self.server.scene.add_frame(self.name, show_axes=False)
-        old = self.handle
-        self.handle = self.server.scene.add_glb(f"{self.name}/v{self.sends}", glb,
-                                                cast_shadow=False, receive_shadow=False)
+        name, old = f"{self.name}/v{self.sends}", self.handle
+        if kind == "glb":
+            glb = floor_glb.floor_glb(floor_glb.encode_png(texels), self.centre, self.size,
+                                      min_filter=self.min_filter, z=Z)
+            self.handle = self.server.scene.add_glb(name, glb, cast_shadow=False,
+                                                    receive_shadow=False)
+        else:
+            self.handle = self.server.scene.add_image(
+                name, self.image, render_width=self.size, render_height=self.size,
+                format="png", position=(self.centre[0], self.centre[1], Z),
+                cast_shadow=False, receive_shadow=False)
+        self.texels, self.shown_as = texels, kind
         if old is not None:
             self.retiring.append((old, now + self.swap_delay_s))
 
@@ -262,8 +282,9 @@ class FloorComposite:
             self.retiring.pop(0)[0].remove()
 
     def set_kind(self, kind: str, min_filter: int | None = None) -> None:
-        """Show the floor as ``kind`` ("glb" or "image"; for A/B measurements) with
-        ``min_filter`` (glb), re-sent now; what showed it before is removed."""
+        """Show the floor as ``kind`` (one of :data:`KINDS`; "glb" and "image" for A/B
+        measurements) with ``min_filter`` (the GLB's), re-sent now; what showed it before is
+        removed."""
         if kind not in KINDS:
             raise ValueError(f"FloorComposite kind {kind!r}: expected one of {list(KINDS)}")
         for handle, _ in self.retiring:
@@ -271,10 +292,7 @@ class FloorComposite:
         self.retiring.clear()
         if self.handle is not None:
             self.handle.remove()
-        if self.root is not None and kind == "image":
-            self.root.remove()
-            self.root = None
-        self.handle, self.kind = None, kind
+        self.handle, self.shown_as, self.kind = None, None, kind
         if min_filter is not None:
             self.min_filter = int(min_filter)
         self._dirty = True

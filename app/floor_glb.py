@@ -173,9 +173,10 @@ def preimage(targets: np.ndarray, factor: float = FACTOR) -> np.ndarray:
 class TexelTable:
     """screen colour → GLB texel for all 2²⁴ 8-bit colours, filled as colours turn up.
 
-    One little-endian uint32 a colour (texel r, g, b in its low bytes, 1 in the top byte once
-    filled); ``np.zeros`` leaves untouched pages unallocated, so the table costs memory only
-    for the parts of the colour cube a floor uses."""
+    One little-endian uint32 a colour (texel r, g, b in its low bytes; in the top byte 1 + how
+    many levels the shown colour is off, at most 254, once filled); ``np.zeros`` leaves
+    untouched pages unallocated, so the table costs memory only for the parts of the colour
+    cube a floor uses."""
 
     def __init__(self, factor: float = FACTOR) -> None:
         self.factor = float(factor)
@@ -184,6 +185,11 @@ class TexelTable:
 
     def texels(self, image: np.ndarray) -> np.ndarray:
         """The (H, W, 3) uint8 texels that show as ``image`` (H, W, 3 uint8) on the page."""
+        return self.texels_and_error(image)[0]
+
+    def texels_and_error(self, image: np.ndarray) -> tuple[np.ndarray, int]:
+        """:meth:`texels`, and the most levels (any channel) by which a pixel of ``image``
+        shows off its colour through them (flat areas: texture filtering at edges aside)."""
         image = np.asarray(image)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"TexelTable.texels: an (H, W, 3) uint8 image, got "
@@ -195,11 +201,16 @@ class TexelTable:
         if missing.any():
             new = np.unique(codes[missing])
             rgb = np.stack([(new >> 16) & 255, (new >> 8) & 255, new & 255], axis=1)
-            t = preimage(rgb, self.factor).astype(np.uint32)
-            self._table[new] = t[:, 0] | (t[:, 1] << 8) | (t[:, 2] << 16) | (1 << 24)
+            t = preimage(rgb, self.factor)
+            err = np.abs(shown(t, self.factor) - rgb).max(axis=1).astype(np.uint32)
+            t = t.astype(np.uint32)
+            self._table[new] = (t[:, 0] | (t[:, 1] << 8) | (t[:, 2] << 16)
+                                | ((1 + np.minimum(err, 254)) << 24))
             self.filled += len(new)
             values = self._table[codes]
-        return np.ascontiguousarray(values.view(np.uint8).reshape(image.shape[:2] + (4,))[..., :3])
+        quads = values.view(np.uint8).reshape(image.shape[:2] + (4,))
+        worst = int(quads[..., 3].max()) - 1 if quads.size else 0
+        return np.ascontiguousarray(quads[..., :3]), worst
 
 
 _tables: dict[float, TexelTable] = {}

@@ -459,7 +459,7 @@ def floor_ab(pairs: int, seconds: float, variants: list[str]) -> dict[str, list[
                 print(f"[page/floor-ab] round {k}: {v:22s} {out[v][-1]:5.0f} GPU ms/frame  "
                       f"load {os.getloadavg()[0]:.1f}", flush=True)
         with wb.loop.lock:
-            floor.set_kind("glb", floor_glb.MIN_FILTER)
+            floor.set_kind("auto", floor_glb.MIN_FILTER)
     return out
 
 

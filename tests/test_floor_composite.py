@@ -111,9 +111,9 @@ def test_order_and_alpha_blending_and_visibility():
 def test_sent_once_per_change_at_most_every_min_period():
     server, clock, floor = make()
     assert floor_for(server) is floor
-    assert floor.flush() and floor.sends == 1 and len(server.scene.added) == 1
-    handle = server.scene.added[0]
-    assert handle.name == "/floor" and handle.image.shape == (40, 40, 3)
+    assert floor.flush() and floor.sends == 1 and len(server.scene.added) == 2
+    root, handle = server.scene.added
+    assert root.name == "/floor" and handle.name == "/floor/v0" and handle.image.shape == (40, 40, 3)
     assert handle.kw["render_width"] == pytest.approx(4.0)
     assert not floor.flush()                      # nothing changed
     floor.set_layer("map", np.zeros((1, 1, 3), np.uint8), (0, 0), 0.0, 1.0, 1.0)
@@ -121,7 +121,7 @@ def test_sent_once_per_change_at_most_every_min_period():
     assert not floor.flush() and floor.pending   # too soon: held back, not lost
     clock.t = 0.6
     assert floor.flush() and floor.sends == 2 and not floor.pending
-    assert len(server.scene.added) == 1           # the same plane, a new texture
+    assert len(server.scene.added) == 2           # the same plane, a new texture
     assert at(floor, handle.image, 0.0, 0.0) == (0, 0, 0)
 
 

@@ -14,7 +14,7 @@ from PIL import Image
 
 from app import floor_glb as G
 from app.baked_lighting import aces_filmic, linear_to_srgb8, srgb_to_linear
-from app.floor_composite import FloorComposite, _paint
+from app.floor_composite import EXACT_LEVELS, FloorComposite, _paint
 from app.localization_panel import likelihood_rgba
 from app.map_panel import WRONG_FREE, WRONG_OCCUPIED
 from app.map_panel import _PALETTE as MAP_PALETTE
@@ -212,12 +212,41 @@ def test_set_kind_switches_between_the_glb_and_the_image_plane():
     floor.flush()
     root, glb = server.scene.added
     floor.set_kind("image")
-    assert glb.removed and root.removed and server.scene.added[-1].name == "/floor"
-    assert server.scene.added[-1].image is floor.image
+    plane = server.scene.added[-1]
+    assert glb.removed and not root.removed and plane.name.startswith("/floor/v")
+    assert plane.image is floor.image and floor.shown_as == "image"
     floor.set_kind("glb", min_filter=G.LINEAR)
-    plane = server.scene.added[-3]
     assert plane.removed and server.scene.added[-1].name.startswith("/floor/v")
     doc, _ = read_glb(server.scene.added[-1].glb)
     assert doc["samplers"][0]["minFilter"] == G.LINEAR
     with pytest.raises(ValueError, match="expected one of"):
         floor.set_kind("sprite")
+
+
+def test_auto_shows_the_image_plane_while_a_colour_is_beyond_the_tone_mapping():
+    """The global costmap's inscribed cyan (0, 255, 255) is outside what ACES shows: while
+    it is on the floor, the floor goes as viser's (untone-mapped) image; the GLB again once
+    it is gone, each swap through a new node and the old one's delayed removal."""
+    server, clock, floor = make_glb_floor()
+    assert floor.kind == "auto" and floor.flush() and floor.shown_as == "glb"
+    cyan = np.zeros((4, 4, 4), np.uint8)
+    cyan[..., 1:] = 255
+    floor.set_layer("global_costmap", cyan, (0.0, 0.0), 0.0, 1.0, 1.0)
+    clock.t = 0.6
+    assert floor.flush() and floor.shown_as == "image" and floor.texels is None
+    plane = floor.handle
+    assert plane.name == "/floor/v1" and plane.image is floor.image
+    assert G.texel_table().texels_and_error(floor.image)[1] > EXACT_LEVELS
+    cyan[..., 1] = 254                            # another image: the plane in place
+    floor.set_layer("global_costmap", cyan.copy(), (0.0, 0.0), 0.0, 1.0, 1.0)
+    clock.t = 1.2
+    assert floor.flush() and floor.handle is plane and plane.image is floor.image
+    floor.remove_layer("global_costmap")
+    clock.t = 1.8
+    assert floor.flush() and floor.shown_as == "glb" and floor.handle.name == "/floor/v3"
+    assert not plane.removed
+    clock.t = 2.9
+    floor.flush()
+    assert plane.removed
+    _, worst = G.texel_table().texels_and_error(floor.image)
+    assert worst <= EXACT_LEVELS

@@ -52,6 +52,13 @@ def test_one_floor_plane_holds_the_floor_and_the_map(top, workbench):
     assert (image == (238, 238, 233)).all(axis=2).any()   # the floor's ground beyond the map
 
 
+# [transparent, toneMapped] of the textured material under a scene node, once it has loaded
+NODE_MATERIAL = """(name) => { const g = window.__viserMutable.nodeRefFromName[name]; let r = null;
+    if (g) g.traverse(o => { if (o.isMesh && o.material && o.material.map && o.material.map.image)
+        r = [o.material.transparent, o.material.toneMapped]; });
+    return r; }"""
+
+
 def test_a_costmap_toggle_changes_the_floor_on_screen(top, workbench):
     page, floor = top, workbench.scene.floor
     page.get_by_role("tab", name="Nav").click()
@@ -60,12 +67,17 @@ def test_a_costmap_toggle_changes_the_floor_on_screen(top, workbench):
     sends = floor.sends
     page.get_by_label("Global costmap").click()
     poll(lambda: floor.shows("global_costmap") and not floor.pending and floor.sends > sends)
+    # its saturated cyans are beyond the GLB's tone mapping: the floor goes as viser's image
+    poll(lambda: floor.shown_as == "image")  # (the loop thread may still be sending)
+    poll(lambda: page.evaluate(NODE_MATERIAL, floor.handle.name) == [True, False])
     page.wait_for_timeout(2500)  # the texture decoded and drawn
     after = canvas_pixels(page, "/tmp/navlab_page_floor_global_costmap.png")
     changed = np.abs(after - before).max(axis=2) > 40
     assert changed.mean() > 0.03, changed.mean()   # inflation around every wall and table
     page.get_by_label("Global costmap").click()
     poll(lambda: not floor.shows("global_costmap") and not floor.pending)
+    poll(lambda: floor.shown_as == "glb")          # the cheaper floor again
+    poll(lambda: page.evaluate(NODE_MATERIAL, floor.handle.name) == [False, True])
     page.wait_for_timeout(2500)
     again = canvas_pixels(page, "/tmp/navlab_page_floor_after.png")
     back = np.abs(again - before).max(axis=2) > 40

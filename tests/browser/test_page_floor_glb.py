@@ -79,7 +79,8 @@ def top(page, workbench):
 
 def test_the_floor_is_an_opaque_unlit_glb_with_the_chosen_filter(top, workbench):
     floor = workbench.scene.floor
-    assert floor.kind == "glb" and floor.handle.name.startswith("/floor/v")
+    assert floor.kind == "auto" and floor.shown_as == "glb"
+    assert floor.handle.name.startswith("/floor/v")
     materials = poll(lambda: [m for m in top.evaluate(FLOOR_MATERIALS) if m["loaded"]])
     m = materials[-1]
     assert m["type"] == "MeshBasicMaterial"          # KHR_materials_unlit
@@ -98,7 +99,7 @@ def test_the_glb_floor_shows_the_image_plane_s_colours(top, workbench):
     try:
         with workbench.loop.lock:
             floor.set_kind("image")
-        poll(lambda: page.evaluate(LOADED, "/floor"), timeout=30)
+        poll(lambda: page.evaluate(LOADED, floor.handle.name), timeout=30)
         page.wait_for_timeout(1500)
         plane = canvas_pixels(page, "/tmp/navlab_floor_glb_image_plane.png")
         with workbench.loop.lock:
@@ -112,8 +113,8 @@ def test_the_glb_floor_shows_the_image_plane_s_colours(top, workbench):
     finally:
         page.evaluate(SHOW_FLOOR)
         with workbench.loop.lock:
-            if floor.kind != "glb":
-                floor.set_kind("glb")
+            if floor.kind != "auto":
+                floor.set_kind("auto")
     on_floor = np.abs(plane - bare).max(axis=2) > 0
     assert on_floor.mean() > 0.3, on_floor.mean()
     diff = np.abs(glb - plane)[on_floor]
