@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import io
 import time
 
+import numpy as np
 import pytest
+from PIL import Image
 
 
 def poll(predicate, timeout: float = 15.0, interval: float = 0.1):
@@ -69,3 +72,11 @@ async def notifications(ws, timeout: float, want: str | None = None) -> list[str
                 if want is not None and want in bodies[-1]:
                     return bodies
     return bodies
+
+
+def canvas_pixels(page, path: str) -> np.ndarray:
+    """A screenshot of the 3D view only, as an (H, W, 3) int array (saved to ``path`` for a
+    human to look at)."""
+    box = page.locator("canvas").first.bounding_box()
+    png = page.screenshot(path=path, clip=box)
+    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)

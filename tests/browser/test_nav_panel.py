@@ -5,13 +5,11 @@ the costmaps; an obstacle dropped with the obstacle tool shows in the 3D view.""
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
 import pytest
-from support import poll
-from PIL import Image
+from support import canvas_pixels, poll
 from viser import transforms as vtf
 
 from app.nav_overlays import OBSTACLE_HEIGHT, ray_floor_intersection
@@ -81,12 +79,6 @@ def tool_fill(page, name: str) -> str:
     """The computed background of the Nav tool button ``name``."""
     return page.get_by_role("button", name=name, exact=True).evaluate(
         "b => getComputedStyle(b).backgroundColor")
-
-
-def canvas_pixels(page, path: str) -> np.ndarray:
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
 def node_shown(page, name: str) -> bool:
@@ -255,7 +247,6 @@ def test_obstacle_tool_drops_a_box_into_the_scene(page, workbench):
     poll(lambda: not dropped())
     page.get_by_role("button", name="Orbit", exact=True).click()
     poll(lambda: workbench.nav_panel.tool == "Orbit")
-
 
 
 def test_a_goal_outside_the_map_is_warned_at_once_and_still_sent(page, workbench):

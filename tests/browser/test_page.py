@@ -4,26 +4,17 @@ controls act on the session."""
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
 import pytest
-from support import poll
-from PIL import Image
+from support import canvas_pixels, poll
 
 from core.messages import Time
 
 pytestmark = pytest.mark.browser
 
 ROBOT_JS = "() => window.__viserMutable.nodeRefFromName['/robot'].position.toArray()"
-
-
-def canvas_pixels(page, path: str) -> np.ndarray:
-    """Screenshot of the 3D canvas only (saved to ``path`` for a human to look at)."""
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
 def colour_counts(pixels: np.ndarray) -> dict[str, float]:

@@ -5,11 +5,10 @@ rotation and its lights)."""
 
 from __future__ import annotations
 
-import io
 
 import numpy as np
 import pytest
-from PIL import Image
+import support
 from support import poll
 
 from app.baked_lighting import DEFAULT_DIRECTIONAL, R_THREE_WORLD_WXYZ
@@ -58,11 +57,10 @@ def still(page, workbench):
 
 
 def canvas_pixels(page, path: str) -> np.ndarray:
+    """support.canvas_pixels after a fresh frame."""
     page.evaluate("() => window.__viserMutable.requestRender()")
     page.wait_for_timeout(700)
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+    return support.canvas_pixels(page, path)
 
 
 def set_baked(workbench, baked: bool) -> None:

@@ -4,12 +4,10 @@ window-sized compositing layer sits over the 3D view (app.page_style)."""
 
 from __future__ import annotations
 
-import io
 
 import numpy as np
 import pytest
-from PIL import Image
-from support import poll
+from support import canvas_pixels, poll
 
 pytestmark = pytest.mark.browser
 
@@ -19,13 +17,6 @@ OLD_PLANES = ("/occupancy_map", "/map_panel/grid", "/map_panel/difference",
 FLOOR_TEXTURE_SIZE = """() => { const g = window.__viserMutable.nodeRefFromName['/floor'];
     let size = null; g.traverse(o => { const t = o.material && o.material.map;
         if (t && t.image) size = [t.image.width, t.image.height]; }); return size; }"""
-
-
-def canvas_pixels(page, path: str) -> np.ndarray:
-    """The 3D view (saved to ``path`` for a human to look at)."""
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
 @pytest.fixture(scope="module")

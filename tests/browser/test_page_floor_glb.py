@@ -5,12 +5,10 @@ double-buffered swap: the new picture shows and the floor is never absent in bet
 
 from __future__ import annotations
 
-import io
 
 import numpy as np
 import pytest
-from PIL import Image
-from support import poll
+from support import canvas_pixels, poll
 
 from app import floor_glb as G
 
@@ -57,12 +55,6 @@ HIDE_FLOOR = """() => { const f = window.__viserMutable.nodeRefFromName['/floor'
 SHOW_FLOOR = """() => { const f = window.__viserMutable.nodeRefFromName['/floor'];
     if (f && Object.getOwnPropertyDescriptor(f, 'visible')?.get) { delete f.visible;
         f.visible = true; } window.__viserMutable.requestRender(); }"""
-
-
-def canvas_pixels(page, path: str) -> np.ndarray:
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
 @pytest.fixture(scope="module")

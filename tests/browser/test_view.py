@@ -4,21 +4,13 @@ frames, and the scenario picker restarts the session on another shipped scenario
 
 from __future__ import annotations
 
-import io
 import math
 
 import numpy as np
 import pytest
-from PIL import Image
-from support import poll
+from support import canvas_pixels, poll
 
 pytestmark = pytest.mark.browser
-
-
-def canvas_pixels(page, path: str) -> np.ndarray:
-    box = page.locator("canvas").first.bounding_box()
-    png = page.screenshot(path=path, clip=box)
-    return np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
 
 
 def red_pixels(pixels: np.ndarray) -> np.ndarray:
