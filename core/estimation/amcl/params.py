@@ -303,6 +303,36 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   --repeat 3 (interleaved, twice) read 0.79 / 0.83 and 0.95 / 0.95 of the current's best
 #   RTF (22.3×, 24.1×), --repeat 5 0.95 / 0.95 of 25.9× (medians 24.3×, 23.7×, 22.3×): the
 #   machine's noise is larger than the difference. 500 stays;
+# * tried (2026-12-24, navigating): one parameter at a time from this profile (issue 11's
+#   sweep), bench/localization.py --only tracking (navigating driver, EKF odometry, doors open,
+#   quirk kept), one run each. Composed / at AMCL's updates (cm, °), jumps (> 30 cm samples after
+#   convergence, in seeds), and the per-seed composed RMS paired against the profile
+#   (mean ± sd cm, seeds better). Seeds 0-19:
+#     the profile           6.2 / 1.84   6.2 / 1.52   14 in 3 seeds (5.8 cm without)
+#     update_min_d 0.05     6.9 / 1.76   6.6 / 1.41   19 in 3   +0.40 ± 2.45  12/20
+#     update_min_d 0.2      5.8 / 1.92   5.9 / 1.58    8 in 2   -0.40 ± 1.27  12/20
+#     update_min_a 0.05     6.2 / 1.87   6.2 / 1.42    8 in 2   +0.04 ± 1.14   7/20
+#     update_min_a 0.2      5.8 / 1.81   5.8 / 1.50   24 in 3   -0.37 ± 1.37  11/20
+#     sigma_hit 0.1         8.8 / 1.83   7.7 / 1.45   42 in 6   +1.62 ± 4.21   7/20
+#     sigma_hit 0.15        5.8 / 1.82   5.8 / 1.47    0        -0.35 ± 1.06  12/20
+#     laser_likelihood_max_dist 1.0  6.5 / 1.85  6.6 / 1.53  19 in 4  +0.24 ± 1.22  1/20
+#     laser_likelihood_max_dist 0.5  7.2 / 1.85  7.4 / 1.51  17 in 3  +0.41 ± 3.38  11/20
+#     alpha1 0.02           6.5 / 1.87   6.3 / 1.64   11 in 2   -0.01 ± 2.30  13/20
+#     alpha1 0.1            6.0 / 1.84   6.0 / 1.48    9 in 2   -0.16 ± 0.94   8/20
+#     alpha2..4 0.002       6.1 / 1.87   6.2 / 1.55   17 in 3   -0.12 ± 1.33  12/20
+#     alpha2..4 0.02        7.9 / 1.80   8.0 / 1.47   38 in 6   +0.98 ± 3.58  12/20
+#     recovery_alpha_fast 0.1        5.8 / 1.87  5.8 / 1.54   0   -0.32 ± 1.09   8/20
+#     recovery off (slow = fast = 0) 5.8 / 1.86  5.8 / 1.52   0   -0.33 ± 1.10   9/20
+#     max_beams 120         6.8 / 1.90   6.5 / 1.55   24 in 4   +0.31 ± 2.33  12/20
+#   The jumps (random injection while turning in place) cost 0.4 cm on these seeds (recovery
+#   off: 5.8 cm, no jumps); no setting takes the figure without jumps below 5.5 cm (and recovery
+#   off or alpha_fast 0.1 trade the jumps for the kidnap recovery). The other three at
+#   5.8 cm, on seeds 20-39 (the profile 5.5 / 1.90, 5.5 / 1.52, no jumps): sigma_hit 0.15
+#   6.0 / 1.86 (+0.47 ± 0.88, 4/20 better), update_min_d 0.2 5.9 / 2.03 (+0.43 ± 0.75, 4/20),
+#   update_min_a 0.2 6.8 / 1.94 (+0.64 ± 2.98, 9/20): worse there, so each one's gain on 0-19
+#   is which seeds a jump happens to hit, not the setting; the profile stays. 5 cm is not
+#   reached by any single parameter: the constant half-cell quirk, kept, is a (-2.4, -3.2) cm
+#   offset (4.0 cm) of the error (4.3 cm with it undone, bench/localization.py's docstring);
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
