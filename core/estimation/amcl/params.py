@@ -326,11 +326,13 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #     max_beams 120         6.8 / 1.90   6.5 / 1.55   24 in 4   +0.31 ± 2.33  12/20
 #   The jumps (random injection while turning in place) cost 0.4 cm on these seeds (recovery
 #   off: 5.8 cm, no jumps); no setting takes the figure without jumps below 5.5 cm (and recovery
-#   off or alpha_fast 0.1 trade the jumps for the kidnap recovery). The other three at
+#   off or alpha_fast 0.1 trade the jumps for the kidnap recovery: alpha_fast 0.1 recovered
+#   2/20 kidnaps, seeds 0-19, against the profile's 19/20, median 5.3 s). The other three at
 #   5.8 cm, on seeds 20-39 (the profile 5.5 / 1.90, 5.5 / 1.52, no jumps): sigma_hit 0.15
 #   6.0 / 1.86 (+0.47 ± 0.88, 4/20 better), update_min_d 0.2 5.9 / 2.03 (+0.43 ± 0.75, 4/20),
 #   update_min_a 0.2 6.8 / 1.94 (+0.64 ± 2.98, 9/20): worse there, so each one's gain on 0-19
-#   is which seeds a jump happens to hit, not the setting; the profile stays. 5 cm is not
+#   is which seeds a jump happens to hit, not the setting (sigma_hit 0.15 also localizes
+#   globally in 17/20 against the profile's 19/20, kidnap 18/20, seeds 0-19); the profile stays. 5 cm is not
 #   reached by any single parameter: the constant half-cell quirk, kept, is a (-2.4, -3.2) cm
 #   offset (4.0 cm) of the error (4.3 cm with it undone, bench/localization.py's docstring);
 LAB_PROFILE: dict = {
