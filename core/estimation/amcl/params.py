@@ -332,9 +332,10 @@ def live_refusal(name: str, value, current: "AmclParams", changes: dict) -> str:
 #   6.0 / 1.86 (+0.47 ± 0.88, 4/20 better), update_min_d 0.2 5.9 / 2.03 (+0.43 ± 0.75, 4/20),
 #   update_min_a 0.2 6.8 / 1.94 (+0.64 ± 2.98, 9/20): worse there, so each one's gain on 0-19
 #   is which seeds a jump happens to hit, not the setting (sigma_hit 0.15 also localizes
-#   globally in 17/20 against the profile's 19/20, kidnap 18/20, seeds 0-19); the profile stays. 5 cm is not
-#   reached by any single parameter: the constant half-cell quirk, kept, is a (-2.4, -3.2) cm
-#   offset (4.0 cm) of the error (4.3 cm with it undone, bench/localization.py's docstring);
+#   globally in 17/20 against the profile's 19/20, kidnap 18/20, seeds 0-19); the profile
+#   stays. 5 cm is not reached by any single parameter: the constant half-cell quirk, kept, is
+#   a (-2.4, -3.2) cm offset (4.0 cm) of the error (4.3 cm with it undone, bench/localization.py's
+#   docstring);
 LAB_PROFILE: dict = {
     "alpha1": 0.05, "alpha2": 0.005, "alpha3": 0.005, "alpha4": 0.005,
     "update_min_d": 0.1, "update_min_a": 0.1,
