@@ -13,7 +13,7 @@ the floor -- the floor's grid, the occupancy map, and the panels' floor overlays
 tab's grid and difference, the global costmap, AMCL's likelihood field) -- is ONE texture on
 ONE plane (``self.floor``, app.floor_composite), re-sent at most twice a second when a
 layer changed, as an opaque unlit GLB quad with a cheaper texture filter than viser's image
-plane (app.floor_glb). The robot's frames share one label and one set of axes (the TF tab can show
+plane (app.floor_glb) while its colours allow, else as that image plane. The robot's frames share one label and one set of axes (the TF tab can show
 every frame). Each refresh only moves nodes that moved and replaces the scan points; the
 occupancy image is re-encoded only when ``/map`` changes, people only when a new marker array
 arrives. All refresh methods run in the sim-loop thread.
@@ -229,7 +229,8 @@ class SceneView:
         screen-space lines, which in headless Chromium's SwiftShader cost a rendered frame
         15-35 % of its time (A/B in one session, on a loaded 2-core machine); sent as an
         opaque GLB quad sampled LINEAR_MIPMAP_NEAREST rather than viser's transparent,
-        trilinear image plane (``bench/page.py --floor-ab``: about 44 ms a frame less)."""
+        trilinear image plane while its colours allow (``bench/page.py --floor-ab``: 12-44 ms
+        a frame less)."""
         self.floor = FloorComposite(self.server, centre, size, FLOOR_COMPOSITE_PX_PER_M)
         picture = floor_grid_rgb(size)
         scale = max(1, int(round(self.floor.px_per_m / FLOOR_PX_PER_M)))
