@@ -93,18 +93,45 @@ def linear_to_srgb8(linear) -> np.ndarray:
     return np.round(s * 255.0).astype(np.uint8)
 
 
+# three.js's ACESFilmicToneMapping matrices (tonemapping_pars_fragment), as matrices acting on
+# column vectors: ACES_IN[:, j] is the j-th vec3 of the GLSL ACESInputMat.
+ACES_IN = np.array([[0.59719, 0.07600, 0.02840],
+                    [0.35458, 0.90834, 0.13383],
+                    [0.04823, 0.01566, 0.83777]]).T
+ACES_OUT = np.array([[1.60475, -0.10208, -0.00327],
+                     [-0.53108, 1.10813, -0.07276],
+                     [-0.07367, -0.00605, 1.07602]]).T
+
+
+def rrt_and_odt_fit(c):
+    """three.js's RRTAndODTFit, per channel."""
+    return (c * (c + 0.0245786) - 0.000090537) / (c * (0.983729 * c + 0.4329510) + 0.238081)
+
+
 def aces_filmic(color, exposure: float = 1.0) -> np.ndarray:
-    """three.js's ACESFilmicToneMapping (tonemapping_pars_fragment; R3F's default)."""
-    c = np.asarray(color, dtype=float) * exposure / 0.6
-    a_in = np.array([[0.59719, 0.07600, 0.02840],   # three's ACESInputMat, as rows
-                     [0.35458, 0.90834, 0.13383],
-                     [0.04823, 0.01566, 0.83777]]).T
-    a_out = np.array([[1.60475, -0.10208, -0.00327],
-                      [-0.53108, 1.10813, -0.07276],
-                      [-0.07367, -0.00605, 1.07602]]).T
-    c = c @ a_in.T
-    c = (c * (c + 0.0245786) - 0.000090537) / (c * (0.983729 * c + 0.4329510) + 0.238081)
-    return np.clip(c @ a_out.T, 0.0, 1.0)
+    """three.js's ACESFilmicToneMapping (tonemapping_pars_fragment; R3F's default) of linear
+    colours (..., 3), saturated."""
+    c = (np.asarray(color, dtype=float) * (exposure / 0.6)) @ ACES_IN.T
+    return np.clip(rrt_and_odt_fit(c) @ ACES_OUT.T, 0.0, 1.0)
+
+
+_M_IN_INV = np.linalg.inv(ACES_IN)
+_M_OUT_INV = np.linalg.inv(ACES_OUT)
+_RRT_MAX = 1.0 / 0.983729          # RRTAndODTFit's limit at +∞
+_RRT_MIN = -0.000090537 / 0.238081  # its value at 0
+
+
+def aces_filmic_inverse(y: np.ndarray, exposure: float = 1.0) -> np.ndarray:
+    """The linear colour that :func:`aces_filmic` maps to ``y`` (..., 3), in closed form:
+    the output matrix inverted, the RRT/ODT fit inverted per channel (a quadratic's positive
+    root; clamped to the fit's range, so an unreachable colour gets the nearest channel
+    values), the input matrix inverted. Negative where ``y`` lies outside what ACES shows."""
+    z = np.clip(np.asarray(y, dtype=float) @ _M_OUT_INV.T, _RRT_MIN, _RRT_MAX * 0.999)
+    a = 1.0 - 0.983729 * z
+    b = 0.0245786 - 0.4329510 * z
+    k = -(0.000090537 + 0.238081 * z)
+    c = (-b + np.sqrt(np.maximum(b * b - 4 * a * k, 0.0))) / (2 * a)
+    return (0.6 / exposure) * (c @ _M_IN_INV.T)
 
 
 def three_to_world(v) -> np.ndarray:

@@ -46,6 +46,7 @@ from typing import Final
 import numpy as np
 from PIL import Image
 
+from app.baked_lighting import aces_filmic, aces_filmic_inverse, linear_to_srgb8, srgb_to_linear
 from app.lab_mesh import glb_bytes
 
 # glTF sampler filters (the WebGL enums)
@@ -65,59 +66,10 @@ MAG_FILTER = LINEAR
 Z = 0.0
 PNG_COMPRESS_LEVEL = 1             # zlib level: a 1600² composite in ~60 ms rather than ~300
 
-# three.js's ACESFilmicToneMapping (tonemapping_pars_fragment), as column-major GLSL mat3s
-# written out: M_IN[:, j] is the j-th vec3 of ACESInputMat (the same numbers as
-# app.baked_lighting.aces_filmic, which the tests compare against).
-M_IN = np.array([[0.59719, 0.07600, 0.02840],
-                 [0.35458, 0.90834, 0.13383],
-                 [0.04823, 0.01566, 0.83777]]).T
-M_OUT = np.array([[1.60475, -0.10208, -0.00327],
-                  [-0.53108, 1.10813, -0.07276],
-                  [-0.07367, -0.00605, 1.07602]]).T
-_M_IN_INV = np.linalg.inv(M_IN)
-_M_OUT_INV = np.linalg.inv(M_OUT)
-_RRT_MAX = 1.0 / 0.983729          # RRTAndODTFit's limit at +∞
-_RRT_MIN = -0.000090537 / 0.238081  # its value at 0
-
-
-def srgb_decode(texels: np.ndarray) -> np.ndarray:
-    """8-bit sRGB → linear (what the GPU's sRGB texture decode gives)."""
-    c = np.asarray(texels, dtype=float) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def srgb_encode8(linear: np.ndarray) -> np.ndarray:
-    """Linear (clamped to 0..1) → 8-bit sRGB as float levels, rounded (three.js's
-    sRGBTransferOETF, then the 8-bit framebuffer)."""
-    c = np.clip(np.asarray(linear, dtype=float), 0.0, 1.0)
-    s = np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1 / 2.4) - 0.055)
-    return np.round(s * 255.0)
-
-
-def aces(x: np.ndarray, exposure: float = 1.0) -> np.ndarray:
-    """three.js's ACES filmic tone mapping of linear colours (..., 3), saturated."""
-    c = (np.asarray(x, dtype=float) * (exposure / 0.6)) @ M_IN.T
-    c = (c * (c + 0.0245786) - 0.000090537) / (c * (0.983729 * c + 0.4329510) + 0.238081)
-    return np.clip(c @ M_OUT.T, 0.0, 1.0)
-
-
-def aces_inverse(y: np.ndarray, exposure: float = 1.0) -> np.ndarray:
-    """The linear colour that ACES maps to ``y`` (..., 3), in closed form: the output matrix
-    inverted, the RRT/ODT fit inverted per channel (a quadratic's positive root; clamped to
-    the fit's range, so an unreachable colour gets the nearest channel values), the input
-    matrix inverted. Negative where ``y`` lies outside what ACES can show."""
-    z = np.clip(np.asarray(y, dtype=float) @ _M_OUT_INV.T, _RRT_MIN, _RRT_MAX * 0.999)
-    a = 1.0 - 0.983729 * z
-    b = 0.0245786 - 0.4329510 * z
-    k = -(0.000090537 + 0.238081 * z)
-    c = (-b + np.sqrt(np.maximum(b * b - 4 * a * k, 0.0))) / (2 * a)
-    return (0.6 / exposure) * (c @ _M_IN_INV.T)
-
-
 def shown(texels: np.ndarray, factor: float = FACTOR) -> np.ndarray:
-    """The 8-bit sRGB colour the page shows for ``texels`` (..., 3) of the GLB floor:
-    sRGB(ACES(factor · linear(texel)))."""
-    return srgb_encode8(aces(factor * srgb_decode(texels)))
+    """The 8-bit sRGB colour the page shows for ``texels`` (..., 3) of the GLB floor,
+    sRGB(ACES(factor · linear(texel))), as float levels (so that differences are signed)."""
+    return linear_to_srgb8(aces_filmic(factor * srgb_to_linear(texels))).astype(float)
 
 
 _NEIGHBOURS = np.array(list(itertools.product((-1, 0, 1), repeat=3)))
@@ -155,7 +107,7 @@ def preimage(targets: np.ndarray, factor: float = FACTOR) -> np.ndarray:
     than :data:`FAR` levels off (outside what ACES shows: saturated cyans, yellows) is
     looked up among every 5th texel of the cube and refined from the best there."""
     targets = np.asarray(targets, dtype=float).reshape(-1, 3)
-    guess = srgb_encode8(aces_inverse(srgb_decode(targets)) / factor)
+    guess = linear_to_srgb8(aces_filmic_inverse(srgb_to_linear(targets)) / factor).astype(float)
     guess = _refine(targets, guess, factor, 2)
     err = np.abs(shown(guess, factor) - targets).max(axis=1)
     far = np.flatnonzero(err > FAR)

@@ -13,7 +13,7 @@ import pytest
 from PIL import Image
 
 from app import floor_glb as G
-from app.baked_lighting import aces_filmic, linear_to_srgb8, srgb_to_linear
+from app.baked_lighting import aces_filmic, aces_filmic_inverse, linear_to_srgb8, srgb_to_linear
 from app.floor_composite import EXACT_LEVELS, FloorComposite, _paint
 from app.localization_panel import likelihood_rgba
 from app.map_panel import WRONG_FREE, WRONG_OCCUPIED
@@ -111,16 +111,9 @@ def test_bad_input_is_refused():
         G.TexelTable().texels(np.zeros((2, 2, 4), np.uint8))
 
 
-def test_aces_is_three_s_and_its_inverse_inverts_it():
-    x = np.random.default_rng(0).random((500, 3)) * 4
-    assert np.allclose(G.aces(x), aces_filmic(x))
+def test_the_aces_inverse_inverts_three_s_aces():
     y = np.array([[0.5, 0.4, 0.3], [0.855, 0.855, 0.815], [0.99, 0.99, 0.99], [0.2, 0.3, 0.25]])
-    assert np.allclose(G.aces(G.aces_inverse(y)), y, atol=1e-9)
-    # the forward model's sRGB steps are app.baked_lighting's
-    t = np.arange(256)
-    assert np.array_equal(G.srgb_encode8(srgb_to_linear(t)), t)
-    assert np.array_equal(G.srgb_encode8(srgb_to_linear(t) * 0.7),
-                          linear_to_srgb8(srgb_to_linear(t) * 0.7))
+    assert np.allclose(aces_filmic(aces_filmic_inverse(y)), y, atol=1e-9)
 
 
 def floor_colours() -> dict[str, np.ndarray]:
