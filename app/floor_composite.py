@@ -113,7 +113,6 @@ class FloorComposite:
         self.shown_as: str | None = None
         self.root: viser.FrameHandle | None = None
         self.retiring: list[tuple[viser.SceneNodeHandle, float]] = []
-        self.texels: np.ndarray | None = None  # the GLB's texels last sent (shown as "glb")
         self._dirty = True
         self._sent_at = -math.inf
         _registry[server] = self
@@ -253,7 +252,7 @@ class FloorComposite:
         """How to show :attr:`image` ("glb" with its texels, or "image") under :attr:`kind`."""
         if self.kind == "image":
             return "image", None
-        texels, worst = floor_glb.texel_table().texels_and_error(self.image)
+        texels, worst = floor_glb.texel_table().texels(self.image)
         if self.kind == "glb" or worst <= EXACT_LEVELS:
             return "glb", texels
         return "image", None
@@ -273,7 +272,7 @@ class FloorComposite:
                 name, self.image, render_width=self.size, render_height=self.size,
                 format="png", position=(self.centre[0], self.centre[1], Z),
                 cast_shadow=False, receive_shadow=False)
-        self.texels, self.shown_as = texels, kind
+        self.shown_as = kind
         if old is not None:
             self.retiring.append((old, now + self.swap_delay_s))
 

@@ -135,13 +135,10 @@ class TexelTable:
         self._table = np.zeros(1 << 24, dtype="<u4")
         self.filled = 0
 
-    def texels(self, image: np.ndarray) -> np.ndarray:
-        """The (H, W, 3) uint8 texels that show as ``image`` (H, W, 3 uint8) on the page."""
-        return self.texels_and_error(image)[0]
-
-    def texels_and_error(self, image: np.ndarray) -> tuple[np.ndarray, int]:
-        """:meth:`texels`, and the most levels (any channel) by which a pixel of ``image``
-        shows off its colour through them (flat areas: texture filtering at edges aside)."""
+    def texels(self, image: np.ndarray) -> tuple[np.ndarray, int]:
+        """The (H, W, 3) uint8 texels that show as ``image`` (H, W, 3 uint8) on the page, and
+        the most levels (any channel) by which a pixel of ``image`` shows off its colour
+        through them (flat areas: texture filtering at edges aside)."""
         image = np.asarray(image)
         if image.ndim != 3 or image.shape[2] != 3 or image.dtype != np.uint8:
             raise ValueError(f"TexelTable.texels: an (H, W, 3) uint8 image, got "

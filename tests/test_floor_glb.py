@@ -137,7 +137,7 @@ def test_texels_show_the_composite_s_colours_through_aces():
     table = G.TexelTable(G.FACTOR)
     sets = floor_colours()
     for name, colours in sets.items():
-        texels = table.texels(colours[None])[0]
+        texels = table.texels(colours[None])[0][0]
         err = np.abs(G.shown(texels, G.FACTOR) - colours).max(axis=1)
         if name == "global costmap":
             # its inscribed cyan (0, 255, 255) and the ramp's bluest end lie outside what
@@ -152,9 +152,9 @@ def test_texels_show_the_composite_s_colours_through_aces():
     # unknown and occupied cells
     key = np.array([FLOOR_COLOR, FLOOR_CELL[1], FLOOR_SECTION[1], (254,) * 3, (205,) * 3,
                     (0, 0, 0)], np.uint8)
-    assert np.array_equal(G.shown(table.texels(key[None])[0]), key)
+    assert np.array_equal(G.shown(table.texels(key[None])[0][0]), key)
     # the forward model is the one three.js runs: decode, × factor, ACES, encode
-    texel = table.texels(np.array([[FLOOR_COLOR]], np.uint8))[0, 0]
+    texel = table.texels(np.array([[FLOOR_COLOR]], np.uint8))[0][0, 0]
     assert tuple(linear_to_srgb8(aces_filmic(G.FACTOR * srgb_to_linear(texel)))) == FLOOR_COLOR
 
 
@@ -163,8 +163,9 @@ def test_the_table_fills_once_per_colour_and_maps_whole_images():
     image = np.zeros((50, 40, 3), np.uint8)
     image[:, :20] = FLOOR_COLOR
     image[10:20] = (205, 205, 205)
-    out = table.texels(image)
+    out, worst = table.texels(image)
     assert out.shape == image.shape and out.dtype == np.uint8 and table.filled == 3
+    assert worst == 0                                 # the floor's and the map's colours: exact
     assert np.array_equal(out[0, 0], G.preimage(np.array([FLOOR_COLOR]))[0])
     table.texels(image[::-1])
     assert table.filled == 3   # nothing new: looked up, not recomputed
@@ -226,10 +227,10 @@ def test_auto_shows_the_image_plane_while_a_colour_is_beyond_the_tone_mapping():
     cyan[..., 1:] = 255
     floor.set_layer("global_costmap", cyan, (0.0, 0.0), 0.0, 1.0, 1.0)
     clock.t = 0.6
-    assert floor.flush() and floor.shown_as == "image" and floor.texels is None
+    assert floor.flush() and floor.shown_as == "image"
     plane = floor.handle
     assert plane.name == "/floor/v1" and plane.image is floor.image
-    assert G.texel_table().texels_and_error(floor.image)[1] > EXACT_LEVELS
+    assert G.texel_table().texels(floor.image)[1] > EXACT_LEVELS
     cyan[..., 1] = 254                            # another image: the plane in place
     floor.set_layer("global_costmap", cyan.copy(), (0.0, 0.0), 0.0, 1.0, 1.0)
     clock.t = 1.2
@@ -241,5 +242,5 @@ def test_auto_shows_the_image_plane_while_a_colour_is_beyond_the_tone_mapping():
     clock.t = 2.9
     floor.flush()
     assert plane.removed
-    _, worst = G.texel_table().texels_and_error(floor.image)
+    _, worst = G.texel_table().texels(floor.image)
     assert worst <= EXACT_LEVELS
