@@ -12,7 +12,7 @@ from scipy.sparse.csgraph import connected_components
 
 from core.estimation.amcl.motion_model import DifferentialMotionModel, MotionNoise, angle_diff
 from core.estimation.amcl.particle_filter import (ParticleFilter, bin_keys, cluster_labels,
-                                                  cluster_statistics, resample_limit)
+                                                  cluster_statistics)
 from core.estimation.amcl.pf_kernels import kld_stop, resample_limit_scalar
 
 _NEIGHBOURS = np.array([(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)
@@ -71,6 +71,17 @@ def reference_statistics(poses, weights, labels):
     covs[:, 1, 1] = sums(weights * y * y) / safe - means[:, 1] ** 2
     covs[:, 2, 2] = -2.0 * np.log(np.maximum(np.hypot(mc, ms) / safe, 1e-300))
     return np.bincount(labels, minlength=n), w, means, covs
+
+
+def resample_limit(k, min_samples, max_samples, pop_err, pop_z) -> np.ndarray:
+    """The numpy pf_resample_limit (for each k of an array) the compiled one replaced."""
+    k = np.asarray(k, dtype=np.int64)
+    km1 = np.maximum(k - 1, 1).astype(float)
+    b = 2.0 / (9.0 * km1)
+    x = 1.0 - b + np.sqrt(b) * pop_z
+    n = np.ceil(km1 / (2.0 * pop_err) * x * x * x)
+    n = np.clip(n, min_samples, max_samples).astype(np.int64)
+    return np.where((k <= 1) | (k > max_samples), max_samples, n)
 
 
 def reference_kld_stop(codes, mn, mx, err, z) -> int:

@@ -32,6 +32,7 @@ from typing import Callable
 import numpy as np
 
 from core.estimation.amcl.pf_kernels import cluster_labels_kernel, cluster_sums, kld_stop
+from core.estimation.amcl.pf_kernels import resample_limit_scalar as resample_limit
 
 KD_BIN_SIZE = (0.5, 0.5, math.radians(10.0))
 DIST_THRESHOLD = 0.5  # pf->dist_threshold (convergence)
@@ -54,18 +55,6 @@ class SetStats:
     cov: np.ndarray = field(default_factory=lambda: np.zeros((3, 3)))
 
 _FIRST_BATCH = 1024  # candidates drawn at once by resample() before it draws more
-
-def resample_limit(k: np.ndarray | int, min_samples: int, max_samples: int, pop_err: float,
-                   pop_z: float) -> np.ndarray:
-    """pf_resample_limit for each k (the number of non-empty histogram bins)."""
-    k = np.asarray(k, dtype=np.int64)
-    km1 = np.maximum(k - 1, 1).astype(float)
-    b = 2.0 / (9.0 * km1)
-    x = 1.0 - b + np.sqrt(b) * pop_z
-    n = np.ceil(km1 / (2.0 * pop_err) * x * x * x)
-    n = np.clip(n, min_samples, max_samples).astype(np.int64)
-    return np.where((k <= 1) | (k > max_samples), max_samples, n)
-
 
 def bin_keys(poses: np.ndarray) -> np.ndarray:
     """The kd-tree key (floor of x/0.5, y/0.5, θ/10°) of each pose, (n, 3) int64."""
@@ -231,7 +220,8 @@ class ParticleFilter:
 
     def limit(self, k: int) -> int:
         """pf_resample_limit(k)."""
-        return int(resample_limit(k, self.min_samples, self.max_samples, self.pop_err, self.pop_z))
+        return resample_limit(int(k), self.min_samples, self.max_samples, self.pop_err,
+                              self.pop_z)
 
     # --- statistics ------------------------------------------------------------------------
 

@@ -5,9 +5,9 @@ same bits as the numpy code it replaced (tests/test_amcl_speed.py keeps that cod
 :func:`kld_stop` walks the candidates in draw order as pf_update_resample does, counting the
 distinct kd-tree bins and stopping at the first n > pf_resample_limit(k); the numpy version
 it replaces built the running count with ``np.unique`` and evaluated the limit for every
-candidate. Only integer counting and the limit's scalar arithmetic (IEEE operations in the
-same order as :func:`core.estimation.amcl.particle_filter.resample_limit`) happen here, so
-the kept count is the same integer.
+candidate. Only integer counting and the limit's scalar arithmetic (:func:`resample_limit_scalar`,
+the one pf_resample_limit of the filter, also ``particle_filter.resample_limit``) happen here,
+so the kept count is the same integer.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from numba import njit
 @njit(cache=True)
 def resample_limit_scalar(k: int, min_samples: int, max_samples: int, pop_err: float,
                           pop_z: float) -> int:
-    """pf_resample_limit(k), as :func:`.particle_filter.resample_limit` computes it."""
+    """pf_resample_limit(k): how many samples KLD sampling keeps for k occupied bins."""
     if k <= 1 or k > max_samples:
         return max_samples
     km1 = float(k - 1)
