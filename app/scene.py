@@ -10,11 +10,11 @@ every CI browser have) draws far more cheaply than lit meshes; the lighting is p
 without shadows or an environment map unless ``set_fancy_lighting`` turns them on (then the
 lab is drawn lit, one mesh per colour). Everything flat on
 the floor -- the floor's grid, the occupancy map, and the panels' floor overlays (the Map
-tab's grid and difference, the global costmap, AMCL's likelihood field) -- is ONE texture on
-ONE plane (``self.floor``, app.floor_composite), re-sent at most twice a second when a
+tab's grid and difference, the global costmap, AMCL's likelihood field) -- is ONE picture on
+ONE quad (``self.floor``, app.floor_composite), re-sent at most twice a second when a
 layer changed, as an opaque unlit GLB quad with a cheaper texture filter than viser's image
-plane (app.floor_glb) while its colours allow, else as that image plane. The robot's frames share one label and one set of axes (the TF tab can show
-every frame). Each refresh only moves nodes that moved and replaces the scan points; the
+plane (app.floor_glb) while its colours allow, else as that image plane. The robot's frames
+share one label and one set of axes (the TF tab can show every frame). Each refresh only moves nodes that moved and replaces the scan points; the
 occupancy image is re-encoded only when ``/map`` changes, people only when a new marker array
 arrives. All refresh methods run in the sim-loop thread.
 """

@@ -215,9 +215,8 @@ def main() -> None:
     goals: dict[str, int] = {}
     for _ in range(args.repeat):
         for label, config in chosen.items():
-            cpus[label].append(timed_run(label, config, args))
-            goals[label] = cpus[label][-1][1]
-            cpus[label][-1] = cpus[label][-1][0]
+            cpu, goals[label] = timed_run(label, config, args)
+            cpus[label].append(cpu)
     print_table(args, cpus, goals, warm)
 
 
@@ -265,6 +264,7 @@ def print_table(args: argparse.Namespace, cpus: dict[str, list[float]], goals: d
         print(f"  {label:15s} {min(runs) / seconds * 1e3:7.1f} {rtf:6.1f}×{spread} "
               f"{rtf / peer:7.2f}  {goals[label]:5d} {warm[label]:14.2f}")
     print("  target: ekf + amcl ≥ 20× real time")
+
 
 if __name__ == "__main__":
     main()
