@@ -52,7 +52,7 @@ compare rows of one run, and on a quiet machine.
 The lab's baked lighting (app.baked_lighting) against the lab lit, on ONE page load (paused,
 device pixel ratio 1): ``--pairs`` times the forced-redraw figure with the lab lit and with
 it baked, in alternating order, each after the switch has reached the page. Printed: the
-GPU-process CPU ms a frame of each pair, then the quartiles of lit, baked and their
+GPU-process CPU ms a frame of each, then the quartiles of lit, baked and their paired
 difference (on a shared 2-core machine single pairs vary by ±50 ms; the median does not).
 
     python bench/page.py --floor-ab [--pairs 4] [--seconds 3]
@@ -71,6 +71,7 @@ from __future__ import annotations
 import argparse
 import collections
 import contextlib
+import json
 import os
 import statistics
 import sys
@@ -404,27 +405,38 @@ LAB_SHOWN_JS = """() => { const lab = window.__viserMutable.nodeRefFromName['/la
         if (shown) t.push(o.material.type); }); return [...new Set(t)].sort().join(','); }"""
 
 
-def lab_ab(pairs: int, seconds: float) -> list[tuple[float, float]]:
-    """(lit, baked) GPU-process CPU ms a frame of the lab, ``pairs`` times on one page."""
-    out = []
+def ab_rounds(tag: str, pairs: int, seconds: float, variants: list[str],
+              show: Callable[[Workbench, str], str], restore: Callable[[Workbench], None]
+              ) -> dict[str, list[float]]:
+    """GPU-process CPU ms a frame of the paused default page with each of ``variants`` shown,
+    ``pairs`` rounds on ONE page load, the variants in alternating order: ``show(wb, v)``
+    (under the loop's lock) switches to ``v`` and returns a JS predicate that holds once the
+    page shows it; ``restore(wb)`` puts the page back at the end."""
+    out: dict[str, list[float]] = {v: [] for v in variants}
     with _paused_page() as (wb, page, pid):
         for k in range(pairs):
-            ms = {}
-            for baked in ((False, True) if k % 2 == 0 else (True, False)):
+            for v in (variants if k % 2 == 0 else variants[::-1]):
                 with wb.loop.lock:
-                    wb.scene.set_lab_baked(baked)
-                want = "MeshBasicMaterial" if baked else "MeshStandardMaterial"
-                page.wait_for_function(f"() => ({LAB_SHOWN_JS})() === '{want}'",
-                                       timeout=30_000)
-                page.wait_for_timeout(500)
-                ms[baked] = _forced_frames(page, seconds, pid)["gpu_ms_per_frame"]
-            out.append((ms[False], ms[True]))
-            print(f"[page/lab-ab] pair {k}: lit {ms[False]:5.0f}, baked {ms[True]:5.0f} "
-                  f"GPU ms/frame ({ms[True] - ms[False]:+4.0f})  load "
-                  f"{os.getloadavg()[0]:.1f}", flush=True)
+                    shown = show(wb, v)
+                page.wait_for_function(shown, timeout=30_000)
+                page.wait_for_timeout(800)
+                out[v].append(_forced_frames(page, seconds, pid)["gpu_ms_per_frame"])
+                print(f"[page/{tag}] round {k}: {v:22s} {out[v][-1]:5.0f} GPU ms/frame  "
+                      f"load {os.getloadavg()[0]:.1f}", flush=True)
         with wb.loop.lock:
-            wb.scene.set_lab_baked(True)
+            restore(wb)
     return out
+
+
+def lab_ab(pairs: int, seconds: float) -> dict[str, list[float]]:
+    """GPU-process CPU ms a frame with the lab "lit" and "baked", ``pairs`` rounds on one page."""
+    def show(wb: Workbench, v: str) -> str:
+        wb.scene.set_lab_baked(v == "baked")
+        want = "MeshBasicMaterial" if v == "baked" else "MeshStandardMaterial"
+        return f"() => ({LAB_SHOWN_JS})() === '{want}'"
+
+    return ab_rounds("lab-ab", pairs, seconds, ["lit", "baked"], show,
+                     lambda wb: wb.scene.set_lab_baked(True))
 
 
 FLOOR_LOADED_JS = """(name) => { const g = window.__viserMutable.nodeRefFromName[name];
@@ -442,25 +454,28 @@ def floor_ab(pairs: int, seconds: float, variants: list[str]) -> dict[str, list[
         if v != "image" and v not in floor_glb.FILTERS:
             raise SystemExit(f"--floor-variants: {v!r} is not 'image' or one of "
                              f"{sorted(floor_glb.FILTERS)}")
-    out: dict[str, list[float]] = {v: [] for v in variants}
-    with _paused_page() as (wb, page, pid):
+
+    def show(wb: Workbench, v: str) -> str:
         floor = wb.scene.floor
-        for k in range(pairs):
-            for v in (variants if k % 2 == 0 else variants[::-1]):
-                with wb.loop.lock:
-                    if v == "image":
-                        floor.set_kind("image")
-                    else:
-                        floor.set_kind("glb", floor_glb.FILTERS[v])
-                    name = floor.handle.name
-                page.wait_for_function(FLOOR_LOADED_JS, arg=name, timeout=30_000)
-                page.wait_for_timeout(800)
-                out[v].append(_forced_frames(page, seconds, pid)["gpu_ms_per_frame"])
-                print(f"[page/floor-ab] round {k}: {v:22s} {out[v][-1]:5.0f} GPU ms/frame  "
-                      f"load {os.getloadavg()[0]:.1f}", flush=True)
-        with wb.loop.lock:
-            floor.set_kind("auto", floor_glb.MIN_FILTER)
-    return out
+        if v == "image":
+            floor.set_kind("image")
+        else:
+            floor.set_kind("glb", floor_glb.FILTERS[v])
+        return f"() => ({FLOOR_LOADED_JS})({json.dumps(floor.handle.name)})"
+
+    return ab_rounds("floor-ab", pairs, seconds, variants, show,
+                     lambda wb: wb.scene.floor.set_kind("auto", floor_glb.MIN_FILTER))
+
+
+def print_ab(tag: str, ms: dict[str, list[float]]) -> None:
+    """Each variant's quartiles, and its paired difference to the first variant's."""
+    first = next(iter(ms))
+    for v, values in ms.items():
+        line = f"[page/{tag}] {v:22s} quartiles {_quartiles(values)} GPU ms/frame"
+        if v != first:
+            line += f", minus {first} {_quartiles([b - a for a, b in zip(ms[first], values)])}"
+        print(line)
+    print(f"[page/{tag}] load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
 
 
 def _quartiles(values: list[float]) -> str:
@@ -486,21 +501,10 @@ def main() -> None:
     args = parser.parse_args()
     if args.floor_ab:
         variants = [v.strip() for v in args.floor_variants.split(",") if v.strip()]
-        ms = floor_ab(args.pairs, args.seconds, variants)
-        first = variants[0]
-        for v in variants:
-            line = f"[page/floor-ab] {v:22s} quartiles {_quartiles(ms[v])} GPU ms/frame"
-            if v != first:
-                line += f", minus {first} {_quartiles([b - a for a, b in zip(ms[first], ms[v])])}"
-            print(line)
-        print(f"[page/floor-ab] load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+        print_ab("floor-ab", floor_ab(args.pairs, args.seconds, variants))
         return
     if args.lab_ab:
-        pairs = lab_ab(args.pairs, args.seconds)
-        print(f"[page/lab-ab] {len(pairs)} pairs, GPU ms/frame quartiles (25/50/75 %): lit "
-              f"{_quartiles([a for a, _ in pairs])}, baked {_quartiles([b for _, b in pairs])}, "
-              f"baked - lit {_quartiles([b - a for a, b in pairs])}; load average "
-              f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
+        print_ab("lab-ab", lab_ab(args.pairs, args.seconds))
         return
     if args.attribute:
         attribute(args.seconds)
