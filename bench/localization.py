@@ -368,8 +368,9 @@ def amcl_block(params: dict) -> dict:
 
 
 def start(seed: int, params: dict, driver: str = "wander") -> Run:
-    """A seeded lab session with its outer doors shut, and AMCL on the lab map (with
-    ``DOORS_SHUT_IN_MAP``, the map with the shut doors drawn in).
+    """A seeded lab session (its outer doors shut, but for the navigating driver with
+    ``NAV_DOORS`` open), and AMCL on the lab map (with ``DOORS_SHUT_IN_MAP``, the map with
+    the shut doors drawn in).
 
     ``driver`` "wander": no navigation, the scan-reactive wanderer drives and an ``amcl`` node
     beside the session (its map → odom on a side topic, the ground-truth localization drives
@@ -799,7 +800,7 @@ def main() -> None:
                       f"for {sum(r.wedged_s for r in held):.0f} s in {len(held)} seeds, where AMCL "
                       f"(as nav2) does not update without odometry motion; composed yaw over the "
                       f"other samples {math.degrees(math.sqrt(statistics.mean(r.yaw_moving ** 2 for r in moving))):.2f}°")
-            else:
+            elif not held:
                 print(f"[tracking] the {args.driver} driver held the robot fast (< "
                       f"{WEDGED_M * 100:.0f} cm in 1 s while asked for >= {WEDGED_ASKED_M * 100:.0f} cm) "
                       f"for 0 s")
